@@ -1,0 +1,103 @@
+"""Shape, sign and finiteness checks used where input enters flexctrl."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .errors import InputError
+
+
+def vector(value: ArrayLike, size: int, name: str, copy: bool = True) -> np.ndarray:
+    """Return ``value`` as a finite float vector of length ``size``.
+
+    With ``copy=False`` a float64 array of the right shape comes back as is, for
+    callers that copy it themselves (the hot path of ``robot.state``).
+    """
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,):
+        # One dot product finds any NaN or inf; only its overflow needs a second look.
+        if math.isfinite(value @ value) or np.isfinite(value).all():
+            return value.copy() if copy else value
+        raise InputError(f"{name} must be finite, got {value}")
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name} must be a numeric vector of length {size}: {exc}") from None
+    if arr.ndim == 0 and size == 1:
+        arr = arr.reshape(1)
+    if arr.shape != (size,):
+        raise InputError(f"{name} must have shape ({size},), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name} must be finite, got {arr}")
+    return arr
+
+
+def square_matrix(value: ArrayLike, size: int, name: str) -> np.ndarray:
+    """Return ``value`` as a finite ``size x size`` matrix.
+
+    A scalar means that scalar times the identity and a vector a diagonal matrix,
+    so ``191.0``, ``[191.0]`` and ``[[191.0]]`` all mean the same 1 x 1 stiffness.
+    """
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name} must be numeric: {exc}") from None
+    if arr.ndim == 0:
+        arr = arr * np.eye(size)
+    elif arr.ndim == 1:
+        if arr.shape != (size,):
+            raise InputError(f"{name} as a diagonal must have {size} entries, got {arr.shape[0]}")
+        arr = np.diag(arr)
+    if arr.shape != (size, size):
+        raise InputError(f"{name} must be a scalar, a {size}-vector or a {size}x{size} matrix, "
+                         f"got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name} must be finite, got {arr}")
+    return arr
+
+
+def positive_semidefinite(value: ArrayLike, size: int, name: str) -> np.ndarray:
+    """A symmetric positive semi-definite matrix (stiffness, damping, gains)."""
+    arr = square_matrix(value, size, name)
+    if not np.allclose(arr, arr.T, rtol=0.0, atol=1e-12 * max(1.0, np.abs(arr).max())):
+        raise InputError(f"{name} must be symmetric, got {arr.tolist()}")
+    eig = np.linalg.eigvalsh(arr) if size else np.zeros(0)
+    if size and eig.min() < 0.0:
+        raise InputError(f"{name} must be positive semi-definite (no negative stiffness or "
+                         f"damping); its smallest eigenvalue is {eig.min():g}")
+    return arr
+
+
+def positive(value: float, name: str) -> float:
+    """A finite, strictly positive scalar."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number, got {value!r}") from None
+    if not np.isfinite(x) or x <= 0.0:
+        raise InputError(f"{name} must be finite and > 0, got {value!r}")
+    return x
+
+
+def nonnegative(value: float, name: str) -> float:
+    """A finite scalar >= 0."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number, got {value!r}") from None
+    if not np.isfinite(x) or x < 0.0:
+        raise InputError(f"{name} must be finite and >= 0, got {value!r}")
+    return x
+
+
+def names(value: str | Sequence[str], name: str) -> tuple[str, ...]:
+    """One name or a sequence of names as a tuple of str."""
+    if isinstance(value, str):
+        return (value,)
+    out = tuple(value)
+    if not all(isinstance(v, str) for v in out):
+        raise InputError(f"{name} must be a name or a sequence of names, got {value!r}")
+    return out
