@@ -1,0 +1,178 @@
+"""The robot at one state (q, v): every quantity the tasks and controllers read.
+
+A :class:`RobotState` runs Pinocchio once (``computeAllTerms``, a second-order
+forward kinematics pass with zero acceleration, and the end-tip frame queries) and
+copies what it needs into its own arrays. It never calls Pinocchio again, so two
+states of the same robot never interfere and a task reads, never recomputes.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+if TYPE_CHECKING:
+    from .robot import FlexibleBaseRobot
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class RobotState:
+    """Split dynamics (Eq. (1)/(11)) and end-tip kinematics at ``(q, v)``.
+
+    Create with :meth:`FlexibleBaseRobot.state`. Units are SI: m, rad, kg, s.
+    Block names follow the paper (k base coordinates first, then n arm joints).
+
+    Attributes:
+        q: configuration (nq,), read-only.
+        v: generalized velocity (nv,), read-only: ``[V_b, q_dot]``.
+        base_acceleration: the measured base acceleration :math:`\\dot V_b` (k,),
+            m/s^2 or rad/s^2, as given to :meth:`FlexibleBaseRobot.state`.
+        H: joint-space inertia matrix (nv x nv), from Pinocchio's CRBA.
+        H_b: base inertia :math:`H_b` (k x k), kg or kg m^2.
+        H_bm: inertia coupling matrix :math:`H_{bm}` (k x n), Eq. (1); for a
+            prismatic base it is the arm mass times its centre-of-mass Jacobian.
+        H_m: arm inertia :math:`H_m` (n x n), kg m^2.
+        c: nonlinear (Coriolis, centrifugal, gravity) generalized forces (nv,), RNEA.
+        c_b: :math:`C_b` (k,), N or N m: base part of ``c``.
+        c_m: :math:`c_m` (n,), N m: arm part of ``c``.
+        base_deflection: :math:`\\Delta X_b` (k,), m or rad, from the spring's rest.
+        base_velocity: :math:`V_b` (k,), m/s or rad/s.
+        arm_velocity: :math:`\\dot q` (n,), rad/s.
+        end_tip_position: :math:`x_e` (3,), world frame, m.
+        end_tip_velocity: :math:`v_e` (3,), world frame, m/s.
+        end_tip_jacobian: :math:`J_e` (3 x n), world-aligned linear Jacobian over the
+            arm joints, m/rad: :math:`v_e = J_e \\dot q + J_{eb} V_b`.
+        end_tip_base_jacobian: :math:`J_{eb}` (3 x k), the same over the base
+            coordinates (the base's velocity seen at the end-tip).
+        end_tip_drift: :math:`\\dot J \\dot q` (3,), m/s^2: the end-tip's classical
+            (not spatial) acceleration when every joint acceleration is zero, so that
+            :math:`\\dot v_e = J_e \\ddot q + J_{eb} \\dot V_b + \\dot J \\dot q`.
+        arm_com: centre of mass of the arm (all bodies outside the base), world, m.
+        arm_com_jacobian: its Jacobian over the arm joints (3 x n), m/rad.
+    """
+
+    def __init__(self, robot: FlexibleBaseRobot, q: np.ndarray, v: np.ndarray,
+                 base_acceleration: np.ndarray) -> None:
+        model, data = robot.model, robot.data
+        k = robot.k
+        fid = robot.end_tip_frame_id
+        q = q.copy()
+        v = v.copy()
+        q.flags.writeable = False
+        v.flags.writeable = False
+        self.robot = robot
+        self.q = q
+        self.v = v
+        self.base_acceleration = base_acceleration
+
+        pin.computeAllTerms(model, data, q, v)
+        H = data.M.copy()
+        self.H = H
+        self.H_b = H[:k, :k]
+        self.H_bm = H[:k, k:]
+        self.H_m = H[k:, k:]
+        c = data.nle.copy()
+        self.c = c
+        self.c_b = c[:k]
+        self.c_m = c[k:]
+        coms = data.com
+        self._total_com = coms[0].copy()
+        roots = robot.arm_root_ids
+        if len(roots) == 1:
+            self.arm_com = coms[roots[0]].copy()
+        else:
+            masses = data.mass
+            self.arm_com = sum(masses[j] * coms[j] for j in roots) / robot.arm_mass
+        self._com_jacobian = data.Jcom.copy()
+
+        J = pin.getFrameJacobian(model, data, fid, _LWA)[:3]  # also updates oMf[fid]
+        self._end_tip_full_jacobian = J
+        self.end_tip_jacobian = J[:, k:]
+        self.end_tip_base_jacobian = J[:, :k]
+        self.end_tip_position = pin.updateFramePlacement(model, data, fid).translation
+        # computeAllTerms runs RNEA with zero joint acceleration, which leaves in
+        # data.a the bias accelerations (gravity is kept apart in data.a_gf). The
+        # classical (not spatial) frame acceleration is then exactly the drift
+        # J_dot q_dot (pinocchio issues 2141 and 2168); tests check it against
+        # finite differences.
+        self.end_tip_drift = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear
+
+        self.base_velocity = v[:k]
+        self.arm_velocity = v[k:]
+
+    # Pure numpy on the copies above: computed on first use, then kept.
+    @cached_property
+    def arm_com_jacobian(self) -> np.ndarray:
+        """Jacobian of the arm's centre of mass over the arm joints (3 x n), m/rad.
+
+        Base bodies do not move with the arm joints, so over those columns
+        :math:`M J_{com} = M_{arm} J_{com,arm}` (M: total mass, from Pinocchio).
+        """
+        r = self.robot
+        return self._com_jacobian[:, r.k:] * (r.total_mass / r.arm_mass)
+
+    @cached_property
+    def inertia_coupling(self) -> np.ndarray:
+        """The inertia coupling matrix :math:`H_{bm}` (k x n), Eq. (1); alias of ``H_bm``."""
+        return self.H_bm
+
+    @cached_property
+    def base_deflection(self) -> np.ndarray:
+        """:math:`\\Delta X_b` (k,), m or rad: base position minus the spring's rest."""
+        return self.q[: self.robot.k] - self.robot.base_rest
+
+    @cached_property
+    def end_tip_velocity(self) -> np.ndarray:
+        """:math:`v_e = J_e \\dot q + J_{eb} V_b` (3,), world frame, m/s."""
+        return self._end_tip_full_jacobian @ self.v
+
+    @cached_property
+    def spring_force(self) -> np.ndarray:
+        """:math:`K_b \\Delta X_b` (k,), N or N m: the base spring's generalized force."""
+        return self.robot.K_b @ self.base_deflection
+
+    @cached_property
+    def base_damping_force(self) -> np.ndarray:
+        """:math:`D_b V_b` (k,), N or N m."""
+        return self.robot.D_b @ self.base_velocity
+
+    @cached_property
+    def joint_damping_torque(self) -> np.ndarray:
+        """:math:`D_m \\dot q` (n,), N m."""
+        return self.robot.D_m @ self.arm_velocity
+
+    @cached_property
+    def kinetic_energy(self) -> float:
+        """:math:`\\tfrac12 v^T H v`, J."""
+        return 0.5 * float(self.v @ self.H @ self.v)
+
+    @cached_property
+    def potential_energy(self) -> float:
+        """Gravity potential energy :math:`-M g^T c`, J (zero reference at the origin)."""
+        r = self.robot
+        return -r.total_mass * float(r.model.gravity.linear @ self._total_com)
+
+    @cached_property
+    def spring_energy(self) -> float:
+        """:math:`\\tfrac12 \\Delta X_b^T K_b \\Delta X_b`, J."""
+        d = self.base_deflection
+        return 0.5 * float(d @ self.robot.K_b @ d)
+
+    @cached_property
+    def total_energy(self) -> float:
+        """Kinetic + spring + gravity potential energy, J."""
+        return self.kinetic_energy + self.spring_energy + self.potential_energy
+
+    @cached_property
+    def base_momentum(self) -> np.ndarray:
+        """Generalized momentum of the base coordinates :math:`H_b V_b + H_{bm}\\dot q`
+        (k,), N s or N m s. Conserved when no spring, damper or force acts on the base."""
+        return self.H[: self.robot.k] @ self.v
+
+    def __repr__(self) -> str:
+        return (f"RobotState(q={np.array2string(self.q, precision=4)}, "
+                f"v={np.array2string(self.v, precision=4)})")
