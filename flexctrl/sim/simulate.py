@@ -1,0 +1,305 @@
+"""Integrate the full equation of motion, Eq. (1)/(11), under a sampled controller.
+
+The plant is
+
+.. math::
+
+    H(q) \\dot v + c(q, v) + D v + K (q - q_{rest}) = [F_{ext}(t);\\ \\tau],
+
+with ``H`` and ``c`` from Pinocchio (``aba``), the base spring ``K_b`` and damper
+``D_b``, and the joint damping ``D_m`` of the robot. The controller is called every
+``control_period`` and its torque is held until the next call (zero-order hold).
+Between calls the plant is integrated with fixed-step RK4, the steps cut so that
+they land on every breakpoint of the external force.
+
+What the controller sees at the control instant :math:`t_k`: the configuration,
+the velocity, and the base acceleration sampled just before :math:`t_k` - the
+acceleration the plant had at the end of the previous period, under the torque of
+the previous control step (at :math:`t_0`: under zero torque). This is what an
+accelerometer read at :math:`t_k` reports; it avoids the algebraic loop of a
+controller whose torque would change its own measurement (Eq. (12) uses
+:math:`\\dot V_b` to compute :math:`\\tau`).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from typing import Literal
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from .. import _checks
+from ..controllers.base import ControlOutput
+from ..errors import DivergedError, InputError
+from ..profiles import TimeProfile, as_profile
+from ..robot import FlexibleBaseRobot
+from .trajectory import Trajectory
+
+ControllerLike = Callable[[float, np.ndarray, np.ndarray, np.ndarray], "ControlOutput | ArrayLike"]
+
+
+@dataclass(frozen=True)
+class StateBounds:
+    """Limits beyond which a run counts as diverged and stops.
+
+    Attributes:
+        max_base_deflection: largest allowed :math:`|\\Delta X_b|` per base coordinate,
+            m (rad for a rotational base).
+        max_speed: largest allowed :math:`|v_i|` for every velocity coordinate,
+            m/s or rad/s.
+    """
+
+    max_base_deflection: float = 1.0
+    max_speed: float = 1.0e3
+
+    def __post_init__(self) -> None:
+        _checks.positive(self.max_base_deflection, "max_base_deflection")
+        _checks.positive(self.max_speed, "max_speed")
+
+
+def _grid(t0: float, period: float, n_periods: int, breakpoints: tuple[float, ...]):
+    """Control instants (snapped onto breakpoints that fall on them) and, per period,
+    the breakpoints strictly inside it."""
+    grid = t0 + period * np.arange(n_periods + 1)
+    inner: dict[int, list[float]] = {}
+    snap = 1e-9 * period
+    for b in sorted(set(breakpoints)):
+        if not (grid[0] + snap < b < grid[-1] - snap):
+            continue
+        j = round((b - t0) / period)
+        if abs(grid[j] - b) <= snap:
+            grid[j] = b
+        else:
+            inner.setdefault(math.floor((b - t0) / period), []).append(b)
+    return grid, inner
+
+
+def simulate(
+    robot: FlexibleBaseRobot,
+    controller: ControllerLike | None = None,
+    *,
+    duration: float,
+    q0: ArrayLike | None = None,
+    v0: ArrayLike | None = None,
+    external_force: TimeProfile | Callable[[float], ArrayLike] | ArrayLike | None = None,
+    control_period: float = 1e-3,
+    integration_step: float | None = None,
+    t0: float = 0.0,
+    bounds: StateBounds | None = None,
+    on_divergence: Literal["stop", "raise"] = "stop",
+    metadata: dict | None = None,
+) -> Trajectory:
+    """Simulate ``robot`` from ``(q0, v0)`` for ``duration`` seconds.
+
+    Args:
+        robot: the plant.
+        controller: called as ``controller(t, q, v, base_acceleration)`` every
+            ``control_period``; returns a :class:`ControlOutput` or the torque (n,),
+            N m. ``None`` applies zero torque. A :class:`Controller` is ``reset()``
+            first.
+        duration: simulated time, s; rounded to a whole number of control periods.
+        q0: initial configuration (nq,); the spring's rest with the arm at
+            Pinocchio's neutral if omitted.
+        v0: initial velocity (nv,), zero if omitted.
+        external_force: :math:`F_{ext}(t)` on the base, N (k,), e.g.
+            :class:`flexctrl.Impulse`; a profile, a function of t, a constant or None.
+        control_period: time between controller calls, s (> 0).
+        integration_step: largest RK4 step, s; the control period if omitted.
+        t0: initial time, s.
+        bounds: when the run counts as diverged (:class:`StateBounds`).
+        on_divergence: ``"stop"`` returns the run up to the last sample within the
+            bounds, with ``status == "diverged"`` and the time and cause in
+            ``message``; ``"raise"`` raises :class:`DivergedError` instead.
+        metadata: extra entries for the trajectory's metadata.
+
+    Returns:
+        The :class:`Trajectory` sampled at every control instant.
+    """
+    period = _checks.positive(control_period, "control_period")
+    duration = _checks.positive(duration, "duration")
+    h_max = period if integration_step is None else _checks.positive(
+        integration_step, "integration_step")
+    t0 = float(t0)
+    if not math.isfinite(t0):
+        raise InputError(f"t0 must be finite, got {t0}")
+    if on_divergence not in ("stop", "raise"):
+        raise InputError(f"on_divergence must be 'stop' or 'raise', got {on_divergence!r}")
+    bounds = StateBounds() if bounds is None else bounds
+    model = robot.model
+    nq, nv, k, n = robot.nq, robot.nv, robot.k, robot.n
+    q0 = robot.q_rest.copy() if q0 is None else robot.check_configuration(q0)
+    v0 = np.zeros(nv) if v0 is None else _checks.vector(v0, nv, "v0 (initial velocity)")
+    force = as_profile(external_force, k, "external_force")
+    n_periods = max(1, round(duration / period))
+    grid, inner = _grid(t0, period, n_periods, force.breakpoints)
+
+    data = model.createData()  # the plant's own; the controller keeps robot.data
+    aba = pin.aba
+    # u = [F_ext; tau] - K (q - q_rest) - D v  ==  u_in + Kq_rest - KD @ [q; v]
+    Kq = np.zeros((nv, nq))
+    Kq[:k, :k] = robot.K_b
+    KD = np.hstack([Kq, robot.damping_matrix])
+    Kq_rest = Kq @ robot.q_rest
+
+    def accel(y: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return aba(model, data, y[:nq], y[nq:], u - KD @ y)
+
+    if robot.is_euclidean:
+        def rk4(y: np.ndarray, h: float, ua: np.ndarray, um: np.ndarray, ub: np.ndarray):
+            # y = [q; v]; written out because this loop is the simulator's hot path
+            hh = 0.5 * h
+            v1 = y[nq:]
+            k1 = np.concatenate((v1, aba(model, data, y[:nq], v1, ua - KD @ y)))
+            y2 = y + hh * k1
+            v2 = y2[nq:]
+            k2 = np.concatenate((v2, aba(model, data, y2[:nq], v2, um - KD @ y2)))
+            y3 = y + hh * k2
+            v3 = y3[nq:]
+            k3 = np.concatenate((v3, aba(model, data, y3[:nq], v3, um - KD @ y3)))
+            y4 = y + h * k3
+            v4 = y4[nq:]
+            k4 = np.concatenate((v4, aba(model, data, y4[:nq], v4, ub - KD @ y4)))
+            return y + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+    else:
+        # Configurations on a Lie group (e.g. continuous joints): stages move along
+        # pin.integrate from the step's start (RK4 in local coordinates).
+        def advance(y: np.ndarray, c: float, dy: np.ndarray) -> np.ndarray:
+            return np.concatenate((pin.integrate(model, y[:nq], c * dy[:nv]),
+                                   y[nq:] + c * dy[nv:]))
+
+        def rk4(y: np.ndarray, h: float, ua: np.ndarray, um: np.ndarray, ub: np.ndarray):
+            k1 = np.concatenate((y[nq:], accel(y, ua)))
+            y2 = advance(y, 0.5 * h, k1)
+            k2 = np.concatenate((y2[nq:], accel(y2, um)))
+            y3 = advance(y, 0.5 * h, k2)
+            k3 = np.concatenate((y3[nq:], accel(y3, um)))
+            y4 = advance(y, h, k3)
+            k4 = np.concatenate((y4[nq:], accel(y4, ub)))
+            return advance(y, h / 6.0, k1 + 2.0 * (k2 + k3) + k4)
+
+    def inputs(t: float, side: int, tau: np.ndarray) -> np.ndarray:
+        return np.concatenate((force(t, side), tau)) + Kq_rest
+
+    def integrate_period(y: np.ndarray, i: int, tau: np.ndarray) -> np.ndarray:
+        edges = (grid[i], *inner[i], grid[i + 1]) if i in inner else (grid[i], grid[i + 1])
+        for a, b in itertools.pairwise(edges):
+            steps = max(1, math.ceil((b - a) / h_max - 1e-9))
+            h = (b - a) / steps
+            for s in range(steps):
+                ta = a + s * h
+                tb = b if s == steps - 1 else ta + h
+                fa, fm, fb = force(ta, 1), force(ta + 0.5 * h, 1), force(tb, -1)
+                ua = np.concatenate((fa, tau)) + Kq_rest
+                if fa is fm and fm is fb:  # constant over the step (the common case)
+                    y = rk4(y, h, ua, ua, ua)
+                else:
+                    y = rk4(y, h, ua, np.concatenate((fm, tau)) + Kq_rest,
+                            np.concatenate((fb, tau)) + Kq_rest)
+        return y
+
+    y_center = np.concatenate((robot.q_rest, np.zeros(nv)))
+    y_bound = np.full(nq + nv, np.inf)
+    y_bound[:k] = bounds.max_base_deflection
+    y_bound[nq:] = bounds.max_speed
+
+    n_samples = n_periods + 1
+    t_log = grid
+    q_log = np.empty((n_samples, nq))
+    v_log = np.empty((n_samples, nv))
+    tau_log = np.empty((n_samples, n))
+    f_log = np.empty((n_samples, k))
+    a_log = np.empty((n_samples, k))
+    signals: dict[str, list] = {}
+
+    if controller is not None and hasattr(controller, "reset"):
+        controller.reset()
+    tau = np.zeros(n)
+    y = np.concatenate((q0, v0))
+    a_meas = accel(y, inputs(grid[0], -1, tau))[:k].copy()
+    status, message, stop_time, last = "completed", "", None, n_samples - 1
+    wall = time.perf_counter()
+    for i in range(n_samples):
+        t = grid[i]
+        q, v = y[:nq], y[nq:]
+        if controller is not None:
+            out = controller(t, q, v, a_meas)
+            if isinstance(out, ControlOutput):
+                tau_new, log = out.tau, out.log
+            else:
+                tau_new, log = out, None
+            tau_new = np.asarray(tau_new, dtype=float)
+            if tau_new.shape != (n,):
+                raise InputError(f"controller returned a torque of shape {tau_new.shape}, "
+                                 f"expected ({n},) at t = {t:.6g} s")
+            tau = tau_new
+            if log:
+                for key, val in log.items():
+                    signals.setdefault(key, []).append(val)
+        q_log[i] = q
+        v_log[i] = v
+        tau_log[i] = tau
+        f_log[i] = force(t, 1)
+        a_log[i] = a_meas
+        if i == n_periods:
+            break
+        y = integrate_period(y, i, tau)
+        if not (np.abs(y - y_center) <= y_bound).all():
+            status, stop_time, last = "diverged", float(grid[i + 1]), i
+            message = _divergence_cause(y, y_center, y_bound, robot, tau, grid[i + 1], bounds)
+            break
+        a_meas = accel(y, inputs(grid[i + 1], -1, tau))[:k].copy()
+    wall = time.perf_counter() - wall
+
+    rows = last + 1
+    sig = {}
+    for key, vals in signals.items():
+        arr = np.asarray(vals[:rows], dtype=float)
+        if arr.shape[0] != rows:
+            raise InputError(f"controller logged {key!r} at {arr.shape[0]} of {rows} steps; "
+                             "log every signal at every step")
+        sig[key] = arr
+    meta = {
+        "robot": robot.name, "robot_source": robot.source, "k": k, "n": n,
+        "base_joints": list(robot.base_joint_names), "arm_joints": list(robot.arm_joint_names),
+        "duration": n_periods * period, "control_period": period, "integration_step": h_max,
+        "t0": t0, "q0": q0.tolist(), "v0": v0.tolist(),
+        "external_force": force.describe(),
+        "controller": (controller.describe() if hasattr(controller, "describe")
+                       else repr(controller)),
+        "bounds": asdict(bounds), "wall_time": wall,
+        "base_acceleration_measurement": "sampled just before each control instant",
+        "pinocchio": pin.__version__,
+    }
+    meta.update(metadata or {})
+    traj = Trajectory(
+        t=t_log[:rows].copy(), q=q_log[:rows], v=v_log[:rows], tau=tau_log[:rows],
+        f_ext=f_log[:rows], base_acceleration=a_log[:rows],
+        base_deflection=q_log[:rows, :k] - robot.base_rest,
+        signals=sig, metadata=meta, status=status, message=message, stop_time=stop_time)
+    if status != "completed" and on_divergence == "raise":
+        raise DivergedError(message)
+    return traj
+
+
+def _divergence_cause(y, y_center, y_bound, robot, tau, t, bounds) -> str:
+    nq = robot.nq
+    where = f"at t = {t:.4f} s"
+    if not np.all(np.isfinite(tau)):
+        return f"the controller returned a non-finite torque {tau} {where}"
+    if not np.all(np.isfinite(y)):
+        return f"the state became non-finite {where}"
+    excess = np.abs(y - y_center) / y_bound
+    i = int(np.argmax(excess))
+    if i < nq:
+        name = robot.base_joint_names[0] if robot.k == 1 else f"base coordinate {i}"
+        return (f"base deflection of {name} reached {y[i] - y_center[i]:+.4g} "
+                f"(bound {bounds.max_base_deflection:g}) {where}")
+    j = i - nq
+    what = "base" if j < robot.k else f"arm joint {j - robot.k + 1}"
+    return (f"speed of {what} reached {y[i]:+.4g} (bound {bounds.max_speed:g}) {where}")
