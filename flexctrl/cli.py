@@ -1,0 +1,95 @@
+"""The ``flexctrl`` command: ``info``, ``simulate`` (and, later, ``reproduce``)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # the command line never opens windows
+
+import numpy as np
+
+from .errors import FlexctrlError
+
+
+def _robot(args):
+    from .robot import load_robot, paper_robot
+
+    return paper_robot() if args.urdf is None else load_robot(args.urdf)
+
+
+def cmd_info(args) -> int:
+    from .scenarios import PAPER_Q0_DEG, paper_initial_configuration
+
+    robot = _robot(args)
+    print(robot.describe())
+    if robot.n == 3 and robot.k == 1:
+        state = robot.state(paper_initial_configuration(robot))
+        A = np.vstack([state.end_tip_jacobian[:2], state.H_bm])
+        print(f"  at q = {list(PAPER_Q0_DEG)} deg: end-tip {state.end_tip_position[:2]} m, "
+              f"det A = det[J_e; h_bm] = {np.linalg.det(A):.3e} (kg m^3)")
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    from .controllers import JointPD
+    from .plots import response_figure, save
+    from .scenarios import paper_impulse, paper_initial_configuration
+    from .sim import simulate
+
+    robot = _robot(args)
+    q0 = paper_initial_configuration(robot)
+    controller = None
+    if args.controller == "pd":
+        controller = JointPD(robot, q0[robot.k:], K_p=args.kp, K_d=args.kd)
+    traj = simulate(robot, controller, duration=args.duration, q0=q0,
+                    external_force=paper_impulse(args.impulse),
+                    control_period=args.control_period)
+    out = Path(args.out)
+    name = f"simulate_{args.controller}"
+    traj.save(out / f"{name}.npz")
+    title = (f"{'free' if controller is None else 'PD-held'} response to a "
+             f"{args.impulse:g} N, 50 ms push at t = 1 s")
+    save(response_figure(traj, title), out / f"{name}.png")
+    peak = np.abs(traj.base_deflection[traj.t >= 1.0]).max()
+    print(f"{name}: {traj.status}{' (' + traj.message + ')' if traj.message else ''}; "
+          f"peak base deflection {1e3 * peak:.3f} mm; wrote {out / name}.npz and .png")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="flexctrl", description=__doc__)
+    p.add_argument("--urdf", default=None, help="a flexible-base URDF (default: the paper robot)")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    s = sub.add_parser("info", help="the robot's joints, masses, stiffness, damping and det A")
+    s.set_defaults(func=cmd_info)
+
+    s = sub.add_parser("simulate", help="free or PD-held response to the paper's impulse")
+    s.add_argument("--controller", choices=("free", "pd"), default="pd")
+    s.add_argument("--duration", type=float, default=5.0, help="simulated time, s")
+    s.add_argument("--impulse", type=float, default=3.0, help="push magnitude, N (50 ms)")
+    s.add_argument("--kp", type=float, default=10.0, help="PD gain, N m/rad")
+    s.add_argument("--kd", type=float, default=0.5, help="PD gain, N m s/rad")
+    s.add_argument("--control-period", type=float, default=1e-3, help="s")
+    s.add_argument("--out", default="results", help="output folder (default results/)")
+    s.set_defaults(func=cmd_simulate)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except FlexctrlError as exc:
+        print(f"flexctrl: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
