@@ -1,0 +1,69 @@
+"""Shared fixtures: the paper robot and its variants, and seeded random states."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import flexctrl as fc
+from flexctrl.robot import PAPER_URDF_NAME, urdf_directory
+
+PAPER_URDF = urdf_directory() / PAPER_URDF_NAME
+
+
+@pytest.fixture(scope="session")
+def robot() -> fc.FlexibleBaseRobot:
+    """The Table 1 robot."""
+    return fc.paper_robot()
+
+
+@pytest.fixture(scope="session")
+def lossless_robot() -> fc.FlexibleBaseRobot:
+    """The Table 1 robot with every damper removed (spring kept)."""
+    return fc.load_robot(PAPER_URDF, base_damping=0.0, joint_damping=0.0)
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20261213)
+
+
+def random_state(robot: fc.FlexibleBaseRobot, rng: np.random.Generator,
+                 speed: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """A random configuration within the joint limits and a random velocity."""
+    lo = np.maximum(robot.model.lowerPositionLimit, -np.pi)
+    hi = np.minimum(robot.model.upperPositionLimit, np.pi)
+    q = rng.uniform(lo, hi)
+    q[: robot.k] = rng.uniform(-0.05, 0.05, robot.k)
+    v = rng.uniform(-speed, speed, robot.nv)
+    return q, v
+
+
+def xy_base_urdf_text() -> str:
+    """The paper's arm on a two-DOF (x then y) flexible base, as URDF text.
+
+    A massless intermediate link carries the y slider; the y spring is stiffer
+    (300 N/m) so that the two base modes differ.
+    """
+    text = PAPER_URDF.read_text()
+    text = text.replace(
+        '<joint name="base_x" type="prismatic">\n    <parent link="world"/>\n'
+        '    <child link="base"/>',
+        '<joint name="base_x" type="prismatic">\n    <parent link="world"/>\n'
+        '    <child link="slider_x"/>')
+    extra = """
+  <link name="slider_x"/>
+  <joint name="base_y" type="prismatic">
+    <parent link="slider_x"/>
+    <child link="base"/>
+    <axis xyz="0 1 0"/>
+    <limit lower="-0.2" upper="0.2" effort="100" velocity="10"/>
+    <dynamics damping="0.2"/>
+  </joint>
+"""
+    text = text.replace('  <link name="base">', extra + '  <link name="base">', 1)
+    text = text.replace(
+        '<compliant_joint name="base_x" stiffness="191.0" rest_position="0.0"/>',
+        '<compliant_joint name="base_x" stiffness="191.0" rest_position="0.0"/>\n'
+        '    <compliant_joint name="base_y" stiffness="300.0" rest_position="0.0"/>')
+    return text

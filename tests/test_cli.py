@@ -1,0 +1,42 @@
+"""The command line: ``flexctrl info`` and ``flexctrl simulate``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import flexctrl as fc
+from flexctrl.cli import main
+
+
+def test_info_prints_the_model_and_det_a(capsys):
+    assert main(["info"]) == 0
+    out = capsys.readouterr().out
+    for text in ("base_x", "joint3", "191", "0.33", "0.05", "total mass 1.1400 kg", "det A"):
+        assert text in out, text
+    det = float(out.split("det A = det[J_e; h_bm] = ")[1].split()[0])
+    assert abs(det) < 1e-12
+
+
+def test_simulate_writes_npz_and_png(tmp_path, capsys):
+    assert main(["simulate", "--controller", "free", "--duration", "1.5",
+                 "--out", str(tmp_path)]) == 0
+    traj = fc.Trajectory.load(tmp_path / "simulate_free.npz")
+    assert traj.completed and traj.t[-1] == 1.5
+    assert traj.base_deflection.max() > 5e-3  # the 0.15 N s push moves the base ~1 cm
+    png = (tmp_path / "simulate_free.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    assert "peak base deflection" in capsys.readouterr().out
+
+
+def test_simulate_pd_holds_the_arm(tmp_path):
+    assert main(["simulate", "--controller", "pd", "--duration", "3", "--out",
+                 str(tmp_path)]) == 0
+    traj = fc.Trajectory.load(tmp_path / "simulate_pd.npz")
+    np.testing.assert_allclose(np.rad2deg(traj.arm_q()[-1]), [45, 45, 45], atol=0.2)
+
+
+def test_cli_reports_bad_input_without_a_traceback(tmp_path, capsys):
+    assert main(["--urdf", str(tmp_path / "missing.urdf"), "info"]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    assert main(["simulate", "--control-period", "0", "--out", str(tmp_path)]) == 2
+    assert "control_period" in capsys.readouterr().err

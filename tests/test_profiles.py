@@ -1,0 +1,48 @@
+"""Time profiles: values on both sides of their breakpoints, sums, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import flexctrl as fc
+from flexctrl.profiles import as_profile
+
+
+def test_impulse_is_right_continuous_with_a_left_limit():
+    p = fc.Impulse(magnitude=2.0, start=0.5, duration=0.25, direction=(1.0, -1.0))
+    assert p.size == 2 and p.breakpoints == (0.5, 0.75)
+    np.testing.assert_array_equal(p(0.49), [0.0, 0.0])
+    np.testing.assert_array_equal(p(0.5), [2.0, -2.0])
+    np.testing.assert_array_equal(p(0.5, side=-1), [0.0, 0.0])
+    np.testing.assert_array_equal(p(0.75), [0.0, 0.0])
+    np.testing.assert_array_equal(p(0.75, side=-1), [2.0, -2.0])
+    np.testing.assert_allclose(p.impulse, [0.5, -0.5])
+    with pytest.raises(ValueError):
+        p(0.6)[0] = 1.0  # values are shared and read-only
+
+
+def test_piecewise_constant_switches_at_its_times():
+    p = fc.PiecewiseConstant([0.0, 2.0], [-0.25, 0.0])
+    assert p(-0.1)[0] == 0.0
+    assert p(0.0)[0] == -0.25 and p(0.0, side=-1)[0] == 0.0
+    assert p(1.99)[0] == -0.25
+    assert p(2.0)[0] == 0.0 and p(2.0, side=-1)[0] == -0.25
+    np.testing.assert_array_equal(p.sample([0.5, 2.5])[:, 0], [-0.25, 0.0])
+    with pytest.raises(fc.InputError, match="must increase"):
+        fc.PiecewiseConstant([1.0, 1.0], [0.0, 1.0])
+    with pytest.raises(fc.InputError, match="one value per switching time"):
+        fc.PiecewiseConstant([1.0], [0.0, 1.0])
+
+
+def test_sum_and_conversions():
+    s = fc.Impulse(1.0, 0.0, 1.0) + fc.PiecewiseConstant([0.5], [2.0])
+    assert s.breakpoints == (0.0, 0.5, 1.0)
+    assert s(0.75)[0] == 3.0 and s(1.0)[0] == 2.0
+    assert as_profile(None, 2, "f")(3.0).tolist() == [0.0, 0.0]
+    assert as_profile(1.5, 1, "f")(3.0).tolist() == [1.5]
+    assert as_profile(lambda t: [t], 1, "f")(3.0).tolist() == [3.0]
+    with pytest.raises(fc.InputError, match="sizes"):
+        fc.Zero(1) + fc.Zero(2)
+    with pytest.raises(fc.InputError, match="impulse duration"):
+        fc.Impulse(duration=0.0)
