@@ -211,6 +211,9 @@ class FlexibleBaseRobot:
         self.damping_matrix = np.zeros((self.nv, self.nv))
         self.damping_matrix[:k, :k] = self.D_b
         self.damping_matrix[k:, k:] = self.D_m
+        #: D_m as a vector when it is diagonal (the usual case), else None
+        self.D_m_diagonal = (np.diag(self.D_m).copy()
+                             if np.array_equal(self.D_m, np.diag(np.diag(self.D_m))) else None)
         #: configuration at which every spring is relaxed (arm at Pinocchio's neutral)
         self.q_rest = pin.neutral(model)
         self.q_rest[:k] = self.base_rest
@@ -226,7 +229,7 @@ class FlexibleBaseRobot:
         if self.arm_mass <= 0.0:
             raise ModelError("the arm has no mass: nothing to react against the base")
 
-        self._zero_v = np.zeros(self.nv)
+        self._data_owner = None  # the RobotState whose terms self.data holds
 
     # ------------------------------------------------------------------ states
     def state(self, q: ArrayLike, v: ArrayLike | None = None,

@@ -1,9 +1,10 @@
 """The robot at one state (q, v): every quantity the tasks and controllers read.
 
-A :class:`RobotState` runs Pinocchio once (``computeAllTerms``, a second-order
-forward kinematics pass with zero acceleration, and the end-tip frame queries) and
-copies what it needs into its own arrays. It never calls Pinocchio again, so two
-states of the same robot never interfere and a task reads, never recomputes.
+A :class:`RobotState` runs Pinocchio once (``computeAllTerms`` and the end-tip
+frame queries) and copies what the controllers need into its own arrays, so two
+states of the same robot never interfere and a task reads, never recomputes. The
+centre-of-mass terms, which controllers rarely need, are copied on first use; if
+another state has been computed since, they are recomputed for this q.
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ class RobotState:
         base_velocity: :math:`V_b` (k,), m/s or rad/s.
         arm_velocity: :math:`\\dot q` (n,), rad/s.
         end_tip_position: :math:`x_e` (3,), world frame, m.
-        end_tip_velocity: :math:`v_e` (3,), world frame, m/s.
+        end_tip_velocity: :math:`v_e = J_e \\dot q + J_{eb} V_b` (3,), world frame, m/s.
         end_tip_jacobian: :math:`J_e` (3 x n), world-aligned linear Jacobian over the
             arm joints, m/rad: :math:`v_e = J_e \\dot q + J_{eb} V_b`.
         end_tip_base_jacobian: :math:`J_{eb}` (3 x k), the same over the base
@@ -51,8 +52,8 @@ class RobotState:
         end_tip_drift: :math:`\\dot J \\dot q` (3,), m/s^2: the end-tip's classical
             (not spatial) acceleration when every joint acceleration is zero, so that
             :math:`\\dot v_e = J_e \\ddot q + J_{eb} \\dot V_b + \\dot J \\dot q`.
-        arm_com: centre of mass of the arm (all bodies outside the base), world, m.
-        arm_com_jacobian: its Jacobian over the arm joints (3 x n), m/rad.
+        arm_com, arm_com_jacobian: the arm's centre of mass (m) and its Jacobian over
+            the arm joints (m/rad), read on first use.
     """
 
     def __init__(self, robot: FlexibleBaseRobot, q: np.ndarray, v: np.ndarray,
@@ -79,20 +80,12 @@ class RobotState:
         self.c = c
         self.c_b = c[:k]
         self.c_m = c[k:]
-        coms = data.com
-        self._total_com = coms[0].copy()
-        roots = robot.arm_root_ids
-        if len(roots) == 1:
-            self.arm_com = coms[roots[0]].copy()
-        else:
-            masses = data.mass
-            self.arm_com = sum(masses[j] * coms[j] for j in roots) / robot.arm_mass
-        self._com_jacobian = data.Jcom.copy()
+        robot._data_owner = self  # robot.data holds this state's terms until the next state
 
         J = pin.getFrameJacobian(model, data, fid, _LWA)[:3]  # also updates oMf[fid]
-        self._end_tip_full_jacobian = J
         self.end_tip_jacobian = J[:, k:]
         self.end_tip_base_jacobian = J[:, :k]
+        self.end_tip_velocity = J @ v
         self.end_tip_position = pin.updateFramePlacement(model, data, fid).translation
         # computeAllTerms runs RNEA with zero joint acceleration, which leaves in
         # data.a the bias accelerations (gravity is kept apart in data.a_gf). The
@@ -104,6 +97,31 @@ class RobotState:
         self.base_velocity = v[:k]
         self.arm_velocity = v[k:]
 
+    @cached_property
+    def _com_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Total centre of mass, arm centre of mass, total CoM Jacobian - read on
+        first use (controllers rarely need them), from robot.data if it still holds
+        this state, else recomputed by Pinocchio for this q."""
+        robot = self.robot
+        model, data = robot.model, robot.data
+        if robot._data_owner is not self:
+            pin.jacobianCenterOfMass(model, data, self.q, False)
+            robot._data_owner = None
+        # Pinocchio's subtree centres data.com[j > 0] are expressed in different frames
+        # by different algorithms; the total one, data.com[0], is always in the world.
+        # So: arm = total minus the base bodies.
+        total = data.com[0].copy()
+        moment = robot.total_mass * total
+        for j in robot.base_joint_ids:
+            body = model.inertias[j]
+            moment -= body.mass * data.oMi[j].act(body.lever)
+        return total, moment / robot.arm_mass, data.Jcom.copy()
+
+    @property
+    def arm_com(self) -> np.ndarray:
+        """Centre of mass of the arm (every body outside the base), world frame, m."""
+        return self._com_terms[1]
+
     # Pure numpy on the copies above: computed on first use, then kept.
     @cached_property
     def arm_com_jacobian(self) -> np.ndarray:
@@ -113,7 +131,7 @@ class RobotState:
         :math:`M J_{com} = M_{arm} J_{com,arm}` (M: total mass, from Pinocchio).
         """
         r = self.robot
-        return self._com_jacobian[:, r.k:] * (r.total_mass / r.arm_mass)
+        return self._com_terms[2][:, r.k:] * (r.total_mass / r.arm_mass)
 
     @cached_property
     def inertia_coupling(self) -> np.ndarray:
@@ -124,11 +142,6 @@ class RobotState:
     def base_deflection(self) -> np.ndarray:
         """:math:`\\Delta X_b` (k,), m or rad: base position minus the spring's rest."""
         return self.q[: self.robot.k] - self.robot.base_rest
-
-    @cached_property
-    def end_tip_velocity(self) -> np.ndarray:
-        """:math:`v_e = J_e \\dot q + J_{eb} V_b` (3,), world frame, m/s."""
-        return self._end_tip_full_jacobian @ self.v
 
     @cached_property
     def spring_force(self) -> np.ndarray:
@@ -154,7 +167,7 @@ class RobotState:
     def potential_energy(self) -> float:
         """Gravity potential energy :math:`-M g^T c`, J (zero reference at the origin)."""
         r = self.robot
-        return -r.total_mass * float(r.model.gravity.linear @ self._total_com)
+        return -r.total_mass * float(r.model.gravity.linear @ self._com_terms[0])
 
     @cached_property
     def spring_energy(self) -> float:

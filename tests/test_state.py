@@ -164,6 +164,23 @@ def test_end_tip_drift_is_the_classical_acceleration_at_zero_joint_acceleration(
         np.testing.assert_allclose(Jdot @ v, s.end_tip_drift, rtol=0, atol=1e-7)
 
 
+def test_arm_centre_of_mass(robot, rng):
+    # Stretched along +x from a base at 0.02 m: masses at 0.05, 0.1, ..., 0.3 m
+    # (Table 1), so x_com = 0.02 + 0.12525 / 0.74 m.
+    s = robot.state(robot.configuration(np.zeros(3), base=[0.02]))
+    np.testing.assert_allclose(s.arm_com, [0.02 + 0.12525 / 0.74, 0.0, 0.0], atol=1e-15)
+    # A state asked for its centre of mass after another state was computed still
+    # answers for its own q (Pinocchio recomputes it), and agrees with the moment.
+    q1, _ = random_state(robot, rng)
+    s1 = robot.state(q1)
+    expected = robot.state(q1).arm_com.copy()
+    robot.state(random_state(robot, rng)[0])
+    np.testing.assert_allclose(s1.arm_com, expected, atol=1e-15)
+    np.testing.assert_allclose(
+        s1.arm_com[0] * robot.arm_mass + 0.4 * s1.q[0],
+        robot.total_mass * robot.state(q1)._com_terms[0][0], atol=1e-14)
+
+
 def test_states_do_not_share_memory(robot, rng):
     q1, v1 = random_state(robot, rng)
     q2, v2 = random_state(robot, rng)

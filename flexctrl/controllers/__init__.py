@@ -1,6 +1,9 @@
 """Controllers: turn a reference joint acceleration (or a plain law) into joint torque."""
 
 from .base import Controller, ControlOutput
+from .computed_torque import computed_torque
 from .pd import JointPD
+from .vs import PFVS, PIVS, RLVS, VSController
 
-__all__ = ["ControlOutput", "Controller", "JointPD"]
+__all__ = ["PFVS", "PIVS", "RLVS", "ControlOutput", "Controller", "JointPD", "VSController",
+           "computed_torque"]

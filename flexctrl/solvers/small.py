@@ -1,0 +1,63 @@
+"""Closed forms on Python floats for the smallest stacks (1-2 row tasks, 3 joints).
+
+numpy's per-call cost (about 1 us) dominates for 3 x 3 systems; these few dozen
+float operations do the same work exactly, several times faster. The solvers use
+them when the sizes fit and fall back to the general numpy forms otherwise (and
+whenever rows are nearly dependent); tests check that both agree.
+"""
+
+from __future__ import annotations
+
+
+def dot(a: list[float], b: list[float]) -> float:
+    if len(a) == 3:
+        return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    return sum(x * y for x, y in zip(a, b, strict=True))
+
+
+def pinv_apply(rows: list[list[float]], r: list[float],
+               rank_threshold: float) -> list[float] | None:
+    """:math:`P^+ r = P^T (P P^T)^{-1} r` for a P of one or two rows, or ``None``
+    when the rows are (nearly) dependent: Hadamard ratio of :math:`P P^T` below
+    ``rank_threshold``, or more than two rows."""
+    if len(rows) == 1:
+        h = rows[0]
+        hh = dot(h, h)
+        if not hh > 0.0:
+            return None
+        c = r[0] / hh
+        return [c * x for x in h]
+    if len(rows) != 2:
+        return None
+    a, b = rows
+    aa, ab, bb = dot(a, a), dot(a, b), dot(b, b)
+    diag = aa * bb
+    det = diag - ab * ab
+    if not diag > 0.0 or det < rank_threshold * diag:
+        return None
+    y0 = (bb * r[0] - ab * r[1]) / det
+    y1 = (aa * r[1] - ab * r[0]) / det
+    if len(a) == 3:
+        return [y0 * a[0] + y1 * b[0], y0 * a[1] + y1 * b[1], y0 * a[2] + y1 * b[2]]
+    return [y0 * x + y1 * z for x, z in zip(a, b, strict=True)]
+
+
+def gram_det(rows: list[list[float]]) -> float:
+    """:math:`\\det(P P^T)` for one or two rows."""
+    if len(rows) == 1:
+        return dot(rows[0], rows[0])
+    a, b = rows
+    ab = dot(a, b)
+    return dot(a, a) * dot(b, b) - ab * ab
+
+
+def det_adj_apply3(rows: list[list[float]], r: list[float]) -> tuple[float, list[float]]:
+    """:math:`\\det A` and :math:`\\operatorname{adj}(A)\\, r` for a 3 x 3 A given by rows
+    a, b, c: the columns of :math:`\\operatorname{adj}(A)` are b x c, c x a, a x b."""
+    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = rows
+    bc = (b1 * c2 - b2 * c1, b2 * c0 - b0 * c2, b0 * c1 - b1 * c0)
+    ca = (c1 * a2 - c2 * a1, c2 * a0 - c0 * a2, c0 * a1 - c1 * a0)
+    ab = (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)
+    det = a0 * bc[0] + a1 * bc[1] + a2 * bc[2]
+    r0, r1, r2 = r
+    return det, [r0 * bc[i] + r1 * ca[i] + r2 * ab[i] for i in range(3)]

@@ -1,0 +1,68 @@
+"""The stacked pseudoinverse solution, Eq. (8) (and Eq. (15) for path following)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import _checks
+from ..tasks.task import TaskRows
+from . import small
+from .linalg import min_norm_solution, singularity_measure
+from .result import SolverResult
+from .stack import stack
+
+
+@dataclass(frozen=True)
+class StackedPseudoinverse:
+    """All tasks at equal priority: :math:`\\ddot q = A^+ r`, Eq. (8) without
+    :math:`n_A`.
+
+    With the path-following and imposed-force tasks this is Eq. (15),
+    :math:`B = [J_{ey}; h_{bm}]`. The reported measure is :math:`\\det A` for a square
+    stack and :math:`\\sqrt{\\det(A A^T)}` (the product of the singular values) for a
+    wide one such as B.
+
+    Args:
+        damping: damped-least-squares :math:`\\lambda` (same units as A's entries);
+            0 gives the exact pseudoinverse.
+        rank_threshold: Hadamard ratio :math:`\\det(AA^T)/\\prod (AA^T)_{ii}` below
+            which the rows count as dependent and the SVD form is used.
+        rcond: singular values below ``rcond`` times the largest are dropped in the
+            SVD form, and define :attr:`SolverResult.rank`.
+    """
+
+    damping: float = 0.0
+    rank_threshold: float = 1e-12
+    rcond: float = 1e-10
+
+    def __post_init__(self) -> None:
+        _checks.nonnegative(self.damping, "damping")
+        _checks.nonnegative(self.rank_threshold, "rank_threshold")
+        _checks.nonnegative(self.rcond, "rcond")
+
+    def solve(self, tasks: Sequence[TaskRows]) -> SolverResult:
+        """Solve the stack of ``tasks`` (any number, all with n columns)."""
+        if not self.damping and 0 < len(tasks) <= 2 and \
+                tasks[0].rows.shape[1] == tasks[-1].rows.shape[1]:
+            rows = [row for t in tasks for row in t.rows.tolist()]
+            if len(rows) <= 2:
+                r = [x for t in tasks for x in (t.reference - t.drift).tolist()]
+                qdd = small.pinv_apply(rows, r, self.rank_threshold)
+                if qdd is not None:
+                    return SolverResult(qdd=np.array(qdd),
+                                        determinant=math.sqrt(max(small.gram_det(rows), 0.0)),
+                                        tasks=tasks, rcond=self.rcond)
+        return self.solve_general(tasks)
+
+    def solve_general(self, tasks: Sequence[TaskRows]) -> SolverResult:
+        """The same solution with numpy, for any sizes (the closed forms' reference)."""
+        A, r = stack(tasks)
+        qdd, degenerate = min_norm_solution(A, r, damping=self.damping,
+                                            rank_threshold=self.rank_threshold,
+                                            rcond=self.rcond)
+        return SolverResult(qdd=qdd, determinant=singularity_measure(A), degenerate=degenerate,
+                            tasks=tasks, rcond=self.rcond)

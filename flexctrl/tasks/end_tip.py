@@ -1,0 +1,130 @@
+"""The end-tip acceleration task, Eq. (6), with the PD reference of Sec. 4."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .. import _checks
+from ..errors import InputError
+from ..state import RobotState
+from .targets import EndTipTarget, HoldPosition
+from .task import Task, TaskRows
+
+_AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def world_directions(directions: str | ArrayLike) -> np.ndarray:
+    """Selection matrix S (m x 3) of world directions with orthonormal rows.
+
+    Args:
+        directions: a string of axes (``"xy"``, ``"y"``, ``"xyz"``) or a matrix whose
+            rows are directions (each normalized; rows must be orthonormal).
+    """
+    if isinstance(directions, str):
+        if not directions or any(c not in _AXES for c in directions) or \
+                len(set(directions)) != len(directions):
+            raise InputError(f"end-tip directions must be distinct letters of 'xyz', "
+                             f"got {directions!r}")
+        return np.eye(3)[[_AXES[c] for c in directions]]
+    S = np.atleast_2d(np.array(directions, dtype=float))
+    if S.ndim != 2 or S.shape[1] != 3 or not 1 <= S.shape[0] <= 3:
+        raise InputError(f"end-tip directions must be an m x 3 matrix, got shape {S.shape}")
+    if not np.all(np.isfinite(S)):
+        raise InputError("end-tip directions must be finite")
+    if not np.allclose(S @ S.T, np.eye(S.shape[0]), atol=1e-9):
+        raise InputError("end-tip direction rows must be orthonormal")
+    return S
+
+
+def _axis_slice(S: np.ndarray) -> slice | None:
+    """A slice when S picks consecutive world axes in order (``"xy"``, ``"y"``), so
+    that selecting is a view instead of a product."""
+    rows = [np.flatnonzero(row) for row in S]
+    if not all(r.size == 1 and S[i, r[0]] == 1.0 for i, r in enumerate(rows)):
+        return None
+    idx = [int(r[0]) for r in rows]
+    if idx != list(range(idx[0], idx[0] + len(idx))):
+        return None
+    return slice(idx[0], idx[0] + len(idx))
+
+
+def _diagonal(K: np.ndarray) -> np.ndarray | None:
+    return np.diag(K).copy() if np.array_equal(K, np.diag(np.diag(K))) else None
+
+
+class EndTipTask(Task):
+    """End-tip acceleration task, Eq. (6), along selected world directions S.
+
+    .. math::
+
+        S \\dot v_e = S J_e \\ddot q + S (\\dot J \\dot q + J_{eb} \\dot V_b),
+
+    with the PD reference of Sec. 4,
+
+    .. math::
+
+        \\dot v_e^{ref} = S \\dot v_e^{des} + K_v S (v_e^{des} - v_e)
+                         + K_p S (x_e^{des} - x_e).
+
+    Rows: :math:`S J_e` (m x n, m/rad). Drift: :math:`S(\\dot J \\dot q + J_{eb}\\dot V_b)`,
+    m/s^2, where :math:`J_{eb} \\dot V_b` is the measured base acceleration seen at
+    the end-tip (for the paper's x base, :math:`[\\dot v_b, 0]`). Reference: m/s^2.
+
+    Args:
+        target: desired end-tip motion (an :class:`EndTipTarget`), or a fixed world
+            point (3,), m, to hold.
+        K_p: position gain (m x m, or scalar / m-vector for a diagonal), 1/s^2, PSD.
+        K_v: velocity gain, 1/s, PSD.
+        directions: world directions of the task (``"xy"`` for the planar robot).
+        name: name used in logs.
+    """
+
+    def __init__(self, target: EndTipTarget | ArrayLike, K_p: ArrayLike, K_v: ArrayLike,
+                 directions: str | ArrayLike = "xy", name: str = "end_tip") -> None:
+        self.selection = world_directions(directions)
+        self.dimension = self.selection.shape[0]
+        self._slice = _axis_slice(self.selection)
+        self.target = target if isinstance(target, EndTipTarget) else HoldPosition(target)
+        m = self.dimension
+        self.K_p = _checks.positive_semidefinite(K_p, m, f"{name} position gain K_p")
+        self.K_v = _checks.positive_semidefinite(K_v, m, f"{name} velocity gain K_v")
+        self._kp, self._kv = _diagonal(self.K_p), _diagonal(self.K_v)
+        self.name = name
+
+    def _select(self, x: np.ndarray) -> np.ndarray:
+        return x[self._slice] if self._slice is not None else self.selection @ x
+
+    def rows(self, state: RobotState) -> np.ndarray:
+        return self._select(state.end_tip_jacobian)
+
+    def drift(self, state: RobotState) -> np.ndarray:
+        return self._select(state.end_tip_drift
+                            + state.end_tip_base_jacobian @ state.base_acceleration)
+
+    def error(self, state: RobotState, t: float) -> np.ndarray:
+        """Position error :math:`S(x_e^{des} - x_e)` (m,), m."""
+        x_des, _, _ = self.target(t)
+        return self._select(x_des - state.end_tip_position)
+
+    def reference(self, state: RobotState, t: float) -> np.ndarray:
+        return self._reference_and_error(state, t)[0]
+
+    def _reference_and_error(self, state: RobotState, t: float) -> tuple[np.ndarray, np.ndarray]:
+        x_des, v_des, a_des = self.target(t)
+        sel = self._select
+        ev = sel(v_des - state.end_tip_velocity)
+        ex = sel(x_des - state.end_tip_position)
+        if self._kp is not None and self._kv is not None:  # diagonal gains, the usual case
+            return sel(a_des) + self._kv * ev + self._kp * ex, ex
+        return sel(a_des) + self.K_v @ ev + self.K_p @ ex, ex
+
+    def evaluate(self, state: RobotState, t: float) -> TaskRows:
+        """Rows, drift, reference and the position error :math:`S(x_e^{des} - x_e)`."""
+        ref, err = self._reference_and_error(state, t)
+        return TaskRows(self.name, self.rows(state), self.drift(state), ref, err)
+
+    def describe(self) -> dict:
+        return {"type": type(self).__name__, "name": self.name,
+                "directions": self.selection.tolist(), "K_p": self.K_p.tolist(),
+                "K_v": self.K_v.tolist(), "target": self.target.describe()}

@@ -1,0 +1,76 @@
+"""What every task gives a solver: rows over the arm's joint accelerations, a
+drift and a reference, such that the task reads
+
+.. math::
+
+    \\text{rows}\\, \\ddot q = \\text{reference} - \\text{drift}.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import NamedTuple
+
+import numpy as np
+
+from ..state import RobotState
+
+
+class TaskRows(NamedTuple):
+    """One task evaluated at one state and time.
+
+    Attributes:
+        name: the task's name (for logs and errors).
+        rows: matrix over the arm joint accelerations (m x n).
+        drift: the part of the task quantity that does not depend on
+            :math:`\\ddot q` (m,).
+        reference: the desired value of the task quantity (m,).
+        error: the task's tracking error where it has one (e.g. the end-tip
+            position error, m), else None; for logs, never used by solvers.
+    """
+
+    name: str
+    rows: np.ndarray
+    drift: np.ndarray
+    reference: np.ndarray
+    error: np.ndarray | None = None
+
+    @property
+    def rhs(self) -> np.ndarray:
+        """``reference - drift``: what ``rows @ qdd`` must equal."""
+        return self.reference - self.drift
+
+    @property
+    def dimension(self) -> int:
+        return self.rows.shape[0]
+
+
+class Task(ABC):
+    """A task on the arm's joint accelerations.
+
+    Subclasses define :meth:`rows`, :meth:`drift` and :meth:`reference`, each reading
+    a :class:`RobotState` (never calling Pinocchio), and ``dimension``.
+    """
+
+    name: str = "task"
+    dimension: int
+
+    @abstractmethod
+    def rows(self, state: RobotState) -> np.ndarray:
+        """Task matrix (dimension x n)."""
+
+    @abstractmethod
+    def drift(self, state: RobotState) -> np.ndarray:
+        """Terms independent of the joint accelerations (dimension,)."""
+
+    @abstractmethod
+    def reference(self, state: RobotState, t: float) -> np.ndarray:
+        """Desired task quantity at time ``t`` (dimension,)."""
+
+    def evaluate(self, state: RobotState, t: float) -> TaskRows:
+        """Rows, drift and reference at ``state`` and ``t``."""
+        return TaskRows(self.name, self.rows(state), self.drift(state), self.reference(state, t))
+
+    def describe(self) -> dict:
+        """A JSON-serializable description for result metadata."""
+        return {"type": type(self).__name__, "name": self.name}
