@@ -1,4 +1,4 @@
-"""The ``flexctrl`` command: ``info``, ``simulate`` (and, later, ``reproduce``)."""
+"""The ``flexctrl`` command: ``info``, ``simulate``, ``reproduce``, ``map``."""
 
 from __future__ import annotations
 
@@ -61,6 +61,47 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def cmd_reproduce(args) -> int:
+    import time
+
+    from .analysis import metrics_table
+    from .reproduction import FIGURES, reproduce
+
+    names = args.figures or list(FIGURES)
+    unknown = [n for n in names if n not in FIGURES]
+    if unknown:
+        raise FlexctrlError(f"unknown figure(s) {unknown}; available: {', '.join(FIGURES)}")
+    options = {}
+    if args.beta_max is not None:
+        options["beta_max"] = args.beta_max
+    if args.duration is not None:
+        options["duration"] = args.duration
+    start = time.perf_counter()
+    metrics = reproduce(names, args.out, **options)
+    for name in names:
+        print(f"{name}: {FIGURES[name].description} -> {Path(args.out) / name}.png, .npz")
+    if metrics:
+        print()
+        print(metrics_table(metrics))
+        print(f"\n(metrics also in {Path(args.out) / 'metrics.md'}; "
+              f"{time.perf_counter() - start:.1f} s)")
+    return 0
+
+
+def cmd_map(args) -> int:
+    from .reproduction import beta_max_map, push_map
+
+    if args.which == "beta-max":
+        path, results = beta_max_map(args.out, workers=args.workers)
+    else:
+        path, results = push_map(args.out, workers=args.workers)
+    for name, rows in results.items():
+        outcome = " ".join("ok" if m.bounded else "x" for m in rows)
+        print(f"{name}: {outcome}")
+    print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="flexctrl", description=__doc__)
     p.add_argument("--urdf", default=None, help="a flexible-base URDF (default: the paper robot)")
@@ -78,6 +119,21 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--control-period", type=float, default=1e-3, help="s")
     s.add_argument("--out", default="results", help="output folder (default results/)")
     s.set_defaults(func=cmd_simulate)
+
+    s = sub.add_parser("reproduce", help="the paper's figures as PNG + .npz, and their metrics")
+    s.add_argument("figures", nargs="*", metavar="FIGURE",
+                   help="fig4 fig5 fig6 (default: all)")
+    s.add_argument("--out", default="results", help="output folder (default results/)")
+    s.add_argument("--beta-max", type=float, default=None,
+                   help="override the paper's beta_max = 1e4 (PIVS, RLVS)")
+    s.add_argument("--duration", type=float, default=None, help="simulated time, s")
+    s.set_defaults(func=cmd_reproduce)
+
+    s = sub.add_parser("map", help="outcome maps: against beta_max, or against the push")
+    s.add_argument("which", choices=("beta-max", "push"))
+    s.add_argument("--out", default="results", help="output folder (default results/)")
+    s.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    s.set_defaults(func=cmd_map)
     return p
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -53,18 +54,86 @@ def plot_base(ax, traj: Trajectory) -> None:
     mark_stop(ax, traj)
 
 
+def plot_end_tip_errors(ax, traj: Trajectory) -> None:
+    """End-tip position errors :math:`x_e^{des} - x_e` per direction, in mm."""
+    err = traj.signals["end_tip_error"]
+    for j, axis in enumerate("xy"[: err.shape[1]]):
+        ax.plot(traj.t, 1e3 * err[:, j], color=("tab:blue", "tab:orange")[j],
+                label=f"ET error {axis}")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("end-tip position error [mm]")
+    ax.legend(loc="best", fontsize=8)
+    mark_stop(ax, traj)
+
+
+def plot_determinants(ax_top, ax_bottom, traj: Trajectory) -> None:
+    """det A on top; beta (PIVS, RLVS) or det B (PFVS) below."""
+    ax_top.plot(traj.t, traj.signals["det_A"], color="tab:purple", label=r"$\det A$")
+    ax_top.axhline(0.0, color="k", lw=0.5)
+    ax_top.set_ylabel(r"$\det A$ [kg m$^3$]")
+    ax_top.legend(loc="upper right", fontsize=8)
+    ax_top.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
+    if "det_B" in traj.signals:
+        ax_bottom.plot(traj.t, traj.signals["det_B"], color="tab:green",
+                       label=r"$\det B = \sqrt{\det(B B^T)}$")
+        ax_bottom.set_ylabel(r"$\det B$ [kg m$^2$]")
+        ax_bottom.set_ylim(bottom=0.0)
+    else:
+        ax_bottom.plot(traj.t, traj.signals["beta"], color="tab:red", lw=0.8, label=r"$\beta$")
+        ax_bottom.set_ylabel(r"$\beta$ [1/(kg m$^3$)]")
+    ax_bottom.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
+    ax_bottom.legend(loc="upper right", fontsize=8)
+    ax_bottom.set_xlabel("time [s]")
+    for ax in (ax_top, ax_bottom):
+        mark_stop(ax, traj)
+
+
+def vs_figure(traj: Trajectory, title: str) -> Figure:
+    """A Sec. 5.1 figure (Figs. 4-6): (a) joint angles, (b) det A and beta or det B,
+    (c) base disturbance and deflection, (d) end-tip position errors."""
+    fig = plt.figure(figsize=(11.0, 7.5), constrained_layout=True)
+    grid = fig.add_gridspec(2, 2)
+    ax_a = fig.add_subplot(grid[0, 0])
+    sub = grid[0, 1].subgridspec(2, 1, hspace=0.05)
+    ax_b1 = fig.add_subplot(sub[0])
+    ax_b2 = fig.add_subplot(sub[1], sharex=ax_b1)
+    ax_b1.tick_params(labelbottom=False)
+    ax_c = fig.add_subplot(grid[1, 0])
+    ax_d = fig.add_subplot(grid[1, 1])
+    plot_joint_angles(ax_a, traj)
+    plot_determinants(ax_b1, ax_b2, traj)
+    plot_base(ax_c, traj)
+    plot_end_tip_errors(ax_d, traj)
+    for ax, name in ((ax_a, "(a)"), (ax_b1, "(b)"), (ax_c, "(c)"), (ax_d, "(d)")):
+        letter(ax, name)
+    full_time_axis(fig, traj)
+    fig.suptitle(title if traj.completed else f"{title}\nstopped: {traj.message}")
+    return fig
+
+
+def full_time_axis(fig: Figure, traj: Trajectory) -> None:
+    """The planned run's time axis; for a run stopped early, up to a little after
+    the stop (at least 2 s), so that what led to it stays readable."""
+    start = traj.metadata.get("t0", traj.t[0])
+    end = start + traj.metadata.get("duration", traj.t[-1] - start)
+    if traj.stop_time is not None:
+        end = min(end, max(start + 2.0, start + 1.2 * (traj.stop_time - start)))
+    for ax in fig.axes:
+        ax.set_xlim(start, end)
+
+
 def response_figure(traj: Trajectory, title: str | None = None) -> Figure:
     """Base disturbance and deflection (a) and joint angles (b) of a run."""
     fig, (ax_a, ax_b) = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True,
                                      constrained_layout=True)
     plot_base(ax_a, traj)
+    ax_a.set_xlabel("")
     letter(ax_a, "(a)")
     plot_joint_angles(ax_b, traj)
     letter(ax_b, "(b)")
-    if title:
-        fig.suptitle(title)
-    if not traj.completed:
-        fig.text(0.5, 0.005, f"diverged: {traj.message}", ha="center", fontsize=8, color="k")
+    full_time_axis(fig, traj)
+    if title or not traj.completed:
+        fig.suptitle((title or "") + ("" if traj.completed else f"\nstopped: {traj.message}"))
     return fig
 
 
@@ -75,3 +144,74 @@ def save(fig: Figure, path: str | Path, dpi: int = 130) -> Path:
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
+
+
+_OUTCOME_COLOURS = {"settled": "#4daf4a", "bounded": "#ffbf00", "diverged": "#e41a1c"}
+
+
+def _outcome(m) -> str:
+    if not m.bounded:
+        return "diverged"
+    return "settled" if m.settling_time is not None else "bounded"
+
+
+def outcome_grid(ax, column_labels: Sequence[str], results: dict) -> None:
+    """One row per controller, one cell per run: green settled (2 % settling time
+    after the push written in), amber bounded but not settled, red diverged (stop
+    time written in)."""
+    names = list(results)
+    for i, name in enumerate(names):
+        for j, m in enumerate(results[name]):
+            outcome = _outcome(m)
+            ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1.0, 1.0,
+                                       facecolor=_OUTCOME_COLOURS[outcome], edgecolor="w"))
+            text = {"settled": f"{m.settling_time:.2f} s" if m.settling_time is not None else "",
+                    "bounded": "no settle",
+                    "diverged": f"x {m.stop_time:.2f} s" if m.stop_time else "x"}[outcome]
+            ax.text(j, i, text, ha="center", va="center", fontsize=7)
+    ax.set_xlim(-0.5, len(column_labels) - 0.5)
+    ax.set_ylim(len(names) - 0.5, -0.5)  # first controller on top
+    ax.set_xticks(range(len(column_labels)), column_labels,
+                  rotation=45 if max(len(c) for c in column_labels) > 4 else 0)
+    ax.set_yticks(range(len(names)), names)
+    handles = [plt.Rectangle((0, 0), 1, 1, color=c, label=k)
+               for k, c in _OUTCOME_COLOURS.items()]
+    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+
+
+def beta_max_map_figure(values, results: dict, duration: float) -> Figure:
+    """Outcome of the Sec. 5.1 run against beta_max: (a) per run, settled / bounded /
+    diverged; (b) how long each run stayed within its bounds."""
+    fig, (ax_a, ax_b) = plt.subplots(2, 1, figsize=(11.0, 6.5), constrained_layout=True,
+                                     gridspec_kw={"height_ratios": [1.0, 1.4]})
+    outcome_grid(ax_a, [f"{b:.2g}".replace("e+0", "e") for b in values], results)
+    ax_a.set_xlabel(r"$\beta_{max}$ [1/(kg m$^3$)]")
+    paper = int(np.argmin(np.abs(np.log10(values) - 4.0)))
+    ax_a.get_xticklabels()[paper].set_fontweight("bold")
+    for name, rows in results.items():
+        lasted = [duration if m.bounded else m.stop_time for m in rows]
+        ax_b.plot(values, lasted, marker="o", label=name)
+    ax_b.set_xscale("log")
+    ax_b.axvline(1e4, color="k", ls="--", lw=0.8)
+    ax_b.text(1e4, 0.2, " paper's 1e4", fontsize=8)
+    ax_b.set_ylim(0.0, duration * 1.05)
+    ax_b.set_xlabel(r"$\beta_{max}$ [1/(kg m$^3$)]")
+    ax_b.set_ylabel("time within bounds [s]")
+    ax_b.grid(True, which="both", alpha=0.3)
+    ax_b.legend(fontsize=8)
+    letter(ax_a, "(a)")
+    letter(ax_b, "(b)")
+    fig.suptitle(r"Sec. 5.1 run against the clamp $\beta_{max}$ "
+                 f"(3 N push along +x at t = 1 s, {duration:g} s runs)")
+    return fig
+
+
+def push_map_figure(pushes, results: dict, duration: float) -> Figure:
+    """Outcome of each controller against the push's magnitude and sign."""
+    fig, ax = plt.subplots(figsize=(2.0 + 0.8 * len(pushes), 1.4 + 0.8 * len(results)),
+                           constrained_layout=True)
+    outcome_grid(ax, [f"{p:+g}" for p in pushes], results)
+    ax.set_xlabel("push on the base [N], for 50 ms at t = 1 s (sign: direction along x)")
+    ax.set_title(f"Sec. 5.1 run against the push ({duration:g} s runs, paper gains, "
+                 r"$\beta_{max}$ = 1e4)", fontsize=10)
+    return fig

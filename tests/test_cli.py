@@ -40,3 +40,42 @@ def test_cli_reports_bad_input_without_a_traceback(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
     assert main(["simulate", "--control-period", "0", "--out", str(tmp_path)]) == 2
     assert "control_period" in capsys.readouterr().err
+
+
+def test_reproduce_writes_each_figure_with_its_data(tmp_path, capsys):
+    assert main(["reproduce", "fig6", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "| PFVS | yes |" in out and "settling time" in out
+    traj = fc.Trajectory.load(tmp_path / "fig6.npz")
+    with np.load(tmp_path / "fig6.npz") as f:
+        keys = set(f.files)
+    for key in ("t", "q", "v", "tau", "f_ext", "base_deflection", "end_tip_error", "det_A",
+                "beta", "det_B", "metadata"):
+        assert key in keys, key
+    assert traj.metadata["study"]["controller"] == "PFVS"
+    assert traj.metadata["study"]["beta_max"] == 1e4
+    assert (tmp_path / "fig6.png").stat().st_size > 30_000
+    assert (tmp_path / "metrics.md").read_text().startswith("| controller |")
+
+
+def test_reproduce_rejects_an_unknown_figure(tmp_path, capsys):
+    assert main(["reproduce", "fig9", "--out", str(tmp_path)]) == 2
+    assert "unknown figure(s) ['fig9']" in capsys.readouterr().err
+
+
+def test_push_map_is_one_command_and_one_png(tmp_path, capsys):
+    assert main(["map", "push", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert (tmp_path / "map_push.png").stat().st_size > 20_000
+    rows = dict(line.split(": ", 1) for line in out.splitlines() if ": " in line
+                and line.split(":")[0] in ("PIVS", "RLVS", "PFVS"))
+    assert rows["PFVS"].split() == ["ok"] * 12  # PFVS survives every push
+
+
+def test_beta_max_map_library_call(tmp_path):
+    from flexctrl.reproduction import beta_max_map
+
+    path, results = beta_max_map(tmp_path, values=[30.0, 1e4], controllers=("PIVS",),
+                                 duration=3.0, workers=1)
+    assert path.exists()
+    assert [m.bounded for m in results["PIVS"]] == [True, False]

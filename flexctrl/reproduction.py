@@ -1,0 +1,142 @@
+"""Reproduce the paper's figures and the maps around them, as files.
+
+``reproduce(["fig4", ...], out)`` runs each study, writes ``<figure>.png`` and
+``<figure>.npz`` (the trajectory; its keys are listed in ``NPZ_KEYS``) and returns
+the metrics. ``beta_max_map`` and ``push_map`` sweep one parameter and draw one
+PNG each. Runs are independent, so sweeps use every core.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import plots
+from .analysis import VSMetrics, metrics_table, vs_metrics
+from .errors import InputError
+from .scenarios import SEC51_FIGURES, VSStudy
+
+#: What a figure's ``.npz`` holds (besides the core trajectory arrays).
+NPZ_KEYS = {
+    "t": "sample times, s",
+    "q": "configuration (base deflection, q1, q2, q3), m and rad",
+    "v": "generalized velocity, m/s and rad/s",
+    "tau": "joint torque, N m",
+    "f_ext": "base disturbance, N",
+    "base_deflection": "base deflection from rest, m",
+    "end_tip_error": "x_e^des - x_e, columns x and y, m",
+    "det_A": "det [J_e; h_bm], kg m^3",
+    "beta": "Singularity-Consistent beta, 1/(kg m^3) (NaN for PFVS)",
+    "det_B": "PFVS only: sqrt(det(B B^T)), B = [J_ey; h_bm], kg m^2",
+    "f_m_ref": "reference imposed force, N",
+    "qdd_ref": "reference joint accelerations, rad/s^2",
+    "clamped": "1 where beta was clamped at +/- beta_max",
+    "metadata": "JSON: the run's parameters, status and message",
+}
+
+TITLES = {
+    "PIVS": "pseudoinverse VS (PIVS), Eq. (14)",
+    "RLVS": "reactionless VS (RLVS), Eq. (13)",
+    "PFVS": "path-following VS (PFVS), Eq. (15)",
+}
+
+
+@dataclass(frozen=True)
+class FigureSpec:
+    """How to make one figure: a function of the output folder that writes it and
+    returns its metrics (or None)."""
+
+    name: str
+    description: str
+    make: Callable[[Path, dict], VSMetrics | None]
+
+
+def _sec51(fig: str) -> FigureSpec:
+    controller = SEC51_FIGURES[fig]
+
+    def make(out: Path, options: dict) -> VSMetrics:
+        study = VSStudy(controller, **options)
+        traj = study.run()
+        traj.save(out / f"{fig}.npz")
+        beta = f", beta_max = {study.beta_max:g}" if controller != "PFVS" else ""
+        title = (f"Fig. {fig[3:]}: {TITLES[controller]}{beta}; "
+                 f"{abs(study.push):g} N push for 50 ms at t = 1 s")
+        plots.save(plots.vs_figure(traj, title), out / f"{fig}.png")
+        return vs_metrics(traj, controller)
+
+    return FigureSpec(fig, f"Sec. 5.1, {TITLES[controller]}", make)
+
+
+FIGURES: dict[str, FigureSpec] = {fig: _sec51(fig) for fig in SEC51_FIGURES}
+
+
+def reproduce(names: Sequence[str] | None = None, out: str | Path = "results",
+              **options) -> list[VSMetrics]:
+    """Write the named figures (all if None) into ``out``; return their metrics.
+
+    ``options`` go to every :class:`~flexctrl.scenarios.VSStudy` (e.g.
+    ``beta_max=300``).
+    """
+    names = list(FIGURES) if not names else list(names)
+    unknown = [n for n in names if n not in FIGURES]
+    if unknown:
+        raise InputError(f"unknown figure(s) {unknown}; available: {sorted(FIGURES)}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    metrics = []
+    for name in names:
+        m = FIGURES[name].make(out, options)
+        if m is not None:
+            metrics.append(m)
+    if metrics:
+        (out / "metrics.md").write_text(metrics_table(metrics) + "\n")
+    return metrics
+
+
+# ------------------------------------------------------------------- sweeps
+
+
+def _run_study(study: VSStudy) -> VSMetrics:
+    return vs_metrics(study.run(), study.controller)
+
+
+def run_many(studies: Sequence[VSStudy], workers: int | None = None) -> list[VSMetrics]:
+    """Run studies in parallel processes (``workers``: default all cores)."""
+    workers = workers or os.cpu_count() or 1
+    if workers == 1 or len(studies) == 1:
+        return [_run_study(s) for s in studies]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        return list(pool.map(_run_study, studies))
+
+
+def beta_max_map(out: str | Path = "results", values: Sequence[float] | None = None,
+                 controllers: Sequence[str] = ("PIVS", "RLVS"), duration: float = 8.0,
+                 workers: int | None = None) -> tuple[Path, dict[str, list[VSMetrics]]]:
+    """Outcome of the Sec. 5.1 run against beta_max (1e1 .. 1e5 by default)."""
+    values = np.logspace(1, 5, 17) if values is None else np.asarray(values, dtype=float)
+    studies = [VSStudy(c, beta_max=float(b), duration=duration)
+               for c in controllers for b in values]
+    flat = run_many(studies, workers)
+    results = {c: flat[i * len(values):(i + 1) * len(values)] for i, c in enumerate(controllers)}
+    fig = plots.beta_max_map_figure(values, results, duration)
+    path = plots.save(fig, Path(out) / "map_beta_max.png")
+    return path, results
+
+
+def push_map(out: str | Path = "results", pushes: Sequence[float] | None = None,
+             controllers: Sequence[str] = ("PIVS", "RLVS", "PFVS"), duration: float = 6.0,
+             workers: int | None = None) -> tuple[Path, dict[str, list[VSMetrics]]]:
+    """Outcome of each controller against the push's magnitude and sign."""
+    pushes = (np.array([-6.0, -4.5, -3.0, -2.0, -1.0, -0.5, 0.5, 1.0, 2.0, 3.0, 4.5, 6.0])
+              if pushes is None else np.asarray(pushes, dtype=float))
+    studies = [VSStudy(c, push=float(p), duration=duration) for c in controllers for p in pushes]
+    flat = run_many(studies, workers)
+    results = {c: flat[i * len(pushes):(i + 1) * len(pushes)] for i, c in enumerate(controllers)}
+    fig = plots.push_map_figure(pushes, results, duration)
+    path = plots.save(fig, Path(out) / "map_push.png")
+    return path, results
