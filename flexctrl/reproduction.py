@@ -63,7 +63,8 @@ def _sec51(fig: str) -> FigureSpec:
         study = VSStudy(controller, **options)
         traj = study.run()
         traj.save(out / f"{fig}.npz")
-        beta = f", beta_max = {study.beta_max:g}" if controller != "PFVS" else ""
+        b = f"{study.beta_max:.1e}".replace("e+0", "e").replace(".0e", "e")
+        beta = rf", $\beta_{{max}}$ = {b}" if controller != "PFVS" else ""
         title = (f"Fig. {fig[3:]}: {TITLES[controller]}{beta}; "
                  f"{abs(study.push):g} N push for 50 ms at t = 1 s")
         plots.save(plots.vs_figure(traj, title), out / f"{fig}.png")

@@ -115,7 +115,7 @@ def test_claim_pfvs_suppresses_the_base_vibration_instantly(sec51):
     peak = np.abs(expected).max()
     assert np.abs(traj.base_deflection[:, 0] - expected).max() < 0.01 * peak
     m = vs_metrics(traj, "PFVS")
-    assert m.settling_time < 1.0  # measured 0.57 s; the lightly damped base needs ~28 s
+    assert m.settling_time < 1.0  # measured 0.57 s; the base with d_b alone needs 27 s
 
 
 def test_pfvs_converges_to_eq_5_as_the_control_period_shrinks():

@@ -186,22 +186,28 @@ def simulate(
     def inputs(t: float, side: int, tau: np.ndarray) -> np.ndarray:
         return np.concatenate((force(t, side), tau)) + Kq_rest
 
-    def integrate_period(y: np.ndarray, i: int, tau: np.ndarray) -> np.ndarray:
-        edges = (grid[i], *inner[i], grid[i + 1]) if i in inner else (grid[i], grid[i + 1])
-        for a, b in itertools.pairwise(edges):
-            steps = max(1, math.ceil((b - a) / h_max - 1e-9))
-            h = (b - a) / steps
+    def integrate_period(y: np.ndarray, i: int, tau: np.ndarray):
+        """The state at the end of period i, and the input just before that end."""
+        a, b = grid[i], grid[i + 1]
+        if i not in inner and b - a <= h_max * (1.0 + 1e-9):  # one step (the common case)
+            fa, fm, fb = force(a, 1), force(0.5 * (a + b), 1), force(b, -1)
+            ua = np.concatenate((fa, tau)) + Kq_rest
+            if fa is fm and fm is fb:
+                return rk4(y, b - a, ua, ua, ua), ua
+            ub = np.concatenate((fb, tau)) + Kq_rest
+            return rk4(y, b - a, ua, np.concatenate((fm, tau)) + Kq_rest, ub), ub
+        edges = (a, *inner[i], b) if i in inner else (a, b)
+        for ea, eb in itertools.pairwise(edges):
+            steps = max(1, math.ceil((eb - ea) / h_max - 1e-9))
+            h = (eb - ea) / steps
             for s in range(steps):
-                ta = a + s * h
-                tb = b if s == steps - 1 else ta + h
+                ta = ea + s * h
+                tb = eb if s == steps - 1 else ta + h
                 fa, fm, fb = force(ta, 1), force(ta + 0.5 * h, 1), force(tb, -1)
                 ua = np.concatenate((fa, tau)) + Kq_rest
-                if fa is fm and fm is fb:  # constant over the step (the common case)
-                    y = rk4(y, h, ua, ua, ua)
-                else:
-                    y = rk4(y, h, ua, np.concatenate((fm, tau)) + Kq_rest,
-                            np.concatenate((fb, tau)) + Kq_rest)
-        return y
+                ub = np.concatenate((fb, tau)) + Kq_rest
+                y = rk4(y, h, ua, np.concatenate((fm, tau)) + Kq_rest, ub)
+        return y, ub
 
     y_center = np.concatenate((robot.q_rest, np.zeros(nv)))
     y_bound = np.full(nq + nv, np.inf)
@@ -210,8 +216,7 @@ def simulate(
 
     n_samples = n_periods + 1
     t_log = grid
-    q_log = np.empty((n_samples, nq))
-    v_log = np.empty((n_samples, nv))
+    y_log = np.empty((n_samples, nq + nv))
     tau_log = np.empty((n_samples, n))
     f_log = np.empty((n_samples, k))
     a_log = np.empty((n_samples, k))
@@ -241,19 +246,18 @@ def simulate(
             if log:
                 for key, val in log.items():
                     signals.setdefault(key, []).append(val)
-        q_log[i] = q
-        v_log[i] = v
+        y_log[i] = y
         tau_log[i] = tau
         f_log[i] = force(t, 1)
         a_log[i] = a_meas
         if i == n_periods:
             break
-        y = integrate_period(y, i, tau)
+        y, u_end = integrate_period(y, i, tau)
         if not (np.abs(y - y_center) <= y_bound).all():
             status, stop_time, last = "diverged", float(grid[i + 1]), i
             message = _divergence_cause(y, y_center, y_bound, robot, tau, grid[i + 1], bounds)
             break
-        a_meas = accel(y, inputs(grid[i + 1], -1, tau))[:k].copy()
+        a_meas = accel(y, u_end)[:k].copy()
     wall = time.perf_counter() - wall
 
     rows = last + 1
@@ -278,9 +282,9 @@ def simulate(
     }
     meta.update(metadata or {})
     traj = Trajectory(
-        t=t_log[:rows].copy(), q=q_log[:rows], v=v_log[:rows], tau=tau_log[:rows],
-        f_ext=f_log[:rows], base_acceleration=a_log[:rows],
-        base_deflection=q_log[:rows, :k] - robot.base_rest,
+        t=t_log[:rows].copy(), q=y_log[:rows, :nq].copy(), v=y_log[:rows, nq:].copy(),
+        tau=tau_log[:rows], f_ext=f_log[:rows], base_acceleration=a_log[:rows],
+        base_deflection=y_log[:rows, :k] - robot.base_rest,
         signals=sig, metadata=meta, status=status, message=message, stop_time=stop_time)
     if status != "completed" and on_divergence == "raise":
         raise DivergedError(message)
