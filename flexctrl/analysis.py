@@ -88,3 +88,92 @@ def metrics_table(rows: Sequence[VSMetrics]) -> str:
         lines.append(f"| {m.name} | {bounded} | {1e3 * m.peak_deflection:.2f} | {settle} "
                      f"| {ex:.3g} | {ey:.3g} | {m.peak_torque:.3g} |")
     return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class GrossMotionMetrics:
+    """How a run of the gross path-following VS strategy went (Sec. 5.2).
+
+    Attributes:
+        name: label.
+        bounded: the run stayed within its bounds.
+        switch_time: start of Phase II, s (None: never).
+        goal_outside_initial_area: the goal is not in the initial RLM area.
+        goal_inside_area_at_switch: the goal is in the RLM area at the switch.
+        max_abs_det_A_phase1: largest |det A| during Phase I, kg m^3.
+        min_det_B_phase1: smallest det B during Phase I, kg m^2.
+        overshoot: how far the end-tip went past the goal along x in Phase I, m
+            (positive: past it).
+        final_error: end-tip distance from the goal at the end, m.
+        time_to_goal: first time after which the end-tip stays within 1 mm of the
+            goal, s (None: never).
+        peak_deflection_phase2: largest |dx_b| in Phase II, m.
+        peak_deflection: largest |dx_b| of the run, m.
+    """
+
+    name: str
+    bounded: bool
+    switch_time: float | None
+    goal_outside_initial_area: bool
+    goal_inside_area_at_switch: bool | None
+    max_abs_det_A_phase1: float
+    min_det_B_phase1: float
+    overshoot: float
+    final_error: float
+    time_to_goal: float | None
+    peak_deflection_phase2: float | None
+    peak_deflection: float
+
+
+def gross_motion_metrics(traj: Trajectory, name: str, goal: np.ndarray, area_initial,
+                         area_switch=None, switch_time: float | None = None,
+                         tolerance: float = 1e-3) -> GrossMotionMetrics:
+    """The Sec. 5.2 metrics of a gross-motion run (see :class:`GrossMotionMetrics`)."""
+    t = traj.t
+    tip = traj.signals["end_tip"]
+    phase1 = t < switch_time if switch_time is not None else np.ones(t.size, dtype=bool)
+    start_x = tip[0, 0]
+    direction = np.sign(goal[0] - start_x) or 1.0
+    overshoot = float(np.max(direction * (tip[phase1, 0] - goal[0])))
+    err = np.linalg.norm(tip - goal[: tip.shape[1]], axis=1)
+    outside = np.flatnonzero(err > tolerance)
+    if outside.size == 0:
+        reached = float(t[0])
+    elif outside[-1] + 1 < t.size and traj.completed:
+        reached = float(t[outside[-1] + 1])
+    else:
+        reached = None
+    dx = np.abs(traj.base_deflection[:, 0])
+    return GrossMotionMetrics(
+        name=name, bounded=traj.completed, switch_time=switch_time,
+        goal_outside_initial_area=not area_initial.contains(goal),
+        goal_inside_area_at_switch=(area_switch.contains(goal) if area_switch is not None
+                                    else None),
+        max_abs_det_A_phase1=float(np.nanmax(np.abs(traj.signals["det_A"][phase1]))),
+        min_det_B_phase1=float(np.nanmin(traj.signals["det_B"][phase1])),
+        overshoot=overshoot, final_error=float(err[-1]), time_to_goal=reached,
+        peak_deflection_phase2=(float(dx[~phase1].max()) if (~phase1).any() else None),
+        peak_deflection=float(dx.max()))
+
+
+def gross_motion_table(rows: Sequence[GrossMotionMetrics]) -> str:
+    """A Markdown table of Sec. 5.2 metrics."""
+    def yes(v):
+        return "-" if v is None else ("yes" if v else "no")
+
+    def num(v, scale=1.0, fmt=".3g"):
+        return "-" if v is None else format(scale * v, fmt)
+
+    lines = ["| run | bounded | Phase II from [s] | goal outside initial area | goal inside area "
+             "at switch | max abs(det A) Phase I [kg m^3] | min det B Phase I [kg m^2] "
+             "| overshoot past goal in x [mm] | final error [mm] | time to goal (1 mm) [s] "
+             "| peak dx_b Phase II [mm] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for m in rows:
+        lines.append(
+            f"| {m.name} | {yes(m.bounded)} | {num(m.switch_time, fmt='.3f')} "
+            f"| {yes(m.goal_outside_initial_area)} | {yes(m.goal_inside_area_at_switch)} "
+            f"| {m.max_abs_det_A_phase1:.2e} | {m.min_det_B_phase1:.2e} "
+            f"| {num(m.overshoot, 1e3, '.1f')} | {num(m.final_error, 1e3, '.2g')} "
+            f"| {num(m.time_to_goal, fmt='.2f')} | {num(m.peak_deflection_phase2, 1e3, '.2g')} |")
+    return "\n".join(lines)

@@ -64,8 +64,7 @@ def cmd_simulate(args) -> int:
 def cmd_reproduce(args) -> int:
     import time
 
-    from .analysis import metrics_table
-    from .reproduction import FIGURES, reproduce
+    from .reproduction import FIGURES, reproduce, tables
 
     names = args.figures or list(FIGURES)
     unknown = [n for n in names if n not in FIGURES]
@@ -82,9 +81,9 @@ def cmd_reproduce(args) -> int:
         print(f"{name}: {FIGURES[name].description} -> {Path(args.out) / name}.png, .npz")
     if metrics:
         print()
-        print(metrics_table(metrics))
-        print(f"\n(metrics also in {Path(args.out) / 'metrics.md'}; "
-              f"{time.perf_counter() - start:.1f} s)")
+        print(tables(metrics))
+    print(f"\n(metrics also in {Path(args.out) / 'metrics.md'}; "
+          f"{time.perf_counter() - start:.1f} s)")
     return 0
 
 
@@ -122,7 +121,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("reproduce", help="the paper's figures as PNG + .npz, and their metrics")
     s.add_argument("figures", nargs="*", metavar="FIGURE",
-                   help="fig4 fig5 fig6 (default: all)")
+                   help="fig4 fig5 fig6 fig7 (default: all)")
     s.add_argument("--out", default="results", help="output folder (default results/)")
     s.add_argument("--beta-max", type=float, default=None,
                    help="override the paper's beta_max = 1e4 (PIVS, RLVS)")

@@ -215,3 +215,91 @@ def push_map_figure(pushes, results: dict, duration: float) -> Figure:
     ax.set_title(f"Sec. 5.1 run against the push ({duration:g} s runs, paper gains, "
                  r"$\beta_{max}$ = 1e4)", fontsize=10)
     return fig
+
+
+def _phase_marks(ax, traj: Trajectory) -> None:
+    """Shade Phase II."""
+    phase = traj.signals.get("phase")
+    if phase is None:
+        return
+    second = np.flatnonzero(phase >= 1)
+    if second.size:
+        ax.axvspan(traj.t[second[0]], traj.t[-1], color="0.93", zorder=0, lw=0)
+        ax.axvline(traj.t[second[0]], color="0.5", lw=0.8, ls="--")
+
+
+def gross_motion_figure(traj: Trajectory, title: str, goal, area_initial,
+                        area_switch=None) -> Figure:
+    """Fig. 7: (a) the RLM area at the initial configuration (and at the switch) with
+    the initial (o) and goal (*) end-tip positions; (b) end-tip and arm centre-of-mass
+    paths; (c) joint angles; (d) det A and det B; (e) desired imposed force and end-tip
+    x (relative to its initial value) with the goal line; (f) base disturbance and
+    deflection. Phase II is shaded."""
+    fig = plt.figure(figsize=(12.0, 11.0), constrained_layout=True)
+    grid = fig.add_gridspec(3, 2)
+    ax = {key: fig.add_subplot(grid[i // 2, i % 2]) for i, key in enumerate("abcdef")}
+    tip = traj.signals["end_tip"]
+    x0 = tip[0]
+
+    a = ax["a"]
+    a.scatter(area_initial.end_tip[:, 0], area_initial.end_tip[:, 1], s=2, color="tab:blue",
+              label=f"RLM area at start (X = {area_initial.moment:.4f} kg m)")
+    if area_switch is not None:
+        a.scatter(area_switch.end_tip[:, 0], area_switch.end_tip[:, 1], s=2, color="tab:orange",
+                  alpha=0.7, label=f"RLM area at the switch (X = {area_switch.moment:.4f} kg m)")
+    a.plot(x0[0], x0[1], "o", ms=9, mfc="w", mec="k", label="initial end-tip")
+    a.plot(goal[0], goal[1], "*", ms=13, color="tab:red", mec="k", label="goal")
+    a.set_xlabel("x [m]")
+    a.set_ylabel("y [m]")
+    a.set_aspect("equal", adjustable="datalim")
+    a.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+
+    b = ax["b"]
+    com = traj.signals["arm_com"]
+    b.plot(tip[:, 0], tip[:, 1], color="tab:red", label="end-tip")
+    b.plot(com[:, 0], com[:, 1], color="tab:green", ls="--", label="arm centre of mass")
+    for path in (tip, com):
+        b.plot(path[0, 0], path[0, 1], "o", ms=8, mfc="w", mec="k")
+        b.plot(path[-1, 0], path[-1, 1], "*", ms=11, color="k")
+    b.plot(goal[0], goal[1], "*", ms=13, color="tab:red", mec="k", label="goal")
+    b.set_xlabel("x [m]")
+    b.set_ylabel("y [m]")
+    b.set_aspect("equal", adjustable="datalim")
+    b.legend(fontsize=7, loc="best")
+
+    plot_joint_angles(ax["c"], traj)
+
+    d = ax["d"]
+    d.plot(traj.t, traj.signals["det_A"], color="tab:purple", label=r"$\det A$ [kg m$^3$]")
+    d.set_ylabel(r"$\det A$ [kg m$^3$]")
+    d.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
+    d2 = d.twinx()
+    d2.plot(traj.t, traj.signals["det_B"], color="tab:green",
+            label=r"$\det B=\sqrt{\det(BB^T)}$ [kg m$^2$] (Phase I)")
+    d2.set_ylabel(r"$\det B$ [kg m$^2$]")
+    d2.set_ylim(bottom=0.0)
+    lines = d.get_lines() + d2.get_lines()
+    d.legend(lines, [ln.get_label() for ln in lines], fontsize=7, loc="lower right")
+    d.set_xlabel("time [s]")
+
+    e = ax["e"]
+    e.plot(traj.t, traj.signals["f_m_des"], color="tab:blue", label=r"$f_m^{des}$")
+    e.set_ylabel(r"desired imposed force $f_m^{des}$ [N]")
+    e.set_xlabel("time [s]")
+    e2 = e.twinx()
+    e2.plot(traj.t, tip[:, 0] - x0[0], color="tab:red", label="end-tip x (from start)")
+    e2.axhline(goal[0] - x0[0], color="tab:red", ls="--", lw=1.0, label="goal")
+    e2.set_ylabel("end-tip x - initial x [m]")
+    lines = e.get_lines() + e2.get_lines()
+    e.legend(lines, [ln.get_label() for ln in lines], fontsize=7, loc="lower right")
+
+    plot_base(ax["f"], traj)
+    for key in "cdef":
+        _phase_marks(ax[key], traj)
+        mark_stop(ax[key], traj)
+        if traj.stop_time is None:
+            ax[key].set_xlim(traj.t[0], traj.t[-1])
+    for key in "abcdef":
+        letter(ax[key], f"({key})")
+    fig.suptitle(title if traj.completed else f"{title}\nstopped: {traj.message}")
+    return fig

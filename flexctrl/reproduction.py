@@ -17,9 +17,18 @@ from pathlib import Path
 import numpy as np
 
 from . import plots
-from .analysis import VSMetrics, metrics_table, vs_metrics
+from .analysis import (
+    GrossMotionMetrics,
+    VSMetrics,
+    gross_motion_metrics,
+    gross_motion_table,
+    metrics_table,
+    vs_metrics,
+)
 from .errors import InputError
-from .scenarios import SEC51_FIGURES, VSStudy
+from .planning.rlm import rlm_area
+from .robot import paper_robot
+from .scenarios import SEC51_FIGURES, GrossMotionStudy, VSStudy
 
 #: What a figure's ``.npz`` holds (besides the core trajectory arrays).
 NPZ_KEYS = {
@@ -46,20 +55,23 @@ TITLES = {
 }
 
 
+Metrics = VSMetrics | GrossMotionMetrics
+
+
 @dataclass(frozen=True)
 class FigureSpec:
-    """How to make one figure: a function of the output folder that writes it and
-    returns its metrics (or None)."""
+    """How to make one figure: a function of the output folder (and options) that
+    writes its files and returns their metrics."""
 
     name: str
     description: str
-    make: Callable[[Path, dict], VSMetrics | None]
+    make: Callable[[Path, dict], list[Metrics]]
 
 
 def _sec51(fig: str) -> FigureSpec:
     controller = SEC51_FIGURES[fig]
 
-    def make(out: Path, options: dict) -> VSMetrics:
+    def make(out: Path, options: dict) -> list[Metrics]:
         study = VSStudy(controller, **options)
         traj = study.run()
         traj.save(out / f"{fig}.npz")
@@ -68,20 +80,55 @@ def _sec51(fig: str) -> FigureSpec:
         title = (f"Fig. {fig[3:]}: {TITLES[controller]}{beta}; "
                  f"{abs(study.push):g} N push for 50 ms at t = 1 s")
         plots.save(plots.vs_figure(traj, title), out / f"{fig}.png")
-        return vs_metrics(traj, controller)
+        return [vs_metrics(traj, controller)]
 
     return FigureSpec(fig, f"Sec. 5.1, {TITLES[controller]}", make)
 
 
+#: The Fig. 7 runs: file suffix, label, study parameters.
+FIG7_RUNS = (
+    ("", "planned f_m_des, switch at 4 s", {}),
+    ("_auto", "planned f_m_des, automatic switch", {"switch": "auto"}),
+    ("_literal", "paper's f_m_des = -0.25 N for 2 s", {"profile": "literal"}),
+)
+
+
+def _fig7(out: Path, options: dict) -> list[Metrics]:
+    robot = paper_robot()
+    metrics = []
+    area0 = goal_range = None
+    for suffix, label, params in FIG7_RUNS:
+        study = GrossMotionStudy(**{**params, **{k: v for k, v in options.items()
+                                                 if k in ("beta_max", "control_period")}})
+        result = study.run(robot, goal_range)
+        goal_range = result.goal_range
+        traj = result.trajectory
+        traj.metadata["report"] = result.report
+        traj.save(out / f"fig7{suffix}.npz")
+        if area0 is None:
+            area0 = rlm_area(robot, traj.arm_q()[0])
+        area1 = (rlm_area(robot, traj.arm_q()[result.switch_index])
+                 if result.switch_index is not None else None)
+        title = (f"Fig. 7: gross path-following VS motion strategy ({label}); "
+                 f"{abs(study.push):g} N push at t = 1 s")
+        plots.save(plots.gross_motion_figure(traj, title, result.goal, area0, area1),
+                   out / f"fig7{suffix}.png")
+        metrics.append(gross_motion_metrics(traj, label, result.goal, area0, area1,
+                                            result.switch_time))
+    return metrics
+
+
 FIGURES: dict[str, FigureSpec] = {fig: _sec51(fig) for fig in SEC51_FIGURES}
+FIGURES["fig7"] = FigureSpec("fig7", "Sec. 5.2, gross path-following VS motion strategy "
+                             "(planned, automatic switch, literal)", _fig7)
 
 
 def reproduce(names: Sequence[str] | None = None, out: str | Path = "results",
-              **options) -> list[VSMetrics]:
+              **options) -> list[Metrics]:
     """Write the named figures (all if None) into ``out``; return their metrics.
 
-    ``options`` go to every :class:`~flexctrl.scenarios.VSStudy` (e.g.
-    ``beta_max=300``).
+    ``options`` go to every study (e.g. ``beta_max=300``; Fig. 7 takes
+    ``beta_max`` and ``control_period``).
     """
     names = list(FIGURES) if not names else list(names)
     unknown = [n for n in names if n not in FIGURES]
@@ -89,14 +136,25 @@ def reproduce(names: Sequence[str] | None = None, out: str | Path = "results",
         raise InputError(f"unknown figure(s) {unknown}; available: {sorted(FIGURES)}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    metrics = []
+    metrics: list[Metrics] = []
     for name in names:
-        m = FIGURES[name].make(out, options)
-        if m is not None:
-            metrics.append(m)
-    if metrics:
-        (out / "metrics.md").write_text(metrics_table(metrics) + "\n")
+        metrics.extend(FIGURES[name].make(out, options))
+    text = tables(metrics)
+    if text:
+        (out / "metrics.md").write_text(text + "\n")
     return metrics
+
+
+def tables(metrics: Sequence[Metrics]) -> str:
+    """The Markdown tables of a list of metrics (Sec. 5.1 and Sec. 5.2 apart)."""
+    vs = [m for m in metrics if isinstance(m, VSMetrics)]
+    gross = [m for m in metrics if isinstance(m, GrossMotionMetrics)]
+    parts = []
+    if vs:
+        parts.append("Sec. 5.1 (Figs. 4-6)\n\n" + metrics_table(vs))
+    if gross:
+        parts.append("Sec. 5.2 (Fig. 7)\n\n" + gross_motion_table(gross))
+    return "\n\n".join(parts)
 
 
 # ------------------------------------------------------------------- sweeps

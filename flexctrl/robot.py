@@ -228,6 +228,19 @@ class FlexibleBaseRobot:
         self.base_mass: float = self.total_mass - self.arm_mass
         if self.arm_mass <= 0.0:
             raise ModelError("the arm has no mass: nothing to react against the base")
+        # A purely translational base (prismatic joints along fixed orthonormal world
+        # directions E) makes H_bm q_dot integrable: the arm's moment relative to the
+        # base, X = M_arm E (c_arm - p_base), with X_dot = H_bm q_dot.
+        J = pin.getJointJacobian(model, data, ids[-1], pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        E = J[:3, :k].T
+        translational = (np.abs(J[3:, :k]).max() < 1e-12
+                         and np.allclose(E @ E.T, np.eye(k), atol=1e-12)
+                         and all(model.joints[j].shortname().startswith("JointModelP")
+                                 for j in ids))
+        #: world directions of a translational base (k x 3), else None
+        self.base_axes: np.ndarray | None = E.copy() if translational else None
+        self._base_origin = (E @ data.oMi[ids[-1]].translation - self.base_rest
+                             if translational else None)
 
         self._data_owner = None  # the RobotState whose terms self.data holds
 

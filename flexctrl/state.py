@@ -15,6 +15,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from .errors import ModelError
+
 if TYPE_CHECKING:
     from .robot import FlexibleBaseRobot
 
@@ -116,6 +118,27 @@ class RobotState:
             body = model.inertias[j]
             moment -= body.mass * data.oMi[j].act(body.lever)
         return total, moment / robot.arm_mass, data.Jcom.copy()
+
+    @cached_property
+    def arm_moment(self) -> np.ndarray:
+        """The arm's moment relative to the base along the base directions,
+        :math:`X = M_{arm} E (c_{arm} - p_b)` (k,), kg m, for a translational base.
+
+        It obeys :math:`\\ddot X = F_m` (the imposed force, Eq. (3)): reactionless
+        motion (:math:`F_m = 0`) from rest keeps it constant.
+        """
+        r = self.robot
+        if r.base_axes is None:
+            raise ModelError("the arm's moment needs a translational (prismatic) base")
+        return r.arm_mass * (r.base_axes @ self.arm_com - self.q[: r.k] - r._base_origin)
+
+    @property
+    def arm_moment_rate(self) -> np.ndarray:
+        """:math:`\\dot X = H_{bm} \\dot q` (k,), kg m/s: the arm's momentum relative to
+        the base, which reactionless motion cannot change."""
+        if self.robot.base_axes is None:
+            raise ModelError("the arm's moment needs a translational (prismatic) base")
+        return self.H_bm @ self.arm_velocity
 
     @property
     def arm_com(self) -> np.ndarray:

@@ -55,7 +55,7 @@ def test_reproduce_writes_each_figure_with_its_data(tmp_path, capsys):
     assert traj.metadata["study"]["controller"] == "PFVS"
     assert traj.metadata["study"]["beta_max"] == 1e4
     assert (tmp_path / "fig6.png").stat().st_size > 30_000
-    assert (tmp_path / "metrics.md").read_text().startswith("| controller |")
+    assert "| controller |" in (tmp_path / "metrics.md").read_text()
 
 
 def test_reproduce_rejects_an_unknown_figure(tmp_path, capsys):
@@ -79,3 +79,17 @@ def test_beta_max_map_library_call(tmp_path):
                                  duration=3.0, workers=1)
     assert path.exists()
     assert [m.bounded for m in results["PIVS"]] == [True, False]
+
+
+def test_reproduce_fig7_writes_the_three_runs(tmp_path, capsys):
+    assert main(["reproduce", "fig7", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "Sec. 5.2 (Fig. 7)" in out and "| planned f_m_des, switch at 4 s | yes | 4.000 |" in out
+    for suffix in ("", "_auto", "_literal"):
+        assert (tmp_path / f"fig7{suffix}.png").stat().st_size > 50_000
+        traj = fc.Trajectory.load(tmp_path / f"fig7{suffix}.npz")
+        for key in ("det_A", "det_B", "phase", "f_m_des", "end_tip", "arm_com", "arm_moment"):
+            assert key in traj.signals, key
+        assert "report" in traj.metadata
+    literal = fc.Trajectory.load(tmp_path / "fig7_literal.npz")
+    assert literal.status == "diverged" and "det B fell" in literal.metadata["report"]

@@ -245,7 +245,12 @@ def simulate(
             tau = tau_new
             if log:
                 for key, val in log.items():
-                    signals.setdefault(key, []).append(val)
+                    series = signals.get(key)
+                    if series is None:
+                        series = signals[key] = [None] * i
+                    elif len(series) != i:  # not logged at some steps: NaN there
+                        series.extend([None] * (i - len(series)))
+                    series.append(val)
         y_log[i] = y
         tau_log[i] = tau
         f_log[i] = force(t, 1)
@@ -261,13 +266,7 @@ def simulate(
     wall = time.perf_counter() - wall
 
     rows = last + 1
-    sig = {}
-    for key, vals in signals.items():
-        arr = np.asarray(vals[:rows], dtype=float)
-        if arr.shape[0] != rows:
-            raise InputError(f"controller logged {key!r} at {arr.shape[0]} of {rows} steps; "
-                             "log every signal at every step")
-        sig[key] = arr
+    sig = {key: _signal_array(key, vals[:rows], rows) for key, vals in signals.items()}
     meta = {
         "robot": robot.name, "robot_source": robot.source, "k": k, "n": n,
         "base_joints": list(robot.base_joint_names), "arm_joints": list(robot.arm_joint_names),
@@ -289,6 +288,25 @@ def simulate(
     if status != "completed" and on_divergence == "raise":
         raise DivergedError(message)
     return traj
+
+
+def _signal_array(key: str, values: list, rows: int) -> np.ndarray:
+    """One logged signal as an array with a row per sample, NaN where it was not logged."""
+    first = next(v for v in values if v is not None)
+    shape = np.shape(first)
+    try:
+        if all(v is not None for v in values) and len(values) == rows:
+            out = np.asarray(values, dtype=float)
+        else:
+            out = np.full((rows, *shape), np.nan)
+            for i, v in enumerate(values):
+                if v is not None:
+                    out[i] = v
+    except ValueError:
+        out = None
+    if out is None or out.shape != (rows, *shape):
+        raise InputError(f"controller logged {key!r} with changing shapes")
+    return out
 
 
 def _divergence_cause(y, y_center, y_bound, robot, tau, t, bounds) -> str:

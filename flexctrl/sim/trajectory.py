@@ -28,7 +28,8 @@ class Trajectory:
 
     Attributes:
         t, q, v, tau, f_ext, base_acceleration, base_deflection: see ``CORE_KEYS``.
-        signals: what the controller logged, name -> array with one row per sample.
+        signals: what the controller logged, name -> array with one row per sample
+            (NaN at samples where it was not logged).
         metadata: the run's parameters (robot, controller, force, periods, ...).
         status: ``"completed"`` or ``"diverged"``.
         message: why the run stopped early (empty when completed).
