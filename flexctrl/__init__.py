@@ -12,10 +12,13 @@ from .controllers import (
     Controller,
     ControlOutput,
     JointPD,
+    Phase,
+    PhaseSequence,
     VSController,
     computed_torque,
 )
 from .errors import DivergedError, FlexctrlError, InputError, ModelError
+from .planning import MomentShiftPlan, RLMArea, goal_moment_range, plan_moment_shift, rlm_area
 from .profiles import Constant, FromFunction, Impulse, PiecewiseConstant, TimeProfile, Zero
 from .robot import FlexibleBaseRobot, load_robot, mount_on_compliant_base, paper_robot
 from .sim import StateBounds, Trajectory, simulate
@@ -53,9 +56,13 @@ __all__ = [
     "InputError",
     "JointPD",
     "ModelError",
+    "MomentShiftPlan",
     "PathFollowingTask",
+    "Phase",
+    "PhaseSequence",
     "PiecewiseConstant",
     "QuinticSegment",
+    "RLMArea",
     "RobotState",
     "SignedClamp",
     "SingularityConsistentSolver",
@@ -70,10 +77,13 @@ __all__ = [
     "VSMetrics",
     "Zero",
     "computed_torque",
+    "goal_moment_range",
     "load_robot",
     "metrics_table",
     "mount_on_compliant_base",
     "paper_robot",
+    "plan_moment_shift",
+    "rlm_area",
     "simulate",
     "vs_metrics",
 ]

@@ -3,7 +3,8 @@
 from .base import Controller, ControlOutput
 from .computed_torque import computed_torque
 from .pd import JointPD
+from .phases import Phase, PhaseSequence
 from .vs import PFVS, PIVS, RLVS, VSController
 
-__all__ = ["PFVS", "PIVS", "RLVS", "ControlOutput", "Controller", "JointPD", "VSController",
-           "computed_torque"]
+__all__ = ["PFVS", "PIVS", "RLVS", "ControlOutput", "Controller", "JointPD", "Phase",
+           "PhaseSequence", "VSController", "computed_torque"]

@@ -1,6 +1,7 @@
 """Planning: the reactionless-motion area and the desired imposed force that shifts it."""
 
+from .moment import MomentShiftPlan, RestPrediction, plan_moment_shift, predict_rest
 from .rlm import GoalMomentRange, RLMArea, arm_moment, goal_moment_range, joint_limits, rlm_area
 
-__all__ = ["GoalMomentRange", "RLMArea", "arm_moment", "goal_moment_range", "joint_limits",
-           "rlm_area"]
+__all__ = ["GoalMomentRange", "MomentShiftPlan", "RLMArea", "RestPrediction", "arm_moment",
+           "goal_moment_range", "joint_limits", "plan_moment_shift", "predict_rest", "rlm_area"]
