@@ -20,7 +20,13 @@ from .controllers import (
 from .errors import DivergedError, FlexctrlError, InputError, ModelError
 from .planning import MomentShiftPlan, RLMArea, goal_moment_range, plan_moment_shift, rlm_area
 from .profiles import Constant, FromFunction, Impulse, PiecewiseConstant, TimeProfile, Zero
-from .robot import FlexibleBaseRobot, load_robot, mount_on_compliant_base, paper_robot
+from .robot import (
+    FlexibleBaseRobot,
+    example_robot_urdf,
+    load_robot,
+    mount_on_compliant_base,
+    paper_robot,
+)
 from .sim import StateBounds, Trajectory, simulate
 from .solvers import SignedClamp, SingularityConsistentSolver, SolverResult, StackedPseudoinverse
 from .state import RobotState
@@ -77,6 +83,7 @@ __all__ = [
     "VSMetrics",
     "Zero",
     "computed_torque",
+    "example_robot_urdf",
     "goal_moment_range",
     "load_robot",
     "metrics_table",

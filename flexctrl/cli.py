@@ -1,9 +1,10 @@
-"""The ``flexctrl`` command: ``info``, ``simulate``, ``reproduce``, ``map``."""
+"""The ``flexctrl`` command: ``info``, ``simulate``, ``reproduce``, ``map``, ``view``."""
 
 from __future__ import annotations
 
 import argparse
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -62,8 +63,6 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    import time
-
     from .reproduction import FIGURES, reproduce, tables
 
     names = args.figures or list(FIGURES)
@@ -76,7 +75,7 @@ def cmd_reproduce(args) -> int:
     if args.duration is not None:
         options["duration"] = args.duration
     start = time.perf_counter()
-    metrics = reproduce(names, args.out, **options)
+    metrics = reproduce(names, args.out, html=args.html, **options)
     for name in names:
         print(f"{name}: {FIGURES[name].description} -> {Path(args.out) / name}.png, .npz")
     if metrics:
@@ -84,6 +83,40 @@ def cmd_reproduce(args) -> int:
         print(tables(metrics))
     print(f"\n(metrics also in {Path(args.out) / 'metrics.md'}; "
           f"{time.perf_counter() - start:.1f} s)")
+    return 0
+
+
+def cmd_view(args) -> int:
+    from .reproduction import FIGURES, decorations, reproduce
+    from .robot import paper_robot
+    from .sim import Trajectory
+    from .viz import MeshcatView
+
+    path = Path(args.run)
+    if path.suffix != ".npz":
+        runs = {run: name for name, spec in FIGURES.items() for run in spec.runs}
+        if args.run not in runs:
+            raise FlexctrlError(f"unknown run {args.run!r}; choose among {', '.join(runs)} "
+                                "or give a .npz file")
+        path = Path(args.results) / f"{args.run}.npz"
+        if not path.is_file():
+            print(f"{path} is missing: running {runs[args.run]} first")
+            reproduce([runs[args.run]], args.results)
+    traj = Trajectory.load(path)
+    robot = paper_robot()
+    view = MeshcatView(robot)
+    view.animate(traj, exaggeration=args.exaggeration, **decorations(traj, robot))
+    print(f"Meshcat: {view.url}  (open Controls > Animations to play, pause or scrub)")
+    if args.html:
+        print(f"wrote {view.save_html(args.html)}")
+    if not args.no_wait:
+        try:
+            print("serving; press Ctrl-C to stop")
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            pass
+    view.close()
     return 0
 
 
@@ -126,7 +159,20 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--beta-max", type=float, default=None,
                    help="override the paper's beta_max = 1e4 (PIVS, RLVS)")
     s.add_argument("--duration", type=float, default=None, help="simulated time, s")
+    s.add_argument("--html", action="store_true",
+                   help="also write self-contained HTML animations next to the PNGs")
     s.set_defaults(func=cmd_reproduce)
+
+    s = sub.add_parser("view", help="play a run in Meshcat (starts a server, prints its URL)")
+    s.add_argument("run", help="fig4 ... fig7, fig7_auto, fig7_literal, or a .npz file")
+    s.add_argument("--results", default="results",
+                   help="where the figures' .npz are (made there if missing)")
+    s.add_argument("--exaggeration", type=float, default=10.0,
+                   help="factor on the drawn base deflection (default 10)")
+    s.add_argument("--html", default=None, help="also save the animation as this HTML file")
+    s.add_argument("--no-wait", action="store_true",
+                   help="return at once instead of serving until Ctrl-C")
+    s.set_defaults(func=cmd_view)
 
     s = sub.add_parser("map", help="outcome maps: against beta_max, or against the push")
     s.add_argument("which", choices=("beta-max", "push"))

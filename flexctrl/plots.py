@@ -303,3 +303,24 @@ def gross_motion_figure(traj: Trajectory, title: str, goal, area_initial,
         letter(ax[key], f"({key})")
     fig.suptitle(title if traj.completed else f"{title}\nstopped: {traj.message}")
     return fig
+
+
+def draw_arm(ax, robot, q, colour: str = "tab:blue", label: str | None = None,
+             show_com: bool = True) -> None:
+    """Draw a planar arm at configuration ``q`` in the x-y plane: links from the base
+    through every arm joint to the end-tip, and the arm's centre of mass."""
+    s = robot.state(q)
+    joints = s.joint_positions
+    pts = np.vstack([joints[[j - 1 for j in robot.arm_joint_ids], :2], s.end_tip_position[:2]])
+    ax.plot(pts[:, 0], pts[:, 1], "-o", color=colour, lw=3, ms=6, label=label)
+    ax.plot(*pts[-1], "o", color="tab:red", ms=7)
+    base = joints[robot.base_joint_ids[-1] - 1, :2]
+    ax.add_patch(plt.Rectangle((base[0] - 0.05, base[1] - 0.05), 0.1, 0.1, color="0.7",
+                               zorder=0))
+    if show_com:
+        com = s.arm_com[:2]
+        ax.plot(*com, "x", color="tab:green", ms=9, mew=2)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+

@@ -29,6 +29,7 @@ from .errors import InputError
 from .planning.rlm import rlm_area
 from .robot import paper_robot
 from .scenarios import SEC51_FIGURES, GrossMotionStudy, VSStudy
+from .sim.trajectory import Trajectory
 
 #: What a figure's ``.npz`` holds (besides the core trajectory arrays).
 NPZ_KEYS = {
@@ -66,6 +67,7 @@ class FigureSpec:
     name: str
     description: str
     make: Callable[[Path, dict], list[Metrics]]
+    runs: tuple[str, ...] = ()
 
 
 def _sec51(fig: str) -> FigureSpec:
@@ -82,7 +84,7 @@ def _sec51(fig: str) -> FigureSpec:
         plots.save(plots.vs_figure(traj, title), out / f"{fig}.png")
         return [vs_metrics(traj, controller)]
 
-    return FigureSpec(fig, f"Sec. 5.1, {TITLES[controller]}", make)
+    return FigureSpec(fig, f"Sec. 5.1, {TITLES[controller]}", make, (fig,))
 
 
 #: The Fig. 7 runs: file suffix, label, study parameters.
@@ -120,15 +122,20 @@ def _fig7(out: Path, options: dict) -> list[Metrics]:
 
 FIGURES: dict[str, FigureSpec] = {fig: _sec51(fig) for fig in SEC51_FIGURES}
 FIGURES["fig7"] = FigureSpec("fig7", "Sec. 5.2, gross path-following VS motion strategy "
-                             "(planned, automatic switch, literal)", _fig7)
+                             "(planned, automatic switch, literal)", _fig7,
+                             tuple(f"fig7{suffix}" for suffix, _, _ in FIG7_RUNS))
 
 
 def reproduce(names: Sequence[str] | None = None, out: str | Path = "results",
-              **options) -> list[Metrics]:
+              html: bool = False, **options) -> list[Metrics]:
     """Write the named figures (all if None) into ``out``; return their metrics.
 
-    ``options`` go to every study (e.g. ``beta_max=300``; Fig. 7 takes
-    ``beta_max`` and ``control_period``).
+    Args:
+        names: figure names (``fig4`` ... ``fig7``).
+        out: output folder.
+        html: also write a self-contained HTML animation next to each run's PNG.
+        **options: for every study (e.g. ``beta_max=300``; Fig. 7 takes
+            ``beta_max`` and ``control_period``).
     """
     names = list(FIGURES) if not names else list(names)
     unknown = [n for n in names if n not in FIGURES]
@@ -138,7 +145,11 @@ def reproduce(names: Sequence[str] | None = None, out: str | Path = "results",
     out.mkdir(parents=True, exist_ok=True)
     metrics: list[Metrics] = []
     for name in names:
-        metrics.extend(FIGURES[name].make(out, options))
+        spec = FIGURES[name]
+        metrics.extend(spec.make(out, options))
+        if html:
+            for run in spec.runs:
+                write_animation(Trajectory.load(out / f"{run}.npz"), out / f"{run}.html")
     text = tables(metrics)
     if text:
         (out / "metrics.md").write_text(text + "\n")
@@ -199,3 +210,37 @@ def push_map(out: str | Path = "results", pushes: Sequence[float] | None = None,
     fig = plots.push_map_figure(pushes, results, duration)
     path = plots.save(fig, Path(out) / "map_push.png")
     return path, results
+
+
+# ------------------------------------------------------------ animations
+
+
+def decorations(traj, robot=None) -> dict:
+    """Overlays for a saved run of the paper's studies, for
+    :meth:`flexctrl.viz.MeshcatView.animate`: the held point or the path, the goal
+    and the initial RLM area (Fig. 7)."""
+    robot = paper_robot() if robot is None else robot
+    study = traj.metadata.get("study", {})
+    x0 = robot.state(traj.q[0]).end_tip_position
+    along = np.array([1.0, 0.0, 0.0])
+    out: dict = {}
+    if "goal" in traj.metadata:  # Fig. 7
+        goal = np.array(traj.metadata["goal"])
+        out["goal"] = goal
+        out["desired_path"] = np.array([x0 + 0.05 * along, goal - 0.05 * along])
+        out["rlm_points"] = rlm_area(robot, traj.arm_q()[0]).end_tip
+    elif study.get("controller") == "PFVS":
+        out["desired_path"] = np.array([x0 - 0.15 * along, x0 + 0.15 * along])
+    elif study.get("controller"):
+        out["goal"] = x0
+    return out
+
+
+def write_animation(traj, path: str | Path, *, exaggeration: float = 10.0,
+                    viewer=None) -> Path:
+    """A self-contained HTML animation of a saved study run, with its overlays."""
+    from .viz import export_html  # meshcat is only needed here
+
+    robot = paper_robot()
+    return export_html(traj, path, robot=robot, viewer=viewer, exaggeration=exaggeration,
+                       **decorations(traj, robot))

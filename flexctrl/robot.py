@@ -20,6 +20,8 @@ keeps ``K_b``, ``D_b`` and ``D_m`` and the simulator applies them.
 
 from __future__ import annotations
 
+import importlib.metadata
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -333,8 +335,10 @@ def _build_pinocchio_models(path: Path, text: str, package_dirs, root_joint=None
         else:
             model, collision, visual = pin.buildModelsFromUrdf(
                 str(path), package_dirs=dirs, root_joint=root_joint)
-    except (ValueError, RuntimeError, OSError):
+    except (ValueError, RuntimeError, OSError) as exc:
         # Geometry may fail (missing meshes) where kinematics would not: keep the model.
+        warnings.warn(f"URDF file {str(path)!r}: geometry not loaded ({exc}); the robot has no "
+                      "visual model (pass package_dirs to find its meshes)", stacklevel=3)
         try:
             model = (pin.buildModelFromUrdf(str(path)) if root_joint is None
                      else pin.buildModelFromUrdf(str(path), root_joint))
@@ -413,6 +417,27 @@ def load_robot(
         base_damping=base_damping, joint_damping=joint_damping, base_rest=base_rest,
         end_tip_frame=end_tip_frame, visual_model=visual, collision_model=collision,
         name=model.name, source=str(path))
+
+
+def example_robot_urdf(relative: str) -> tuple[Path, Path]:
+    """A URDF shipped by the ``example-robot-data`` package (``pip install
+    "flexctrl[examples]"``), and the folder to pass as ``package_dirs`` for its meshes.
+
+    Args:
+        relative: path under ``example-robot-data/robots``, e.g.
+            ``"ur_description/urdf/ur5_robot.urdf"``.
+    """
+    try:
+        files = importlib.metadata.files("example-robot-data") or []
+    except importlib.metadata.PackageNotFoundError:
+        raise ModelError("example-robot-data is not installed: pip install "
+                         "'flexctrl[examples]'") from None
+    suffix = "example-robot-data/robots/" + relative.lstrip("/")
+    for f in files:
+        if str(f).endswith(suffix):
+            path = Path(f.locate())
+            return path, path.parents[len(Path(relative).parts) + 1]
+    raise ModelError(f"example-robot-data has no {relative!r}")
 
 
 def paper_robot() -> FlexibleBaseRobot:

@@ -120,6 +120,18 @@ class RobotState:
         return total, moment / robot.arm_mass, data.Jcom.copy()
 
     @cached_property
+    def joint_positions(self) -> np.ndarray:
+        """World positions of the joint origins, base joints first (njoints - 1, 3), m;
+        read on first use (recomputed by forward kinematics if another state has been
+        computed since)."""
+        robot = self.robot
+        model, data = robot.model, robot.data
+        if robot._data_owner is not self:
+            pin.forwardKinematics(model, data, self.q)
+            robot._data_owner = None
+        return np.array([data.oMi[j].translation for j in range(1, model.njoints)])
+
+    @cached_property
     def arm_moment(self) -> np.ndarray:
         """The arm's moment relative to the base along the base directions,
         :math:`X = M_{arm} E (c_{arm} - p_b)` (k,), kg m, for a translational base.
