@@ -176,8 +176,12 @@ class MeshcatView:
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise InputError(f"points must have shape (N, 3), got {pts.shape}")
         self._drawn.add(name)
-        self.overlay[name].set_object(mg.Points(mg.PointsGeometry(pts.T.astype(np.float32)),
-                                                mg.PointsMaterial(size=size, color=colour)))
+        # meshcat's points material always takes per-vertex colours
+        rgb = np.array([(colour >> 16) & 255, (colour >> 8) & 255, colour & 255]) / 255.0
+        colours = np.tile(rgb, (len(pts), 1)).T.astype(np.float32)
+        self.overlay[name].set_object(
+            mg.Points(mg.PointsGeometry(pts.T.astype(np.float32), color=colours),
+                      mg.PointsMaterial(size=size, color=colour)))
 
     def draw_marker(self, name: str, position: ArrayLike, colour: int, radius: float = 0.008):
         """A sphere at ``position`` (3,), m (e.g. the goal)."""

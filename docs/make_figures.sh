@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Regenerates the figures the README shows (docs/figures/*.png, committed on purpose):
+# the paper's Figs. 4-7, the two outcome maps, and a browser screenshot of the Fig. 7
+# animation. Run from the repository root:  bash docs/make_figures.sh
+set -euo pipefail
+out=docs/figures
+mkdir -p "$out"
+flexctrl reproduce --out "$out" --html
+flexctrl map beta-max --out "$out"
+flexctrl map push --out "$out"
+for run in fig6 fig7; do
+    chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run \
+        --disable-background-networking --disable-component-update --disable-sync \
+        --user-data-dir="$(mktemp -d)" --window-size=900,650 --virtual-time-budget=5000 \
+        --screenshot="$out/meshcat_$run.png" "file://$PWD/$out/$run.html" 2>/dev/null
+done
+rm -f "$out"/*.npz "$out"/*.html   # data and animations stay out of git; flexctrl makes them
+echo "wrote $(ls "$out")"
