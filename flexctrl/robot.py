@@ -337,14 +337,14 @@ def _build_pinocchio_models(path: Path, text: str, package_dirs, root_joint=None
                 str(path), package_dirs=dirs, root_joint=root_joint)
     except (ValueError, RuntimeError, OSError) as exc:
         # Geometry may fail (missing meshes) where kinematics would not: keep the model.
-        warnings.warn(f"URDF file {str(path)!r}: geometry not loaded ({exc}); the robot has no "
-                      "visual model (pass package_dirs to find its meshes)", stacklevel=3)
         try:
             model = (pin.buildModelFromUrdf(str(path)) if root_joint is None
                      else pin.buildModelFromUrdf(str(path), root_joint))
         except (ValueError, RuntimeError, OSError) as exc2:
             raise ModelError(f"URDF file {str(path)!r} could not be loaded by Pinocchio: "
                              f"{exc2}") from None
+        warnings.warn(f"URDF file {str(path)!r}: geometry not loaded ({exc}); the robot has no "
+                      "visual model (pass package_dirs to find its meshes)", stacklevel=3)
         collision = visual = None
     return model, collision, visual
 

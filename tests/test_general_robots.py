@@ -39,10 +39,11 @@ def test_energy_with_gravity_is_conserved(ur5, q0, rng):
     # Gravity acts on this arm (potential energy -M g . c); without dampers and torque
     # kinetic + spring + gravity energy is constant. RK4 at 0.5 ms over 2 s: measured
     # 2e-9 relative; bound 1e-7.
-    path, _ = fc.example_robot_urdf("ur_description/urdf/ur5_robot.urdf")
+    path, packages = fc.example_robot_urdf("ur_description/urdf/ur5_robot.urdf")
     lossless = fc.mount_on_compliant_base(path, axes=("x", "y"), base_mass=5.0,
                                           base_stiffness=[2000.0, 3000.0], base_damping=0.0,
-                                          joint_damping=0.0, end_tip_frame="tool0")
+                                          joint_damping=0.0, end_tip_frame="tool0",
+                                          package_dirs=[packages])
     v0 = rng.uniform(-0.5, 0.5, lossless.nv)
     traj = fc.simulate(lossless, None, duration=2.0, q0=q0, v0=v0, integration_step=5e-4)
     E = np.array([lossless.state(q, v).total_energy for q, v in zip(traj.q, traj.v,

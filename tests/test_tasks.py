@@ -113,6 +113,28 @@ def test_end_tip_reference_is_the_pd_law(robot, rng):
                                + K @ (x_d - s.end_tip_position)[:2], rtol=1e-14)
 
 
+def test_fast_paths_equal_the_general_formulas(robot, xy_robot, rng):
+    # A held point with diagonal gains, and the imposed force with a diagonal G_b and
+    # v_b_des = 0, take shortcuts; they must give the general formulas' numbers.
+    q, v = random_state(robot, rng)
+    s = robot.state(q, v)
+    point = np.array([0.05, 0.2, 0.0])
+    held = EndTipTask(point, K_p=[4e4, 3e4], K_v=[300.0, 200.0]).evaluate(s, 1.0)
+    np.testing.assert_allclose(
+        held.reference, np.array([300.0, 200.0]) * -s.end_tip_velocity[:2]
+        + np.array([4e4, 3e4]) * (point - s.end_tip_position)[:2], rtol=1e-14)
+    q2, v2 = random_state(xy_robot, rng)
+    s2 = xy_robot.state(q2, v2)
+    G = np.array([[20.0, 3.0], [3.0, 10.0]])
+    general = ImposedForceTask(G_b=G, v_b_des=[0.01, -0.02], k=2, f_m_des=[0.1, 0.2])
+    np.testing.assert_allclose(general.reference(s2, 0.0),
+                               [0.1, 0.2] + G @ (s2.base_velocity - [0.01, -0.02]), rtol=1e-14)
+    diagonal = ImposedForceTask(G_b=[20.0, 10.0], k=2).evaluate(s2, 0.0)
+    np.testing.assert_allclose(diagonal.reference, [20.0, 10.0] * s2.base_velocity, rtol=1e-14)
+    np.testing.assert_array_equal(diagonal.rows, s2.H_bm)
+    np.testing.assert_array_equal(diagonal.drift, s2.c_b)
+
+
 def test_quintic_segment_is_at_rest_at_both_ends_and_differentiates_right():
     seg = QuinticSegment([0.0, 0.2, 0.0], [-0.1, 0.25, 0.0], t_start=4.0, duration=3.0)
     for t in (3.0, 4.0):

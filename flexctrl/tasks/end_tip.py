@@ -90,6 +90,7 @@ class EndTipTask(Task):
         self.K_p = _checks.positive_semidefinite(K_p, m, f"{name} position gain K_p")
         self.K_v = _checks.positive_semidefinite(K_v, m, f"{name} velocity gain K_v")
         self._kp, self._kv = _diagonal(self.K_p), _diagonal(self.K_v)
+        self._hold = self.target.position if isinstance(self.target, HoldPosition) else None
         self.name = name
 
     def _select(self, x: np.ndarray) -> np.ndarray:
@@ -111,11 +112,15 @@ class EndTipTask(Task):
         return self._reference_and_error(state, t)[0]
 
     def _reference_and_error(self, state: RobotState, t: float) -> tuple[np.ndarray, np.ndarray]:
-        x_des, v_des, a_des = self.target(t)
         sel = self._select
+        diagonal = self._kp is not None and self._kv is not None  # the usual case
+        if self._hold is not None and diagonal:  # a fixed point: no v_des, a_des terms
+            ex = sel(self._hold - state.end_tip_position)
+            return self._kp * ex - self._kv * sel(state.end_tip_velocity), ex
+        x_des, v_des, a_des = self.target(t)
         ev = sel(v_des - state.end_tip_velocity)
         ex = sel(x_des - state.end_tip_position)
-        if self._kp is not None and self._kv is not None:  # diagonal gains, the usual case
+        if diagonal:
             return sel(a_des) + self._kv * ev + self._kp * ex, ex
         return sel(a_des) + self.K_v @ ev + self.K_p @ ex, ex
 

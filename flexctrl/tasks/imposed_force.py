@@ -10,7 +10,7 @@ from numpy.typing import ArrayLike
 from .. import _checks
 from ..profiles import TimeProfile, as_profile
 from ..state import RobotState
-from .task import Task
+from .task import Task, TaskRows
 
 
 class ImposedForceTask(Task):
@@ -55,6 +55,10 @@ class ImposedForceTask(Task):
         self.v_b_des = (np.zeros(self.dimension) if v_b_des is None
                         else _checks.vector(v_b_des, self.dimension, "v_b_des"))
         self.name = name
+        # the usual case, a diagonal gain and v_b_des = 0, costs one product
+        diag = np.diag(self.G_b)
+        self._g = diag.copy() if np.array_equal(self.G_b, np.diag(diag)) else None
+        self._still = not self.v_b_des.any()
 
     def rows(self, state: RobotState) -> np.ndarray:
         return state.H_bm
@@ -63,7 +67,12 @@ class ImposedForceTask(Task):
         return state.c_b
 
     def reference(self, state: RobotState, t: float) -> np.ndarray:
-        return self.f_m_des(t) + self.G_b @ (state.base_velocity - self.v_b_des)
+        dv = state.base_velocity if self._still else state.base_velocity - self.v_b_des
+        damping = self._g * dv if self._g is not None else self.G_b @ dv
+        return self.f_m_des(t) + damping
+
+    def evaluate(self, state: RobotState, t: float) -> TaskRows:
+        return TaskRows(self.name, state.H_bm, state.c_b, self.reference(state, t))
 
     def describe(self) -> dict:
         return {"type": "ImposedForceTask", "name": self.name, "G_b": self.G_b.tolist(),
