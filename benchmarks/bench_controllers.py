@@ -12,7 +12,9 @@ the minimum is printed too, since these 2-core machines are noisy.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -20,23 +22,18 @@ import pinocchio as pin
 import flexctrl as fc
 from flexctrl.scenarios import VSStudy, paper_initial_configuration
 
-LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _baseline import baseline_state
+
 KP, KV, GB, BMAX = 4e4, 3e2, 20.0, 1e4
 
 
 def naive_step(robot, data, name, x_des, t, q, v, a_b):
     """The same control laws written plainly: separate Pinocchio calls, np.linalg.pinv,
     np.linalg.det and np.linalg.inv for the adjugate."""
-    model, fid, k = robot.model, robot.end_tip_frame_id, robot.k
-    M = pin.crba(model, data, q)
-    M = np.triu(M) + np.triu(M, 1).T
-    c = pin.nonLinearEffects(model, data, q, v).copy()
-    pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacements(model, data)
-    J = pin.getFrameJacobian(model, data, fid, LWA)[:2]
-    x = data.oMf[fid].translation[:2].copy()
-    pin.forwardKinematics(model, data, q, v, np.zeros(robot.nv))
-    drift = pin.getFrameClassicalAcceleration(model, data, fid, LWA).linear[:2]
+    k = robot.k
+    s = baseline_state(robot, q, v, data, with_com=False)
+    M, c, J, x, drift = s["M"], s["c"], s["J"][:2], s["x"][:2], s["drift"][:2]
     Je, Jb, h, c_b = J[:, k:], J[:, :k], M[:k, k:], c[:k]
     ve = J @ v
     r_e = KV * (0.0 - ve) + KP * (x_des - x) - drift - Jb @ a_b

@@ -13,7 +13,9 @@ Prints medians over repeats (these 2-core machines are noisy):
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -22,7 +24,8 @@ import flexctrl as fc
 from flexctrl.scenarios import paper_impulse, paper_initial_configuration
 from flexctrl.state import RobotState
 
-LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _baseline import baseline_state
 
 
 def median_us(fn, number: int, repeats: int) -> float:
@@ -33,24 +36,6 @@ def median_us(fn, number: int, repeats: int) -> float:
             fn()
         times.append((time.perf_counter() - t) / number * 1e6)
     return float(np.median(times))
-
-
-def baseline_state(robot, q, v):
-    """The same quantities with one Pinocchio call per algorithm and numpy for the rest."""
-    model, data, fid, k = robot.model, robot.data, robot.end_tip_frame_id, robot.k
-    M = pin.crba(model, data, q)
-    M = np.triu(M) + np.triu(M, 1).T
-    c = pin.nonLinearEffects(model, data, q, v).copy()
-    pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacements(model, data)
-    J = pin.getFrameJacobian(model, data, fid, LWA)[:3]
-    x = data.oMf[fid].translation.copy()
-    pin.forwardKinematics(model, data, q, v, np.zeros(robot.nv))
-    drift = pin.getFrameClassicalAcceleration(model, data, fid, LWA).linear
-    com = pin.centerOfMass(model, data, q).copy()
-    Jcom = pin.jacobianCenterOfMass(model, data, q).copy()
-    return {"H_b": M[:k, :k], "H_bm": M[:k, k:], "H_m": M[k:, k:], "c_b": c[:k], "c_m": c[k:],
-            "J": J, "x": x, "drift": drift, "com": com, "Jcom": Jcom}
 
 
 def baseline_period(robot, data, q, v, tau, h):

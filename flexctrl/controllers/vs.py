@@ -112,7 +112,27 @@ def _imposed_force_task(robot, g_b, f_m_des, v_b_des) -> ImposedForceTask:
                             name="imposed_force")
 
 
-class PIVS(VSController):
+class _PrioritizedVS(VSController):
+    """PIVS and RLVS: the end-tip and imposed-force tasks, one of them primary,
+    solved by the Singularity-Consistent solver. Subclasses set ``end_tip_first``."""
+
+    end_tip_first: bool
+    label: str
+
+    def __init__(self, robot: FlexibleBaseRobot, target: EndTipTarget | ArrayLike, *,
+                 K_p: ArrayLike = PAPER_K_P, K_v: ArrayLike = PAPER_K_V,
+                 g_b: ArrayLike = PAPER_G_B,
+                 f_m_des: TimeProfile | Callable | ArrayLike | None = None,
+                 v_b_des: ArrayLike | None = None, beta_max: float = PAPER_BETA_MAX,
+                 directions: str | ArrayLike = "xy") -> None:
+        end_tip = _end_tip_task(target, K_p, K_v, directions)
+        force = _imposed_force_task(robot, g_b, f_m_des, v_b_des)
+        stack = [end_tip, force] if self.end_tip_first else [force, end_tip]
+        super().__init__(robot, stack, SingularityConsistentSolver(beta_max=beta_max),
+                         end_tip=end_tip, imposed_force=force, name=self.label)
+
+
+class PIVS(_PrioritizedVS):
     """Pseudoinverse VS, Eq. (14): the end-tip task (Eq. (6)) as primary task,
     the imposed force (Eq. (3)/(5)) through the Singularity-Consistent null-space
     vector:
@@ -134,19 +154,11 @@ class PIVS(VSController):
         directions: end-tip directions (``"xy"``).
     """
 
-    def __init__(self, robot: FlexibleBaseRobot, target: EndTipTarget | ArrayLike, *,
-                 K_p: ArrayLike = PAPER_K_P, K_v: ArrayLike = PAPER_K_V,
-                 g_b: ArrayLike = PAPER_G_B,
-                 f_m_des: TimeProfile | Callable | ArrayLike | None = None,
-                 v_b_des: ArrayLike | None = None, beta_max: float = PAPER_BETA_MAX,
-                 directions: str | ArrayLike = "xy") -> None:
-        end_tip = _end_tip_task(target, K_p, K_v, directions)
-        force = _imposed_force_task(robot, g_b, f_m_des, v_b_des)
-        super().__init__(robot, [end_tip, force], SingularityConsistentSolver(beta_max=beta_max),
-                         end_tip=end_tip, imposed_force=force, name="PIVS")
+    end_tip_first = True
+    label = "PIVS"
 
 
-class RLVS(VSController):
+class RLVS(_PrioritizedVS):
     """Reactionless VS, Eq. (13): the imposed force as primary task, the end-tip
     task through the Singularity-Consistent null-space vector:
 
@@ -158,16 +170,8 @@ class RLVS(VSController):
     arm imposes no force on the base. Arguments as for :class:`PIVS`.
     """
 
-    def __init__(self, robot: FlexibleBaseRobot, target: EndTipTarget | ArrayLike, *,
-                 K_p: ArrayLike = PAPER_K_P, K_v: ArrayLike = PAPER_K_V,
-                 g_b: ArrayLike = PAPER_G_B,
-                 f_m_des: TimeProfile | Callable | ArrayLike | None = None,
-                 v_b_des: ArrayLike | None = None, beta_max: float = PAPER_BETA_MAX,
-                 directions: str | ArrayLike = "xy") -> None:
-        end_tip = _end_tip_task(target, K_p, K_v, directions)
-        force = _imposed_force_task(robot, g_b, f_m_des, v_b_des)
-        super().__init__(robot, [force, end_tip], SingularityConsistentSolver(beta_max=beta_max),
-                         end_tip=end_tip, imposed_force=force, name="RLVS")
+    end_tip_first = False
+    label = "RLVS"
 
 
 class PFVS(VSController):
