@@ -24,6 +24,7 @@ def _robot(args):
 
 
 def cmd_info(args) -> int:
+    """``flexctrl info``: the robot and det A at the paper's initial configuration."""
     from .scenarios import PAPER_Q0_DEG, paper_initial_configuration
 
     robot = _robot(args)
@@ -37,6 +38,7 @@ def cmd_info(args) -> int:
 
 
 def cmd_simulate(args) -> int:
+    """``flexctrl simulate``: the free or PD-held response to the paper's push."""
     from .controllers import JointPD
     from .plots import response_figure, save
     from .scenarios import paper_impulse, paper_initial_configuration
@@ -63,6 +65,7 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
+    """``flexctrl reproduce``: the paper's figures, their data and metrics."""
     from .reproduction import FIGURES, reproduce, tables
 
     names = args.figures or list(FIGURES)
@@ -87,6 +90,7 @@ def cmd_reproduce(args) -> int:
 
 
 def cmd_view(args) -> int:
+    """``flexctrl view``: play a saved run in Meshcat."""
     from .reproduction import FIGURES, decorations, reproduce
     from .robot import paper_robot
     from .sim import Trajectory
@@ -121,6 +125,7 @@ def cmd_view(args) -> int:
 
 
 def cmd_map(args) -> int:
+    """``flexctrl map``: outcome maps against beta_max or against the push."""
     from .reproduction import beta_max_map, push_map
 
     if args.which == "beta-max":
@@ -135,6 +140,7 @@ def cmd_map(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The command line's parser."""
     p = argparse.ArgumentParser(prog="flexctrl", description=__doc__)
     p.add_argument("--urdf", default=None, help="a flexible-base URDF (default: the paper robot)")
     sub = p.add_subparsers(dest="command", required=True)
@@ -183,6 +189,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``flexctrl`` command; flexctrl errors print one line and return 2."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

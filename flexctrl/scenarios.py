@@ -180,6 +180,7 @@ class GrossMotionResult:
 
     @property
     def switch_index(self) -> int | None:
+        """Sample index of the switch to Phase II (None: never)."""
         if self.switch_time is None:
             return None
         return int(np.searchsorted(self.trajectory.t, self.switch_time - 1e-9))
@@ -303,6 +304,7 @@ class GrossMotionStudy:
                                  _gross_report(self, traj, goal, goal_range, switch_time))
 
     def with_(self, **changes) -> GrossMotionStudy:
+        """A copy with some parameters changed."""
         return replace(self, **changes)
 
 

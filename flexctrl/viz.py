@@ -247,7 +247,8 @@ class MeshcatView:
             desired_path: points (N, 3) of a desired path to draw, m.
             rlm_points: points (N, 3) of an RLM area to draw, m.
             goal: a goal position to mark (3,), m.
-            force_arrow: show an arrow on the base while the external force acts.
+            force_arrow: show an arrow on the base while the external force acts
+                (translational bases).
             play: start playing at once.
             repetitions: how many times to play.
 
@@ -274,6 +275,7 @@ class MeshcatView:
         tips = []
         fid = self.robot.end_tip_frame_id
         arrow_node = self.overlay["force"]
+        force_arrow = force_arrow and self.robot.base_axes is not None  # a force, not a torque
         if force_arrow:
             for part, geom, T in _arrow(0.15, 0.004):
                 arrow_node[part].set_object(geom, mg.MeshLambertMaterial(color=FORCE_COLOUR))
@@ -289,8 +291,7 @@ class MeshcatView:
                     f = traj.f_ext[i]
                     on = bool(np.abs(f).max() > 0.0)
                     base = data.oMi[self.robot.base_joint_ids[-1]].translation
-                    direction = f[: min(3, f.size)] if self.robot.base_axes is None else \
-                        self.robot.base_axes.T @ f
+                    direction = self.robot.base_axes.T @ f
                     angle = float(np.arctan2(direction[1], direction[0])) if on else 0.0
                     T = tf.translation_matrix(base) @ tf.rotation_matrix(angle, [0, 0, 1]) @ \
                         tf.translation_matrix([-0.055, 0.0, 0.0])

@@ -241,3 +241,23 @@ def test_controller_with_wrong_torque_shape(robot):
 def test_state_bounds_must_be_positive():
     with pytest.raises(fc.InputError, match="max_speed"):
         fc.StateBounds(max_speed=-1.0)
+
+
+def test_continuous_joints_integrate_on_their_lie_group(tmp_path, rng):
+    # Joint 3 made continuous: its configuration is (cos, sin) (nq = 5, nv = 4) and the
+    # simulator steps through pin.integrate. The energy test must still hold, and the
+    # configuration must stay on the unit circle.
+    text = PAPER_URDF.read_text().replace(
+        '<joint name="joint3" type="revolute">', '<joint name="joint3" type="continuous">')
+    path = tmp_path / "continuous.urdf"
+    path.write_text(text)
+    r = fc.load_robot(path, base_damping=0.0, joint_damping=0.0)
+    assert (r.nq, r.nv) == (5, 4) and not r.is_euclidean
+    import pinocchio as pin
+
+    q0 = pin.integrate(r.model, r.q_rest, np.array([0.01, 0.4, 0.5, 0.6]))
+    v0 = rng.uniform(-1.0, 1.0, r.nv)
+    traj = fc.simulate(r, None, duration=5.0, q0=q0, v0=v0)
+    E = _energy(r, traj)
+    assert np.abs(E - E[0]).max() / E[0] < 1e-8
+    np.testing.assert_allclose(np.hypot(traj.q[:, 3], traj.q[:, 4]), 1.0, atol=1e-12)

@@ -84,6 +84,7 @@ class PhaseSequence(Controller):
 
     @property
     def phase(self) -> Phase:
+        """The active phase."""
         return self.phases[self.index]
 
     def _begin(self, t: float, state: RobotState) -> None:

@@ -64,10 +64,12 @@ class MomentShiftPlan:
 
     @property
     def half(self) -> float:
+        """:math:`T`, half the plan's duration, s."""
         return 0.5 * self.duration
 
     @property
     def end(self) -> float:
+        """When the plan ends, s."""
         return self.start + self.duration
 
     @property
@@ -123,6 +125,7 @@ class MomentShiftPlan:
         return F_rest, G_rest - (t - self.start) * F_from_tc
 
     def describe(self) -> dict:
+        """A JSON-serializable description."""
         return {"type": "MomentShiftPlan", "shift": self.shift, "start": self.start,
                 "duration": self.duration, "shape": self.shape, "amplitude": self.amplitude}
 

@@ -222,6 +222,7 @@ class GoalMomentRange:
 
     @property
     def centre(self) -> float:
+        """Middle of the range, kg m."""
         return 0.5 * (self.minimum + self.maximum)
 
 

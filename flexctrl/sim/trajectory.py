@@ -56,10 +56,12 @@ class Trajectory:
 
     @property
     def k(self) -> int:
+        """Number of base coordinates."""
         return self.f_ext.shape[1]
 
     @property
     def n(self) -> int:
+        """Number of arm joints (torque entries)."""
         return self.tau.shape[1]
 
     def __len__(self) -> int:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 
 def dot(a: list[float], b: list[float]) -> float:
+    """Dot product of two float lists."""
     if len(a) == 3:
         return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
     return sum(x * y for x, y in zip(a, b, strict=True))

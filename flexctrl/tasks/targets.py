@@ -22,6 +22,7 @@ class EndTipTarget(ABC):
         """Desired position, velocity and acceleration at time ``t`` (s)."""
 
     def describe(self) -> dict:
+        """A JSON-serializable description, stored with results."""
         return {"type": type(self).__name__}
 
 
@@ -38,6 +39,7 @@ class HoldPosition(EndTipTarget):
         return self.position, self._zero, self._zero
 
     def describe(self) -> dict:
+        """A JSON-serializable description."""
         return {"type": "HoldPosition", "position": self.position.tolist()}
 
 
@@ -76,6 +78,7 @@ class QuinticSegment(EndTipTarget):
         return self.start + s * d, ds * d, dds * d
 
     def describe(self) -> dict:
+        """A JSON-serializable description."""
         return {"type": "QuinticSegment", "start": self.start.tolist(),
                 "goal": self.goal.tolist(), "t_start": self.t_start,
                 "duration": self.duration}

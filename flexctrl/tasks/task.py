@@ -42,6 +42,7 @@ class TaskRows(NamedTuple):
 
     @property
     def dimension(self) -> int:
+        """Number of rows m."""
         return self.rows.shape[0]
 
 
