@@ -193,3 +193,21 @@ def test_bad_controller_input_is_a_clear_error(robot, cls, kwargs, message):
 def test_bad_study_input():
     with pytest.raises(fc.InputError, match="unknown controller"):
         VSStudy("XYZ")
+
+
+def test_the_sign_printed_in_sec_4_destabilizes_the_base(robot):
+    # Confirms the prototype's lead: f_m_ref = f_des + g_b (v_des - v), as printed,
+    # leaves the base a net damping d_b - g_b < 0. With it PFVS, stable with the sign of
+    # Eq. (5), diverges about 0.2 s after the push (measured 1.232 s; PIVS and RLVS too,
+    # at 1.223 s and 1.218 s).
+    from flexctrl.tasks.imposed_force import ImposedForceTask
+
+    class Printed(ImposedForceTask):
+        def reference(self, state, t):
+            return self.f_m_des(t) - self.G_b @ (state.base_velocity - self.v_b_des)
+
+    controller = VSStudy("PFVS").build_controller(robot)
+    controller.imposed_force.__class__ = Printed
+    traj = fc.simulate(robot, controller, duration=3.0, q0=paper_initial_configuration(robot),
+                       external_force=fc.Impulse(), bounds=fc.StateBounds(0.2, 100.0))
+    assert not traj.completed and 1.05 < traj.stop_time < 1.5
