@@ -25,15 +25,16 @@ def _robot(args):
 
 def cmd_info(args) -> int:
     """``flexctrl info``: the robot and det A at the paper's initial configuration."""
+    from .analysis import det_A
     from .scenarios import PAPER_Q0_DEG, paper_initial_configuration
 
     robot = _robot(args)
     print(robot.describe())
     if robot.n == 3 and robot.k == 1:
-        state = robot.state(paper_initial_configuration(robot))
-        A = np.vstack([state.end_tip_jacobian[:2], state.H_bm])
+        q0 = paper_initial_configuration(robot)
+        state = robot.state(q0)
         print(f"  at q = {list(PAPER_Q0_DEG)} deg: end-tip {state.end_tip_position[:2]} m, "
-              f"det A = det[J_e; h_bm] = {np.linalg.det(A):.3e} (kg m^3)")
+              f"det A = det[J_e; h_bm] = {det_A(robot, q0[robot.k:]):.3e} (kg m^3)")
     return 0
 
 

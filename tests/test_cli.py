@@ -93,3 +93,15 @@ def test_reproduce_fig7_writes_the_three_runs(tmp_path, capsys):
         assert "report" in traj.metadata
     literal = fc.Trajectory.load(tmp_path / "fig7_literal.npz")
     assert literal.status == "diverged" and "det B fell" in literal.metadata["report"]
+
+
+def test_view_serves_a_saved_run_and_writes_html(tmp_path, capsys):
+    assert main(["reproduce", "fig6", "--out", str(tmp_path)]) == 0
+    html = tmp_path / "fig6.html"
+    assert main(["view", "fig6", "--results", str(tmp_path), "--no-wait",
+                 "--html", str(html)]) == 0
+    out = capsys.readouterr().out
+    assert "http://127.0.0.1:" in out and "Animations" in out
+    assert html.stat().st_size > 500_000
+    assert main(["view", "fig9", "--results", str(tmp_path), "--no-wait"]) == 2
+    assert "unknown run 'fig9'" in capsys.readouterr().err
