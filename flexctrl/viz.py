@@ -317,6 +317,8 @@ class MeshcatView:
         if exaggeration != 1.0:
             self.label("exaggeration", f"base deflection drawn x{exaggeration:g}",
                        label_at[0])
+        # the still scene shows the first frame (what a page shows before it plays)
+        self.viz.display(q_disp[index[0]])
         self.viewer.set_animation(anim, play=play, repetitions=repetitions)
         return anim
 

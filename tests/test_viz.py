@@ -122,13 +122,15 @@ def test_saved_runs_animate_from_npz(robot_view, pfvs_run, tmp_path):
 def test_exported_html_draws_the_robot_and_plays(tmp_path, pfvs_run):
     html = export_html(pfvs_run, tmp_path / "pfvs.html", exaggeration=10.0)
     assert html.stat().st_size > 500_000  # three.js and the scene, inline: no server
-    early = screenshot(html.resolve().as_uri(), tmp_path / "early.png", budget_ms=800)
-    late = screenshot(html.resolve().as_uri(), tmp_path / "late.png", budget_ms=1800)
+    # Before 1 s of animation the arm has not moved (the push comes at 1 s, and the still
+    # scene is the first frame); 6 s after loading the 2 s run has played to its end,
+    # where PFVS has let the end-tip drift 4 cm along x.
+    early = screenshot(html.resolve().as_uri(), tmp_path / "early.png", budget_ms=500)
+    late = screenshot(html.resolve().as_uri(), tmp_path / "late.png", budget_ms=6000)
     assert_robot_drawn(early)
     assert_robot_drawn(late)
-    # The animation plays: the push at t = 1 s moves the arm between the two shots.
     moved = robot_pixels(early)["link"] ^ robot_pixels(late)["link"]
-    assert moved.sum() > 200
+    assert moved.sum() > 500
 
 
 @needs_browser
