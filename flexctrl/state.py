@@ -84,10 +84,11 @@ class RobotState:
         self.c_m = c[k:]
         robot._data_owner = self  # robot.data holds this state's terms until the next state
 
-        J = pin.getFrameJacobian(model, data, fid, _LWA)[:3]  # also updates oMf[fid]
+        J = pin.getFrameJacobian(model, data, fid, _LWA)[:3]
         self.end_tip_jacobian = J[:, k:]
         self.end_tip_base_jacobian = J[:, :k]
         self.end_tip_velocity = J @ v
+        # one frame placement (a copy): half the cost of reading data.oMf from Python
         self.end_tip_position = pin.updateFramePlacement(model, data, fid).translation
         # computeAllTerms runs RNEA with zero joint acceleration, which leaves in
         # data.a the bias accelerations (gravity is kept apart in data.a_gf). The
