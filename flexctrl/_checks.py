@@ -71,6 +71,13 @@ def positive_semidefinite(value: ArrayLike, size: int, name: str) -> np.ndarray:
     return arr
 
 
+def diagonal_or_none(matrix: np.ndarray) -> np.ndarray | None:
+    """The diagonal of ``matrix`` (a copy) if the matrix is diagonal, else None: lets a
+    hot path multiply element-wise instead of by the matrix."""
+    d = np.diag(matrix)
+    return d.copy() if np.array_equal(matrix, np.diag(d)) else None
+
+
 def positive(value: float, name: str) -> float:
     """A finite, strictly positive scalar."""
     try:

@@ -214,8 +214,7 @@ class FlexibleBaseRobot:
         self.damping_matrix[:k, :k] = self.D_b
         self.damping_matrix[k:, k:] = self.D_m
         #: D_m as a vector when it is diagonal (the usual case), else None
-        self.D_m_diagonal = (np.diag(self.D_m).copy()
-                             if np.array_equal(self.D_m, np.diag(np.diag(self.D_m))) else None)
+        self.D_m_diagonal = _checks.diagonal_or_none(self.D_m)
         #: configuration at which every spring is relaxed (arm at Pinocchio's neutral)
         self.q_rest = pin.neutral(model)
         self.q_rest[:k] = self.base_rest

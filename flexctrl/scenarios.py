@@ -44,6 +44,16 @@ def paper_impulse(magnitude: float = 3.0, direction: float = 1.0) -> Impulse:
     return Impulse(magnitude=magnitude, start=1.0, duration=0.05, direction=(direction,))
 
 
+def study_push(push: float) -> Impulse:
+    """The Sec. 5 disturbance with a signed magnitude, N (negative: toward -x)."""
+    return paper_impulse(abs(push), 1.0 if push >= 0 else -1.0)
+
+
+#: When a study run counts as diverged: 5x the URDF's 20 rad/s velocity limit, or the
+#: base beyond the URDF's +/-0.2 m joint limit.
+STUDY_BOUNDS = StateBounds(max_base_deflection=0.2, max_speed=100.0)
+
+
 @dataclass(frozen=True)
 class VSStudy:
     """One run of the Sec. 5.1 comparison; the defaults are the paper's.
@@ -71,8 +81,8 @@ class VSStudy:
     K_v: float = PAPER_K_V
     duration: float = 6.0
     control_period: float = 1e-3
-    max_speed: float = 100.0
-    max_base_deflection: float = 0.2
+    max_speed: float = STUDY_BOUNDS.max_speed
+    max_base_deflection: float = STUDY_BOUNDS.max_base_deflection
 
     def __post_init__(self) -> None:
         if self.controller not in VS_CONTROLLERS:
@@ -93,8 +103,7 @@ class VSStudy:
         robot = paper_robot() if robot is None else robot
         return simulate(robot, self.build_controller(robot), duration=self.duration,
                         q0=paper_initial_configuration(robot),
-                        external_force=paper_impulse(abs(self.push),
-                                                     1.0 if self.push >= 0 else -1.0),
+                        external_force=study_push(self.push),
                         control_period=self.control_period,
                         bounds=StateBounds(max_base_deflection=self.max_base_deflection,
                                            max_speed=self.max_speed),
@@ -289,10 +298,9 @@ class GrossMotionStudy:
                                            Phase("II: reactionless VS", phase2)],
                                    monitors=[moment_monitor(self.g_b, f_m_des)])
         traj = simulate(robot, controller, duration=duration, q0=q0,
-                        external_force=paper_impulse(abs(self.push),
-                                                     1.0 if self.push >= 0 else -1.0),
+                        external_force=study_push(self.push),
                         control_period=self.control_period,
-                        bounds=StateBounds(max_base_deflection=0.2, max_speed=100.0),
+                        bounds=STUDY_BOUNDS,
                         metadata={"study": asdict(self),
                                   "goal": goal.tolist(),
                                   "goal_range": [goal_range.minimum, goal_range.maximum],

@@ -49,10 +49,6 @@ def _axis_slice(S: np.ndarray) -> slice | None:
     return slice(idx[0], idx[0] + len(idx))
 
 
-def _diagonal(K: np.ndarray) -> np.ndarray | None:
-    return np.diag(K).copy() if np.array_equal(K, np.diag(np.diag(K))) else None
-
-
 class EndTipTask(Task):
     """End-tip acceleration task, Eq. (6), along selected world directions S.
 
@@ -89,7 +85,7 @@ class EndTipTask(Task):
         m = self.dimension
         self.K_p = _checks.positive_semidefinite(K_p, m, f"{name} position gain K_p")
         self.K_v = _checks.positive_semidefinite(K_v, m, f"{name} velocity gain K_v")
-        self._kp, self._kv = _diagonal(self.K_p), _diagonal(self.K_v)
+        self._kp, self._kv = _checks.diagonal_or_none(self.K_p), _checks.diagonal_or_none(self.K_v)
         self._hold = self.target.position if isinstance(self.target, HoldPosition) else None
         self.name = name
 

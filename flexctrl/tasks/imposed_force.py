@@ -56,8 +56,7 @@ class ImposedForceTask(Task):
                         else _checks.vector(v_b_des, self.dimension, "v_b_des"))
         self.name = name
         # the usual case, a diagonal gain and v_b_des = 0, costs one product
-        diag = np.diag(self.G_b)
-        self._g = diag.copy() if np.array_equal(self.G_b, np.diag(diag)) else None
+        self._g = _checks.diagonal_or_none(self.G_b)
         self._still = not self.v_b_des.any()
 
     def rows(self, state: RobotState) -> np.ndarray:
