@@ -1,0 +1,287 @@
+"""Run a sweep: every parameter set of a spec, one CSV row each, on a process pool or
+a Dask cluster, with a progress bar, restartable.
+
+* Rows are appended to ``DIR/results.csv`` (and flushed) as each run finishes, keyed
+  by :func:`~flexctrl.studies.scenario.row_key`; a restarted sweep with the same
+  ``out`` skips the keys already there (a torn last line is dropped and re-run).
+* When every run is done the file is rewritten in spec order, so the finished
+  file is the same whichever executor ran it and in whatever order runs finished.
+* Values are written losslessly (floats as their shortest round-trip repr).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import math
+import os
+import sys
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import InputError
+from .scenario import OUTCOME_COLUMNS, PARAMETERS, row_key, run_row
+from .spec import SweepSpec, load_spec
+
+#: The CSV header.
+COLUMNS = ("key", *PARAMETERS, *OUTCOME_COLUMNS)
+RESULTS_NAME = "results.csv"
+
+
+def format_value(value) -> str:
+    """A CSV cell: '' for None, the shortest round-trip repr for floats."""
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def parse_value(column: str, text: str):
+    """A CSV cell back as the parameter's or outcome's type."""
+    if text == "":
+        return None
+    if column in PARAMETERS:
+        kind = PARAMETERS[column].kind
+        return text if kind is str else kind(float(text)) if kind is int else float(text)
+    if column in ("status", "message", "key"):
+        return text
+    if column in ("bounded", "switches"):
+        return int(text)
+    return float(text)
+
+
+def read_rows(path: Path) -> list[dict]:
+    """The complete rows of a results file (typed); a torn or malformed row (an
+    interrupted write) is left out."""
+    if not path.exists():
+        return []
+    with open(path, newline="") as f:
+        text = f.read()
+    rows = []
+    reader = csv.reader(io.StringIO(text))
+    header = next(reader, None)
+    if header is None:
+        return []
+    if tuple(header) != COLUMNS:
+        raise InputError(f"{path} has other columns than this version of flexctrl writes; "
+                         "move it away or choose another --out")
+    complete_text = text.endswith("\n")
+    lines = list(reader)
+    for i, cells in enumerate(lines):
+        if len(cells) != len(COLUMNS) or (i == len(lines) - 1 and not complete_text):
+            continue
+        try:
+            rows.append({c: parse_value(c, v) for c, v in zip(COLUMNS, cells, strict=True)})
+        except ValueError:
+            continue
+    return rows
+
+
+def write_rows(path: Path, rows: Iterable[dict]) -> None:
+    """Write a complete results file atomically (header and rows)."""
+    tmp = path.with_suffix(".csv.tmp")
+    with open(tmp, "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(COLUMNS)
+        for row in rows:
+            w.writerow([format_value(row[c]) for c in COLUMNS])
+    os.replace(tmp, path)
+
+
+# ------------------------------------------------------------------ executors
+
+
+def _serial(func, items: list) -> Iterator:
+    for item in items:
+        yield func(item)
+
+
+def _pool(func, items: list, workers: int) -> Iterator:
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        pending = {pool.submit(func, item) for item in items}
+        try:
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    yield fut.result()
+        finally:
+            for fut in pending:
+                fut.cancel()
+
+
+@contextlib.contextmanager
+def dask_client(scheduler: str, workers: int | None = None):
+    """A ``dask.distributed.Client``: to the scheduler at ``scheduler`` (an address
+    such as ``tcp://10.0.0.5:8786``), or, for ``"local"``, to a new ``LocalCluster``
+    of ``workers`` single-threaded worker processes bound to 127.0.0.1 (no
+    dashboard). The client, and a cluster it started, are closed on exit, whatever
+    happens."""
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise InputError("--scheduler needs Dask: pip install 'flexctrl[studies]' "
+                         "(dask[distributed])") from None
+    cluster = None
+    try:
+        if scheduler == "local":
+            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
+                                   threads_per_worker=1, processes=True, host="127.0.0.1",
+                                   dashboard_address=None)
+            client = Client(cluster)
+        else:
+            client = Client(scheduler)
+        try:
+            yield client
+        finally:
+            client.close()
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+def _dask(func, items: list, client) -> Iterator:
+    from dask.distributed import as_completed
+
+    futures = [client.submit(func, item, pure=False) for item in items]
+    try:
+        for fut in as_completed(futures):
+            yield fut.result()
+    finally:
+        client.cancel([f for f in futures if not f.done()])
+
+
+# ------------------------------------------------------------------ the sweep
+
+
+@dataclass
+class SweepResult:
+    """What :func:`run_sweep` did.
+
+    Attributes:
+        spec: the spec.
+        path: the results CSV.
+        rows: every row of the spec that is in the file (spec order).
+        ran: how many runs this call executed.
+        skipped: how many were already in the file.
+        complete: whether every run of the spec is in the file.
+    """
+
+    spec: SweepSpec
+    path: Path
+    rows: list[dict]
+    ran: int
+    skipped: int
+    complete: bool
+
+
+def run_sweep(spec: SweepSpec | str | Path, out: str | Path, *, workers: int | None = None,
+              scheduler: str | None = None, progress: bool = True,
+              limit: int | None = None,
+              on_row: Callable[[dict], None] | None = None,
+              func: Callable[[dict], dict] = run_row) -> SweepResult:
+    """Run the runs of ``spec`` that ``out/results.csv`` does not hold yet.
+
+    Args:
+        spec: a :class:`SweepSpec`, a TOML path or a shipped spec's name.
+        out: output folder (created).
+        workers: processes of the local pool (default: all cores; 1: serial, in this
+            process), or of a ``LocalCluster``.
+        scheduler: None (local process pool), ``"local"`` (a Dask ``LocalCluster``
+            on 127.0.0.1) or a Dask scheduler address.
+        progress: show a tqdm progress bar on stderr.
+        limit: stop after this many new rows (None: all) - for budgets and tests;
+            the rest runs on the next call.
+        on_row: called with each new row once it is written.
+        func: what runs one parameter set (a picklable top-level function).
+
+    Returns:
+        A :class:`SweepResult`.
+    """
+    spec = spec if isinstance(spec, SweepSpec) else load_spec(spec)
+    if workers is not None and workers < 1:
+        raise InputError(f"workers must be >= 1, got {workers}")
+    if limit is not None and limit < 0:
+        raise InputError(f"limit must be >= 0, got {limit}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / RESULTS_NAME
+    runs = spec.runs()
+    keys = [row_key(p) for p in runs]
+    if len(set(keys)) != len(keys):
+        dup = len(keys) - len(set(keys))
+        raise InputError(f"spec {spec.name!r} lists {dup} run(s) twice (identical parameters)")
+    existing = {r["key"]: r for r in read_rows(path)}
+    write_rows(path, existing.values())  # drops a torn last line before appending
+    todo = [p for p, k in zip(runs, keys, strict=True) if k not in existing]
+    skipped = len(runs) - len(todo)
+    if limit is not None:
+        todo = todo[:limit]
+    ran = 0
+    bar = _progress(len(runs), skipped, spec.name, progress)
+    try:
+        with contextlib.ExitStack() as stack:
+            if not todo:
+                results: Iterator = iter(())
+            elif scheduler is not None:
+                client = stack.enter_context(dask_client(scheduler, workers))
+                results = _dask(func, todo, client)
+            else:
+                n = workers or os.cpu_count() or 1
+                results = (_serial(func, todo) if n == 1 or len(todo) == 1
+                           else _pool(func, todo, min(n, len(todo))))
+            with open(path, "a", newline="") as f:
+                w = csv.writer(f, lineterminator="\n")
+                for row in results:
+                    w.writerow([format_value(row[c]) for c in COLUMNS])
+                    f.flush()
+                    existing[row["key"]] = row
+                    ran += 1
+                    bar.update(1)
+                    if on_row is not None:
+                        on_row(row)
+            if hasattr(results, "close"):
+                results.close()
+    finally:
+        bar.close()
+    rows = [existing[k] for k in keys if k in existing]
+    complete = len(rows) == len(runs)
+    if complete:
+        others = [r for k, r in existing.items() if k not in set(keys)]
+        write_rows(path, rows + others)
+    return SweepResult(spec, path, rows, ran, skipped, complete)
+
+
+class _NoBar:
+    def update(self, n: int) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _progress(total: int, initial: int, name: str, enabled: bool):
+    if not enabled:
+        return _NoBar()
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        print(f"{name}: {total - initial} runs to do (pip install tqdm for a progress bar)",
+              file=sys.stderr)
+        return _NoBar()
+    return tqdm(total=total, initial=initial, desc=name, unit="run", file=sys.stderr,
+                dynamic_ncols=True, smoothing=0.1)
+
+
+def rows_for(spec: SweepSpec, rows: list[dict]) -> dict[str, dict]:
+    """Rows by key, restricted to the runs of ``spec``."""
+    keys = {row_key(p) for p in spec.runs()}
+    return {r["key"]: r for r in rows if r["key"] in keys}
+
+
+def finite(value) -> bool:
+    """Whether a cell holds a finite number."""
+    return value is not None and isinstance(value, (int, float)) and math.isfinite(value)
