@@ -1,4 +1,5 @@
-"""The ``flexctrl`` command: ``info``, ``simulate``, ``reproduce``, ``map``, ``view``."""
+"""The ``flexctrl`` command: ``info``, ``simulate``, ``reproduce``, ``map``, ``view``,
+``sweep``, ``compare``."""
 
 from __future__ import annotations
 
@@ -140,6 +141,47 @@ def cmd_map(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    """``flexctrl sweep SPEC``: run a sweep spec (a TOML file or a shipped name)."""
+    from .studies import load_spec, run_sweep
+    from .studies.plot import save_map
+
+    spec = load_spec(args.spec)
+    out = Path(args.out) if args.out else Path("results") / spec.name
+    start = time.perf_counter()
+    res = run_sweep(spec, out, workers=args.workers, scheduler=args.scheduler,
+                    progress=not args.no_progress, limit=args.limit)
+    bounded = sum(r["bounded"] for r in res.rows)
+    print(f"{spec.name}: {len(res.rows)} of {len(spec.runs())} runs in {res.path} "
+          f"({res.ran} run now, {res.skipped} already there; {bounded} bounded; "
+          f"{time.perf_counter() - start:.1f} s)")
+    if res.complete:
+        print(f"wrote {save_map(spec, res.rows, out)}")
+    else:
+        print("incomplete: run the same command again to finish (rows written are kept)")
+    return 0
+
+
+def cmd_compare(args) -> int:
+    """``flexctrl compare``: the comparison of all controllers (four sweeps)."""
+    from .studies.compare import run_comparison
+
+    path = run_comparison(args.out, workers=args.workers, scheduler=args.scheduler,
+                          progress=not args.no_progress)
+    print(path.read_text())
+    print(f"wrote {path} and one CSV and map PNG per question under {path.parent}")
+    return 0
+
+
+def _execution_options(s) -> None:
+    s.add_argument("--workers", type=int, default=None,
+                   help="processes (default: all cores; 1: serial)")
+    s.add_argument("--scheduler", default=None,
+                   help="run on Dask: a scheduler address (tcp://host:8786), or 'local' for "
+                        "a LocalCluster of --workers processes on 127.0.0.1")
+    s.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The command line's parser."""
     p = argparse.ArgumentParser(prog="flexctrl", description=__doc__)
@@ -186,6 +228,23 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="results", help="output folder (default results/)")
     s.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     s.set_defaults(func=cmd_map)
+
+    s = sub.add_parser("sweep", help="run a sweep spec: one CSV row per run and a map PNG")
+    s.add_argument("spec", help="a TOML spec file, or a shipped spec: beta-max, push, "
+                                "compare-push, compare-thresholds, compare-model-error, "
+                                "compare-noise")
+    s.add_argument("--out", default=None,
+                   help="output folder (default results/<spec name>); rerun to resume")
+    s.add_argument("--limit", type=int, default=None,
+                   help="stop after this many new runs (resume later)")
+    _execution_options(s)
+    s.set_defaults(func=cmd_sweep)
+
+    s = sub.add_parser("compare", help="all controllers on the same pushes, thresholds, model "
+                                       "error and noise (four sweeps and a summary)")
+    s.add_argument("--out", default="results/compare", help="output folder")
+    _execution_options(s)
+    s.set_defaults(func=cmd_compare)
     return p
 
 

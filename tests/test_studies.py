@@ -273,3 +273,27 @@ def test_sweep_map_png(tmp_path):
     png = save_map(spec, res.rows, tmp_path)
     assert png.name == "small.png" and png.read_bytes()[:4] == b"\x89PNG"
     assert png.stat().st_size > 10_000
+
+
+def test_cli_sweep_runs_a_spec_file_resumes_and_reports_bad_input(tmp_path, capsys):
+    # `flexctrl sweep FILE --out DIR`: CSV, map PNG, a tqdm bar on stderr (runs, run/s);
+    # the same command again runs nothing; a bad spec is one line on stderr, exit 2
+    from flexctrl.cli import main
+
+    spec = tmp_path / "small.toml"
+    spec.write_text('[sweep]\nname = "small"\n[fixed]\nduration = 1.3\n'
+                    '[grid]\ncontroller = ["PFVS", "VSOFF"]\npush = [-2.0, 3.0]\n'
+                    '[plot]\nx = "push"\ny = "controller"\n')
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec), "--out", str(out), "--workers", "1"]) == 0
+    captured = capsys.readouterr()
+    assert "4 of 4 runs" in captured.out and "small.png" in captured.out
+    assert "4/4" in captured.err and "run/s" in captured.err
+    assert (out / "small.png").stat().st_size > 10_000
+    assert main(["sweep", str(spec), "--out", str(out), "--no-progress"]) == 0
+    assert "(0 run now, 4 already there" in capsys.readouterr().out
+    spec.write_text('[sweep]\nname = "bad"\n[grid]\ncontroler = ["PFVS"]\n')
+    assert main(["sweep", str(spec), "--out", str(out)]) == 2
+    assert "unknown parameter 'controler'" in capsys.readouterr().err
+    assert main(["sweep", "no-such-spec", "--out", str(out)]) == 2
+    assert "shipped: beta-max" in capsys.readouterr().err

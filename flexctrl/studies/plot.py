@@ -45,8 +45,16 @@ def _fmt(name: str, value) -> str:
     if name == "controller":
         return CONTROLLER_LABELS.get(value, value)
     if isinstance(value, float):
-        return f"{value:+g}" if name in ("push", "accel_bias", "velocity_bias") else f"{value:g}"
+        return (f"{value:+.3g}" if name in ("push", "accel_bias", "velocity_bias")
+                else f"{value:.3g}")
     return str(value)
+
+
+def _ylabel(names: list[str], values: tuple) -> str:
+    if len(names) == 1:
+        return _fmt(names[0], values[0])
+    return ", ".join(_fmt(n, v) if n == "controller" else f"{n} {_fmt(n, v)}"
+                     for n, v in zip(names, values, strict=True))
 
 
 def cell_outcome(rows: list[dict]) -> str:
@@ -101,8 +109,7 @@ def map_figure(spec: SweepSpec, rows: list[dict]):
             ax.annotate(text, (xpos, ypos), textcoords="offset points", xytext=(0, 7),
                         ha="center", fontsize=6.5, color="0.25")
     ax.set_yticks(range(len(ylabels)))
-    ax.set_yticklabels([", ".join(_fmt(y, v) for y, v in zip(ys, yv, strict=True))
-                        for yv in ylabels] if ys else [""])
+    ax.set_yticklabels([_ylabel(ys, yv) for yv in ylabels] if ys else [""])
     ax.set_ylim(-0.7, len(ylabels) - 0.3)
     ax.invert_yaxis()
     if numeric_x:

@@ -14,6 +14,7 @@ import functools
 import hashlib
 import json
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,7 +26,7 @@ from ..controllers.vs import PAPER_BETA_MAX, PAPER_G_B, PAPER_K_P, PAPER_K_V
 from ..controllers.vs_momentum_switch import VSMomentumSwitch
 from ..controllers.vs_switch_off import VSSwitchOff
 from ..errors import InputError
-from ..robot import FlexibleBaseRobot, paper_robot
+from ..robot import FlexibleBaseRobot
 from ..scenarios import (
     STUDY_BOUNDS,
     VS_CONTROLLERS,
@@ -158,6 +159,8 @@ def row_key(params: dict) -> str:
 
 @functools.lru_cache(maxsize=1)
 def _plant() -> FlexibleBaseRobot:
+    from .. import paper_robot  # the package's export, wherever the loader lives
+
     return paper_robot()
 
 
@@ -223,7 +226,9 @@ def simulate_run(params: dict, plant: FlexibleBaseRobot | None = None) -> Trajec
 
 def outcome(traj: Trajectory, push_start: float = 1.0) -> dict:
     """The outcome columns of a run (see :data:`OUTCOME_COLUMNS`)."""
-    m = vs_metrics(traj, "run", push_start=push_start)
+    with warnings.catch_warnings():  # a run stopped before the push has no RMS: NaN
+        warnings.simplefilter("ignore", RuntimeWarning)
+        m = vs_metrics(traj, "run", push_start=push_start)
     active = traj.signals.get("vs_active")
     switches = int(np.count_nonzero(np.diff(np.concatenate(([1.0], active))))) \
         if active is not None else 0
