@@ -56,7 +56,11 @@ from .scenario import PARAMETERS, coerce, complete
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
+    try:
+        import tomli as tomllib
+    except ImportError:
+        raise ImportError("sweep specs on Python 3.10 need tomli: "
+                          "pip install 'flexctrl[studies]'") from None
 
 #: Where the shipped specs live (``flexctrl sweep NAME`` finds them here).
 SPEC_DIR = Path(__file__).resolve().parent / "specs"
