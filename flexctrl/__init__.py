@@ -94,3 +94,8 @@ __all__ = [
     "simulate",
     "vs_metrics",
 ]
+
+# the predecessors' controllers, Refs. [5]-[8] (flexctrl.controllers)
+from .controllers import NullSpaceVS, RLMTracking, VSMomentumSwitch, VSSwitchOff
+
+__all__ += ["NullSpaceVS", "RLMTracking", "VSMomentumSwitch", "VSSwitchOff"]

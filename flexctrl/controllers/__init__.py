@@ -2,9 +2,17 @@
 
 from .base import Controller, ControlOutput
 from .computed_torque import computed_torque
+from .nullspace_vs import ClassicalPrioritySolver, NullSpaceVS
 from .pd import JointPD
 from .phases import Phase, PhaseSequence
+from .rlm_tracking import RLMTracking
+from .switching import Hysteresis
 from .vs import PFVS, PIVS, RLVS, VSController
+from .vs_momentum_switch import VSMomentumSwitch
+from .vs_switch_off import VSSwitchOff
 
 __all__ = ["PFVS", "PIVS", "RLVS", "ControlOutput", "Controller", "JointPD", "Phase",
            "PhaseSequence", "VSController", "computed_torque"]
+# the predecessors' controllers, Refs. [5]-[8]
+__all__ += ["ClassicalPrioritySolver", "Hysteresis", "NullSpaceVS", "RLMTracking",
+            "VSMomentumSwitch", "VSSwitchOff"]
