@@ -40,6 +40,7 @@ from .tasks import (
     Task,
     TaskRows,
 )
+from .urdf_export import write_urdf
 
 __version__ = "0.1.0"
 
@@ -93,6 +94,7 @@ __all__ = [
     "rlm_area",
     "simulate",
     "vs_metrics",
+    "write_urdf",
 ]
 
 # the predecessors' controllers, Refs. [5]-[8] (flexctrl.controllers)
