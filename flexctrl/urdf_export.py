@@ -58,10 +58,10 @@ def write_urdf(robot: FlexibleBaseRobot, path: str | Path) -> Path:
       the mount placement (joint ``flexible_base_mount``). The root of the file is the
       link ``world``; an arm link called ``world`` (the UR5's root) is renamed
       ``arm_world``, since URDF readers such as MuJoCo's take any link called
-      ``world`` for the ground. Each
-      locked joint becomes a fixed joint at its locked position, folded into its
-      origin (turned by the angle about its axis, rad, or moved along it, m); a joint
-      locked without a position sits at Pinocchio's neutral (0). Every other arm joint
+      ``world`` for the ground. Each locked joint becomes a fixed joint at its locked
+      position, folded into its origin (turned by the angle about its axis, rad, or
+      moved along it, m); a joint locked without a position sits at Pinocchio's
+      neutral (0). Every other arm joint
       keeps its URDF limits; its ``<dynamics damping>`` is D_m's (N m s/rad, or N s/m
       for a prismatic joint), the base joints' is D_b's (N s/m, N m s/rad).
     * ``kind == "paper"`` or ``"urdf"``: the source URDF, copied byte for byte - unless
@@ -133,6 +133,15 @@ def _atomic_write(path: Path, write: Callable[[IO[bytes]], object]) -> Path:
             write(f)
             f.flush()
             os.fsync(f.fileno())
+        # mkstemp makes the file private (0600): give it the mode of the file it
+        # replaces, or that of a new file under the current umask
+        if path.exists():
+            mode = path.stat().st_mode & 0o777
+        else:
+            umask = os.umask(0)
+            os.umask(umask)
+            mode = 0o666 & ~umask
+        os.chmod(tmp, mode)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

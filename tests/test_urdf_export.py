@@ -78,6 +78,7 @@ def test_reload_is_the_same_robot(exported):
     masses; the same H, c and end-tip position at six seeded random states."""
     robot, path, back = exported
     assert path.is_file()
+    assert path.stat().st_mode & 0o044  # readable by others, like any new file (not 0600)
     assert (back.k, back.n) == (robot.k, robot.n)
     assert back.base_joint_names == robot.base_joint_names
     assert back.arm_joint_names == robot.arm_joint_names
