@@ -16,3 +16,7 @@ for run in fig6 fig7; do
 done
 rm -f "$out"/*.npz "$out"/*.html   # data and animations stay out of git; flexctrl makes them
 echo "wrote $(ls "$out")"
+# The comparison of all controllers (README "Studies"): one map per question.
+flexctrl compare --out "$out/compare" --no-progress >/dev/null
+for q in push thresholds model-error noise; do cp "$out/compare/compare-$q/compare-$q.png" "$out/"; done
+rm -rf "$out/compare"
