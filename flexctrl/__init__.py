@@ -18,15 +18,16 @@ from .controllers import (
     computed_torque,
 )
 from .errors import DivergedError, FlexctrlError, InputError, ModelError
-from .planning import MomentShiftPlan, RLMArea, goal_moment_range, plan_moment_shift, rlm_area
-from .profiles import Constant, FromFunction, Impulse, PiecewiseConstant, TimeProfile, Zero
-from .robot import (
-    FlexibleBaseRobot,
+from .loaders import (
     example_robot_urdf,
     load_robot,
     mount_on_compliant_base,
     paper_robot,
+    robot_from_spec,
 )
+from .planning import MomentShiftPlan, RLMArea, goal_moment_range, plan_moment_shift, rlm_area
+from .profiles import Constant, FromFunction, Impulse, PiecewiseConstant, TimeProfile, Zero
+from .robot import FlexibleBaseRobot
 from .sim import StateBounds, Trajectory, simulate
 from .solvers import SignedClamp, SingularityConsistentSolver, SolverResult, StackedPseudoinverse
 from .state import RobotState
@@ -92,6 +93,7 @@ __all__ = [
     "paper_robot",
     "plan_moment_shift",
     "rlm_area",
+    "robot_from_spec",
     "simulate",
     "vs_metrics",
     "write_urdf",

@@ -19,7 +19,7 @@ from .errors import FlexctrlError
 
 
 def _robot(args):
-    from .robot import load_robot, paper_robot
+    from .loaders import load_robot, paper_robot
 
     return paper_robot() if args.urdf is None else load_robot(args.urdf)
 
@@ -93,8 +93,8 @@ def cmd_reproduce(args) -> int:
 
 def cmd_view(args) -> int:
     """``flexctrl view``: play a saved run in Meshcat."""
+    from .loaders import paper_robot
     from .reproduction import FIGURES, decorations, reproduce
-    from .robot import paper_robot
     from .sim import Trajectory
     from .viz import MeshcatView
 

@@ -26,8 +26,8 @@ from .analysis import (
     vs_metrics,
 )
 from .errors import InputError
+from .loaders import paper_robot
 from .planning.rlm import rlm_area
-from .robot import paper_robot
 from .scenarios import SEC51_FIGURES, GrossMotionStudy, VSStudy
 from .sim.trajectory import Trajectory
 

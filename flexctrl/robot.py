@@ -15,17 +15,13 @@ as in Eq. (1) of Hara, Sato and Kanamiya:
 
 Pinocchio supplies the inertia matrix and the nonlinear terms; URDF has no field
 for the base spring and Pinocchio applies no damping, so :class:`FlexibleBaseRobot`
-keeps ``K_b``, ``D_b`` and ``D_m`` and the simulator applies them.
+keeps ``K_b``, ``D_b`` and ``D_m`` and the simulator applies them. Building one from
+a URDF (and mounting a fixed-base arm on a compliant base) is :mod:`flexctrl.loaders`.
 """
 
 from __future__ import annotations
 
-import importlib.metadata
-import warnings
-import xml.etree.ElementTree as ET
 from collections.abc import Sequence
-from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -34,70 +30,6 @@ from numpy.typing import ArrayLike
 from . import _checks
 from .errors import ModelError
 from .state import RobotState
-
-#: Name of the paper robot's URDF, shipped with flexctrl.
-PAPER_URDF_NAME = "flexible_base_3link.urdf"
-
-
-def urdf_directory() -> Path:
-    """The folder that holds flexctrl's URDFs (``urdf/`` of the source tree, or
-    ``flexctrl/urdf`` inside an installed wheel)."""
-    here = Path(__file__).resolve().parent
-    for candidate in (here / "urdf", here.parent / "urdf"):
-        if (candidate / PAPER_URDF_NAME).is_file():
-            return candidate
-    raise ModelError(f"flexctrl's urdf folder with {PAPER_URDF_NAME} was not found next to {here}")
-
-
-@dataclass(frozen=True)
-class CompliantJointSpec:
-    """One ``<compliant_joint>`` of a URDF's ``<flexctrl>`` block.
-
-    Attributes:
-        name: joint name.
-        stiffness: spring stiffness to the ground, N/m (prismatic) or N m/rad (revolute).
-        rest_position: joint position at which the spring is relaxed, m or rad.
-    """
-
-    name: str
-    stiffness: float
-    rest_position: float = 0.0
-
-
-@dataclass(frozen=True)
-class FlexctrlBlock:
-    """What a URDF's ``<flexctrl>`` block says (empty for a plain URDF)."""
-
-    compliant_joints: tuple[CompliantJointSpec, ...] = ()
-    end_tip_frame: str | None = None
-
-
-def read_flexctrl_block(urdf_text: str, source: str = "URDF") -> FlexctrlBlock:
-    """Parse the ``<flexctrl>`` block of a URDF: compliant joints and end-tip frame."""
-    try:
-        root = ET.fromstring(urdf_text)
-    except ET.ParseError as exc:
-        raise ModelError(f"{source} does not parse as XML: {exc}") from None
-    block = root.find("flexctrl")
-    if block is None:
-        return FlexctrlBlock()
-    joints = []
-    for el in block.findall("compliant_joint"):
-        name = el.get("name")
-        if not name:
-            raise ModelError(f"{source}: <compliant_joint> without a name attribute")
-        try:
-            stiffness = float(el.get("stiffness", "nan"))
-            rest = float(el.get("rest_position", "0"))
-        except ValueError:
-            raise ModelError(f"{source}: <compliant_joint name={name!r}> has a non-numeric "
-                             "stiffness or rest_position") from None
-        if not np.isfinite(stiffness):
-            raise ModelError(f"{source}: <compliant_joint name={name!r}> needs a finite "
-                             "stiffness attribute")
-        joints.append(CompliantJointSpec(name, stiffness, rest))
-    tip = block.find("end_tip")
-    return FlexctrlBlock(tuple(joints), tip.get("frame") if tip is not None else None)
 
 
 class FlexibleBaseRobot:
@@ -122,6 +54,9 @@ class FlexibleBaseRobot:
         collision_model: optional Pinocchio collision geometry model.
         name: a human-readable name.
         source: where the model came from (a URDF path), for reports.
+        spec: how to build this robot again (see :func:`flexctrl.loaders.robot_from_spec`),
+            a JSON-serializable mapping; the loaders fill it in, and saved runs carry it
+            so that viewers and plots rebuild the robot that was simulated.
 
     Attributes:
         model: the Pinocchio model (treat as read-only).
@@ -129,6 +64,9 @@ class FlexibleBaseRobot:
         k: number of base velocity coordinates.
         n: number of arm velocity coordinates.
         K_b, D_b, D_m: base stiffness, base damping and joint damping matrices.
+        effort_limits: the arm's joint effort limits from the URDF (n,), N m (N for a
+            prismatic arm joint); ``inf`` where the URDF gives none. Applied only when a
+            simulation asks for it (``simulate(..., torque_limits="urdf")``).
         stiffness_matrix, damping_matrix: the same, as nv x nv block-diagonal matrices
             acting on the full velocity vector (base block first).
     """
@@ -147,13 +85,16 @@ class FlexibleBaseRobot:
         collision_model: pin.GeometryModel | None = None,
         name: str | None = None,
         source: str | None = None,
+        spec: dict | None = None,
     ) -> None:
         self.model = model
         self.data = model.createData()
+        self._aux_data = model.createData()  # for occasional queries (statics)
         self.visual_model = visual_model
         self.collision_model = collision_model
         self.name = name or model.name or "robot"
         self.source = source
+        self.spec = dict(spec) if spec is not None else None
 
         base_joints = _checks.names(base_joints, "base_joints")
         if not base_joints:
@@ -205,6 +146,9 @@ class FlexibleBaseRobot:
         self.D_m = _checks.positive_semidefinite(
             model.damping[k:] if joint_damping is None else joint_damping, n,
             "joint damping D_m")
+        limits = np.asarray(model.effortLimit[k:], dtype=float).copy()
+        limits[~(limits > 0.0)] = np.inf  # URDFs write 0 (or nothing) for "no limit"
+        self.effort_limits: np.ndarray = limits
         self.base_rest = _checks.vector(
             np.zeros(k) if base_rest is None else base_rest, k, "base rest position")
 
@@ -247,7 +191,7 @@ class FlexibleBaseRobot:
 
     # ------------------------------------------------------------------ states
     def state(self, q: ArrayLike, v: ArrayLike | None = None,
-              base_acceleration: ArrayLike | None = None) -> RobotState:
+              base_acceleration: ArrayLike | str | None = None) -> RobotState:
         """The split dynamics and kinematics at ``(q, v)``, computed once.
 
         Args:
@@ -255,7 +199,8 @@ class FlexibleBaseRobot:
             v: generalized velocity, shape (nv,) (m/s, rad/s); zero if omitted.
             base_acceleration: the measured base acceleration :math:`\\dot V_b`,
                 shape (k,) (m/s^2, rad/s^2), which controllers use in Eq. (6) and
-                (12); zero if omitted.
+                (12); zero if omitted; ``"predicted"`` for the model's prediction from
+                the base row of Eq. (1) (see :attr:`RobotState.base_acceleration_gain`).
 
         Returns:
             A :class:`flexctrl.state.RobotState`.
@@ -263,8 +208,11 @@ class FlexibleBaseRobot:
         q = _checks.vector(q, self.nq, "q (configuration)", copy=False)
         v = (np.zeros(self.nv) if v is None
              else _checks.vector(v, self.nv, "v (velocity)", copy=False))
-        a = (np.zeros(self.k) if base_acceleration is None
-             else _checks.vector(base_acceleration, self.k, "base_acceleration"))
+        if isinstance(base_acceleration, str):
+            a = base_acceleration  # "predicted": checked by RobotState
+        else:
+            a = (np.zeros(self.k) if base_acceleration is None
+                 else _checks.vector(base_acceleration, self.k, "base_acceleration"))
         return RobotState(self, q, v, a)
 
     def check_configuration(self, q: ArrayLike) -> np.ndarray:
@@ -283,6 +231,78 @@ class FlexibleBaseRobot:
         arm = _checks.vector(arm, self.nq - self.k, "arm configuration")
         base = np.zeros(self.k) if base is None else _checks.vector(base, self.k, "base deflection")
         return np.concatenate([self.base_rest + base, arm])
+
+    # ------------------------------------------------------------- statics
+    def static_base_load(self, q: ArrayLike) -> np.ndarray:
+        """The generalized gravity force on the base coordinates at rest,
+        :math:`C_b(q, 0)` (k,), N or N m: the imposed force :math:`F_m` of Eq. (3)
+        when the arm holds still at ``q``. Zero for the paper's horizontal robot."""
+        q = self.check_configuration(q)
+        return pin.computeGeneralizedGravity(self.model, self._aux_data, q)[: self.k].copy()
+
+    def equilibrium(self, arm_q: ArrayLike, *, tolerance: float = 1e-12,
+                    max_iterations: int = 50) -> np.ndarray:
+        """The configuration at static equilibrium under gravity for an arm posture.
+
+        Solves :math:`K_b (X_b - X_b^{rest}) + C_b(q, 0) = 0` for the base
+        coordinates :math:`X_b` with the arm held at ``arm_q`` (by its joint torques),
+        by Newton's method on :math:`K_b + \\partial C_b / \\partial X_b` (the gravity
+        stiffness of a rotational mount). Without gravity along the base this is the
+        spring's rest.
+
+        Args:
+            arm_q: arm joint coordinates (nq - k,), rad or m.
+            tolerance: stop when the residual force is below this times the largest
+                static load met (or times 1 N, whichever is larger).
+            max_iterations: Newton iterations before giving up.
+
+        Returns:
+            The full configuration (nq,), base first.
+
+        Raises:
+            ModelError: the spring cannot carry the load (singular stiffness along a
+                loaded axis), Newton does not converge, or the equilibrium lies
+                outside the base joints' position limits.
+        """
+        q = self.configuration(arm_q)
+        _checks.positive(tolerance, "tolerance")
+        model, data, k = self.model, self._aux_data, self.k
+        outside = [(self.model.names[j], float(q[self.model.joints[j].idx_q]))
+                   for j in self.arm_joint_ids if self.model.joints[j].nq == 1 and not (
+                       self.model.lowerPositionLimit[self.model.joints[j].idx_q]
+                       <= q[self.model.joints[j].idx_q]
+                       <= self.model.upperPositionLimit[self.model.joints[j].idx_q])]
+        if outside:
+            raise ModelError(f"arm posture outside its joint limits: {outside} (rad, m)")
+        lo = self.model.lowerPositionLimit[:k]
+        hi = self.model.upperPositionLimit[:k]
+        scale = 1.0
+        for _ in range(int(max_iterations)):
+            load = pin.computeGeneralizedGravity(model, data, q)[:k]
+            residual = self.K_b @ (q[:k] - self.base_rest) + load
+            scale = max(scale, float(np.abs(load).max()))
+            if np.abs(residual).max() <= tolerance * scale:
+                break
+            stiffness = self.K_b + pin.computeGeneralizedGravityDerivatives(
+                model, data, q)[:k, :k]
+            try:
+                step = np.linalg.solve(stiffness, -residual)
+            except np.linalg.LinAlgError:
+                raise ModelError(
+                    f"no static equilibrium: the base stiffness {np.diag(self.K_b).tolist()} "
+                    f"cannot carry the gravity load {load.tolist()} (N, N m) on "
+                    f"{list(self.base_joint_names)}") from None
+            q[:k] += step
+        else:
+            raise ModelError(f"no static equilibrium found in {max_iterations} Newton "
+                             f"iterations (residual {residual.tolist()} N, N m); is the base "
+                             "stiffness positive along every loaded axis?")
+        if not np.all(np.isfinite(q[:k])) or np.any(q[:k] < lo) or np.any(q[:k] > hi):
+            raise ModelError(
+                f"the static equilibrium of the base, {q[:k].tolist()} (m, rad), is outside "
+                f"the base joints' limits [{lo.tolist()}, {hi.tolist()}]: the spring is too "
+                "soft for the robot's weight")
+        return q
 
     # ---------------------------------------------------------------- reports
     def describe(self) -> str:
@@ -309,237 +329,3 @@ class FlexibleBaseRobot:
 
     def __repr__(self) -> str:
         return f"FlexibleBaseRobot({self.name!r}, k={self.k}, n={self.n})"
-
-
-def _read_urdf(urdf_path: str | Path) -> tuple[Path, str]:
-    path = Path(urdf_path)
-    if not path.is_file():
-        raise ModelError(f"URDF file {str(path)!r} does not exist")
-    try:
-        return path, path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ModelError(f"URDF file {str(path)!r} cannot be read: {exc}") from None
-
-
-def _build_pinocchio_models(path: Path, text: str, package_dirs, root_joint=None):
-    """Pinocchio model + collision + visual geometry from a URDF, with a clear error."""
-    try:
-        ET.fromstring(text)
-    except ET.ParseError as exc:
-        raise ModelError(f"URDF file {str(path)!r} does not parse as XML: {exc}") from None
-    dirs = [str(path.parent)] + [str(d) for d in (package_dirs or [])]
-    try:
-        if root_joint is None:
-            model, collision, visual = pin.buildModelsFromUrdf(str(path), package_dirs=dirs)
-        else:
-            model, collision, visual = pin.buildModelsFromUrdf(
-                str(path), package_dirs=dirs, root_joint=root_joint)
-    except (ValueError, RuntimeError, OSError) as exc:
-        # Geometry may fail (missing meshes) where kinematics would not: keep the model.
-        try:
-            model = (pin.buildModelFromUrdf(str(path)) if root_joint is None
-                     else pin.buildModelFromUrdf(str(path), root_joint))
-        except (ValueError, RuntimeError, OSError) as exc2:
-            raise ModelError(f"URDF file {str(path)!r} could not be loaded by Pinocchio: "
-                             f"{exc2}") from None
-        warnings.warn(f"URDF file {str(path)!r}: geometry not loaded ({exc}); the robot has no "
-                      "visual model (pass package_dirs to find its meshes)", stacklevel=3)
-        collision = visual = None
-    return model, collision, visual
-
-
-def load_robot(
-    urdf_path: str | Path,
-    *,
-    base_joints: str | Sequence[str] | None = None,
-    base_stiffness: ArrayLike | None = None,
-    base_damping: ArrayLike | None = None,
-    joint_damping: ArrayLike | None = None,
-    base_rest: ArrayLike | None = None,
-    end_tip_frame: str | None = None,
-    package_dirs: Sequence[str | Path] | None = None,
-    gravity: ArrayLike | None = None,
-) -> FlexibleBaseRobot:
-    """Load a flexible-base robot from a URDF whose base joints are in the file.
-
-    Every argument left at ``None`` is read from the URDF: the base joints and
-    their stiffness and rest position from the ``<flexctrl>`` block (see
-    ``urdf/flexible_base_3link.urdf``), damping from ``<dynamics damping>``, the
-    end-tip frame from ``<flexctrl><end_tip frame=.../>``.
-
-    Args:
-        urdf_path: path of the URDF file.
-        base_joints: names of the compliant base joints, root first.
-        base_stiffness: ``K_b``, N/m or N m/rad (scalar, k-vector or k x k).
-        base_damping: ``D_b``, N s/m or N m s/rad.
-        joint_damping: ``D_m``, N m s/rad.
-        base_rest: base position at which the springs are relaxed, m or rad.
-        end_tip_frame: name of the end-tip frame.
-        package_dirs: extra folders in which to look for meshes.
-        gravity: gravity vector in the world frame, m/s^2 (Pinocchio's default
-            ``[0, 0, -9.81]`` if omitted).
-
-    Raises:
-        ModelError: the file is missing or does not parse, a named joint or frame is
-            not in it, or the base is not at the root of the tree.
-    """
-    path, text = _read_urdf(urdf_path)
-    block = read_flexctrl_block(text, f"URDF file {str(path)!r}")
-    model, collision, visual = _build_pinocchio_models(path, text, package_dirs)
-
-    if base_joints is None:
-        if not block.compliant_joints:
-            raise ModelError(f"URDF file {str(path)!r} names no compliant joint: pass base_joints")
-        base_joints = tuple(j.name for j in block.compliant_joints)
-    base_joints = _checks.names(base_joints, "base_joints")
-    for jn in base_joints:
-        if not model.existJointName(jn):
-            raise ModelError(f"base joint {jn!r} is not in the model; its joints are "
-                             f"{list(model.names)[1:]}")
-    specs = {j.name: j for j in block.compliant_joints}
-    if base_stiffness is None:
-        missing = [j for j in base_joints if j not in specs]
-        if missing:
-            raise ModelError(f"no stiffness for base joint(s) {missing} in {str(path)!r}: "
-                             "pass base_stiffness")
-        base_stiffness = [specs[j].stiffness for j in base_joints]
-    if base_rest is None:
-        base_rest = [specs[j].rest_position if j in specs else 0.0 for j in base_joints]
-    if end_tip_frame is None:
-        if block.end_tip_frame is None:
-            raise ModelError(f"URDF file {str(path)!r} names no end-tip frame: pass end_tip_frame")
-        end_tip_frame = block.end_tip_frame
-    if gravity is not None:
-        model.gravity.linear = _checks.vector(gravity, 3, "gravity")
-    return FlexibleBaseRobot(
-        model, base_joints=base_joints, base_stiffness=base_stiffness,
-        base_damping=base_damping, joint_damping=joint_damping, base_rest=base_rest,
-        end_tip_frame=end_tip_frame, visual_model=visual, collision_model=collision,
-        name=model.name, source=str(path))
-
-
-def example_robot_urdf(relative: str) -> tuple[Path, Path]:
-    """A URDF shipped by the ``example-robot-data`` package (``pip install
-    "flexctrl[examples]"``), and the folder to pass as ``package_dirs`` for its meshes.
-
-    Args:
-        relative: path under ``example-robot-data/robots``, e.g.
-            ``"ur_description/urdf/ur5_robot.urdf"``.
-    """
-    try:
-        files = importlib.metadata.files("example-robot-data") or []
-    except importlib.metadata.PackageNotFoundError:
-        raise ModelError("example-robot-data is not installed: pip install "
-                         "'flexctrl[examples]'") from None
-    suffix = "example-robot-data/robots/" + relative.lstrip("/")
-    for f in files:
-        if str(f).endswith(suffix):
-            path = Path(f.locate())
-            return path, path.parents[len(Path(relative).parts) + 1]
-    raise ModelError(f"example-robot-data has no {relative!r}")
-
-
-def paper_robot() -> FlexibleBaseRobot:
-    """The planar three-link arm on a one-DOF flexible base of Table 1.
-
-    Base: 0.4 kg on a spring of 191 N/m and a damper of 0.33 N s/m along world x.
-    Arm: three 0.1 m links of 0.025 kg (centre of mass at 0.05 m, inertia 0.0135,
-    0.0135, 0.00307 kg m^2 about the joint), point masses 0.285, 0.285 and 0.095 kg at
-    joints 2, 3 and the end-tip, joint damping 0.05 N m s/rad. See
-    ``urdf/flexible_base_3link.urdf`` for the reading of Table 1.
-    """
-    return load_robot(urdf_directory() / PAPER_URDF_NAME)
-
-
-_AXES = {
-    "x": (pin.JointModelPX, "flex_x"), "y": (pin.JointModelPY, "flex_y"),
-    "z": (pin.JointModelPZ, "flex_z"), "rx": (pin.JointModelRX, "flex_rx"),
-    "ry": (pin.JointModelRY, "flex_ry"), "rz": (pin.JointModelRZ, "flex_rz"),
-}
-
-
-def mount_on_compliant_base(
-    arm: str | Path | pin.Model,
-    *,
-    axes: Sequence[str] = ("x",),
-    base_mass: float,
-    base_stiffness: ArrayLike,
-    end_tip_frame: str,
-    base_damping: ArrayLike = 0.0,
-    joint_damping: ArrayLike | None = None,
-    base_inertia: ArrayLike | None = None,
-    mount: pin.SE3 | None = None,
-    visual_model: pin.GeometryModel | None = None,
-    package_dirs: Sequence[str | Path] | None = None,
-    gravity: ArrayLike | None = None,
-) -> FlexibleBaseRobot:
-    """Put any fixed-base arm (a URDF or a Pinocchio model) on a compliant base.
-
-    The base is a chain of one-DOF joints, one per entry of ``axes`` (``"x"``,
-    ``"y"``, ``"z"`` for translations, ``"rx"``, ``"ry"``, ``"rz"`` for rotations
-    about world axes through the mount point), carrying one rigid body of mass
-    ``base_mass``; the arm's root is fixed to that body at ``mount``. Links welded
-    to the arm's root (its fixed base) ride on the compliant base and add to its mass.
-
-    Args:
-        arm: URDF path or Pinocchio model of a fixed-base arm.
-        axes: base directions, root first; k = len(axes).
-        base_mass: mass of the base body, kg (> 0).
-        base_stiffness: ``K_b`` (scalar, k-vector or k x k), N/m or N m/rad.
-        end_tip_frame: frame of the arm that the end-tip tasks control.
-        base_damping: ``D_b``, N s/m or N m s/rad.
-        joint_damping: ``D_m``; defaults to the arm's ``<dynamics damping>``.
-        base_inertia: rotational inertia of the base body about its centre, 3 x 3,
-            kg m^2 (needed when ``axes`` has rotations; a small sphere by default).
-        mount: placement of the arm's root in the base frame (identity by default).
-        visual_model: the arm's visual model when ``arm`` is a Pinocchio model.
-        package_dirs: extra folders in which to look for meshes.
-        gravity: gravity vector, m/s^2 (Pinocchio's default if omitted).
-    """
-    axes = tuple(axes)
-    bad = [a for a in axes if a not in _AXES]
-    if bad or not axes:
-        raise ModelError(f"unknown base axes {bad or axes}; choose among {sorted(_AXES)}")
-    if len(set(axes)) != len(axes):
-        raise ModelError(f"base axes repeat: {axes}")
-    base_mass = _checks.positive(base_mass, "base_mass")
-    inertia = (np.eye(3) * 0.4 * base_mass * 0.05**2 if base_inertia is None
-               else _checks.square_matrix(base_inertia, 3, "base_inertia"))
-    source = None
-    collision = None
-    if isinstance(arm, pin.Model):
-        arm_model, arm_visual = arm, visual_model
-    else:
-        path, text = _read_urdf(arm)
-        arm_model, collision, arm_visual = _build_pinocchio_models(path, text, package_dirs)
-        source = str(path)
-    base = pin.Model()
-    base.name = f"{arm_model.name}_on_{''.join(axes)}_base"
-    parent = 0
-    for a in axes:
-        joint_type, jname = _AXES[a]
-        parent = base.addJoint(parent, joint_type(), pin.SE3.Identity(), jname)
-        base.addJointFrame(parent)
-    base.appendBodyToJoint(parent, pin.Inertia(base_mass, np.zeros(3), inertia), pin.SE3.Identity())
-    body_frame = base.addBodyFrame("flexible_base", parent, pin.SE3.Identity(),
-                                   base.getFrameId(base.names[parent]))
-    mount = pin.SE3.Identity() if mount is None else mount
-    try:
-        if arm_visual is not None:
-            model, visual = pin.appendModel(base, arm_model, pin.GeometryModel(), arm_visual,
-                                            body_frame, mount)
-        else:
-            model, visual = pin.appendModel(base, arm_model, body_frame, mount), None
-    except ValueError as exc:
-        raise ModelError(f"cannot mount the arm on the base: {exc} (the base uses the names "
-                         f"{[_AXES[a][1] for a in axes]} and 'flexible_base')") from None
-    model.name = base.name
-    if gravity is not None:
-        model.gravity.linear = _checks.vector(gravity, 3, "gravity")
-    k = len(axes)
-    if joint_damping is None:
-        joint_damping = np.asarray(model.damping[k:])
-    return FlexibleBaseRobot(
-        model, base_joints=[_AXES[a][1] for a in axes], base_stiffness=base_stiffness,
-        base_damping=base_damping, joint_damping=joint_damping, end_tip_frame=end_tip_frame,
-        visual_model=visual, collision_model=collision, name=model.name, source=source)

@@ -12,16 +12,18 @@ from .controllers.vs import (
     PAPER_G_B,
     PAPER_K_P,
     PAPER_K_V,
+    PAPER_LAW,
     PFVS,
     PIVS,
     RLVS,
     VSController,
 )
 from .errors import InputError
+from .loaders import paper_robot
 from .planning.moment import MomentShiftPlan, plan_moment_shift, predict_rest
 from .planning.rlm import GoalMomentRange, goal_moment_range
 from .profiles import Impulse, PiecewiseConstant
-from .robot import FlexibleBaseRobot, paper_robot
+from .robot import FlexibleBaseRobot
 from .sim import StateBounds, Trajectory, simulate
 from .tasks import QuinticSegment
 
@@ -93,10 +95,11 @@ class VSStudy:
         """The controller, holding the end-tip at its initial position (Sec. 5.1)."""
         x0 = robot.state(paper_initial_configuration(robot)).end_tip_position
         if self.controller == "PFVS":
-            return PFVS(robot, x0, (1.0, 0.0, 0.0), K_p=self.K_p, K_v=self.K_v, g_b=self.g_b)
+            return PFVS(robot, x0, (1.0, 0.0, 0.0), K_p=self.K_p, K_v=self.K_v, g_b=self.g_b,
+                        **PAPER_LAW)
         cls = VS_CONTROLLERS[self.controller]
         return cls(robot, x0, K_p=self.K_p, K_v=self.K_v, g_b=self.g_b,
-                   beta_max=self.beta_max)
+                   beta_max=self.beta_max, **PAPER_LAW)
 
     def run(self, robot: FlexibleBaseRobot | None = None) -> Trajectory:
         """Simulate the study on ``robot`` (the paper robot by default)."""
@@ -277,7 +280,7 @@ class GrossMotionStudy:
             plan = None
             f_m_des = PiecewiseConstant([0.0, self.literal_duration],
                                         [self.literal_force, 0.0])
-        gains = {"K_p": self.K_p, "K_v": self.K_v, "g_b": self.g_b}
+        gains = {"K_p": self.K_p, "K_v": self.K_v, "g_b": self.g_b, **PAPER_LAW}
         phase1 = PFVS(robot, x0, (1.0, 0.0, 0.0), f_m_des=f_m_des, **gains)
 
         def phase2(t: float, state) -> RLVS:

@@ -32,8 +32,17 @@ class RobotState:
     Attributes:
         q: configuration (nq,), read-only.
         v: generalized velocity (nv,), read-only: ``[V_b, q_dot]``.
-        base_acceleration: the measured base acceleration :math:`\\dot V_b` (k,),
-            m/s^2 or rad/s^2, as given to :meth:`FlexibleBaseRobot.state`.
+        base_acceleration: the base acceleration :math:`\\dot V_b` (k,), m/s^2 or
+            rad/s^2, that the tasks and Eq. (12) use: the measured one as given to
+            :meth:`FlexibleBaseRobot.state`, or, when that is ``"predicted"``, the part
+            :math:`a_0` of the model's prediction
+            :math:`\\dot V_b = a_0 + G \\ddot q` that does not depend on the arm's
+            acceleration (the base row of Eq. (1) without the unknown external force:
+            :math:`a_0 = -H_b^{-1}(C_b + D_b V_b + K_b \\Delta X_b)`).
+        base_acceleration_gain: :math:`G = -H_b^{-1} H_{bm}` (k x n, 1/s^2 per rad/s^2)
+            for a predicted base acceleration, else None: tasks that see the base
+            acceleration add :math:`J_{eb} G` to their rows (the generalized Jacobian
+            of a free-floating base).
         H: joint-space inertia matrix (nv x nv), from Pinocchio's CRBA.
         H_b: base inertia :math:`H_b` (k x k), kg or kg m^2.
         H_bm: inertia coupling matrix :math:`H_{bm}` (k x n), Eq. (1); for a
@@ -51,6 +60,11 @@ class RobotState:
             arm joints, m/rad: :math:`v_e = J_e \\dot q + J_{eb} V_b`.
         end_tip_base_jacobian: :math:`J_{eb}` (3 x k), the same over the base
             coordinates (the base's velocity seen at the end-tip).
+        end_tip_frame_jacobian: the end-tip frame's full Jacobian (6 x nv), linear rows
+            (m/rad, m/m) then angular rows (rad/rad), world-aligned, base columns first.
+        end_tip_rotation: the end-tip frame's orientation :math:`R_e` (3 x 3), world frame.
+        end_tip_angular_drift: :math:`\\dot J_\\omega \\dot q` (3,), rad/s^2: the frame's
+            angular acceleration at zero joint acceleration.
         end_tip_drift: :math:`\\dot J \\dot q` (3,), m/s^2: the end-tip's classical
             (not spatial) acceleration when every joint acceleration is zero, so that
             :math:`\\dot v_e = J_e \\ddot q + J_{eb} \\dot V_b + \\dot J \\dot q`.
@@ -59,7 +73,7 @@ class RobotState:
     """
 
     def __init__(self, robot: FlexibleBaseRobot, q: np.ndarray, v: np.ndarray,
-                 base_acceleration: np.ndarray) -> None:
+                 base_acceleration: np.ndarray | str) -> None:
         model, data = robot.model, robot.data
         k = robot.k
         fid = robot.end_tip_frame_id
@@ -70,7 +84,6 @@ class RobotState:
         self.robot = robot
         self.q = q
         self.v = v
-        self.base_acceleration = base_acceleration
 
         pin.computeAllTerms(model, data, q, v)
         H = data.M.copy()
@@ -84,21 +97,65 @@ class RobotState:
         self.c_m = c[k:]
         robot._data_owner = self  # robot.data holds this state's terms until the next state
 
-        J = pin.getFrameJacobian(model, data, fid, _LWA)[:3]
+        J6 = pin.getFrameJacobian(model, data, fid, _LWA)
+        self.end_tip_frame_jacobian = J6
+        J = J6[:3]
         self.end_tip_jacobian = J[:, k:]
         self.end_tip_base_jacobian = J[:, :k]
         self.end_tip_velocity = J @ v
         # one frame placement (a copy): half the cost of reading data.oMf from Python
-        self.end_tip_position = pin.updateFramePlacement(model, data, fid).translation
+        placement = pin.updateFramePlacement(model, data, fid)
+        self.end_tip_position = placement.translation
+        self.end_tip_rotation = placement.rotation
         # computeAllTerms runs RNEA with zero joint acceleration, which leaves in
         # data.a the bias accelerations (gravity is kept apart in data.a_gf). The
         # classical (not spatial) frame acceleration is then exactly the drift
         # J_dot q_dot (pinocchio issues 2141 and 2168); tests check it against
         # finite differences.
-        self.end_tip_drift = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear
+        drift = pin.getFrameClassicalAcceleration(model, data, fid, _LWA)
+        self.end_tip_drift = drift.linear
+        self.end_tip_angular_drift = drift.angular
 
         self.base_velocity = v[:k]
         self.arm_velocity = v[k:]
+        if isinstance(base_acceleration, str):
+            if base_acceleration != "predicted":
+                raise ModelError(f"base_acceleration must be an array (measured) or "
+                                 f"'predicted', got {base_acceleration!r}")
+            # the base row of Eq. (1) with the external force, which the controller
+            # cannot know, left out: V_b_dot = a0 + G q_ddot
+            load = self.c_b + robot.D_b @ self.base_velocity + robot.K_b @ (
+                q[:k] - robot.base_rest)
+            # one factorization for both: -H_b^-1 [load, H_bm]
+            sol = np.linalg.solve(self.H_b, np.column_stack((load, self.H_bm)))
+            self.base_acceleration = -sol[:, 0]
+            self.base_acceleration_gain = -sol[:, 1:]
+        else:
+            self.base_acceleration = base_acceleration
+            self.base_acceleration_gain = None
+
+    def base_acceleration_of(self, qdd: np.ndarray) -> np.ndarray:
+        """The base acceleration :math:`\\dot V_b` (k,) that the controller assumes when
+        the arm accelerates at ``qdd`` (rad/s^2): the measured one, or the model's
+        prediction :math:`a_0 + G \\ddot q`."""
+        gain = self.base_acceleration_gain
+        return self.base_acceleration if gain is None else self.base_acceleration + gain @ qdd
+
+    @cached_property
+    def base_acceleration_feedthrough(self) -> float:
+        """How strongly a measured base acceleration one control period old feeds
+        back on itself through Eq. (12): the spectral radius of
+        :math:`(H_b - L)^{-1} L`, :math:`L = H_{bm} H_m^{-1} H_{bm}^T` (dimensionless).
+
+        With :math:`\\tau` from Eq. (12) and the measurement of the previous period,
+        the arm row of Eq. (1) gives :math:`\\ddot q = \\ddot q^{ref} + H_m^{-1}
+        H_{bm}^T (\\dot V_b^{meas} - \\dot V_b)`, and the base row then
+        :math:`(H_b - L)\\dot V_b = -L \\dot V_b^{meas} + \\dots`: the sampled
+        recursion diverges when this exceeds 1 (the arm's inertia about the mount
+        outweighs the mount's own). 0.22 for the paper robot.
+        """
+        L = self.H_bm @ np.linalg.solve(self.H_m, self.H_bm.T)
+        return float(np.abs(np.linalg.eigvals(np.linalg.solve(self.H_b - L, L))).max())
 
     @cached_property
     def _com_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

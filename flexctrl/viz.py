@@ -26,7 +26,8 @@ from pinocchio.visualize import MeshcatVisualizer
 
 from . import _checks
 from .errors import InputError, ModelError
-from .robot import FlexibleBaseRobot, load_robot, paper_robot
+from .loaders import load_robot, paper_robot, robot_from_spec
+from .robot import FlexibleBaseRobot
 from .sim.trajectory import Trajectory
 
 #: Colours of the overlays (0xRRGGBB).
@@ -42,7 +43,12 @@ def load_trajectory(source: Trajectory | str | Path) -> Trajectory:
 
 
 def robot_for(traj: Trajectory) -> FlexibleBaseRobot:
-    """The robot a saved trajectory was simulated with (its URDF, or the paper robot)."""
+    """The robot a saved trajectory was simulated with, rebuilt from the spec in its
+    metadata (``robot_spec``: URDF, locked joints, mount parameters); runs saved
+    before specs existed fall back to their URDF, or to the paper robot."""
+    spec = traj.metadata.get("robot_spec")
+    if spec:
+        return robot_from_spec(spec)
     source = traj.metadata.get("robot_source")
     if source and Path(source).is_file():
         return load_robot(source)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import flexctrl as fc
-from flexctrl.robot import PAPER_URDF_NAME, urdf_directory
+from flexctrl.loaders import PAPER_URDF_NAME, urdf_directory
 
 PAPER_URDF = urdf_directory() / PAPER_URDF_NAME
 
