@@ -11,6 +11,7 @@ from scipy.integrate import solve_ivp
 import flexctrl as fc
 from flexctrl.analysis import vs_metrics
 from flexctrl.controllers import PFVS, PIVS, RLVS, computed_torque
+from flexctrl.controllers.vs import PAPER_BETA_MAX, PAPER_LAW
 from flexctrl.scenarios import VSStudy, paper_initial_configuration
 from flexctrl.tasks import QuinticSegment
 
@@ -37,13 +38,14 @@ def test_computed_torque_realizes_the_reference_when_the_base_acceleration_is_ex
 
 @pytest.mark.parametrize("goal", [[0.0, 0.03, 0.0], [0.02, 0.0, 0.0], [-0.02, 0.02, 0.0]])
 def test_reactionless_motion_moves_the_end_tip_without_disturbing_the_base(robot, goal):
-    # RLVS with f_m_ref = 0 (g_b = 0, no f_m_des, no push), away from singularities
+    # The paper's RLVS with f_m_ref = 0 (g_b = 0, no f_m_des, no push), away from singularities
     # (|det A| >= 1.3e-4 along these moves, beta never clamped): the arm imposes no
     # force on the base while the end-tip follows a quintic move.
     q0 = robot.configuration(np.deg2rad([10.0, 60.0, -30.0]))
     x0 = robot.state(q0).end_tip_position
     move = QuinticSegment(x0, x0 + np.array(goal), t_start=0.5, duration=2.0)
-    traj = fc.simulate(robot, RLVS(robot, move, g_b=0.0), duration=3.0, q0=q0)
+    traj = fc.simulate(robot, RLVS(robot, move, g_b=0.0, beta_max=PAPER_BETA_MAX,
+                                             **PAPER_LAW), duration=3.0, q0=q0)
     assert traj.completed
     assert traj.signals["clamped"].max() == 0.0
     # The reference: H_bm qdd_ref + C_b = 0 to solver precision (forces are O(0.1) N).
@@ -66,7 +68,8 @@ def test_without_reactionless_constraint_the_same_move_shakes_the_base(robot):
     q0 = robot.configuration(np.deg2rad([10.0, 60.0, -30.0]))
     x0 = robot.state(q0).end_tip_position
     move = QuinticSegment(x0, x0 + np.array([0.0, 0.03, 0.0]), t_start=0.5, duration=2.0)
-    traj = fc.simulate(robot, PIVS(robot, move, g_b=0.0, beta_max=1e-6), duration=3.0, q0=q0)
+    traj = fc.simulate(robot, PIVS(robot, move, g_b=0.0, beta_max=1e-6, **PAPER_LAW),
+                       duration=3.0, q0=q0)
     assert np.abs(traj.base_deflection).max() > 2e-5
 
 

@@ -69,13 +69,15 @@ def test_tasks_are_exact_for_the_ur5(ur5, q0, rng):
 
 
 def test_vibration_suppression_on_the_ur5(ur5, q0):
-    # PIVS with a 3-D end-tip task and a 2-D imposed-force task: 5 rows for 6 joints,
-    # the solver's wide (Gram) form. With g_b = 150 N s/m on both base axes the push
-    # is damped out while the end-tip is held; without it (g_b = 0) the base keeps
-    # ringing on its 5 N s/m dampers.
+    # The paper's PIVS law (beta_max, no posture level, measured base acceleration)
+    # with a 3-D end-tip task and a 2-D imposed-force task: 5 rows for 6 joints,
+    # the Singularity-Consistent solver's wide (Gram) form. With g_b = 150 N s/m on
+    # both base axes the push is damped out while the end-tip is held; without it
+    # (g_b = 0) the base keeps ringing on its 5 N s/m dampers.
     x0 = ur5.state(q0).end_tip_position
     push = fc.Impulse(50.0, 0.5, 0.05, direction=(1.0, 0.5))
-    runs = {g: fc.simulate(ur5, fc.PIVS(ur5, x0, directions="xyz", g_b=[g, g], beta_max=1e12),
+    runs = {g: fc.simulate(ur5, fc.PIVS(ur5, x0, directions="xyz", g_b=[g, g], beta_max=1e12,
+                                                  posture=None, base_acceleration="measured"),
                            duration=3.0, q0=q0, external_force=push) for g in (0.0, 150.0)}
     for traj in runs.values():
         assert traj.completed

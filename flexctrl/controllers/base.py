@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -9,7 +10,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..errors import InputError
 from ..state import RobotState
+
+
+class FeedthroughWarning(RuntimeWarning):
+    """A measured base acceleration would make the control loop unstable."""
 
 if TYPE_CHECKING:
     from ..robot import FlexibleBaseRobot
@@ -41,20 +47,48 @@ class Controller(ABC):
 
     Args:
         robot: the controller's model of the robot.
+        base_acceleration: which base acceleration :math:`\\dot V_b` the state carries:
+            ``"measured"`` (the paper's: what the simulator's accelerometer reports,
+            sampled just before the control instant, i.e. produced by the previous
+            period's torque) or ``"predicted"`` (the model's: the base row of Eq. (1)
+            with the arm's reference acceleration and without the unknown external
+            force, :attr:`RobotState.base_acceleration_gain`). A measurement one
+            period old feeds back through Eq. (12) with the gain
+            :attr:`RobotState.base_acceleration_feedthrough`; where that exceeds 1 the
+            measured choice is unstable and the first step warns.
     """
 
-    def __init__(self, robot: FlexibleBaseRobot) -> None:
+    def __init__(self, robot: FlexibleBaseRobot, *,
+                 base_acceleration: str = "measured") -> None:
+        if base_acceleration not in ("measured", "predicted"):
+            raise InputError(f"base_acceleration must be 'measured' or 'predicted', got "
+                             f"{base_acceleration!r}")
         self.robot = robot
+        self.base_acceleration = base_acceleration
+        self._checked_feedthrough = False
 
-    def reset(self) -> None:  # noqa: B027 - optional hook, most controllers are stateless
+    def reset(self) -> None:
         """Forget any internal state; called by the simulator before a run."""
+        self._checked_feedthrough = False
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray,
                  base_acceleration: np.ndarray) -> ControlOutput:
         """Torque for time ``t`` (s) from ``q``, ``v`` and the measured
         :math:`\\dot V_b`. The simulator has checked the inputs; this builds one
         :class:`RobotState` and hands it to :meth:`compute`."""
-        return self.compute(t, RobotState(self.robot, q, v, base_acceleration))
+        if self.base_acceleration == "predicted":
+            return self.compute(t, RobotState(self.robot, q, v, "predicted"))
+        state = RobotState(self.robot, q, v, base_acceleration)
+        if not self._checked_feedthrough:
+            self._checked_feedthrough = True
+            gain = state.base_acceleration_feedthrough
+            if gain >= 1.0:
+                warnings.warn(
+                    f"{type(self).__name__} on {self.robot.name!r} uses the measured base "
+                    f"acceleration, whose one-period feedback through Eq. (12) has gain "
+                    f"{gain:.3g} >= 1 here: the loop is unstable; pass "
+                    "base_acceleration='predicted'", FeedthroughWarning, stacklevel=2)
+        return self.compute(t, state)
 
     @abstractmethod
     def compute(self, t: float, state: RobotState) -> ControlOutput:
@@ -62,4 +96,4 @@ class Controller(ABC):
 
     def describe(self) -> dict:
         """A JSON-serializable description, stored with simulation results."""
-        return {"type": type(self).__name__}
+        return {"type": type(self).__name__, "base_acceleration": self.base_acceleration}

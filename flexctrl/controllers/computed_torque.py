@@ -14,7 +14,10 @@ def computed_torque(state: RobotState, qdd_ref: np.ndarray) -> np.ndarray:
 
         \\tau = H_m \\ddot q^{ref} + H_{bm}^T \\dot V_b + D_m \\dot q + c_m,
 
-    with the measured base acceleration :math:`\\dot V_b` of ``state`` (m/s^2).
+    with the base acceleration :math:`\\dot V_b` of ``state`` (m/s^2): the measured one,
+    or the model's prediction for this :math:`\\ddot q^{ref}`
+    (:meth:`RobotState.base_acceleration_of`), with which the arm and base rows of
+    Eq. (1) hold together when the model is exact and no external force acts.
     The arm row of Eq. (1) then gives :math:`H_m (\\ddot q - \\ddot q^{ref}) =
     H_{bm}^T (\\dot V_b^{meas} - \\dot V_b)`: exact tracking when the measurement is
     exact, an error set by its delay otherwise.
@@ -30,5 +33,5 @@ def computed_torque(state: RobotState, qdd_ref: np.ndarray) -> np.ndarray:
     d = robot.D_m_diagonal
     damping = d * state.arm_velocity if d is not None else robot.D_m @ state.arm_velocity
     # [H_bm^T  H_m] are the arm rows of H: one product instead of two
-    accel = np.concatenate((state.base_acceleration, qdd_ref))
+    accel = np.concatenate((state.base_acceleration_of(qdd_ref), qdd_ref))
     return state.H[robot.k:] @ accel + damping + state.c_m

@@ -1,4 +1,4 @@
-"""The three vibration-suppression (VS) controllers of Sec. 4.
+"""The three vibration-suppression (VS) controllers of Sec. 4, for any robot.
 
 Each is a task stack, a solver and the computed torque of Eq. (12):
 
@@ -9,10 +9,21 @@ Each is a task stack, a solver and the computed torque of Eq. (12):
 * :class:`PFVS` - path-following VS, Eq. (15): the end-tip task normal to the path
   and the imposed force, stacked, :math:`\\ddot q = B^+ r`.
 
-All three log, at every control step: ``det_A`` (:math:`\\det [J_e; H_{bm}]` over the
-end-tip plane), ``beta`` (NaN for PFVS), ``clamped``, ``det_B`` (PFVS only:
-:math:`\\sqrt{\\det(B B^T)}`), ``end_tip_error`` (:math:`x_e^{des} - x_e` in the
-plane, m), ``f_m_ref`` (N) and ``qdd_ref`` (rad/s^2).
+On the paper's robot with its arguments (``beta_max`` given, no posture level) they
+are exactly the paper's laws, solved by
+:class:`~flexctrl.solvers.SingularityConsistentSolver` and
+:class:`~flexctrl.solvers.StackedPseudoinverse`. On any other robot the same stacks
+are solved by :class:`~flexctrl.solvers.HierarchicalSolver`, with a posture level
+below them where the arm is redundant, a scale-free Singularity-Consistent index, and
+the gravity load and base acceleration handled as the docstrings say.
+
+All log, at every control step: ``det_A`` (:math:`\\det [J_e; H_{bm}]` over the end-tip
+directions; :math:`\\sqrt{\\det(A A^T)}` or :math:`\\sqrt{\\det(A^T A)}` for a non-square
+stack), ``beta`` (NaN for PFVS), ``clamped``, ``det_B`` (PFVS only:
+:math:`\\sqrt{\\det(B B^T)}`), ``end_tip_error`` (:math:`x_e^{des} - x_e` along the task
+directions, m), ``f_m_ref`` (N) and ``qdd_ref`` (rad/s^2); with the hierarchical
+solver also ``level_index`` (:math:`\\mu_i` per level) and ``level_scale``, and with an
+orientation task ``orientation_error`` (rad).
 """
 
 from __future__ import annotations
@@ -25,10 +36,26 @@ from numpy.typing import ArrayLike
 from ..errors import InputError
 from ..profiles import TimeProfile
 from ..robot import FlexibleBaseRobot
-from ..solvers import SingularityConsistentSolver, StackedPseudoinverse
+from ..solvers import (
+    DampedLevel,
+    ExactLevel,
+    HierarchicalSolver,
+    SingularityConsistentLevel,
+    SingularityConsistentSolver,
+    StackedPseudoinverse,
+    stack_level,
+)
 from ..solvers.linalg import singularity_measure
 from ..state import RobotState
-from ..tasks import EndTipTarget, EndTipTask, ImposedForceTask, PathFollowingTask, Task
+from ..tasks import (
+    EndTipOrientationTask,
+    EndTipTarget,
+    EndTipTask,
+    ImposedForceTask,
+    PathFollowingTask,
+    PostureTask,
+    Task,
+)
 from .base import Controller, ControlOutput
 from .computed_torque import computed_torque
 
@@ -38,6 +65,35 @@ PAPER_K_V = 3.0e2
 PAPER_K_P = 4.0e4
 PAPER_G_B = 20.0
 PAPER_BETA_MAX = 1.0e4
+#: The paper's choices beyond the gains: the measured base acceleration, no gravity
+#: load (the robot moves in a horizontal plane) and no posture level.
+PAPER_LAW = {"base_acceleration": "measured", "static_load": None, "posture": None}
+
+#: Default end-tip gains for any robot: a 200 rad/s loop with damping ratio 0.75
+#: (K_p = 200^2 1/s^2, K_v = 2 * 0.75 * 200 1/s), a fifth of a 1 kHz control rate.
+#: Acceleration-level gains do not depend on the robot's size or mass (computed
+#: torque takes the inertia out of the loop); they equal the paper's Sec. 5.1 values.
+DEFAULT_K_P = 4.0e4
+DEFAULT_K_V = 3.0e2
+#: Default damping ratio of the base mode under VS when g_b is not given: critical (see
+#: :class:`~flexctrl.tasks.ImposedForceTask`): the paper's g_b = 20 N s/m gives 0.69.
+DEFAULT_VS_DAMPING_RATIO = 1.0
+#: Default posture gains of the lowest level (1/s^2, 1/s): a 10 rad/s, critically
+#: damped spring on every joint, slow against the end-tip loop.
+DEFAULT_POSTURE_GAINS = (100.0, 20.0)
+#: Default damping of the VS level (:class:`~flexctrl.solvers.DampedLevel`,
+#: dimensionless: rows are normalized so that the longest has unit length). The VS
+#: level competes with the posture level for the arm's self-motion; with
+#: lambda = 1 >= every normalized singular value, the posture keeps at least half of
+#: its authority along every self-motion direction, which keeps that motion from
+#: drifting. Smaller values (0.01-0.5) let the Panda on a 6-DOF mount diverge.
+DEFAULT_VS_DAMPING = 1.0
+
+Level = Task | Sequence[Task]
+
+
+def _level_tasks(level: Level) -> tuple[Task, ...]:
+    return (level,) if isinstance(level, Task) else tuple(level)
 
 
 class VSController(Controller):
@@ -45,50 +101,98 @@ class VSController(Controller):
 
     Args:
         robot: the controller's model.
-        tasks: the stack, in the solver's order (primary first).
-        solver: an object with ``solve(rows) -> SolverResult``.
-        end_tip: the end-tip task over the whole plane, used for ``det_A`` and the
+        tasks: the stack, in the solver's order (primary first); an entry that is a
+            sequence of tasks is one priority level (its rows stacked).
+        solver: an object with ``solve(rows) -> SolverResult``, one TaskRows per entry.
+        end_tip: the end-tip task over all its directions, used for ``det_A`` and the
             logged ``end_tip_error`` (it need not be in the stack).
-        imposed_force: the imposed-force task (for ``det_A`` and ``f_m_ref``).
+        imposed_force: the imposed-force task (for ``det_A`` and ``f_m_ref``); None
+            for a stack without vibration suppression (e.g. hand and posture only, the
+            reference VS is compared with), which logs neither.
         name: short name for figures (``"PIVS"``, ...).
+        base_acceleration: ``"measured"`` or ``"predicted"`` (see :class:`Controller`).
     """
 
-    def __init__(self, robot: FlexibleBaseRobot, tasks: Sequence[Task], solver, *,
-                 end_tip: EndTipTask, imposed_force: ImposedForceTask, name: str) -> None:
-        super().__init__(robot)
-        self.tasks = tuple(tasks)
+    def __init__(self, robot: FlexibleBaseRobot, tasks: Sequence[Level], solver, *,
+                 end_tip: EndTipTask, imposed_force: ImposedForceTask | None, name: str,
+                 base_acceleration: str = "measured") -> None:
+        super().__init__(robot, base_acceleration=base_acceleration)
+        self.levels = tuple(_level_tasks(level) for level in tasks)
+        self.tasks = tuple(task for level in self.levels for task in level)
         self.solver = solver
         self.end_tip = end_tip
         self.imposed_force = imposed_force
         self.name = name
-        if not any(task is imposed_force for task in self.tasks):
+        if imposed_force is not None and not any(task is imposed_force for task in self.tasks):
             raise InputError("the imposed-force task must be part of the stack")
-        self._force_index = next(i for i, task in enumerate(self.tasks) if task is imposed_force)
-        self._end_tip_index = next((i for i, task in enumerate(self.tasks) if task is end_tip),
-                                   None)
+        self._force_level = next((i for i, lv in enumerate(self.levels)
+                                  if imposed_force is not None and imposed_force in lv), None)
+        self._end_tip_level = next((i for i, lv in enumerate(self.levels) if end_tip in lv), None)
+        self._single = all(len(level) == 1 for level in self.levels)
+        self._orientation = next((task for task in self.tasks
+                                  if isinstance(task, EndTipOrientationTask)), None)
+        self._check_sizes()
         # PIVS solves exactly A = [J_e; H_bm] and RLVS its row permutation
         # [H_bm; J_e], whose determinant differs by (-1)^(k m): reuse the solver's.
-        square = robot.k + end_tip.dimension == robot.n
-        if square and self.tasks == (end_tip, imposed_force):
+        square = (imposed_force is not None
+                  and imposed_force.dimension + end_tip.dimension == robot.n)
+        simple = self._single and isinstance(solver, SingularityConsistentSolver)
+        if simple and square and self.tasks == (end_tip, imposed_force):
             self._det_a_sign = 1.0
-        elif square and self.tasks == (imposed_force, end_tip):
-            self._det_a_sign = (-1.0) ** (robot.k * end_tip.dimension)
+        elif simple and square and self.tasks == (imposed_force, end_tip):
+            self._det_a_sign = (-1.0) ** (imposed_force.dimension * end_tip.dimension)
         else:
             self._det_a_sign = None
 
+    def _check_sizes(self) -> None:
+        """Refuse a stack that cannot be solved as asked, naming its rows and joints."""
+        n = self.robot.n
+        rows = [sum(task.dimension for task in level) for level in self.levels]
+        names = ["+".join(task.name for task in level) for level in self.levels]
+        if isinstance(self.solver, HierarchicalSolver):
+            self.solver.check_sizes(rows, n, names)
+        elif isinstance(self.solver, SingularityConsistentSolver | StackedPseudoinverse):
+            if sum(rows) > n:
+                detail = ", ".join(f"{name}: {m}" for name, m in zip(names, rows, strict=True))
+                raise InputError(
+                    f"{self.name}: the stack has {sum(rows)} rows ({detail}) for the arm's "
+                    f"{n} joints; {type(self.solver).__name__} needs at most {n}: choose "
+                    "fewer end-tip directions or base axes, or a DampedLevel")
+
+    def reset(self) -> None:
+        super().reset()
+        for task in {*self.tasks, self.end_tip}:
+            task.reset()
+
+    def _evaluate(self, state: RobotState, t: float):
+        if self._single:
+            return [level[0].evaluate(state, t) for level in self.levels]
+        return [stack_level([task.evaluate(state, t) for task in level])
+                for level in self.levels]
+
     def compute(self, t: float, state: RobotState) -> ControlOutput:
-        rows = [task.evaluate(state, t) for task in self.tasks]
+        rows = self._evaluate(state, t)
         result = self.solver.solve(rows)
         tau = computed_torque(state, result.qdd)
-        if self._det_a_sign is not None:
-            det_a = self._det_a_sign * result.determinant
+        if self._end_tip_level is not None and self._single:
+            error = rows[self._end_tip_level].error
         else:
-            det_a = singularity_measure(np.concatenate((self.end_tip.rows(state), state.H_bm)))
-        error = (rows[self._end_tip_index].error if self._end_tip_index is not None
-                 else self.end_tip.error(state, t))
-        log = {"det_A": det_a, "beta": result.beta, "clamped": float(result.clamped),
-               "end_tip_error": error,
-               "f_m_ref": rows[self._force_index].reference, "qdd_ref": result.qdd}
+            error = self.end_tip.error(state, t)
+        log = {"beta": result.beta, "clamped": float(result.clamped),
+               "end_tip_error": error, "qdd_ref": result.qdd}
+        if self.imposed_force is not None:
+            if self._det_a_sign is not None:
+                log["det_A"] = self._det_a_sign * result.determinant
+            else:
+                log["det_A"] = singularity_measure(np.concatenate(
+                    (self.end_tip.rows(state), self.imposed_force.rows(state))))
+            log["f_m_ref"] = (rows[self._force_level].reference if self._single
+                              else self.imposed_force.reference(state, t))
+        if result.measures:
+            log["level_index"] = np.array(result.measures)
+            log["level_scale"] = np.array(result.scales)
+        if self._orientation is not None:
+            log["orientation_error"] = self._orientation.error(state)
         log.update(self.extra_log(state, result))
         return ControlOutput(tau, log)
 
@@ -97,43 +201,175 @@ class VSController(Controller):
         return {}
 
     def describe(self) -> dict:
+        solver = {"type": type(self.solver).__name__}
+        if isinstance(self.solver, HierarchicalSolver):
+            solver["levels"] = [{"type": type(m).__name__, **vars(m)}
+                                for m in self.solver.methods]
+        else:
+            solver.update({k: v for k, v in vars(self.solver).items() if isinstance(v, float)})
         return {"type": type(self).__name__, "name": self.name,
-                "tasks": [t.describe() for t in self.tasks],
-                "solver": {"type": type(self.solver).__name__, **{
-                    k: v for k, v in vars(self.solver).items() if isinstance(v, float)}}}
+                "base_acceleration": self.base_acceleration,
+                "levels": [[t.describe() for t in level] for level in self.levels],
+                "solver": solver}
 
 
 def _end_tip_task(target, K_p, K_v, directions) -> EndTipTask:
     return EndTipTask(target, K_p=K_p, K_v=K_v, directions=directions, name="end_tip")
 
 
-def _imposed_force_task(robot, g_b, f_m_des, v_b_des) -> ImposedForceTask:
-    return ImposedForceTask(G_b=g_b, f_m_des=f_m_des, v_b_des=v_b_des, k=robot.k,
+def _imposed_force_task(robot, g_b, f_m_des, v_b_des, axes=None, static_load=None,
+                        damping_ratio=None) -> ImposedForceTask:
+    return ImposedForceTask(G_b=g_b, f_m_des=f_m_des, v_b_des=v_b_des, k=robot.k, axes=axes,
+                            static_load=static_load, damping_ratio=damping_ratio,
                             name="imposed_force")
 
 
+def base_axis_indices(robot: FlexibleBaseRobot, axes) -> list[int] | None:
+    """Base coordinate indices from names: base joint names, the mount's axis letters
+    (``"x"``, ``"rz"``, ...), or indices; None (all) if ``axes`` is None."""
+    if axes is None:
+        return None
+    if isinstance(axes, str):
+        axes = [axes]
+    letters = {name.removeprefix("flex_"): i for i, name in enumerate(robot.base_joint_names)}
+    out = []
+    for a in axes:
+        if isinstance(a, str):
+            if a in robot.base_joint_names:
+                out.append(robot.base_joint_names.index(a))
+            elif a in letters:
+                out.append(letters[a])
+            else:
+                raise InputError(f"base axis {a!r} is not one of the robot's base coordinates "
+                                 f"{list(robot.base_joint_names)}")
+        else:
+            out.append(int(a))
+    return out
+
+
+def _is_planar(robot: FlexibleBaseRobot) -> bool:
+    """Whether the end-tip never leaves the x-y plane (the paper's robot)."""
+    state = robot.state(robot.q_rest)
+    J = state.end_tip_frame_jacobian
+    return bool(np.abs(J[2]).max() < 1e-12 and np.abs(J[3:5]).max() < 1e-12)
+
+
+class _RobotDefaults:
+    """What the generic (non-paper) stacks share: posture level, vicinity, gravity."""
+
+    @staticmethod
+    def posture_level(robot, exact_rows: int, posture, gains) -> list:
+        """A posture level if asked, or (``"auto"``) if the arm has joints beyond the
+        rows met exactly (``exact_rows``): the self-motion they leave, and whatever a
+        damped VS level gives up, is then held by the posture task."""
+        if posture is None or posture is False:
+            return []
+        if isinstance(posture, str):
+            if posture != "auto":
+                raise InputError(f"posture must be 'auto', None or a posture, got {posture!r}")
+            if robot.n <= exact_rows:
+                return []
+            nominal = None
+        else:
+            nominal = posture
+        K_p, K_v = gains
+        return [PostureTask(robot.n, K_p=K_p, K_v=K_v, nominal=nominal)]
+
+
 class _PrioritizedVS(VSController):
-    """PIVS and RLVS: the end-tip and imposed-force tasks, one of them primary,
-    solved by the Singularity-Consistent solver. Subclasses set ``end_tip_first``."""
+    """PIVS and RLVS: the end-tip and imposed-force tasks, one of them primary.
+    Subclasses set ``end_tip_first``."""
 
     end_tip_first: bool
     label: str
 
-    def __init__(self, robot: FlexibleBaseRobot, target: EndTipTarget | ArrayLike, *,
-                 K_p: ArrayLike = PAPER_K_P, K_v: ArrayLike = PAPER_K_V,
-                 g_b: ArrayLike = PAPER_G_B,
+    def __init__(self, robot: FlexibleBaseRobot, target: EndTipTarget | ArrayLike | None = None,
+                 *, K_p: ArrayLike = DEFAULT_K_P, K_v: ArrayLike = DEFAULT_K_V,
+                 g_b: ArrayLike | None = None,
                  f_m_des: TimeProfile | Callable | ArrayLike | None = None,
-                 v_b_des: ArrayLike | None = None, beta_max: float = PAPER_BETA_MAX,
-                 directions: str | ArrayLike = "xy") -> None:
+                 v_b_des: ArrayLike | None = None, beta_max: float | None = None,
+                 directions: str | ArrayLike = "xy",
+                 orientation: ArrayLike | bool | None = None,
+                 vs_axes: Sequence[str | int] | None = None,
+                 vs_method: SingularityConsistentLevel | DampedLevel | None = None,
+                 posture: ArrayLike | str | None = "auto",
+                 posture_gains: tuple[ArrayLike, ArrayLike] = DEFAULT_POSTURE_GAINS,
+                 static_load: ArrayLike | str | None = "initial",
+                 vs_damping_ratio: float = DEFAULT_VS_DAMPING_RATIO,
+                 base_acceleration: str = "predicted") -> None:
         end_tip = _end_tip_task(target, K_p, K_v, directions)
-        force = _imposed_force_task(robot, g_b, f_m_des, v_b_des)
-        stack = [end_tip, force] if self.end_tip_first else [force, end_tip]
-        super().__init__(robot, stack, SingularityConsistentSolver(beta_max=beta_max),
-                         end_tip=end_tip, imposed_force=force, name=self.label)
+        force = _imposed_force_task(robot, g_b, f_m_des, v_b_des,
+                                    axes=base_axis_indices(robot, vs_axes),
+                                    static_load=static_load,
+                                    damping_ratio=None if g_b is not None else vs_damping_ratio)
+        hand: list[Task] = [end_tip]
+        if orientation is not None and orientation is not False:
+            rotation = None if orientation is True else orientation
+            hand.append(_orientation_task(robot, rotation, K_p, K_v))
+        first, second = (hand, [force]) if self.end_tip_first else ([force], hand)
+        rows = sum(t.dimension for t in hand) + force.dimension
+        paper_law = (beta_max is not None and len(hand) == 1 and vs_method is None
+                     and (posture is None or (isinstance(posture, str) and rows >= robot.n)))
+        posture_level = [] if paper_law else _RobotDefaults.posture_level(
+            robot, sum(t.dimension for t in first), posture, posture_gains)
+        if paper_law:
+            stack, solver = [first[0], second[0]], SingularityConsistentSolver(beta_max=beta_max)
+        else:
+            if beta_max is not None:
+                raise InputError(
+                    "beta_max (in units of 1/det A) applies to the paper's two-level stack "
+                    "only; this stack has an orientation task, a posture level or a vs_method: "
+                    "give vs_method=SingularityConsistentLevel(mu_min=...) instead")
+            method = vs_method if vs_method is not None else DampedLevel(DEFAULT_VS_DAMPING)
+            levels = [first, second, *posture_level]
+            methods = [ExactLevel(), method, *[ExactLevel()] * len(posture_level)]
+            stack, solver = levels, HierarchicalSolver(tuple(methods))
+        super().__init__(robot, stack, solver, end_tip=end_tip, imposed_force=force,
+                         name=self.label, base_acceleration=base_acceleration)
+
+
+def _orientation_task(robot, rotation, K_p, K_v) -> EndTipOrientationTask:
+    return EndTipOrientationTask(rotation, K_p, K_v)
+
+
+_COMMON_ARGS = """
+        K_p: end-tip position gain, 1/s^2 (default 4e4: a 200 rad/s loop; the paper's).
+        K_v: end-tip velocity gain, 1/s (default 300: damping ratio 0.75; the paper's).
+        g_b: inertial damping :math:`G_b`, N s/m or N m s/rad per VS axis; by default
+            chosen at the first state so that the base mode gets the damping ratio
+            ``vs_damping_ratio``: :math:`G_{b,i} = 2\\zeta\\sqrt{K_{b,ii} H_{b,ii}} - D_{b,ii}`
+            (the paper's 20 N s/m is :math:`\\zeta = 0.69`).
+        f_m_des: desired imposed force, N (profile, function, constant or None).
+        v_b_des: desired base velocity, m/s (zero).
+        beta_max: the paper's clamp of :math:`|\\beta|`, in units of 1/det A (the
+            paper's 1e4 is 1e4 1/(kg m^3)); only for the paper's two-level stack. Its
+            units depend on the robot's size, so by default the VS level uses
+            ``vs_method`` instead.
+        directions: end-tip directions (``"xy"`` for the planar robot, ``"xyz"`` in 3-D).
+        orientation: also hold the end-tip frame's orientation at this rotation
+            matrix, or (``True``) at the orientation of the first state: a 6-D hand task.
+        vs_axes: base coordinates the VS task acts on (names such as ``"x"``, ``"rz"``
+            or base joint names, or indices); all by default.
+        vs_method: how the VS level is solved: ``DampedLevel(damping)`` (default,
+            damping 1.0: damped least squares in the VS task's metric, which also
+            allows more VS rows than joints left; see ``DEFAULT_VS_DAMPING``) or
+            ``SingularityConsistentLevel(mu_min)`` (the Singularity-Consistent method
+            on the scale-free index of :mod:`flexctrl.solvers.hierarchy`).
+        posture: the lowest level, a posture task on every joint: ``"auto"`` (default)
+            adds it where the arm is redundant (n > rows above it) and holds the first
+            state's posture; a posture (n,) to hold; None for none.
+        posture_gains: its (K_p 1/s^2, K_v 1/s), default (100, 20).
+        static_load: the gravity load the VS reference is measured from
+            (:class:`~flexctrl.tasks.ImposedForceTask`); ``"initial"`` (default) takes
+            the static load at the first state: start at :meth:`robot.equilibrium`.
+        vs_damping_ratio: the base mode's damping ratio that sets the default g_b.
+        base_acceleration: ``"predicted"`` (default: stable whatever the robot, exact
+            with an exact model) or ``"measured"`` (the paper's; see
+            :class:`~flexctrl.controllers.Controller`)."""
 
 
 class PIVS(_PrioritizedVS):
-    """Pseudoinverse VS, Eq. (14): the end-tip task (Eq. (6)) as primary task,
+    __doc__ = """Pseudoinverse VS, Eq. (14): the end-tip task (Eq. (6)) as primary task,
     the imposed force (Eq. (3)/(5)) through the Singularity-Consistent null-space
     vector:
 
@@ -144,22 +380,15 @@ class PIVS(_PrioritizedVS):
 
     Args:
         robot: the controller's model.
-        target: desired end-tip motion, or a world point (3,) to hold, m.
-        K_p: end-tip position gain, 1/s^2 (paper: 4e4 on x and y).
-        K_v: end-tip velocity gain, 1/s (paper: 3e2).
-        g_b: inertial damping :math:`G_b`, N s/m (paper: 20).
-        f_m_des: desired imposed force, N (profile, function, constant or None).
-        v_b_des: desired base velocity, m/s (zero).
-        beta_max: clamp of :math:`|\\beta|`, units of 1/det A (paper: 1e4).
-        directions: end-tip directions (``"xy"``).
-    """
+        target: desired end-tip motion, a world point (3,) to hold, m, or None to hold
+            the end-tip where the run starts.""" + _COMMON_ARGS
 
     end_tip_first = True
     label = "PIVS"
 
 
 class RLVS(_PrioritizedVS):
-    """Reactionless VS, Eq. (13): the imposed force as primary task, the end-tip
+    __doc__ = """Reactionless VS, Eq. (13): the imposed force as primary task, the end-tip
     task through the Singularity-Consistent null-space vector:
 
     .. math::
@@ -167,8 +396,12 @@ class RLVS(_PrioritizedVS):
         \\ddot q^{ref} = h_{bm}^+ (f_m^{ref} - c_b) + \\beta\\, n_{h_{bm}}(\\dot v_e^{ref}).
 
     With :math:`f_m^{des} = 0` and :math:`g_b = 0` this is reactionless motion: the
-    arm imposes no force on the base. Arguments as for :class:`PIVS`.
-    """
+    arm imposes no force on the base (beyond its static load).
+
+    Args:
+        robot: the controller's model.
+        target: desired end-tip motion, a world point (3,) to hold, m, or None to hold
+            the end-tip where the run starts.""" + _COMMON_ARGS
 
     end_tip_first = False
     label = "RLVS"
@@ -180,34 +413,75 @@ class PFVS(VSController):
     :math:`B = [J_{ey}; h_{bm}]` for the paper's path along x. Motion along the path
     is free, so :math:`f_m^{des}` can shift the end-tip along it (Sec. 5.2).
 
+    On a redundant arm (a posture level, the default there) or with a ``vs_method``
+    the stack becomes three levels: the path's normal rows exactly, the VS task in
+    what they leave - the motion along the path included - by ``vs_method``
+    (damped by default), and the posture. Equal priority with an exact :math:`B^+`
+    would meet the VS rows exactly at any conditioning of B, which on the Panda
+    (whose B nearly loses rank) asks for unbounded accelerations.
+
     Args:
         robot: the controller's model.
         path_point: a point of the path (3,), m; the logged ``end_tip_error`` is
-            measured from it.
-        path_tangent: direction of the path (3,) (paper: x).
-        K_p: normal position gain :math:`k_p`, 1/s^2 (paper: 4e4).
-        K_v: normal velocity gain :math:`k_v`, 1/s (paper: 3e2).
-        g_b, f_m_des, v_b_des: as for :class:`PIVS`.
-        plane: the end-tip plane (``"xy"``).
+            measured from it. By default the end-tip position at the first state (the
+            start of the run).
+        path_tangent: direction of the path (3,) (default: x, the paper's).
+        K_p: normal position gain :math:`k_p`, 1/s^2 (default 4e4, as for PIVS).
+        K_v: normal velocity gain :math:`k_v`, 1/s (default 300).
+        g_b, f_m_des, v_b_des, vs_axes, vs_method, posture, posture_gains, static_load,
+            vs_damping_ratio, base_acceleration: as for :class:`PIVS`.
+        plane: the directions the end-tip task spans: ``"xy"`` for a planar robot
+            (its end-tip never leaves the x-y plane), ``"xyz"`` otherwise (default:
+            chosen so).
         damping, rank_threshold: regularization of :math:`B^+`
             (:class:`~flexctrl.solvers.StackedPseudoinverse`).
     """
 
-    def __init__(self, robot: FlexibleBaseRobot, path_point: ArrayLike,
+    def __init__(self, robot: FlexibleBaseRobot, path_point: ArrayLike | None = None,
                  path_tangent: ArrayLike = (1.0, 0.0, 0.0), *,
-                 K_p: ArrayLike = PAPER_K_P, K_v: ArrayLike = PAPER_K_V,
-                 g_b: ArrayLike = PAPER_G_B,
+                 K_p: ArrayLike = DEFAULT_K_P, K_v: ArrayLike = DEFAULT_K_V,
+                 g_b: ArrayLike | None = None,
                  f_m_des: TimeProfile | Callable | ArrayLike | None = None,
-                 v_b_des: ArrayLike | None = None, plane: str | ArrayLike = "xy",
-                 damping: float = 0.0, rank_threshold: float = 1e-12) -> None:
+                 v_b_des: ArrayLike | None = None, plane: str | ArrayLike | None = None,
+                 damping: float = 0.0, rank_threshold: float = 1e-12,
+                 vs_axes: Sequence[str | int] | None = None,
+                 posture: ArrayLike | str | None = "auto",
+                 posture_gains: tuple[ArrayLike, ArrayLike] = DEFAULT_POSTURE_GAINS,
+                 static_load: ArrayLike | str | None = "initial",
+                 vs_damping_ratio: float = DEFAULT_VS_DAMPING_RATIO,
+                 vs_method: SingularityConsistentLevel | DampedLevel | None = None,
+                 base_acceleration: str = "predicted") -> None:
+        if plane is None:
+            plane = "xy" if _is_planar(robot) else "xyz"
         path = PathFollowingTask(path_point, path_tangent, K_p=K_p, K_v=K_v, plane=plane)
-        force = _imposed_force_task(robot, g_b, f_m_des, v_b_des)
+        force = _imposed_force_task(robot, g_b, f_m_des, v_b_des,
+                                    axes=base_axis_indices(robot, vs_axes),
+                                    static_load=static_load,
+                                    damping_ratio=None if g_b is not None else vs_damping_ratio)
         # The whole-plane end-tip task is only measured (det A, errors), never solved;
         # its gains are irrelevant.
         plane_task = _end_tip_task(path_point, 0.0, 0.0, plane)
-        super().__init__(robot, [path, force],
-                         StackedPseudoinverse(damping=damping, rank_threshold=rank_threshold),
-                         end_tip=plane_task, imposed_force=force, name="PFVS")
+        posture_level = _RobotDefaults.posture_level(robot, path.dimension, posture,
+                                                     posture_gains)
+        if not posture_level and vs_method is None:
+            # Eq. (15) as printed: both tasks at equal priority, B^+ r
+            stack = [path, force]
+            solver = StackedPseudoinverse(damping=damping, rank_threshold=rank_threshold)
+        else:
+            if damping:
+                raise InputError("PFVS: damping of B^+ applies to the paper's equal-priority "
+                                 "stack only (posture=None, no vs_method); give vs_method="
+                                 "DampedLevel(...) instead")
+            method = vs_method if vs_method is not None else DampedLevel(DEFAULT_VS_DAMPING)
+            stack = [path, force, *posture_level]
+            solver = HierarchicalSolver((ExactLevel(), method,
+                                         *[ExactLevel()] * len(posture_level)))
+        super().__init__(robot, stack, solver, end_tip=plane_task, imposed_force=force,
+                         name="PFVS", base_acceleration=base_acceleration)
+        self._path, self._force = path, force
 
     def extra_log(self, state: RobotState, result) -> dict:
-        return {"det_B": result.determinant}
+        if isinstance(self.solver, StackedPseudoinverse):
+            return {"det_B": result.determinant}
+        B = np.concatenate((self._path.rows(state), self._force.rows(state)))
+        return {"det_B": singularity_measure(B)}

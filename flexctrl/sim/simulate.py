@@ -93,6 +93,7 @@ def simulate(
     t0: float = 0.0,
     bounds: StateBounds | None = None,
     on_divergence: Literal["stop", "raise"] = "stop",
+    torque_limits: ArrayLike | str | None = None,
     metadata: dict | None = None,
 ) -> Trajectory:
     """Simulate ``robot`` from ``(q0, v0)`` for ``duration`` seconds.
@@ -116,6 +117,12 @@ def simulate(
         on_divergence: ``"stop"`` returns the run up to the last sample within the
             bounds, with ``status == "diverged"`` and the time and cause in
             ``message``; ``"raise"`` raises :class:`DivergedError` instead.
+        torque_limits: saturate the controller's torque at these limits (n,), N m:
+            ``"urdf"`` for the URDF's effort limits (:attr:`robot.effort_limits`), an
+            array, or None (default: no saturation, as in the paper's figures). The
+            trajectory's ``tau`` is then the applied torque, its signal
+            ``tau_command`` the controller's, and ``torque_saturated`` counts the joints
+            held at their limit at each sample.
         metadata: extra entries for the trajectory's metadata.
 
     Returns:
@@ -136,6 +143,20 @@ def simulate(
     q0 = robot.q_rest.copy() if q0 is None else robot.check_configuration(q0)
     v0 = np.zeros(nv) if v0 is None else _checks.vector(v0, nv, "v0 (initial velocity)")
     force = as_profile(external_force, k, "external_force")
+    if torque_limits is None:
+        limits = None
+    elif isinstance(torque_limits, str):
+        if torque_limits != "urdf":
+            raise InputError(f"torque_limits must be 'urdf', an array of {n} limits (N m) or "
+                             f"None, got {torque_limits!r}")
+        limits = robot.effort_limits.copy()
+    else:
+        limits = np.array(torque_limits, dtype=float)
+        if limits.ndim == 0:
+            limits = np.full(n, float(limits))
+        if limits.shape != (n,) or np.isnan(limits).any() or (limits <= 0).any():
+            raise InputError(f"torque_limits must be {n} positive limits (N m), got "
+                             f"{torque_limits!r}")
     n_periods = max(1, round(duration / period))
     grid, inner = _grid(t0, period, n_periods, force.breakpoints)
 
@@ -242,6 +263,11 @@ def simulate(
             if tau_new.shape != (n,):
                 raise InputError(f"controller returned a torque of shape {tau_new.shape}, "
                                  f"expected ({n},) at t = {t:.6g} s")
+            if limits is not None:
+                clipped = np.clip(tau_new, -limits, limits)
+                log = {**(log or {}), "tau_command": tau_new,
+                       "torque_saturated": float(np.count_nonzero(clipped != tau_new))}
+                tau_new = clipped
             tau = tau_new
             if log:
                 for key, val in log.items():
@@ -277,6 +303,8 @@ def simulate(
                        else repr(controller)),
         "bounds": asdict(bounds), "wall_time": wall,
         "base_acceleration_measurement": "sampled just before each control instant",
+        "robot_spec": robot.spec,
+        "torque_limits": None if limits is None else limits.tolist(),
         "pinocchio": pin.__version__,
     }
     meta.update(metadata or {})

@@ -1,6 +1,14 @@
 """Solvers: stack task rows into ``A qdd = r`` and solve, returning a SolverResult."""
 
 from .beta import SignedClamp
+from .hierarchy import (
+    DampedLevel,
+    ExactLevel,
+    HierarchicalSolver,
+    SingularityConsistentLevel,
+    singularity_index,
+    stack_level,
+)
 from .linalg import det_adjugate, singularity_measure
 from .prioritized import SingularityConsistentSolver
 from .result import SolverResult
@@ -8,11 +16,17 @@ from .stack import stack
 from .stacked import StackedPseudoinverse
 
 __all__ = [
+    "DampedLevel",
+    "ExactLevel",
+    "HierarchicalSolver",
     "SignedClamp",
+    "SingularityConsistentLevel",
     "SingularityConsistentSolver",
     "SolverResult",
     "StackedPseudoinverse",
     "det_adjugate",
+    "singularity_index",
     "singularity_measure",
     "stack",
+    "stack_level",
 ]

@@ -33,6 +33,12 @@ class SolverResult:
         null_vector: the Singularity-Consistent null-space vector n (prioritized
             solver only), so that ``qdd = P^+ r_P + beta * n``.
         rcond: relative singular-value threshold used by :attr:`rank`.
+        measures: per priority level, the scale-free singularity index
+            :math:`\\mu_i \\in [0, 1]` (:class:`~flexctrl.solvers.HierarchicalSolver`
+            only; 1 for the first level).
+        scales: per level, the fraction of the level's correction that was applied
+            (1: met as far as the levels above allow; below 1: given up in part near a
+            singularity).
     """
 
     qdd: np.ndarray
@@ -43,6 +49,8 @@ class SolverResult:
     tasks: Sequence[TaskRows] = field(default=(), repr=False)
     null_vector: np.ndarray | None = field(default=None, repr=False)
     rcond: float = 1e-10
+    measures: tuple[float, ...] = ()
+    scales: tuple[float, ...] = ()
 
     @cached_property
     def stack(self) -> tuple[np.ndarray, np.ndarray]:

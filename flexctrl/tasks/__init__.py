@@ -3,16 +3,20 @@ so that ``rows @ qdd = reference - drift``. One task per file."""
 
 from .end_tip import EndTipTask, world_directions
 from .imposed_force import ImposedForceTask
+from .orientation import EndTipOrientationTask
 from .path_following import PathFollowingTask, normal_directions
+from .posture import PostureTask
 from .targets import EndTipTarget, HoldPosition, QuinticSegment
 from .task import Task, TaskRows
 
 __all__ = [
+    "EndTipOrientationTask",
     "EndTipTarget",
     "EndTipTask",
     "HoldPosition",
     "ImposedForceTask",
     "PathFollowingTask",
+    "PostureTask",
     "QuinticSegment",
     "Task",
     "TaskRows",

@@ -66,10 +66,13 @@ class EndTipTask(Task):
     Rows: :math:`S J_e` (m x n, m/rad). Drift: :math:`S(\\dot J \\dot q + J_{eb}\\dot V_b)`,
     m/s^2, where :math:`J_{eb} \\dot V_b` is the measured base acceleration seen at
     the end-tip (for the paper's x base, :math:`[\\dot v_b, 0]`). Reference: m/s^2.
+    With a predicted base acceleration :math:`\\dot V_b = a_0 + G \\ddot q` the rows
+    are :math:`S (J_e + J_{eb} G)` and the drift uses :math:`a_0`.
 
     Args:
-        target: desired end-tip motion (an :class:`EndTipTarget`), or a fixed world
-            point (3,), m, to hold.
+        target: desired end-tip motion (an :class:`EndTipTarget`), a fixed world
+            point (3,), m, to hold, or ``None`` to hold the end-tip position of the
+            first state evaluated after :meth:`reset` (the start of a run).
         K_p: position gain (m x m, or scalar / m-vector for a diagonal), 1/s^2, PSD.
         K_v: velocity gain, 1/s, PSD.
         directions: world directions of the task (``"xy"`` for the planar robot).
@@ -81,7 +84,9 @@ class EndTipTask(Task):
         self.selection = world_directions(directions)
         self.dimension = self.selection.shape[0]
         self._slice = _axis_slice(self.selection)
-        self.target = target if isinstance(target, EndTipTarget) else HoldPosition(target)
+        self._latch = target is None
+        self.target = (None if target is None else target if isinstance(target, EndTipTarget)
+                       else HoldPosition(target))
         m = self.dimension
         self.K_p = _checks.positive_semidefinite(K_p, m, f"{name} position gain K_p")
         self.K_v = _checks.positive_semidefinite(K_v, m, f"{name} velocity gain K_v")
@@ -89,11 +94,24 @@ class EndTipTask(Task):
         self._hold = self.target.position if isinstance(self.target, HoldPosition) else None
         self.name = name
 
+    def reset(self) -> None:
+        if self._latch:
+            self.target = self._hold = None
+
+    def _latch_target(self, state: RobotState) -> None:
+        self.target = HoldPosition(state.end_tip_position)
+        self._hold = self.target.position
+
     def _select(self, x: np.ndarray) -> np.ndarray:
         return x[self._slice] if self._slice is not None else self.selection @ x
 
     def rows(self, state: RobotState) -> np.ndarray:
-        return self._select(state.end_tip_jacobian)
+        gain = state.base_acceleration_gain
+        if gain is None:
+            return self._select(state.end_tip_jacobian)
+        # a predicted base acceleration a0 + G qdd moves the end-tip too:
+        # the generalized Jacobian J_e + J_eb G
+        return self._select(state.end_tip_jacobian + state.end_tip_base_jacobian @ gain)
 
     def drift(self, state: RobotState) -> np.ndarray:
         return self._select(state.end_tip_drift
@@ -101,6 +119,8 @@ class EndTipTask(Task):
 
     def error(self, state: RobotState, t: float) -> np.ndarray:
         """Position error :math:`S(x_e^{des} - x_e)` (m,), m."""
+        if self.target is None:
+            self._latch_target(state)
         x_des, _, _ = self.target(t)
         return self._select(x_des - state.end_tip_position)
 
@@ -109,6 +129,8 @@ class EndTipTask(Task):
 
     def _reference_and_error(self, state: RobotState, t: float) -> tuple[np.ndarray, np.ndarray]:
         sel = self._select
+        if self.target is None:
+            self._latch_target(state)
         diagonal = self._kp is not None and self._kv is not None  # the usual case
         if self._hold is not None and diagonal:  # a fixed point: no v_des, a_des terms
             ex = sel(self._hold - state.end_tip_position)
@@ -128,4 +150,5 @@ class EndTipTask(Task):
     def describe(self) -> dict:
         return {"type": type(self).__name__, "name": self.name,
                 "directions": self.selection.tolist(), "K_p": self.K_p.tolist(),
-                "K_v": self.K_v.tolist(), "target": self.target.describe()}
+                "K_v": self.K_v.tolist(),
+                "target": None if self.target is None else self.target.describe()}

@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _checks
+from ..errors import InputError
 from ..profiles import TimeProfile, as_profile
 from ..state import RobotState
 from .task import Task, TaskRows
@@ -36,20 +37,74 @@ class ImposedForceTask(Task):
     x-moment obeys :math:`\\ddot X = F_m`, Sec. 5.2's :math:`f_m^{des} = -0.25` N drives
     the arm (and the end-tip) toward -x.
 
+    **Gravity.** Where gravity loads the base, the arm at rest already imposes its
+    static load :math:`F_m^{st} = C_b(q_{eq}, 0) = -K_b \\Delta X_b^{eq}`: asking
+    :math:`F_m = G_b V_b` would ask it to cancel its own weight (the base falls). With
+    ``static_load`` the reference is measured from it,
+    :math:`F_m^{ref} = F_m^{st} + F_m^{des} + G_b (V_b - V_b^{des})`, and the closed
+    loop of Eq. (5) holds about the equilibrium:
+    :math:`H_b \\dot V_b + (D_b + G_b) V_b + K_b (\\Delta X_b - \\Delta X_b^{eq}) =
+    F_{ext}`.
+
+    **A subset of the base axes.** With ``axes`` the task has one row per chosen base
+    coordinate (rows :math:`H_{bm}` and drift :math:`C_b` restricted to them); the
+    others are left to the base.
+
     Args:
-        G_b: inertial damping gain (k x k, scalar or k-vector for a diagonal),
-            N s/m (N m s/rad), positive semi-definite.
+        G_b: inertial damping gain (m x m, scalar or m-vector for a diagonal, m the
+            number of axes), N s/m (N m s/rad), positive semi-definite; ``None`` to
+            choose it at the first state from ``damping_ratio``.
         f_m_des: desired imposed force :math:`F_m^{des}(t)` (k,), N: a
             :class:`TimeProfile`, a function of t, a constant, or None for zero.
         v_b_des: desired base velocity :math:`V_b^{des}` (k,), m/s; zero by default.
         k: number of base coordinates (the robot's ``k``).
+        axes: indices of the base coordinates the task acts on (all k if omitted).
+        static_load: :math:`F_m^{st}` (k,), N or N m: an array, ``None`` for zero, or
+            ``"initial"`` for the static load at the first state evaluated after
+            :meth:`reset` (:meth:`FlexibleBaseRobot.static_base_load`: start a run at
+            :meth:`FlexibleBaseRobot.equilibrium` and it is the equilibrium's).
+        damping_ratio: with ``G_b=None``, the damping ratio :math:`\\zeta` that the base
+            mode of each VS axis gets at the first state (a diagonal
+            :math:`G_{b,i} = \\max(0, 2\\zeta\\sqrt{K_{b,ii} H_{b,ii}} - D_{b,ii})`, the
+            closed loop of Eq. (5) read axis by axis).
         name: name used in logs.
     """
 
-    def __init__(self, G_b: ArrayLike, f_m_des: TimeProfile | Callable | ArrayLike | None = None,
+    def __init__(self, G_b: ArrayLike | None,
+                 f_m_des: TimeProfile | Callable | ArrayLike | None = None,
                  v_b_des: ArrayLike | None = None, k: int = 1,
+                 axes: ArrayLike | None = None,
+                 static_load: ArrayLike | str | None = None,
+                 damping_ratio: float | None = None,
                  name: str = "imposed_force") -> None:
-        self.dimension = int(k)
+        self.k = int(k)
+        if axes is None:
+            self.axes = None
+        else:
+            idx = [int(a) for a in np.atleast_1d(np.asarray(axes))]
+            if not idx or len(set(idx)) != len(idx) or not all(0 <= a < self.k for a in idx):
+                raise InputError(f"{name}: axes must be distinct base coordinate indices in "
+                                 f"0..{self.k - 1}, got {idx}")
+            self.axes = None if idx == list(range(self.k)) else np.array(idx)
+        self.dimension = self.k if self.axes is None else len(self.axes)
+        if isinstance(static_load, str):
+            if static_load != "initial":
+                raise InputError(f"{name}: static_load must be an array, None or 'initial', "
+                                 f"got {static_load!r}")
+            self._static_given = "initial"
+        else:
+            self._static_given = (None if static_load is None else _checks.vector(
+                static_load, self.k, f"{name} static load"))
+        self.static_load = None if isinstance(self._static_given, str) else self._static_given
+        if G_b is None:
+            if damping_ratio is None:
+                raise InputError(f"{name}: give G_b or a damping_ratio to choose it from")
+            self.damping_ratio = _checks.positive(damping_ratio, "damping_ratio")
+            self._gain_given = None
+            G_b = 0.0
+        else:
+            self.damping_ratio = None
+            self._gain_given = G_b
         self.G_b = _checks.positive_semidefinite(G_b, self.dimension, "inertial damping G_b")
         self.f_m_des = as_profile(f_m_des, self.dimension, "f_m_des (desired imposed force)")
         self.v_b_des = (np.zeros(self.dimension) if v_b_des is None
@@ -59,20 +114,71 @@ class ImposedForceTask(Task):
         self._g = _checks.diagonal_or_none(self.G_b)
         self._still = not self.v_b_des.any()
 
+    def reset(self) -> None:
+        self.static_load = None if isinstance(self._static_given, str) else self._static_given
+        if self.damping_ratio is not None:
+            self._gain_pending = True
+
+    _gain_pending = True
+
+    def _choose_gain(self, state: RobotState) -> None:
+        robot = state.robot
+        idx = np.arange(self.k) if self.axes is None else self.axes
+        K = np.diag(robot.K_b)[idx]
+        H = np.diag(state.H_b)[idx]
+        D = np.diag(robot.D_b)[idx]
+        self.G_b = np.diag(np.maximum(0.0, 2.0 * self.damping_ratio * np.sqrt(K * H) - D))
+        self._g = np.diag(self.G_b).copy()
+        self._gain_pending = False
+
     def rows(self, state: RobotState) -> np.ndarray:
-        return state.H_bm
+        return state.H_bm if self.axes is None else state.H_bm[self.axes]
 
     def drift(self, state: RobotState) -> np.ndarray:
-        return state.c_b
+        return state.c_b if self.axes is None else state.c_b[self.axes]
 
     def reference(self, state: RobotState, t: float) -> np.ndarray:
-        dv = state.base_velocity if self._still else state.base_velocity - self.v_b_des
+        if self.damping_ratio is not None and self._gain_pending:
+            self._choose_gain(state)
+        v_b = state.base_velocity if self.axes is None else state.base_velocity[self.axes]
+        dv = v_b if self._still else v_b - self.v_b_des
         damping = self._g * dv if self._g is not None else self.G_b @ dv
-        return self.f_m_des(t) + damping
+        ref = self.f_m_des(t) + damping
+        if self._static_given is None:
+            return ref
+        if self.static_load is None:  # "initial": latch it at the first state
+            self.static_load = state.robot.static_base_load(state.q)
+        return ref + (self.static_load if self.axes is None else self.static_load[self.axes])
+
+    def metric(self) -> np.ndarray | None:
+        """:math:`G_b^{-1/2}` (m x m) when :math:`G_b` is positive definite, else None.
+
+        A solver that can realize only part of :math:`F_m^{ref}` (least squares over
+        fewer free joints than VS rows, or damping near a singularity) realizes
+        :math:`\\Pi F^{ref}` with :math:`\\Pi = L^{-1} P L`, P an orthogonal
+        projector (or a filter with eigenvalues in [0, 1]) in the metric L. The
+        realized damping :math:`\\Pi G_b` is symmetric positive semi-definite - it
+        only removes energy from the base - exactly when :math:`L^T L = G_b^{-1}`; with
+        any other metric it has a skew part that can pump energy into a base mode.
+        """
+        if self._metric_for is not self.G_b:
+            w, V = np.linalg.eigh(self.G_b)
+            self._metric = (V / np.sqrt(w)) @ V.T if w.size and w.min() > 0 else None
+            self._metric_for = self.G_b
+        return self._metric
+
+    _metric_for = None
+    _metric = None
 
     def evaluate(self, state: RobotState, t: float) -> TaskRows:
-        return TaskRows(self.name, state.H_bm, state.c_b, self.reference(state, t))
+        ref = self.reference(state, t)
+        return TaskRows(self.name, self.rows(state), self.drift(state), ref, None,
+                        self.metric())
 
     def describe(self) -> dict:
         return {"type": "ImposedForceTask", "name": self.name, "G_b": self.G_b.tolist(),
-                "f_m_des": self.f_m_des.describe(), "v_b_des": self.v_b_des.tolist()}
+                "damping_ratio": self.damping_ratio,
+                "f_m_des": self.f_m_des.describe(), "v_b_des": self.v_b_des.tolist(),
+                "axes": None if self.axes is None else self.axes.tolist(),
+                "static_load": (None if self.static_load is None
+                                else np.asarray(self.static_load).tolist())}

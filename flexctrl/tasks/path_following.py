@@ -63,7 +63,8 @@ class PathFollowingTask(EndTipTask):
     is the y row: rows :math:`J_{ey}` (1 x n), drift :math:`\\dot J_{ey} \\dot q`.
 
     Args:
-        point: a point of the path (3,), m (e.g. the initial end-tip position).
+        point: a point of the path (3,), m (e.g. the initial end-tip position); None
+            for the end-tip position of the first state evaluated after :meth:`reset`.
         tangent: path direction (3,).
         K_p: normal position gain (scalar or (p-1) x (p-1)), 1/s^2.
         K_v: normal velocity gain, 1/s.
@@ -71,12 +72,13 @@ class PathFollowingTask(EndTipTask):
         name: name used in logs.
     """
 
-    def __init__(self, point: ArrayLike, tangent: ArrayLike, K_p: ArrayLike, K_v: ArrayLike,
+    def __init__(self, point: ArrayLike | None, tangent: ArrayLike, K_p: ArrayLike, K_v: ArrayLike,
                  plane: str | ArrayLike = "xy", name: str = "path_following") -> None:
         normals = normal_directions(tangent, plane)
         t = np.asarray(tangent, dtype=float)
         self.tangent = t / np.linalg.norm(t)
-        super().__init__(HoldPosition(point), K_p, K_v, directions=normals, name=name)
+        super().__init__(None if point is None else HoldPosition(point), K_p, K_v,
+                         directions=normals, name=name)
 
     def describe(self) -> dict:
         out = super().describe()

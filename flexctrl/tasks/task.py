@@ -27,6 +27,11 @@ class TaskRows(NamedTuple):
         reference: the desired value of the task quantity (m,).
         error: the task's tracking error where it has one (e.g. the end-tip
             position error, m), else None; for logs, never used by solvers.
+        metric: where a solver cannot meet the task exactly (least squares, damping),
+            the weight L of its residual, :math:`\\lVert L(\\text{rows}\\,\\ddot q -
+            \\text{rhs})\\rVert` (m x m), or None for rows of unit length. The
+            imposed-force task gives :math:`G_b^{-1/2}`, which keeps what is realized of
+            its damping a dissipative force.
     """
 
     name: str
@@ -34,6 +39,7 @@ class TaskRows(NamedTuple):
     drift: np.ndarray
     reference: np.ndarray
     error: np.ndarray | None = None
+    metric: np.ndarray | None = None
 
     @property
     def rhs(self) -> np.ndarray:
@@ -67,6 +73,10 @@ class Task(ABC):
     @abstractmethod
     def reference(self, state: RobotState, t: float) -> np.ndarray:
         """Desired task quantity at time ``t`` (dimension,)."""
+
+    def reset(self) -> None:  # noqa: B027 - optional hook, most tasks hold no state
+        """Forget what was latched from an earlier run (called by the controller's
+        ``reset``)."""
 
     def evaluate(self, state: RobotState, t: float) -> TaskRows:
         """Rows, drift and reference at ``state`` and ``t``."""

@@ -1,0 +1,355 @@
+"""Any number of priority levels: each level solved in what the levels above it
+leave free, by the method chosen for it (exact, Singularity-Consistent or damped).
+
+With levels :math:`A_1, \\dots, A_L` (right-hand sides :math:`r_i`), the solution is
+built level by level (the recursive null-space formulation of task priority):
+
+.. math::
+
+    \\ddot q_i = \\ddot q_{i-1} + Z_{i-1} y_i, \\qquad
+    y_i = \\mathrm{solve}_i(M_i, e_i),\\quad M_i = A_i Z_{i-1},\\quad
+    e_i = r_i - A_i \\ddot q_{i-1},
+
+with :math:`Z_0 = I` and :math:`Z_i` what is left after level i: an orthonormal basis
+of :math:`\\ker M_i` after an exact level (:math:`Z_i = Z_{i-1} \\ker M_i`), and after a
+damped or clamped level also the share of each direction that the level gave up.
+A level never disturbs the exact levels above it (:math:`A_j Z_{i-1} = 0`); below a
+damped level, a lower level may move along what that level gave up.
+
+**A scale-free singularity index.** For level i the index
+
+.. math::
+
+    \\mu_i = \\sqrt{\\det(M_i M_i^T) / \\det(A_i A_i^T)} \\in [0, 1]
+
+is the product of the sines of the principal angles between the level's rows and
+the rows above it: 1 when the level is independent of the higher ones, 0 at a
+singularity of the stack (for the paper's A = [J_e; h_bm], :math:`\\mu_2 = 0`
+exactly where :math:`\\det A = 0`, a dynamic singularity). It does not change
+when a row is scaled (kg or g, m or mm), so its thresholds fit any robot, where a
+clamp on :math:`1/\\det A` (units of 1/(kg m^3) for the paper's stack) does not.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import _checks
+from ..errors import InputError
+from ..tasks.task import TaskRows
+from .linalg import gram_determinant
+from .result import SolverResult
+
+
+def _svd(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    if M.size == 0:
+        return (np.zeros((M.shape[0], 0)), np.zeros(0), np.eye(M.shape[1]))
+    return np.linalg.svd(M, full_matrices=True)
+
+
+def _rank(s: np.ndarray, rcond: float) -> int:
+    if not s.size or s[0] <= 0.0:
+        return 0
+    cut = rcond * s[0]
+    return sum(1 for x in s.tolist() if x > cut)
+
+
+def _metric(task: TaskRows) -> np.ndarray | None:
+    """The level's residual weight, scaled so that its longest weighted row has unit
+    length (see :class:`DampedLevel`); None for unit rows (no weight needed)."""
+    A = task.rows
+    L = task.metric
+    if L is None:
+        norms = np.sqrt(np.einsum("ij,ij->i", A, A))
+        norms[norms == 0.0] = 1.0
+        return np.diag(1.0 / norms)
+    LA = L @ A
+    longest = math.sqrt(float(np.einsum("ij,ij->i", LA, LA).max()))
+    return L * (1.0 / longest) if longest > 0.0 else L
+
+
+def singularity_index(M: np.ndarray, A: np.ndarray) -> float:
+    """:math:`\\mu = \\sqrt{\\det(M M^T)/\\det(A A^T)}` of a level (rows A, projected
+    rows M = A Z); 0 when the level has more rows than the coordinates left to it,
+    or when A itself has dependent rows."""
+    m = A.shape[0]
+    if M.shape[1] < m:
+        return 0.0
+    return _index(np.linalg.svd(M, compute_uv=False), A)
+
+
+def _index(s_M: np.ndarray, A: np.ndarray) -> float:
+    m = A.shape[0]
+    if s_M.size < m:
+        return 0.0
+    gram = gram_determinant(A)
+    if gram <= 0.0:
+        return 0.0
+    return float(min(1.0, np.prod(s_M[:m]) / np.sqrt(gram)))
+
+
+@dataclass(frozen=True)
+class ExactLevel:
+    """Meet the level exactly (minimum norm) where it can be met, by least squares
+    where it cannot (more rows than coordinates left, or dependent rows: singular
+    values below ``rcond`` times the largest are dropped).
+
+    Args:
+        rcond: relative singular-value cut-off.
+    """
+
+    rcond: float = 1e-10
+    gives_up = False
+    weighted = False
+
+    def __post_init__(self) -> None:
+        _checks.nonnegative(self.rcond, "rcond")
+
+    def correction(self, U: np.ndarray, s: np.ndarray, Vt: np.ndarray, e: np.ndarray,
+                   mu: float) -> tuple[np.ndarray, float]:
+        """``(dy, scale)`` from the SVD ``U, s, Vt`` of the level's projected rows M:
+        the minimum-norm least-squares correction of ``M dy = e``, and the fraction of
+        it applied (1)."""
+        r = _rank(s, self.rcond)
+        return Vt[:r].T @ ((U[:, :r].T @ e) / s[:r]), 1.0
+
+
+@dataclass(frozen=True)
+class SingularityConsistentLevel:
+    """The Singularity-Consistent method on a scale-free index: the classical
+    correction :math:`M^+ e` outside the vicinity of a singularity, scaled by
+    :math:`\\hat\\beta = (\\mu/\\mu_{min})^2` inside it (:math:`\\mu < \\mu_{min}`).
+
+    This is the paper's :math:`\\ddot q = P^+ r_P + \\beta n` with
+    :math:`\\beta = 1/\\delta` outside the vicinity and the clamp
+    :math:`\\beta_{max} = 1/(\\mu_{min}^2 \\det(P P^T) \\det(S S^T))` (see
+    :class:`~flexctrl.solvers.SingularityConsistentSolver`'s wide form): the same
+    null-space vector, finite at the singularity (:math:`\\hat\\beta M^+ e =
+    M^T \\operatorname{adj}(M M^T) e / (\\mu_{min}^2 \\det(S S^T))`), with a
+    vicinity that does not depend on the robot's size or units. What the level gives
+    up there (the share :math:`1 - \\hat\\beta`) goes to the levels below.
+
+    Args:
+        mu_min: the vicinity's edge on the index :math:`\\mu` (0 < mu_min <= 1).
+    """
+
+    mu_min: float = 0.05
+    gives_up = True
+    weighted = False
+
+    def __post_init__(self) -> None:
+        mu = _checks.positive(self.mu_min, "mu_min")
+        if mu > 1.0:
+            raise InputError(f"mu_min is a sine-like index in (0, 1], got {mu}")
+
+    def correction(self, U: np.ndarray, s: np.ndarray, Vt: np.ndarray, e: np.ndarray,
+                   mu: float) -> tuple[np.ndarray, float]:
+        """``(dy, scale)``; refuses levels with more rows than coordinates left."""
+        m, r = U.shape[0], Vt.shape[0]
+        if m > r:
+            raise InputError(f"a Singularity-Consistent level needs at most as many rows as "
+                             f"coordinates left to it: {m} rows, {r} left")
+        scale = min(1.0, (mu / self.mu_min) ** 2)
+        if scale == 0.0:
+            return np.zeros(r), 0.0
+        return scale * (Vt[:m].T @ ((U.T @ e) / s)), scale
+
+
+@dataclass(frozen=True)
+class DampedLevel:
+    """Damped least squares on the level's rows in the level's metric:
+
+    .. math::
+
+        dy = \\hat M^T (\\hat M \\hat M^T + \\lambda^2 I)^{-1} \\hat e, \\qquad
+        \\hat M = W M,\\ \\hat e = W e,
+
+    with :math:`W = \\alpha L`, L the task's metric (:attr:`TaskRows.metric`; the
+    imposed-force task's is :math:`G_b^{-1/2}`) or :math:`\\operatorname{diag}(1/\\lVert
+    a_j \\rVert)` (rows of unit length) where it has none, and :math:`\\alpha` the
+    scalar that gives the longest row of :math:`L A` unit length (:math:`a_j` the
+    level's rows before projection). Along a direction where the weighted projected
+    rows keep a length :math:`\\sigma` the level is met by
+    :math:`\\sigma^2/(\\sigma^2 + \\lambda^2)`: fully far from a singularity, and with a
+    bounded acceleration at it. Normalizing makes :math:`\\lambda` dimensionless, so
+    one value fits robots of any size. More rows than coordinates left are allowed
+    (least squares).
+
+    Args:
+        damping: :math:`\\lambda` (dimensionless, >= 0).
+    """
+
+    damping: float = 1.0
+    gives_up = True
+    weighted = True
+
+    def __post_init__(self) -> None:
+        _checks.nonnegative(self.damping, "damping")
+
+    def correction(self, U: np.ndarray, s: np.ndarray, Vt: np.ndarray, e: np.ndarray,
+                   mu: float) -> tuple[np.ndarray, float]:
+        """``(dy, scale)`` from the SVD of the weighted rows and the weighted residual;
+        scale is the smallest fraction met, σ²/(σ² + λ²) (0 with more rows than
+        coordinates left)."""
+        lam2 = self.damping**2
+        k = s.size
+        if lam2:
+            gain = s / (s**2 + lam2)
+        else:
+            gain = np.zeros(k)
+            gain[s > 0.0] = 1.0 / s[s > 0.0]
+        dy = Vt[:k].T @ (gain * (U[:, :k].T @ e))
+        smin = s[-1] if k and U.shape[0] <= Vt.shape[0] else 0.0
+        scale = smin**2 / (smin**2 + lam2) if lam2 else 1.0
+        return dy, float(scale)
+
+
+LevelMethod = ExactLevel | SingularityConsistentLevel | DampedLevel
+
+
+@dataclass(frozen=True)
+class HierarchicalSolver:
+    """Task priority over any number of levels, one method per level.
+
+    ``solve(tasks)`` takes one :class:`TaskRows` per level, highest priority first
+    (stack several tasks at one level with :func:`stack_level`).
+
+    Args:
+        methods: one :class:`ExactLevel`, :class:`SingularityConsistentLevel` or
+            :class:`DampedLevel` per level.
+        rcond: relative singular-value cut-off that decides what a level leaves free
+            (its projected rows' numerical null space).
+    """
+
+    methods: tuple[LevelMethod, ...]
+    rcond: float = 1e-10
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "methods", tuple(self.methods))
+        if not self.methods:
+            raise InputError("a hierarchical solver needs at least one level")
+        _checks.nonnegative(self.rcond, "rcond")
+
+    def check_sizes(self, rows: Sequence[int], n: int, names: Sequence[str]) -> None:
+        """Refuse, before any run, a stack that cannot be solved as asked: a level
+        with more rows than joints, or a Singularity-Consistent level with more rows
+        than the levels above it leave (their rows counted as independent)."""
+        if len(rows) != len(self.methods):
+            raise InputError(f"{len(rows)} task levels for {len(self.methods)} solver levels")
+        left = n
+        for i, (m, method, name) in enumerate(zip(rows, self.methods, names, strict=True)):
+            if m > n:
+                raise InputError(f"level {i + 1} ({name}) has {m} rows for {n} joints: a level "
+                                 "cannot have more rows than the arm has joints")
+            if isinstance(method, SingularityConsistentLevel) and m > left:
+                raise InputError(
+                    f"level {i + 1} ({name}) has {m} rows but the levels above it leave "
+                    f"{left} of the arm's {n} joints free: a Singularity-Consistent level "
+                    f"needs m <= {left}; use a DampedLevel (least squares) or fewer rows")
+            left = max(0, left - m)
+
+    def solve(self, tasks: Sequence[TaskRows]) -> SolverResult:
+        """Solve the levels in order; see the module docstring."""
+        if len(tasks) != len(self.methods):
+            raise InputError(f"{len(tasks)} task levels for {len(self.methods)} solver levels")
+        n = tasks[0].rows.shape[1]
+        for task in tasks:
+            if task.rows.shape[1] != n:
+                raise InputError(f"task {task.name!r} has {task.rows.shape[1]} columns, "
+                                 f"expected {n}")
+        measures: list[float] = []
+        scales: list[float] = []
+        qdd = self._solve_from(0, tasks, np.zeros(n), None, measures, scales)
+        sc = [s for s, m in zip(scales, self.methods, strict=True)
+              if isinstance(m, SingularityConsistentLevel)]
+        return SolverResult(qdd=qdd, determinant=math.prod(measures[1:]) if len(measures) > 1
+                            else 1.0, beta=sc[0] if sc else float("nan"),
+                            clamped=any(s < 1.0 for s in sc), tasks=tasks, rcond=self.rcond,
+                            measures=tuple(measures), scales=tuple(scales))
+
+    def _solve_from(self, i: int, tasks, qdd: np.ndarray, B: np.ndarray | None,
+                    measures: list | None, scales: list | None) -> np.ndarray:
+        """Levels i.. given the solution so far and the basis B (n x r) of what the
+        levels above leave free (None: everything)."""
+        last = len(tasks) - 1
+        for j in range(i, len(tasks)):
+            task, method = tasks[j], self.methods[j]
+            if B is not None and B.shape[1] == 0:
+                if measures is not None:
+                    measures.append(0.0)
+                    scales.append(0.0)
+                continue
+            A = task.rows
+            e = task.rhs - A @ qdd
+            if j == last and B is not None and not method.gives_up and _is_identity(A):
+                # the usual lowest level, a posture on every joint: M = B, M^+ = B^T
+                qdd = qdd + B @ (B.T @ e)
+                if measures is not None:
+                    measures.append(1.0)
+                    scales.append(1.0)
+                continue
+            M = A if B is None else A @ B
+            W = _metric(task) if method.weighted else None
+            U, s, Vt = _svd(M if W is None else W @ M)
+            e_w = e if W is None else W @ e
+            mu = 1.0 if B is None else _index(s, A if W is None else W @ A)
+            dy, scale = method.correction(U, s, Vt, e_w, mu)
+            if method.gives_up and scale < 1.0 and j < last:
+                # What this level gives up near a singularity is not left to drift:
+                # the correction is taken about what the levels below would do without
+                # it, y = y_low + G (e - M y_low), so along a direction this level
+                # hardly uses, the lower levels (posture) keep control.
+                low = self._solve_from(j + 1, tasks, qdd, B, None, None) - qdd
+                y_low = low if B is None else B.T @ low
+                M_w = M if W is None else W @ M
+                dy, _ = method.correction(U, s, Vt, e_w - M_w @ y_low, mu)
+                dy = dy + y_low
+            qdd = qdd + (dy if B is None else B @ dy)
+            if measures is not None:
+                measures.append(mu)
+                scales.append(scale)
+            if j < last:
+                N = Vt[_rank(s, self.rcond):].T  # ker M (a weight W is invertible)
+                B = N if B is None else B @ N
+        return qdd
+
+
+_EYES: dict[int, np.ndarray] = {}
+
+
+def _is_identity(A: np.ndarray) -> bool:
+    n = A.shape[0]
+    if A.shape != (n, n):
+        return False
+    eye = _EYES.get(n)
+    if eye is None:
+        eye = _EYES[n] = np.eye(n)
+    return A is eye or np.array_equal(A, eye)
+
+
+def stack_level(rows: Sequence[TaskRows], name: str | None = None) -> TaskRows:
+    """Several tasks at one priority level, as one :class:`TaskRows` (rows, drift and
+    reference concatenated; errors concatenated where every task has one; metrics
+    block-diagonal where every task has one)."""
+    if len(rows) == 1:
+        return rows[0]
+    errors = [r.error for r in rows]
+    metrics = [r.metric for r in rows]
+    metric = None
+    if all(m is not None for m in metrics):
+        sizes = [m.shape[0] for m in metrics]
+        metric = np.zeros((sum(sizes), sum(sizes)))
+        at = 0
+        for m, size in zip(metrics, sizes, strict=True):
+            metric[at:at + size, at:at + size] = m
+            at += size
+    return TaskRows(name or "+".join(r.name for r in rows),
+                    np.concatenate([r.rows for r in rows]),
+                    np.concatenate([r.drift for r in rows]),
+                    np.concatenate([r.reference for r in rows]),
+                    None if any(e is None for e in errors) else np.concatenate(errors),
+                    metric)
