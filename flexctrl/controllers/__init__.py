@@ -1,6 +1,6 @@
 """Controllers: turn a reference joint acceleration (or a plain law) into joint torque."""
 
-from .base import Controller, ControlOutput
+from .base import Controller, ControlOutput, FeedthroughWarning
 from .computed_torque import computed_torque
 from .nullspace_vs import ClassicalPrioritySolver, NullSpaceVS
 from .pd import JointPD
@@ -11,8 +11,8 @@ from .vs import PFVS, PIVS, RLVS, VSController
 from .vs_momentum_switch import VSMomentumSwitch
 from .vs_switch_off import VSSwitchOff
 
-__all__ = ["PFVS", "PIVS", "RLVS", "ControlOutput", "Controller", "JointPD", "Phase",
-           "PhaseSequence", "VSController", "computed_torque"]
+__all__ = ["PFVS", "PIVS", "RLVS", "ControlOutput", "Controller", "FeedthroughWarning",
+           "JointPD", "Phase", "PhaseSequence", "VSController", "computed_torque"]
 # the predecessors' controllers, Refs. [5]-[8]
 __all__ += ["ClassicalPrioritySolver", "Hysteresis", "NullSpaceVS", "RLMTracking",
             "VSMomentumSwitch", "VSSwitchOff"]
