@@ -15,16 +15,25 @@ from .sim.trajectory import Trajectory
 class VSMetrics:
     """How a vibration-suppression run went.
 
+    Base quantities are deviations from the run's first sample (the spring's rest in
+    the paper's runs, the static equilibrium under gravity otherwise).
+
     Attributes:
         name: controller (or run) name.
         bounded: the run reached its end within its bounds.
         stop_time: when a diverged run was stopped, s (None if bounded).
-        peak_deflection: largest :math:`|\\Delta x_b|` from the push on, m.
-        settling_time: time from the push until :math:`|\\Delta x_b|` stays for good
-            within ``band`` times the peak, s; None if it never does within the run.
-        rms_error: RMS end-tip position error per direction (x, y) from the push to
+        peak_deflection: largest :math:`|\\Delta x_b|` of the first base coordinate
+            (the paper's x) from the push on, m (rad for a rotation).
+        settling_time: time from the push until that coordinate stays for good within
+            ``band`` times its peak, s; None if it never does within the run.
+        rms_error: RMS end-tip position error per task direction from the push to
             the end of the run, m.
         peak_torque: largest :math:`|\\tau_i|` over the run, N m.
+        base_axes: names of the base coordinates.
+        peak_deviations: ``peak_deflection`` for every base coordinate (k,), m or rad.
+        settling_times: ``settling_time`` for every base coordinate (None: not settled).
+        rms_orientation_error: RMS end-tip orientation error per axis, rad (empty
+            without an orientation task).
     """
 
     name: str
@@ -34,6 +43,10 @@ class VSMetrics:
     settling_time: float | None
     rms_error: tuple[float, ...]
     peak_torque: float
+    base_axes: tuple[str, ...] = ()
+    peak_deviations: tuple[float, ...] = ()
+    settling_times: tuple[float | None, ...] = ()
+    rms_orientation_error: tuple[float, ...] = ()
 
 
 def settling_time(t: np.ndarray, y: np.ndarray, start: float, band: float) -> float | None:
@@ -53,27 +66,45 @@ def settling_time(t: np.ndarray, y: np.ndarray, start: float, band: float) -> fl
     return float(t[after][last + 1] - start)
 
 
-def vs_metrics(traj: Trajectory, name: str, push_start: float = 1.0,
+def push_start_of(traj: Trajectory) -> float:
+    """The first sample time at which the external force acts (the run's start if it
+    never does), s."""
+    acting = np.flatnonzero(np.any(traj.f_ext != 0.0, axis=1))
+    return float(traj.t[acting[0]] if acting.size else traj.t[0])
+
+
+def vs_metrics(traj: Trajectory, name: str, push_start: float | None = None,
                band: float = 0.02) -> VSMetrics:
-    """The Sec. 5.1 metrics of ``traj`` (needs the logged ``end_tip_error``).
+    """The Sec. 5.1 metrics of ``traj`` (needs the logged ``end_tip_error``), for any
+    number of base coordinates and task directions.
 
     Args:
         traj: a run of a :class:`~flexctrl.controllers.VSController`.
         name: label for tables.
-        push_start: time the base disturbance begins, s.
+        push_start: time the base disturbance begins, s (by default the first sample
+            with a non-zero external force: 1 s in the paper's runs).
         band: settling band as a fraction of the peak deflection (2 %: 5 % sits on
             the first undershoot of the well-damped PFVS response and jumps).
     """
     t = traj.t
-    dx = traj.base_deflection[:, 0]
-    after = t >= push_start
-    peak = float(np.abs(dx[after]).max()) if after.any() else math.nan
-    settle = settling_time(t, dx, push_start, band) if traj.completed else None
+    start = push_start_of(traj) if push_start is None else push_start
+    deviation = traj.base_deflection - traj.base_deflection[0]
+    after = t >= start
+    peaks = tuple(float(np.abs(deviation[after, j]).max()) if after.any() else math.nan
+                  for j in range(deviation.shape[1]))
+    settles = tuple(settling_time(t, deviation[:, j], start, band) if traj.completed else None
+                    for j in range(deviation.shape[1]))
     err = traj.signals["end_tip_error"][after]
     rms = tuple(float(np.sqrt(np.mean(err[:, j] ** 2))) for j in range(err.shape[1]))
+    orient = traj.signals.get("orientation_error")
+    rms_o = (() if orient is None else tuple(
+        float(np.sqrt(np.mean(orient[after, j] ** 2))) for j in range(orient.shape[1])))
+    axes = tuple(traj.metadata.get("base_joints") or [f"base {j}" for j in range(traj.k)])
     return VSMetrics(name=name, bounded=traj.completed, stop_time=traj.stop_time,
-                     peak_deflection=peak, settling_time=settle, rms_error=rms,
-                     peak_torque=float(np.abs(traj.tau).max()))
+                     peak_deflection=peaks[0], settling_time=settles[0], rms_error=rms,
+                     peak_torque=float(np.abs(traj.tau).max()), base_axes=axes,
+                     peak_deviations=peaks, settling_times=settles,
+                     rms_orientation_error=rms_o)
 
 
 def metrics_table(rows: Sequence[VSMetrics]) -> str:

@@ -1,5 +1,5 @@
-"""The ``flexctrl`` command: ``info``, ``simulate``, ``reproduce``, ``map``, ``view``,
-``sweep``, ``compare``."""
+"""The ``flexctrl`` command: ``info``, ``simulate``, ``reproduce``, ``run``, ``map``,
+``view``, ``sweep``, ``compare``."""
 
 from __future__ import annotations
 
@@ -93,10 +93,9 @@ def cmd_reproduce(args) -> int:
 
 def cmd_view(args) -> int:
     """``flexctrl view``: play a saved run in Meshcat."""
-    from .loaders import paper_robot
     from .reproduction import FIGURES, decorations, reproduce
     from .sim import Trajectory
-    from .viz import MeshcatView
+    from .viz import MeshcatView, robot_for
 
     path = Path(args.run)
     if path.suffix != ".npz":
@@ -109,7 +108,7 @@ def cmd_view(args) -> int:
             print(f"{path} is missing: running {runs[args.run]} first")
             reproduce([runs[args.run]], args.results)
     traj = Trajectory.load(path)
-    robot = paper_robot()
+    robot = robot_for(traj)  # the robot the run was simulated with, from its metadata
     view = MeshcatView(robot)
     view.animate(traj, exaggeration=args.exaggeration, **decorations(traj, robot))
     print(f"Meshcat: {view.url}  (open Controls > Animations to play, pause or scrub)")
@@ -124,6 +123,35 @@ def cmd_view(args) -> int:
             pass
     view.close()
     return 0
+
+
+def cmd_run(args) -> int:
+    """``flexctrl run SCENARIO``: your robot on its mount, from a TOML scenario."""
+    from .analysis import vs_metrics
+    from .plots import save, vs_figure
+    from .robot_scenario import read_scenario, run_scenario
+
+    scenario = read_scenario(args.scenario)
+    name = Path(scenario["source"]).stem
+    out = Path(args.out)
+    start = time.perf_counter()
+    traj = run_scenario(scenario)
+    wall = time.perf_counter() - start
+    traj.save(out / f"{name}.npz")
+    title = f"{scenario['controller']['type']} on {traj.metadata['robot']}"
+    save(vs_figure(traj, title), out / f"{name}.png")
+    m = vs_metrics(traj, name)
+    units = traj.metadata["base_units"]
+    print(f"{name}: {traj.status}{' (' + traj.message + ')' if traj.message else ''}; "
+          f"{traj.t[-1] - traj.t[0]:.2f} s simulated in {wall:.1f} s")
+    print("  peak base deviation after the push: " + ", ".join(
+        f"{a.removeprefix('flex_')} {1e3 * p:.3g} {'mrad' if u == 'rad' else 'mm'}"
+        for a, p, u in zip(m.base_axes, m.peak_deviations, units, strict=True)))
+    err = traj.signals["end_tip_error"]
+    print(f"  largest end-tip error {1e3 * float(np.abs(err).max()):.3g} mm; "
+          f"peak abs(tau) {m.peak_torque:.3g} N m")
+    print(f"wrote {out / name}.npz and .png (flexctrl view {out / name}.npz plays it)")
+    return 0 if traj.completed else 1
 
 
 def cmd_map(args) -> int:
@@ -222,6 +250,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--no-wait", action="store_true",
                    help="return at once instead of serving until Ctrl-C")
     s.set_defaults(func=cmd_view)
+
+    s = sub.add_parser("run", help="your robot on a compliant mount, from a TOML scenario")
+    s.add_argument("scenario", help="a scenario TOML file (see flexctrl/robots/*.toml), or a "
+                                    "shipped one: panda-6dof, panda-xyz")
+    s.add_argument("--out", default="results", help="output folder (default results/): "
+                                                    "<name>.npz and <name>.png")
+    s.set_defaults(func=cmd_run)
 
     s = sub.add_parser("map", help="outcome maps: against beta_max, or against the push")
     s.add_argument("which", choices=("beta-max", "push"))

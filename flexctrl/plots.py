@@ -39,35 +39,105 @@ def plot_joint_angles(ax, traj: Trajectory) -> None:
     mark_stop(ax, traj)
 
 
+BASE_COLOURS = ("tab:red", "tab:blue", "tab:green", "tab:purple", "tab:olive", "tab:cyan")
+
+
+def _base_labels(traj: Trajectory) -> tuple[list[str], list[str]]:
+    """Short names and units (m or rad) of the base coordinates."""
+    names = traj.metadata.get("base_joints") or [f"b{j}" for j in range(traj.k)]
+    units = traj.metadata.get("base_units") or ["m"] * traj.k
+    return [n.removeprefix("flex_").removeprefix("base_") for n in names], units
+
+
 def plot_base(ax, traj: Trajectory) -> None:
-    """External force on the base (left axis) and base deflection (right axis)."""
-    f = traj.f_ext[:, 0]
-    ax.step(traj.t, f, where="post", color="tab:gray", label="$f_{ext}$")
+    """External force on the base (left axis) and base deflection (right axis): for a
+    one-axis base as in the paper, for several axes each coordinate's deviation from
+    the start (translations in mm, rotations in mrad, dashed)."""
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("base disturbance $f_{ext}$ [N]")
+    if traj.k == 1:
+        ax.step(traj.t, traj.f_ext[:, 0], where="post", color="tab:gray", label="$f_{ext}$")
+        ax.set_ylabel("base disturbance $f_{ext}$ [N]")
+    else:
+        ax.step(traj.t, np.linalg.norm(traj.f_ext, axis=1), where="post", color="tab:gray",
+                label=r"$\|F_{ext}\|$")
+        ax.set_ylabel(r"base disturbance $\|F_{ext}\|$ [N, N m]")
     ax2 = ax.twinx()
-    ax2.plot(traj.t, 1e3 * traj.base_deflection[:, 0], color="tab:red",
-             label=r"$\Delta x_b$")
-    ax2.set_ylabel(r"base deflection $\Delta x_b$ [mm]")
+    if traj.k == 1 and traj.base_deflection[0, 0] == 0.0:
+        ax2.plot(traj.t, 1e3 * traj.base_deflection[:, 0], color="tab:red",
+                 label=r"$\Delta x_b$")
+        ax2.set_ylabel(r"base deflection $\Delta x_b$ [mm]")
+    else:
+        names, units = _base_labels(traj)
+        deviation = traj.base_deflection - traj.base_deflection[0]
+        for j in range(traj.k):
+            rot = units[j] == "rad"
+            ax2.plot(traj.t, 1e3 * deviation[:, j], color=BASE_COLOURS[j % 6],
+                     ls="--" if rot else "-", lw=1.0,
+                     label=f"{names[j]} [{'mrad' if rot else 'mm'}]")
+        ax2.set_ylabel("base deviation from the start [mm, mrad]")
     lines = ax.get_lines() + ax2.get_lines()
-    ax.legend(lines, [ln.get_label() for ln in lines], loc="upper right", fontsize=8)
+    ax.legend(lines, [ln.get_label() for ln in lines], loc="upper right", fontsize=8,
+              ncol=1 if traj.k == 1 else 2)
     mark_stop(ax, traj)
 
 
 def plot_end_tip_errors(ax, traj: Trajectory) -> None:
-    """End-tip position errors :math:`x_e^{des} - x_e` per direction, in mm."""
+    """End-tip position errors :math:`x_e^{des} - x_e` per direction, in mm (and the
+    orientation error in mrad, dashed, for a 6-D hand task)."""
     err = traj.signals["end_tip_error"]
-    for j, axis in enumerate("xy"[: err.shape[1]]):
-        ax.plot(traj.t, 1e3 * err[:, j], color=("tab:blue", "tab:orange")[j],
-                label=f"ET error {axis}")
+    names = "xyz" if err.shape[1] == 3 else "xy"
+    for j in range(err.shape[1]):
+        ax.plot(traj.t, 1e3 * err[:, j], color=("tab:blue", "tab:orange", "tab:green")[j % 3],
+                label=f"ET error {names[j] if j < len(names) else j} [mm]")
+    orient = traj.signals.get("orientation_error")
+    unit = "mm"
+    if orient is not None:
+        unit = "mm, mrad"
+        for j in range(orient.shape[1]):
+            ax.plot(traj.t, 1e3 * orient[:, j], color=("tab:blue", "tab:orange", "tab:green")[j],
+                    ls="--", lw=1.0, label=f"orientation error r{'xyz'[j]} [mrad]")
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("end-tip position error [mm]")
+    ax.set_ylabel(f"end-tip error [{unit}]")
     ax.legend(loc="best", fontsize=8)
     mark_stop(ax, traj)
 
 
+def plot_levels(ax_top, ax_bottom, traj: Trajectory) -> None:
+    """For a hierarchical stack: the scale-free singularity index of each level below
+    the first on top (a level with more rows than joints left has none), and below,
+    the fraction of each level's residual that its correction removed."""
+    index, scale = traj.signals["level_index"], traj.signals["level_scale"]
+    drawn = 0
+    for j in range(1, index.shape[1]):
+        if np.nanmax(index[:, j]) > 0.0:
+            ax_top.semilogy(traj.t, np.maximum(index[:, j], 1e-12), color=JOINT_COLOURS[j],
+                            label=rf"$\mu_{j + 1}$ (level {j + 1})")
+            drawn += 1
+    if not drawn:
+        ax_top.text(0.5, 0.5, "no level below the first has an index:\nmore rows than "
+                    "joints left (least squares)", ha="center", va="center",
+                    transform=ax_top.transAxes, fontsize=9)
+    else:
+        ax_top.legend(loc="lower right", fontsize=8)
+    ax_top.set_ylabel(r"singularity index $\mu$ [-]")
+    for j in range(1, scale.shape[1]):
+        ax_bottom.plot(traj.t, scale[:, j], color=JOINT_COLOURS[j], lw=0.9,
+                       label=f"level {j + 1}")
+    ax_bottom.set_ylabel("fraction met [-]")
+    ax_bottom.set_ylim(-0.05, 1.05)
+    ax_bottom.legend(loc="lower right", fontsize=8)
+    ax_bottom.set_xlabel("time [s]")
+    for ax in (ax_top, ax_bottom):
+        mark_stop(ax, traj)
+
+
 def plot_determinants(ax_top, ax_bottom, traj: Trajectory) -> None:
-    """det A on top; beta (PIVS, RLVS) or det B (PFVS) below."""
+    """det A on top; beta (PIVS, RLVS) or det B (PFVS) below; a hierarchical stack's
+    singularity indices and applied fractions instead where it has them
+    (:func:`plot_levels`)."""
+    if "level_index" in traj.signals:
+        plot_levels(ax_top, ax_bottom, traj)
+        return
     ax_top.plot(traj.t, traj.signals["det_A"], color="tab:purple", label=r"$\det A$")
     ax_top.axhline(0.0, color="k", lw=0.5)
     ax_top.set_ylabel(r"$\det A$ [kg m$^3$]")
@@ -89,8 +159,9 @@ def plot_determinants(ax_top, ax_bottom, traj: Trajectory) -> None:
 
 
 def vs_figure(traj: Trajectory, title: str) -> Figure:
-    """A Sec. 5.1 figure (Figs. 4-6): (a) joint angles, (b) det A and beta or det B,
-    (c) base disturbance and deflection, (d) end-tip position errors."""
+    """A Sec. 5.1 figure (Figs. 4-6): (a) joint angles, (b) det A and beta or det B
+    (a hierarchical stack's singularity indices and applied fractions), (c) base
+    disturbance and deflection (every base coordinate), (d) end-tip errors."""
     fig = plt.figure(figsize=(11.0, 7.5), constrained_layout=True)
     grid = fig.add_gridspec(2, 2)
     ax_a = fig.add_subplot(grid[0, 0])

@@ -218,22 +218,25 @@ class MeshcatView:
 
     # ------------------------------------------------------------ animation
     def _outline(self, qs: np.ndarray) -> np.ndarray:
-        """Base and end-tip positions over configurations ``qs`` (for framing)."""
+        """Every joint's origin and the end-tip over configurations ``qs`` (for
+        framing: the whole arm, however tall)."""
         model, data = self.viz.model, self.viz.data
-        base, fid = self.robot.base_joint_ids[-1], self.robot.end_tip_frame_id
+        fid = self.robot.end_tip_frame_id
         pts = []
         for q in qs:
             pin.forwardKinematics(model, data, q)
-            pts.append(data.oMi[base].translation.copy())
+            pts.extend(data.oMi[j].translation.copy() for j in range(1, model.njoints))
             pts.append(pin.updateFramePlacement(model, data, fid).translation.copy())
         return np.array(pts)
 
     def displayed_configurations(self, traj: Trajectory, exaggeration: float) -> np.ndarray:
-        """The configurations drawn: base deflection times ``exaggeration``."""
+        """The configurations drawn: the base's deviation from the run's start (the
+        spring's rest in the paper's runs, the static equilibrium under gravity
+        otherwise) times ``exaggeration``."""
         q = traj.q.copy()
         k = self.robot.k
-        rest = self.robot.base_rest
-        q[:, :k] = rest + exaggeration * (q[:, :k] - rest)
+        start = q[0, :k].copy()
+        q[:, :k] = start + exaggeration * (q[:, :k] - start)
         return q
 
     def animate(self, source: Trajectory | str | Path, *, exaggeration: float = 1.0,

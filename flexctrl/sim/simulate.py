@@ -296,6 +296,8 @@ def simulate(
     meta = {
         "robot": robot.name, "robot_source": robot.source, "k": k, "n": n,
         "base_joints": list(robot.base_joint_names), "arm_joints": list(robot.arm_joint_names),
+        "base_units": ["m" if model.joints[j].shortname().startswith("JointModelP") else "rad"
+                       for j in robot.base_joint_ids],
         "duration": n_periods * period, "control_period": period, "integration_step": h_max,
         "t0": t0, "q0": q0.tolist(), "v0": v0.tolist(),
         "external_force": force.describe(),

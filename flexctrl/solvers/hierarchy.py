@@ -264,10 +264,10 @@ class HierarchicalSolver:
         measures: list[float] = []
         scales: list[float] = []
         qdd = self._solve_from(0, tasks, np.zeros(n), None, measures, scales)
-        sc = [s for s, m in zip(scales, self.methods, strict=True)
+        sc = [(mu / m.mu_min) ** 2 for mu, m in zip(measures, self.methods, strict=True)
               if isinstance(m, SingularityConsistentLevel)]
         return SolverResult(qdd=qdd, determinant=math.prod(measures[1:]) if len(measures) > 1
-                            else 1.0, beta=sc[0] if sc else float("nan"),
+                            else 1.0, beta=min(1.0, sc[0]) if sc else float("nan"),
                             clamped=any(s < 1.0 for s in sc), tasks=tasks, rcond=self.rcond,
                             measures=tuple(measures), scales=tuple(scales))
 
@@ -311,11 +311,21 @@ class HierarchicalSolver:
             qdd = qdd + (dy if B is None else B @ dy)
             if measures is not None:
                 measures.append(mu)
-                scales.append(scale)
+                scales.append(_fraction_met(M if W is None else W @ M, e_w, dy))
             if j < last:
                 N = Vt[_rank(s, self.rcond):].T  # ker M (a weight W is invertible)
                 B = N if B is None else B @ N
         return qdd
+
+
+def _fraction_met(M: np.ndarray, e: np.ndarray, dy: np.ndarray) -> float:
+    """1 - |M dy - e| / |e|, clipped to [0, 1]: how much of a level's residual its
+    correction removed (1 where there was none)."""
+    size = math.sqrt(float(e @ e))
+    if size == 0.0:
+        return 1.0
+    r = M @ dy - e
+    return min(1.0, max(0.0, 1.0 - math.sqrt(float(r @ r)) / size))
 
 
 _EYES: dict[int, np.ndarray] = {}

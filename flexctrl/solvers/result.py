@@ -36,9 +36,10 @@ class SolverResult:
         measures: per priority level, the scale-free singularity index
             :math:`\\mu_i \\in [0, 1]` (:class:`~flexctrl.solvers.HierarchicalSolver`
             only; 1 for the first level).
-        scales: per level, the fraction of the level's correction that was applied
-            (1: met as far as the levels above allow; below 1: given up in part near a
-            singularity).
+        scales: per level, the fraction of the level's residual that its correction
+            removed, :math:`1 - \\lVert W(M\\,dy - e)\\rVert / \\lVert W e \\rVert`
+            (1: met; below 1: given up in part near a singularity, or a least-squares
+            level with more rows than joints left; 0 for a level left no joint).
     """
 
     qdd: np.ndarray

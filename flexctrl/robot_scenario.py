@@ -1,0 +1,138 @@
+"""A run of your own robot from a small TOML file: the robot (a URDF or an
+example-robot-data arm on a compliant mount), the start, the push, the controller and
+the run. ``flexctrl run FILE.toml`` (or a shipped name: ``panda-6dof``, ``panda-xyz``)
+reads one; ``flexctrl/robots/*.toml`` are the examples.
+
+The tables and their keys:
+
+* ``[robot]``: either ``urdf`` (a URDF with its compliant joints in a ``<flexctrl>``
+  block, :func:`~flexctrl.load_robot`'s keyword arguments beside it) or ``arm`` (a
+  fixed-base arm's URDF or an example-robot-data name) with
+  :func:`~flexctrl.mount_on_compliant_base`'s keyword arguments (``axes``,
+  ``base_mass`` kg, ``base_stiffness``, ``base_damping``, ``base_inertia`` - a
+  3-vector is a diagonal -, ``joint_damping``, ``end_tip_frame``, ``locked_joints``,
+  ``package_dirs``, ``gravity``).
+* ``[start]``: ``arm_q`` (rad or m; the arm's neutral if omitted) and ``equilibrium``
+  (true: the base at its static equilibrium under gravity; false: at the springs' rest).
+* ``[push]`` (optional): ``magnitude`` N, ``start`` s, ``duration`` s and
+  ``direction`` (k values, along the base coordinates).
+* ``[controller]``: ``type`` (``PIVS``, ``RLVS``, ``PFVS``) and that controller's keyword
+  arguments (``directions``, ``g_b``, ``orientation``, ``vs_axes``,
+  ``base_acceleration``, ...).
+* ``[run]``: ``duration`` s, ``control_period`` s, ``torque_limits`` (``"urdf"`` or N m).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Mapping
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .controllers import PFVS, PIVS, RLVS
+from .errors import InputError
+from .loaders import load_robot, mount_on_compliant_base
+from .profiles import Impulse
+from .robot import FlexibleBaseRobot
+from .sim import Trajectory, simulate
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+CONTROLLERS = {"PIVS": PIVS, "RLVS": RLVS, "PFVS": PFVS}
+TABLES = {"robot", "start", "push", "controller", "run"}
+_MOUNT_KEYS = {"arm", "axes", "base_mass", "base_stiffness", "base_damping", "joint_damping",
+               "base_inertia", "end_tip_frame", "locked_joints", "package_dirs", "gravity"}
+_URDF_KEYS = {"urdf", "base_joints", "base_stiffness", "base_damping", "joint_damping",
+              "base_rest", "end_tip_frame", "package_dirs", "gravity"}
+_KEYS = {"start": {"arm_q", "equilibrium"},
+         "push": {"magnitude", "start", "duration", "direction"},
+         "run": {"duration", "control_period", "torque_limits"}}
+
+
+def shipped_scenarios() -> dict[str, Path]:
+    """The scenario files shipped with flexctrl, by name (``panda-6dof``, ...)."""
+    folder = resources.files("flexctrl") / "robots"
+    return {Path(str(f)).stem.replace("_", "-"): Path(str(f)) for f in folder.iterdir()
+            if str(f).endswith(".toml")}
+
+
+def read_scenario(source: str | Path) -> dict:
+    """The scenario in a TOML file (or a shipped one, by name), checked: unknown tables
+    or keys, and a missing robot or controller, are refused with their names."""
+    shipped = shipped_scenarios()
+    path = shipped.get(str(source), Path(source))
+    if not path.is_file():
+        raise InputError(f"scenario {str(source)!r} is neither a file nor a shipped scenario "
+                         f"({', '.join(sorted(shipped))})")
+    try:
+        data = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"scenario file {str(path)!r} is not valid TOML: {exc}") from None
+    unknown = set(data) - TABLES
+    if unknown:
+        raise InputError(f"scenario {str(path)!r}: unknown table(s) {sorted(unknown)}; the "
+                         f"tables are {sorted(TABLES)}")
+    for table in ("robot", "controller", "run"):
+        if table not in data:
+            raise InputError(f"scenario {str(path)!r} has no [{table}] table")
+    robot = data["robot"]
+    allowed = _URDF_KEYS if "urdf" in robot else _MOUNT_KEYS
+    if "urdf" not in robot and "arm" not in robot:
+        raise InputError(f"scenario {str(path)!r}: [robot] needs 'urdf' (a flexible-base URDF) "
+                         "or 'arm' (a fixed-base arm to mount)")
+    _check_keys(path, "robot", robot, allowed)
+    for table, keys in _KEYS.items():
+        _check_keys(path, table, data.get(table, {}), keys)
+    kind = data["controller"].get("type")
+    if kind not in CONTROLLERS:
+        raise InputError(f"scenario {str(path)!r}: [controller] type must be one of "
+                         f"{sorted(CONTROLLERS)}, got {kind!r}")
+    data["source"] = str(path)
+    return data
+
+
+def _check_keys(path: Path, table: str, values: Mapping, allowed: set[str]) -> None:
+    unknown = set(values) - allowed
+    if unknown:
+        raise InputError(f"scenario {str(path)!r}: unknown key(s) {sorted(unknown)} in "
+                         f"[{table}]; allowed: {sorted(allowed)}")
+
+
+def scenario_robot(scenario: Mapping) -> FlexibleBaseRobot:
+    """The robot of a scenario's ``[robot]`` table."""
+    args = dict(scenario["robot"])
+    if "urdf" in args:
+        return load_robot(args.pop("urdf"), **args)
+    inertia = args.get("base_inertia")
+    if inertia is not None and np.ndim(inertia) == 1:
+        args["base_inertia"] = np.diag(inertia)
+    return mount_on_compliant_base(args.pop("arm"), **args)
+
+
+def run_scenario(scenario: Mapping, robot: FlexibleBaseRobot | None = None) -> Trajectory:
+    """Simulate a scenario (read by :func:`read_scenario`)."""
+    robot = scenario_robot(scenario) if robot is None else robot
+    start = scenario.get("start", {})
+    arm_q = start.get("arm_q", robot.q_rest[robot.k:])
+    q0 = robot.equilibrium(arm_q) if start.get("equilibrium", True) else \
+        robot.configuration(arm_q)
+    push = scenario.get("push")
+    force = None
+    if push:
+        force = Impulse(float(push["magnitude"]), float(push.get("start", 0.0)),
+                        float(push["duration"]),
+                        direction=push.get("direction", [1.0] + [0.0] * (robot.k - 1)))
+    options = {k: v for k, v in scenario["controller"].items() if k != "type"}
+    controller = CONTROLLERS[scenario["controller"]["type"]](robot, **options)
+    run = scenario["run"]
+    return simulate(robot, controller, duration=float(run["duration"]), q0=q0,
+                    external_force=force,
+                    control_period=float(run.get("control_period", 1e-3)),
+                    torque_limits=run.get("torque_limits"),
+                    metadata={"scenario": {k: v for k, v in scenario.items()
+                                           if k in TABLES}})
