@@ -298,8 +298,10 @@ def _lock_joints(model: pin.Model, geometries: list, locked: Mapping[str, float]
     else:
         reduced, geoms = pin.buildReducedModel(model, ids, q_ref), list(geometries)
     reduced.name = model.name
-    return reduced, geoms, {n: float(q_ref[model.joints[model.getJointId(n)].idx_q])
-                            for n in positions if model.joints[model.getJointId(n)].nq == 1}
+    # every locked joint is recorded (those with nq != 1 at Pinocchio's neutral: None)
+    return reduced, geoms, {n: (float(q_ref[model.joints[model.getJointId(n)].idx_q])
+                                if model.joints[model.getJointId(n)].nq == 1 else None)
+                            for n in positions}
 
 
 def mount_on_compliant_base(

@@ -249,7 +249,7 @@ def _render(robot: FlexibleBaseRobot, source: Path, *, mount: bool) -> str:
         # (at the given position, or at Pinocchio's neutral, 0)
         for joint in model.joints:
             if joint.type != "fixed" and joint.name not in robot.arm_joint_names:
-                joint.origin = _fold(joint, float(locked.get(joint.name, 0.0)))
+                joint.origin = _fold(joint, float(locked.get(joint.name) or 0.0))
                 joint.type = "fixed"
                 joint.axis = joint.limit = joint.dynamics = joint.mimic = None
                 joint.calibration = joint.safety_controller = None
