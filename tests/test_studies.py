@@ -297,3 +297,24 @@ def test_cli_sweep_runs_a_spec_file_resumes_and_reports_bad_input(tmp_path, caps
     assert "unknown parameter 'controler'" in capsys.readouterr().err
     assert main(["sweep", "no-such-spec", "--out", str(out)]) == 2
     assert "shipped: beta-max" in capsys.readouterr().err
+
+
+def test_comparison_tables_report_what_the_rows_say():
+    # the summary's threshold ranges are the contiguous runs of bounded thresholds, and
+    # the push table counts the held pushes per direction
+    from flexctrl.studies.compare import push_table, threshold_table
+    from flexctrl.studies.scenario import complete
+
+    def row(**kw):
+        bounded = kw.pop("bounded")
+        return {**complete(kw), "bounded": bounded, "settling_time": 0.5 if bounded else None,
+                "stop_time": None if bounded else 1.1}
+
+    rows = [row(controller="VSOFF", threshold=t, push=3.0, bounded=b)
+            for t, b in [(1e-6, 0), (1e-5, 1), (1e-4, 1), (1e-3, 0), (1e-2, 1)]]
+    table = threshold_table(rows)
+    assert "| VS off [7] | 1 | +3 | 1e-05 to 0.0001, 0.01 | 5 |" in table
+    rows = [row(controller="PFVS", push=p, bounded=int(p < 0 or p == 1.0))
+            for p in (-2.0, -1.0, 1.0, 2.0)]
+    table = push_table(rows)
+    assert "| PFVS (15) | all (2/2) | 1 N (1/2) | 0.5 | 1.1 |" in table

@@ -26,7 +26,12 @@ from numpy.typing import ArrayLike
 
 from ..robot import FlexibleBaseRobot
 from ..tasks import EndTipTarget
+from . import vs
 from .vs import PAPER_BETA_MAX, PAPER_K_P, PAPER_K_V, RLVS
+
+#: The paper's law beyond the gains (measured base acceleration, no gravity load, no
+#: posture level) where vs.py names it, so that this baseline stays the paper's set-up.
+_PAPER_LAW = getattr(vs, "PAPER_LAW", {})
 
 
 class RLMTracking(RLVS):
@@ -48,4 +53,4 @@ class RLMTracking(RLVS):
                  K_p: ArrayLike = PAPER_K_P, K_v: ArrayLike = PAPER_K_V,
                  beta_max: float = PAPER_BETA_MAX, directions: str | ArrayLike = "xy") -> None:
         super().__init__(robot, target, K_p=K_p, K_v=K_v, g_b=0.0, f_m_des=None,
-                         beta_max=beta_max, directions=directions)
+                         beta_max=beta_max, directions=directions, **_PAPER_LAW)

@@ -41,8 +41,13 @@ from ..solvers.linalg import min_norm_solution
 from ..solvers.result import SolverResult
 from ..tasks import EndTipTarget
 from ..tasks.task import TaskRows
+from . import vs
 from .switching import Hysteresis, SwitchingMixin
 from .vs import PAPER_BETA_MAX, PAPER_G_B, PAPER_K_P, PAPER_K_V, PIVS
+
+#: The paper's law beyond the gains (measured base acceleration, no gravity load, no
+#: posture level) where vs.py names it, so that this baseline stays the paper's set-up.
+_PAPER_LAW = getattr(vs, "PAPER_LAW", {})
 
 
 @dataclass
@@ -101,5 +106,5 @@ class VSSwitchOff(SwitchingMixin, PIVS):
                  directions: str | ArrayLike = "xy") -> None:
         self.switch = Hysteresis(threshold, threshold_on)
         super().__init__(robot, target, K_p=K_p, K_v=K_v, g_b=g_b, f_m_des=f_m_des,
-                         v_b_des=v_b_des, beta_max=beta_max, directions=directions)
+                         v_b_des=v_b_des, beta_max=beta_max, directions=directions, **_PAPER_LAW)
         self.solver = PrimaryOnlyWhenOff(self.solver, self.switch)

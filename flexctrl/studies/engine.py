@@ -14,7 +14,6 @@ from __future__ import annotations
 import contextlib
 import csv
 import io
-import math
 import os
 import sys
 from collections.abc import Callable, Iterable, Iterator
@@ -274,14 +273,3 @@ def _progress(total: int, initial: int, name: str, enabled: bool):
         return _NoBar()
     return tqdm(total=total, initial=initial, desc=name, unit="run", file=sys.stderr,
                 dynamic_ncols=True, smoothing=0.1)
-
-
-def rows_for(spec: SweepSpec, rows: list[dict]) -> dict[str, dict]:
-    """Rows by key, restricted to the runs of ``spec``."""
-    keys = {row_key(p) for p in spec.runs()}
-    return {r["key"]: r for r in rows if r["key"] in keys}
-
-
-def finite(value) -> bool:
-    """Whether a cell holds a finite number."""
-    return value is not None and isinstance(value, (int, float)) and math.isfinite(value)

@@ -84,8 +84,8 @@ def map_figure(spec: SweepSpec, rows: list[dict]):
     ylabels = list(dict.fromkeys(tuple(r[y] for y in ys) for r in rows))
     numeric_x = PARAMETERS[x].kind is not str
     x_log = bool(spec.plot.get("x_log", False))
-    width = 7.5 if len(xs) <= 8 else min(16.0, 4.0 + 0.7 * len(xs))
-    fig, ax = plt.subplots(figsize=(width, 1.6 + 0.42 * max(len(ylabels), 2)),
+    width = 9.0 if len(xs) <= 8 else min(16.0, 5.0 + 0.7 * len(xs))
+    fig, ax = plt.subplots(figsize=(width, 1.6 + 0.36 * max(len(ylabels), 2)),
                            layout="constrained")
     used = set()
     for (xv, yv), group in cells.items():
