@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import InputError
 from .sim.trajectory import Trajectory
 
 
@@ -64,6 +65,16 @@ def settling_time(t: np.ndarray, y: np.ndarray, start: float, band: float) -> fl
     if last == ya.size - 1:
         return None
     return float(t[after][last + 1] - start)
+
+
+def rms_deviation(traj: Trajectory, start: float, end: float) -> np.ndarray:
+    """RMS base deviation from the run's first sample over [start, end] s, per base
+    coordinate (k,), m or rad: the "late" residual vibration of a run."""
+    window = (traj.t >= start) & (traj.t <= end)
+    if not window.any():
+        raise InputError(f"no sample of the run lies in [{start}, {end}] s")
+    deviation = traj.base_deflection[window] - traj.base_deflection[0]
+    return np.sqrt(np.mean(deviation**2, axis=0))
 
 
 def push_start_of(traj: Trajectory) -> float:

@@ -7,11 +7,24 @@ from .pd import JointPD
 from .phases import Phase, PhaseSequence
 from .rlm_tracking import RLMTracking
 from .switching import Hysteresis
-from .vs import PFVS, PIVS, RLVS, VSController
+from .vs import (
+    DEFAULT_K_P,
+    DEFAULT_K_V,
+    DEFAULT_POSTURE_GAINS,
+    DEFAULT_VS_DAMPING,
+    DEFAULT_VS_DAMPING_RATIO,
+    PAPER_LAW,
+    PFVS,
+    PIVS,
+    RLVS,
+    VSController,
+)
 from .vs_momentum_switch import VSMomentumSwitch
 from .vs_switch_off import VSSwitchOff
 
-__all__ = ["PFVS", "PIVS", "RLVS", "ControlOutput", "Controller", "FeedthroughWarning",
+__all__ = ["DEFAULT_K_P", "DEFAULT_K_V", "DEFAULT_POSTURE_GAINS", "DEFAULT_VS_DAMPING",
+           "DEFAULT_VS_DAMPING_RATIO", "PAPER_LAW", "PFVS", "PIVS", "RLVS", "ControlOutput",
+           "Controller", "FeedthroughWarning",
            "JointPD", "Phase", "PhaseSequence", "VSController", "computed_torque"]
 # the predecessors' controllers, Refs. [5]-[8]
 __all__ += ["ClassicalPrioritySolver", "Hysteresis", "NullSpaceVS", "RLMTracking",

@@ -18,8 +18,8 @@ below them where the arm is redundant, a scale-free Singularity-Consistent index
 the gravity load and base acceleration handled as the docstrings say.
 
 All log, at every control step: ``det_A`` (:math:`\\det [J_e; H_{bm}]` over the end-tip
-directions; :math:`\\sqrt{\\det(A A^T)}` or :math:`\\sqrt{\\det(A^T A)}` for a non-square
-stack), ``beta`` (NaN for PFVS), ``clamped``, ``det_B`` (PFVS only:
+directions; :math:`\\sqrt{\\det(A A^T)}` for a wide stack; not logged for a stack with
+more rows than joints), ``beta`` (NaN for PFVS), ``clamped``, ``det_B`` (PFVS only:
 :math:`\\sqrt{\\det(B B^T)}`), ``end_tip_error`` (:math:`x_e^{des} - x_e` along the task
 directions, m), ``f_m_ref`` (N) and ``qdd_ref`` (rad/s^2); with the hierarchical
 solver also ``level_index`` (:math:`\\mu_i` per level) and ``level_scale``, and with an
@@ -143,6 +143,10 @@ class VSController(Controller):
             self._det_a_sign = (-1.0) ** (imposed_force.dimension * end_tip.dimension)
         else:
             self._det_a_sign = None
+        # det [J_e; H_bm] is the paper's measure of a square or wide stack; for more
+        # rows than joints it measures nothing the solver uses (level_index does)
+        self._log_det_a = (imposed_force is not None
+                           and imposed_force.dimension + end_tip.dimension <= robot.n)
 
     def _check_sizes(self) -> None:
         """Refuse a stack that cannot be solved as asked, naming its rows and joints."""
@@ -183,7 +187,7 @@ class VSController(Controller):
         if self.imposed_force is not None:
             if self._det_a_sign is not None:
                 log["det_A"] = self._det_a_sign * result.determinant
-            else:
+            elif self._log_det_a:
                 log["det_A"] = singularity_measure(np.concatenate(
                     (self.end_tip.rows(state), self.imposed_force.rows(state))))
             log["f_m_ref"] = (rows[self._force_level].reference if self._single
@@ -370,13 +374,16 @@ _COMMON_ARGS = """
 
 class PIVS(_PrioritizedVS):
     __doc__ = """Pseudoinverse VS, Eq. (14): the end-tip task (Eq. (6)) as primary task,
-    the imposed force (Eq. (3)/(5)) through the Singularity-Consistent null-space
-    vector:
+    the imposed force (Eq. (3)/(5)) in its null space - with the paper's arguments
+    (``beta_max``) through the Singularity-Consistent null-space vector,
 
     .. math::
 
         \\ddot q^{ref} = J_e^+ (\\dot v_e^{ref} - \\dot J_e \\dot q - \\dot v_b)
-                         + \\beta\\, n_{J_e}(f_m^{ref}).
+                         + \\beta\\, n_{J_e}(f_m^{ref}),
+
+    and by default as a damped level of :class:`~flexctrl.solvers.HierarchicalSolver`
+    (``vs_method``), with a posture level below it on a redundant arm.
 
     Args:
         robot: the controller's model.
@@ -389,7 +396,8 @@ class PIVS(_PrioritizedVS):
 
 class RLVS(_PrioritizedVS):
     __doc__ = """Reactionless VS, Eq. (13): the imposed force as primary task, the end-tip
-    task through the Singularity-Consistent null-space vector:
+    task in its null space (with ``beta_max``: through the Singularity-Consistent
+    null-space vector; by default: a damped level):
 
     .. math::
 

@@ -305,6 +305,7 @@ def simulate(
                        else repr(controller)),
         "bounds": asdict(bounds), "wall_time": wall,
         "base_acceleration_measurement": "sampled just before each control instant",
+        "base_acceleration_used": getattr(controller, "base_acceleration", "measured"),
         "robot_spec": robot.spec,
         "torque_limits": None if limits is None else limits.tolist(),
         "pinocchio": pin.__version__,

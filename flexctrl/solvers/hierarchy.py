@@ -37,18 +37,24 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import lapack
 
 from .. import _checks
 from ..errors import InputError
-from ..tasks.task import TaskRows
+from ..tasks.task import TaskRows, identity_rows
 from .linalg import gram_determinant
 from .result import SolverResult
 
 
 def _svd(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Full SVD; LAPACK's dgesdd called directly (a third of numpy's cost on the
+    small matrices of a control step), numpy's where it does not converge."""
     if M.size == 0:
         return (np.zeros((M.shape[0], 0)), np.zeros(0), np.eye(M.shape[1]))
-    return np.linalg.svd(M, full_matrices=True)
+    u, s, vt, info = lapack.dgesdd(M)
+    if info != 0:
+        return np.linalg.svd(M, full_matrices=True)
+    return u, s, vt
 
 
 def _rank(s: np.ndarray, rcond: float) -> int:
@@ -86,10 +92,18 @@ def _index(s_M: np.ndarray, A: np.ndarray) -> float:
     m = A.shape[0]
     if s_M.size < m:
         return 0.0
-    gram = gram_determinant(A)
-    if gram <= 0.0:
+    # sqrt(det(A A^T)) from a Cholesky factor (LAPACK's dpotrf, called directly)
+    chol, info = lapack.dpotrf(A @ A.T)
+    if info != 0:
+        gram = gram_determinant(A)
+        if gram <= 0.0:
+            return 0.0
+        root = math.sqrt(gram)
+    else:
+        root = float(np.prod(chol.diagonal()))
+    if root <= 0.0:
         return 0.0
-    return float(min(1.0, np.prod(s_M[:m]) / np.sqrt(gram)))
+    return float(min(1.0, np.prod(s_M[:m]) / root))
 
 
 @dataclass(frozen=True)
@@ -108,6 +122,10 @@ class ExactLevel:
 
     def __post_init__(self) -> None:
         _checks.nonnegative(self.rcond, "rcond")
+
+    def scale(self, s: np.ndarray, m: int, r: int, mu: float) -> float:
+        """The fraction of the level applied: 1."""
+        return 1.0
 
     def correction(self, U: np.ndarray, s: np.ndarray, Vt: np.ndarray, e: np.ndarray,
                    mu: float) -> tuple[np.ndarray, float]:
@@ -145,6 +163,10 @@ class SingularityConsistentLevel:
         mu = _checks.positive(self.mu_min, "mu_min")
         if mu > 1.0:
             raise InputError(f"mu_min is a sine-like index in (0, 1], got {mu}")
+
+    def scale(self, s: np.ndarray, m: int, r: int, mu: float) -> float:
+        """:math:`\\min(1, (\\mu/\\mu_{min})^2)`."""
+        return min(1.0, (mu / self.mu_min) ** 2)
 
     def correction(self, U: np.ndarray, s: np.ndarray, Vt: np.ndarray, e: np.ndarray,
                    mu: float) -> tuple[np.ndarray, float]:
@@ -189,6 +211,15 @@ class DampedLevel:
 
     def __post_init__(self) -> None:
         _checks.nonnegative(self.damping, "damping")
+
+    def scale(self, s: np.ndarray, m: int, r: int, mu: float) -> float:
+        """The smallest fraction met, σ²/(σ² + λ²) (0 with more rows than
+        coordinates left, 1 without damping)."""
+        lam2 = self.damping**2
+        if not lam2:
+            return 1.0
+        smin = float(s[-1]) if s.size and m <= r else 0.0
+        return smin * smin / (smin * smin + lam2)
 
     def correction(self, U: np.ndarray, s: np.ndarray, Vt: np.ndarray, e: np.ndarray,
                    mu: float) -> tuple[np.ndarray, float]:
@@ -285,7 +316,8 @@ class HierarchicalSolver:
                 continue
             A = task.rows
             e = task.rhs - A @ qdd
-            if j == last and B is not None and not method.gives_up and _is_identity(A):
+            if j == last and B is not None and not method.gives_up and \
+                    A is identity_rows(A.shape[0]):
                 # the usual lowest level, a posture on every joint: M = B, M^+ = B^T
                 qdd = qdd + B @ (B.T @ e)
                 if measures is not None:
@@ -294,10 +326,11 @@ class HierarchicalSolver:
                 continue
             M = A if B is None else A @ B
             W = _metric(task) if method.weighted else None
-            U, s, Vt = _svd(M if W is None else W @ M)
+            M_w = M if W is None else W @ M
+            U, s, Vt = _svd(M_w)
             e_w = e if W is None else W @ e
             mu = 1.0 if B is None else _index(s, A if W is None else W @ A)
-            dy, scale = method.correction(U, s, Vt, e_w, mu)
+            scale = method.scale(s, M.shape[0], M.shape[1], mu)
             if method.gives_up and scale < 1.0 and j < last:
                 # What this level gives up near a singularity is not left to drift:
                 # the correction is taken about what the levels below would do without
@@ -305,13 +338,16 @@ class HierarchicalSolver:
                 # hardly uses, the lower levels (posture) keep control.
                 low = self._solve_from(j + 1, tasks, qdd, B, None, None) - qdd
                 y_low = low if B is None else B.T @ low
-                M_w = M if W is None else W @ M
                 dy, _ = method.correction(U, s, Vt, e_w - M_w @ y_low, mu)
                 dy = dy + y_low
+            else:
+                dy, _ = method.correction(U, s, Vt, e_w, mu)
             qdd = qdd + (dy if B is None else B @ dy)
             if measures is not None:
                 measures.append(mu)
-                scales.append(_fraction_met(M if W is None else W @ M, e_w, dy))
+                exact = not method.gives_up and M.shape[0] <= M.shape[1] and \
+                    _rank(s, self.rcond) == M.shape[0]
+                scales.append(1.0 if exact else _fraction_met(M_w, e_w, dy))
             if j < last:
                 N = Vt[_rank(s, self.rcond):].T  # ker M (a weight W is invertible)
                 B = N if B is None else B @ N
@@ -326,19 +362,6 @@ def _fraction_met(M: np.ndarray, e: np.ndarray, dy: np.ndarray) -> float:
         return 1.0
     r = M @ dy - e
     return min(1.0, max(0.0, 1.0 - math.sqrt(float(r @ r)) / size))
-
-
-_EYES: dict[int, np.ndarray] = {}
-
-
-def _is_identity(A: np.ndarray) -> bool:
-    n = A.shape[0]
-    if A.shape != (n, n):
-        return False
-    eye = _EYES.get(n)
-    if eye is None:
-        eye = _EYES[n] = np.eye(n)
-    return A is eye or np.array_equal(A, eye)
 
 
 def stack_level(rows: Sequence[TaskRows], name: str | None = None) -> TaskRows:

@@ -176,9 +176,13 @@ class ImposedForceTask(Task):
                         self.metric())
 
     def describe(self) -> dict:
-        return {"type": "ImposedForceTask", "name": self.name, "G_b": self.G_b.tolist(),
+        pending = self.damping_ratio is not None and self._gain_pending
+        return {"type": "ImposedForceTask", "name": self.name,
+                "G_b": "chosen at the first state" if pending else self.G_b.tolist(),
                 "damping_ratio": self.damping_ratio,
                 "f_m_des": self.f_m_des.describe(), "v_b_des": self.v_b_des.tolist(),
                 "axes": None if self.axes is None else self.axes.tolist(),
-                "static_load": (None if self.static_load is None
+                "static_load": ("taken at the first state" if self._static_given == "initial"
+                                and self.static_load is None else None
+                                if self.static_load is None
                                 else np.asarray(self.static_load).tolist())}

@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike
 from .. import _checks
 from ..errors import InputError
 from ..state import RobotState
-from .task import Task, TaskRows
+from .task import Task, TaskRows, identity_rows
 
 
 class PostureTask(Task):
@@ -43,7 +43,7 @@ class PostureTask(Task):
         self._given = None if nominal is None else np.array(nominal, dtype=float)
         self.nominal = self._given
         self.name = name
-        self._eye = np.eye(self.dimension)
+        self._eye = identity_rows(self.dimension)
 
     def reset(self) -> None:
         self.nominal = self._given

@@ -15,6 +15,19 @@ import numpy as np
 
 from ..state import RobotState
 
+_IDENTITIES: dict[int, np.ndarray] = {}
+
+
+def identity_rows(n: int) -> np.ndarray:
+    """The n x n identity, one read-only instance per size: a task whose rows are the
+    identity (a posture) returns it, and solvers recognize it by identity (``is``)."""
+    eye = _IDENTITIES.get(n)
+    if eye is None:
+        eye = np.eye(n)
+        eye.flags.writeable = False
+        _IDENTITIES[n] = eye
+    return eye
+
 
 class TaskRows(NamedTuple):
     """One task evaluated at one state and time.
