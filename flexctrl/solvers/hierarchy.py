@@ -58,10 +58,16 @@ def _svd(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _rank(s: np.ndarray, rcond: float) -> int:
-    if not s.size or s[0] <= 0.0:
+    """Number of singular values (sorted, largest first) above ``rcond`` times the
+    largest."""
+    values = s.tolist()
+    if not values or values[0] <= 0.0:
         return 0
-    cut = rcond * s[0]
-    return sum(1 for x in s.tolist() if x > cut)
+    cut = rcond * values[0]
+    rank = len(values)
+    while values[rank - 1] <= cut:
+        rank -= 1
+    return rank
 
 
 def _metric(task: TaskRows) -> np.ndarray | None:
@@ -343,13 +349,13 @@ class HierarchicalSolver:
             else:
                 dy, _ = method.correction(U, s, Vt, e_w, mu)
             qdd = qdd + (dy if B is None else B @ dy)
+            rank = _rank(s, self.rcond)
             if measures is not None:
                 measures.append(mu)
-                exact = not method.gives_up and M.shape[0] <= M.shape[1] and \
-                    _rank(s, self.rcond) == M.shape[0]
+                exact = not method.gives_up and rank == M.shape[0] <= M.shape[1]
                 scales.append(1.0 if exact else _fraction_met(M_w, e_w, dy))
             if j < last:
-                N = Vt[_rank(s, self.rcond):].T  # ker M (a weight W is invertible)
+                N = Vt[rank:].T  # ker M (a weight W is invertible)
                 B = N if B is None else B @ N
         return qdd
 
