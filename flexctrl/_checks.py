@@ -22,6 +22,8 @@ def vector(value: ArrayLike, size: int, name: str, copy: bool = True) -> np.ndar
         if math.isfinite(value @ value) or np.isfinite(value).all():
             return value.copy() if copy else value
         raise InputError(f"{name} must be finite, got {value}")
+    if np.iscomplexobj(value):
+        raise InputError(f"{name} must be real, got a complex value {value!r}")
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:

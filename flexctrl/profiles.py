@@ -49,6 +49,19 @@ class TimeProfile(ABC):
         return Sum((self, other))
 
 
+def _finite_times(times: Sequence[float], name: str) -> tuple[float, ...]:
+    """``times`` (s) as a tuple of finite floats, or an :class:`InputError` naming ``name``
+    and the bad entry (a NaN breakpoint would never be crossed: the force would never act)."""
+    try:
+        out = tuple(float(t) for t in times)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be numbers (s), got {times!r}") from None
+    bad = [t for t in out if not np.isfinite(t)]
+    if bad:
+        raise InputError(f"{name} must be finite times (s), got {bad[0]} in {list(out)}")
+    return out
+
+
 def _readonly(x: np.ndarray) -> np.ndarray:
     x.flags.writeable = False
     return x
@@ -110,6 +123,8 @@ class Impulse(TimeProfile):
         self.direction = _checks.vector(d, d.size, "impulse direction")
         self.size = d.size
         self.end = self.start + self.duration
+        if not np.isfinite(self.end):
+            raise InputError(f"impulse end (start + duration) must be finite, got {self.end}")
         self.breakpoints = (self.start, self.end)
         self._on = _readonly(self.magnitude * self.direction)
         self._off = _readonly(np.zeros(self.size))
@@ -142,7 +157,7 @@ class PiecewiseConstant(TimeProfile):
     """
 
     def __init__(self, times: Sequence[float], values: Sequence[ArrayLike]) -> None:
-        times = [float(t) for t in times]
+        times = list(_finite_times(times, "PiecewiseConstant switching times"))
         if len(times) != len(values) or not times:
             raise InputError("PiecewiseConstant needs one value per switching time")
         if any(b <= a for a, b in itertools.pairwise(times)):
@@ -170,17 +185,49 @@ class PiecewiseConstant(TimeProfile):
 
 
 class FromFunction(TimeProfile):
-    """Wrap a plain function ``f(t) -> array`` (smooth between ``breakpoints``)."""
+    """Wrap a plain function ``f(t) -> array`` (smooth between ``breakpoints``).
+
+    Every value is checked when it is computed: ``None``, a value of the wrong shape, a
+    complex or a non-finite value raises an :class:`InputError` naming the function
+    (``name``, e.g. ``external_force``) and the time.
+
+    Args:
+        function: ``f(t)`` with ``t`` in s, returning ``size`` numbers (or a scalar when
+            ``size == 1``).
+        size: length of the value vector.
+        breakpoints: finite times (s) at which ``f`` may jump.
+        name: what the messages call the function (its ``__name__`` if omitted).
+    """
 
     def __init__(self, function: Callable[[float], ArrayLike], size: int,
                  breakpoints: Sequence[float] = (), name: str | None = None) -> None:
+        if not callable(function):
+            raise InputError(f"FromFunction needs a callable, got {function!r}")
         self.function = function
         self.size = int(size)
-        self.breakpoints = tuple(sorted(float(b) for b in breakpoints))
         self.name = name or getattr(function, "__name__", "function")
+        self.breakpoints = tuple(sorted(_finite_times(breakpoints, f"{self.name} breakpoints")))
 
     def __call__(self, t: float, side: int = 1) -> np.ndarray:
-        return np.asarray(self.function(t), dtype=float).reshape(self.size)
+        raw = self.function(t)
+        if raw is None:
+            raise InputError(f"{self.name} returned None at t = {t:.6g} s; expected "
+                             f"{self.size} numbers")
+        if np.iscomplexobj(raw):
+            raise InputError(f"{self.name} returned a complex value {raw!r} at t = {t:.6g} s")
+        try:
+            value = np.asarray(raw, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"{self.name} returned {raw!r} at t = {t:.6g} s; expected "
+                             f"{self.size} numbers") from None
+        if value.size != self.size:
+            raise InputError(f"{self.name} returned shape {value.shape} at t = {t:.6g} s; "
+                             f"expected ({self.size},)")
+        value = value.reshape(self.size)
+        if not np.isfinite(value).all():
+            raise InputError(f"{self.name} returned a non-finite value {value} at "
+                             f"t = {t:.6g} s")
+        return value
 
     def describe(self) -> dict:
         return {"type": "FromFunction", "name": self.name, "breakpoints": list(self.breakpoints)}
@@ -212,7 +259,15 @@ def as_profile(value: TimeProfile | Callable[[float], ArrayLike] | ArrayLike | N
     if isinstance(value, TimeProfile):
         if value.size != size:
             raise InputError(f"{name} has size {value.size}, expected {size}")
+        _finite_times(value.breakpoints, f"{name} breakpoints")
         return value
     if callable(value):
         return FromFunction(value, size, name=name)
-    return Constant(_checks.vector(np.atleast_1d(np.array(value, dtype=float)), size, name))
+    if np.iscomplexobj(value):
+        raise InputError(f"{name} must be real, got a complex value {value!r}")
+    try:
+        arr = np.atleast_1d(np.array(value, dtype=float))
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a profile, a function of t or {size} numbers (N), "
+                         f"got {value!r}") from None
+    return Constant(_checks.vector(arr, size, name))

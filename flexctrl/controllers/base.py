@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
@@ -10,6 +11,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .. import _checks
 from ..errors import InputError
 from ..state import RobotState
 
@@ -73,12 +75,31 @@ class Controller(ABC):
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray,
                  base_acceleration: np.ndarray) -> ControlOutput:
-        """Torque for time ``t`` (s) from ``q``, ``v`` and the measured
-        :math:`\\dot V_b`. The simulator has checked the inputs; this builds one
-        :class:`RobotState` and hands it to :meth:`compute`."""
+        """Torque for time ``t`` (s) from ``q`` (nq,), ``v`` (nv,) and the measured
+        :math:`\\dot V_b` (k,), m/s^2; builds one :class:`RobotState` and hands it to
+        :meth:`compute`.
+
+        The inputs are checked here, at the door (shape, real and finite; an
+        :class:`InputError` names the one that is wrong), so a wrong length or a NaN never
+        surfaces as a Pinocchio or SVD error. With ``base_acceleration="predicted"`` the
+        measured value is not used and may be ``None``.
+        """
+        robot = self.robot
+        try:
+            finite_time = math.isfinite(t)
+        except TypeError:
+            finite_time = False
+        if not finite_time:
+            raise InputError(f"t (time) must be a finite number of seconds, got {t!r}")
+        q = _checks.vector(q, robot.nq, "q (configuration)", copy=False)
+        v = _checks.vector(v, robot.nv, "v (velocity)", copy=False)
         if self.base_acceleration == "predicted":
-            return self.compute(t, RobotState(self.robot, q, v, "predicted"))
-        state = RobotState(self.robot, q, v, base_acceleration)
+            if base_acceleration is not None:
+                _checks.vector(base_acceleration, robot.k, "base_acceleration", copy=False)
+            return self.compute(t, RobotState(robot, q, v, "predicted"))
+        base_acceleration = _checks.vector(base_acceleration, robot.k, "base_acceleration",
+                                           copy=False)
+        state = RobotState(robot, q, v, base_acceleration)
         if not self._checked_feedthrough:
             self._checked_feedthrough = True
             gain = state.base_acceleration_feedthrough

@@ -95,6 +95,7 @@ def simulate(
     on_divergence: Literal["stop", "raise"] = "stop",
     torque_limits: ArrayLike | str | None = None,
     metadata: dict | None = None,
+    max_samples: int = 10_000_000,
 ) -> Trajectory:
     """Simulate ``robot`` from ``(q0, v0)`` for ``duration`` seconds.
 
@@ -104,7 +105,8 @@ def simulate(
             ``control_period``; returns a :class:`ControlOutput` or the torque (n,),
             N m. ``None`` applies zero torque. A :class:`Controller` is ``reset()``
             first.
-        duration: simulated time, s; rounded to a whole number of control periods.
+        duration: simulated time, s; rounded to a whole number of control periods
+            (at least ``control_period``: a longer period is refused).
         q0: initial configuration (nq,); the spring's rest with the arm at
             Pinocchio's neutral if omitted.
         v0: initial velocity (nv,), zero if omitted.
@@ -112,11 +114,18 @@ def simulate(
             :class:`flexctrl.Impulse`; a profile, a function of t, a constant or None.
         control_period: time between controller calls, s (> 0).
         integration_step: largest RK4 step, s; the control period if omitted.
-        t0: initial time, s.
+        t0: initial time, s; refused when it is so large that floating point cannot
+            resolve the control instants (the spacing of doubles at ``t0 + duration``
+            above ``1e-6 * control_period``).
         bounds: when the run counts as diverged (:class:`StateBounds`).
-        on_divergence: ``"stop"`` returns the run up to the last sample within the
-            bounds, with ``status == "diverged"`` and the time and cause in
-            ``message``; ``"raise"`` raises :class:`DivergedError` instead.
+        on_divergence: what happens when the run cannot go on. ``"stop"`` returns the
+            run up to the last good sample: ``status == "diverged"`` when the state left
+            its bounds or the controller returned a non-finite torque (the run then
+            ends just before that control instant, so no row holds a NaN),
+            ``status == "failed"`` when the controller raised an exception; the time
+            and the cause are in ``message`` and ``stop_time``. ``"raise"`` raises
+            :class:`DivergedError` for a divergence and re-raises the controller's
+            exception.
         torque_limits: saturate the controller's torque at these limits (n,), N m:
             ``"urdf"`` for the URDF's effort limits (:attr:`robot.effort_limits`), an
             array, or None (default: no saturation, as in the paper's figures). The
@@ -124,9 +133,21 @@ def simulate(
             ``tau_command`` the controller's, and ``torque_saturated`` counts the joints
             held at their limit at each sample.
         metadata: extra entries for the trajectory's metadata.
+        max_samples: most control instants a run may have (``duration /
+            control_period + 1``); a longer run is refused before anything is
+            allocated (each sample holds about ``8 * (2 nv + n + 3 k)`` bytes plus the
+            logged signals).
+
+    The controller receives read-only copies of ``q`` and ``v`` (and of the base
+    acceleration): it cannot write into the plant's state.
 
     Returns:
         The :class:`Trajectory` sampled at every control instant.
+
+    Raises:
+        InputError: a bad argument (named), before any work; or, during the run, an
+            ``external_force`` function returning a bad value or a controller returning
+            a torque of the wrong shape (named, with the time).
     """
     period = _checks.positive(control_period, "control_period")
     duration = _checks.positive(duration, "duration")
@@ -135,9 +156,32 @@ def simulate(
     t0 = float(t0)
     if not math.isfinite(t0):
         raise InputError(f"t0 must be finite, got {t0}")
+    if period > duration:
+        raise InputError(f"control_period ({period:g} s) is longer than duration "
+                         f"({duration:g} s): the run would simulate one whole period")
+    end = t0 + duration
+    if not math.isfinite(end) or np.spacing(max(abs(t0), abs(end))) > 1e-6 * period:
+        raise InputError(f"t0 = {t0:g} s is too large to resolve control_period = {period:g} s "
+                         f"in floating point (spacing {np.spacing(max(abs(t0), abs(end))):g} s "
+                         f"at t0 + duration); use a smaller t0")
     if on_divergence not in ("stop", "raise"):
         raise InputError(f"on_divergence must be 'stop' or 'raise', got {on_divergence!r}")
-    bounds = StateBounds() if bounds is None else bounds
+    if isinstance(max_samples, bool) or not isinstance(max_samples, (int, np.integer)) \
+            or max_samples < 2:
+        raise InputError(f"max_samples must be an integer >= 2, got {max_samples!r}")
+    n_periods = max(1, round(duration / period))
+    if n_periods + 1 > max_samples:
+        raise InputError(f"duration = {duration:g} s at control_period = {period:g} s needs "
+                         f"{n_periods + 1:.4g} samples, more than max_samples = {max_samples:g}; "
+                         f"shorten the run, lengthen the period or raise max_samples")
+    if bounds is None:
+        bounds = StateBounds()
+    elif not isinstance(bounds, StateBounds):
+        raise InputError(f"bounds must be a flexctrl.StateBounds (or None), got "
+                         f"{type(bounds).__name__} {bounds!r}")
+    if controller is not None and not callable(controller):
+        raise InputError(f"controller must be callable as controller(t, q, v, "
+                         f"base_acceleration) or None, got {controller!r}")
     model = robot.model
     nq, nv, k, n = robot.nq, robot.nv, robot.k, robot.n
     q0 = robot.q_rest.copy() if q0 is None else robot.check_configuration(q0)
@@ -157,7 +201,6 @@ def simulate(
         if limits.shape != (n,) or np.isnan(limits).any() or (limits <= 0).any():
             raise InputError(f"torque_limits must be {n} positive limits (N m), got "
                              f"{torque_limits!r}")
-    n_periods = max(1, round(duration / period))
     grid, inner = _grid(t0, period, n_periods, force.breakpoints)
 
     data = model.createData()  # the plant's own; the controller keeps robot.data
@@ -241,7 +284,7 @@ def simulate(
     tau_log = np.empty((n_samples, n))
     f_log = np.empty((n_samples, k))
     a_log = np.empty((n_samples, k))
-    signals: dict[str, list] = {}
+    signals: dict[str, np.ndarray] = {}  # name -> (n_samples, *shape), NaN where not logged
 
     if controller is not None and hasattr(controller, "reset"):
         controller.reset()
@@ -249,20 +292,40 @@ def simulate(
     y = np.concatenate((q0, v0))
     a_meas = accel(y, inputs(grid[0], -1, tau))[:k].copy()
     status, message, stop_time, last = "completed", "", None, n_samples - 1
+    failure: BaseException | None = None
     wall = time.perf_counter()
     for i in range(n_samples):
         t = grid[i]
-        q, v = y[:nq], y[nq:]
         if controller is not None:
-            out = controller(t, q, v, a_meas)
+            q, v, a_seen = y[:nq].copy(), y[nq:].copy(), a_meas.copy()
+            q.flags.writeable = v.flags.writeable = a_seen.flags.writeable = False
+            try:
+                out = controller(t, q, v, a_seen)
+            except Exception as exc:  # keep the run so far; say when and what
+                status, stop_time, last, failure = "failed", float(t), i - 1, exc
+                message = (f"the controller raised {type(exc).__name__}: {exc} at "
+                           f"t = {t:.6g} s")
+                break
             if isinstance(out, ControlOutput):
                 tau_new, log = out.tau, out.log
             else:
                 tau_new, log = out, None
-            tau_new = np.asarray(tau_new, dtype=float)
+            if tau_new is None or np.iscomplexobj(tau_new):
+                raise InputError(f"controller returned a torque {tau_new!r}, expected {n} "
+                                 f"real numbers (N m) at t = {t:.6g} s")
+            try:
+                tau_new = np.asarray(tau_new, dtype=float)
+            except (TypeError, ValueError):
+                raise InputError(f"controller returned a torque {tau_new!r}, expected {n} "
+                                 f"numbers (N m) at t = {t:.6g} s") from None
             if tau_new.shape != (n,):
                 raise InputError(f"controller returned a torque of shape {tau_new.shape}, "
                                  f"expected ({n},) at t = {t:.6g} s")
+            if not math.isfinite(tau_new @ tau_new) and not np.isfinite(tau_new).all():
+                status, stop_time, last = "diverged", float(t), i - 1
+                message = (f"the controller returned a non-finite torque {tau_new} at "
+                           f"t = {t:.6g} s (the run ends before that control step)")
+                break
             if limits is not None:
                 clipped = np.clip(tau_new, -limits, limits)
                 log = {**(log or {}), "tau_command": tau_new,
@@ -273,10 +336,8 @@ def simulate(
                 for key, val in log.items():
                     series = signals.get(key)
                     if series is None:
-                        series = signals[key] = [None] * i
-                    elif len(series) != i:  # not logged at some steps: NaN there
-                        series.extend([None] * (i - len(series)))
-                    series.append(val)
+                        series = signals[key] = _new_signal(key, val, n_samples)
+                    _log_value(series, key, val, i)
         y_log[i] = y
         tau_log[i] = tau
         f_log[i] = force(t, 1)
@@ -292,9 +353,10 @@ def simulate(
     wall = time.perf_counter() - wall
 
     rows = last + 1
-    sig = {key: _signal_array(key, vals[:rows], rows) for key, vals in signals.items()}
+    sig = {key: series if rows == n_samples else series[:rows].copy()
+           for key, series in signals.items()}
     meta = {
-        "robot": robot.name, "robot_source": robot.source, "k": k, "n": n,
+        "robot": robot.name, "robot_source": robot.source, "k": k, "n": n, "nq": nq, "nv": nv,
         "base_joints": list(robot.base_joint_names), "arm_joints": list(robot.arm_joint_names),
         "base_units": ["m" if model.joints[j].shortname().startswith("JointModelP") else "rad"
                        for j in robot.base_joint_ids],
@@ -317,27 +379,30 @@ def simulate(
         base_deflection=y_log[:rows, :k] - robot.base_rest,
         signals=sig, metadata=meta, status=status, message=message, stop_time=stop_time)
     if status != "completed" and on_divergence == "raise":
+        if failure is not None:
+            raise failure
         raise DivergedError(message)
     return traj
 
 
-def _signal_array(key: str, values: list, rows: int) -> np.ndarray:
-    """One logged signal as an array with a row per sample, NaN where it was not logged."""
-    first = next(v for v in values if v is not None)
-    shape = np.shape(first)
+def _new_signal(key: str, value: object, n_samples: int) -> np.ndarray:
+    """The array for a logged signal, one row per sample, shaped by its first value and
+    NaN until logged (preallocated: a long run holds no per-step Python objects)."""
+    shape = np.shape(value)
+    return np.full((n_samples, *shape), np.nan)
+
+
+def _log_value(series: np.ndarray, key: str, value: object, i: int) -> None:
+    """Store a logged ``value`` at sample ``i``; a value whose shape differs from the
+    first one logged under ``key`` is an :class:`InputError`."""
+    if np.shape(value) != series.shape[1:]:
+        raise InputError(f"controller logged {key!r} with changing shapes: "
+                         f"{series.shape[1:]} first, {np.shape(value)} at sample {i}")
     try:
-        if all(v is not None for v in values) and len(values) == rows:
-            out = np.asarray(values, dtype=float)
-        else:
-            out = np.full((rows, *shape), np.nan)
-            for i, v in enumerate(values):
-                if v is not None:
-                    out[i] = v
-    except ValueError:
-        out = None
-    if out is None or out.shape != (rows, *shape):
-        raise InputError(f"controller logged {key!r} with changing shapes")
-    return out
+        series[i] = value
+    except (TypeError, ValueError):
+        raise InputError(f"controller logged {key!r} = {value!r}, which is not numeric") \
+            from None
 
 
 def _divergence_cause(y, y_center, y_bound, robot, tau, t, bounds) -> str:
