@@ -209,11 +209,27 @@ def response_figure(traj: Trajectory, title: str | None = None) -> Figure:
 
 
 def save(fig: Figure, path: str | Path, dpi: int = 130) -> Path:
-    """Write ``fig`` as a PNG and close it."""
+    """Write ``fig`` to ``path`` and close it; returns ``path``.
+
+    The format is the suffix's (``.png``, ``.pdf``, ``.svg``, ...; PNG when there is
+    none), at ``dpi`` dots per inch. The figure is drawn into a temporary file in the
+    same folder and renamed into place, so a save that fails leaves an existing file as
+    it was.
+    """
+    from ._atomic import atomic_path
+    from .errors import InputError
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
+    fmt = path.suffix[1:].lower() or "png"
+    try:
+        supported = fig.canvas.get_supported_filetypes()
+        if fmt not in supported:
+            raise InputError(f"cannot save a figure as {str(path)!r}: format {fmt!r} is not "
+                             f"one of {sorted(supported)}")
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=dpi, format=fmt)
+    finally:
+        plt.close(fig)
     return path
 
 
