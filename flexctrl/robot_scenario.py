@@ -24,6 +24,7 @@ The tables and their keys:
 
 from __future__ import annotations
 
+import inspect
 import sys
 from collections.abc import Mapping
 from importlib import resources
@@ -92,6 +93,13 @@ def read_scenario(source: str | Path) -> dict:
     if kind not in CONTROLLERS:
         raise InputError(f"scenario {str(path)!r}: [controller] type must be one of "
                          f"{sorted(CONTROLLERS)}, got {kind!r}")
+    arguments = set(inspect.signature(CONTROLLERS[kind]).parameters) - {"robot", "self"}
+    _check_keys(path, "controller", data["controller"], arguments | {"type"})
+    push = data.get("push")
+    if push is not None:
+        missing = [key for key in ("magnitude", "duration") if key not in push]
+        if missing:
+            raise InputError(f"scenario {str(path)!r}: [push] needs {missing} (N, s)")
     data["source"] = str(path)
     return data
 
@@ -124,9 +132,13 @@ def run_scenario(scenario: Mapping, robot: FlexibleBaseRobot | None = None) -> T
     push = scenario.get("push")
     force = None
     if push:
+        direction = push.get("direction", [1.0] + [0.0] * (robot.k - 1))
+        if np.size(direction) != robot.k:
+            raise InputError(f"scenario {scenario.get('source', '')!r}: [push] direction has "
+                             f"{np.size(direction)} values; the robot has k = {robot.k} base "
+                             f"coordinates {list(robot.base_joint_names)}")
         force = Impulse(float(push["magnitude"]), float(push.get("start", 0.0)),
-                        float(push["duration"]),
-                        direction=push.get("direction", [1.0] + [0.0] * (robot.k - 1)))
+                        float(push["duration"]), direction=direction)
     options = {k: v for k, v in scenario["controller"].items() if k != "type"}
     controller = CONTROLLERS[scenario["controller"]["type"]](robot, **options)
     run = scenario["run"]

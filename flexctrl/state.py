@@ -159,7 +159,10 @@ class RobotState:
         H_{bm}^T (\\dot V_b^{meas} - \\dot V_b)`, and the base row then
         :math:`(H_b - L)\\dot V_b = -L \\dot V_b^{meas} + \\dots`: the sampled
         recursion diverges when this exceeds 1 (the arm's inertia about the mount
-        outweighs the mount's own). 0.22 for the paper robot.
+        outweighs the mount's own). 0.22 for the paper robot. An indicator, not an exact
+        stability test: it models the torque path of Eq. (12) only, and the measured
+        acceleration also enters the end-tip task's drift. (Measured: the Panda on a
+        6-DOF mount, 2.49, diverges 14 ms into a run; on x-y-z, 0.39, it completes.)
         """
         L = self.H_bm @ np.linalg.solve(self.H_m, self.H_bm.T)
         return float(np.abs(np.linalg.eigvals(np.linalg.solve(self.H_b - L, L))).max())

@@ -14,15 +14,14 @@ use either: ``<transmission>``, ``<mimic>``, ``<safety_controller>``, ``<calibra
 from __future__ import annotations
 
 import os
-import tempfile
 import warnings
 import xml.etree.ElementTree as ET
-from collections.abc import Callable
 from pathlib import Path
-from typing import IO, TYPE_CHECKING
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ._atomic import write_atomically
 from .errors import ModelError
 
 if TYPE_CHECKING:
@@ -116,39 +115,15 @@ def write_urdf(robot: FlexibleBaseRobot, path: str | Path) -> Path:
             text = _render(robot, source, mount=False)
         else:
             data = source.read_bytes()
-            return _atomic_write(path, lambda f: f.write(data))
+            return write_atomically(path, lambda f: f.write(data))
     else:
         raise ModelError(f"unknown robot spec kind {kind!r} (expected 'mount', 'paper' or "
                          "'urdf')")
     encoded = text.encode("utf-8")
-    return _atomic_write(path, lambda f: f.write(encoded))
+    return write_atomically(path, lambda f: f.write(encoded))
 
 
 # ----------------------------------------------------------------------- helpers
-def _atomic_write(path: Path, write: Callable[[IO[bytes]], object]) -> Path:
-    """Write through a temporary file in ``path``'s folder, then ``os.replace``."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        # mkstemp makes the file private (0600): give it the mode of the file it
-        # replaces, or that of a new file under the current umask
-        if path.exists():
-            mode = path.stat().st_mode & 0o777
-        else:
-            umask = os.umask(0)
-            os.umask(umask)
-            mode = 0o666 & ~umask
-        os.chmod(tmp, mode)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
 def _mount_source(robot: FlexibleBaseRobot) -> Path:
     from .loaders import EXAMPLE_ROBOTS, example_robot_urdf
 

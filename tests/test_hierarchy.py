@@ -19,6 +19,7 @@ from flexctrl.solvers import (
     singularity_index,
     stack_level,
 )
+from flexctrl.solvers.hierarchy import _metric
 from flexctrl.tasks import TaskRows
 
 seeds = st.integers(min_value=0, max_value=2**31 - 1)
@@ -137,28 +138,42 @@ def test_what_a_damped_level_gives_up_goes_to_the_posture(rng):
     assert np.linalg.norm(q_free - alone) > 0.1 * np.linalg.norm(alone)
 
 
+def realized_damping(M, g, lam, metric):
+    """Pi G: the damping a least-squares VS level realizes, column by column, with the
+    solver's own weight for ``metric`` (G^-1/2, or None for unit rows)."""
+    m = M.shape[0]
+    W = _metric(TaskRows("vs", M, np.zeros(m), np.zeros(m), None, metric))
+    U, s, Vt = np.linalg.svd(W @ M, full_matrices=True)
+    Pi = np.zeros((m, m))
+    for j in range(m):
+        e = np.zeros(m)
+        e[j] = 1.0
+        dy, _ = DampedLevel(lam).correction(U, s, Vt, W @ e, 0.0)
+        Pi[:, j] = M @ dy
+    return Pi @ np.diag(g)
+
+
 @settings(max_examples=60, deadline=None)
 @given(seed=seeds, lam=st.floats(0.0, 2.0))
 def test_the_vs_metric_makes_the_realized_damping_dissipative(seed, lam):
     # A level of 4 VS rows in 2 free coordinates realizes F = Pi F_ref. With the metric
     # G^-1/2 the realized damping Pi G is symmetric positive semi-definite (it only
-    # removes energy); with unit rows it is in general not symmetric.
+    # removes energy from the base).
     rng = np.random.default_rng(seed)
-    m, r = 4, 2
-    M = rng.normal(size=(m, r))
-    g = rng.uniform(0.5, 20.0, m)
-    Pi = np.zeros((m, m))
-    for metric in (np.diag(1 / np.sqrt(g)),):
-        W = metric / np.linalg.norm(metric @ M, axis=1).max()  # any scalar: same Pi
-        U, s, Vt = np.linalg.svd(W @ M, full_matrices=True)
-        for j in range(m):
-            e = np.zeros(m)
-            e[j] = 1.0
-            dy, _ = DampedLevel(lam).correction(U, s, Vt, W @ e, 0.0)
-            Pi[:, j] = M @ dy
-    D = Pi @ np.diag(g)
+    M = rng.normal(size=(4, 2))
+    g = rng.uniform(0.5, 20.0, 4)
+    D = realized_damping(M, g, lam, np.diag(1 / np.sqrt(g)))
     np.testing.assert_allclose(D, D.T, atol=1e-9 * np.abs(D).max())
     assert np.linalg.eigvalsh(0.5 * (D + D.T)).min() > -1e-9 * np.abs(D).max()
+
+
+def test_with_unit_rows_the_realized_damping_has_a_skew_part(rng):
+    # The converse: weighting by unit rows instead, Pi G is not symmetric for unequal
+    # gains - the skew part that can pump energy into a base mode.
+    M = rng.normal(size=(4, 2))
+    g = np.array([1.0, 5.0, 20.0, 50.0])
+    D = realized_damping(M, g, 0.1, None)
+    assert np.abs(D - D.T).max() > 1e-2 * np.abs(D).max()
 
 
 def test_stack_level_concatenates_rows_and_metrics(rng):

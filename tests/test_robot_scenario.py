@@ -64,12 +64,21 @@ def test_a_scenario_runs_the_robot_it_names(tmp_path):
     (('type = "PIVS"', 'type = "LQR"'), "LQR"),
     (("duration = 0.4", "duration = 0.4\nspeed = 1"), "speed"),
     (('arm = "panda"', 'arm = "panda'), "not valid TOML"),
+    (('directions = "xyz"', 'directions = "xyz"\ngain = 3.0'), r"gain.*\[controller\]"),
+    (("magnitude = 50.0", ""), r"\[push\] needs \['magnitude'\]"),
 ])
 def test_a_bad_scenario_is_refused_naming_the_culprit(tmp_path, edit, culprit):
     path = tmp_path / "bad.toml"
     path.write_text(SMALL.replace(*edit))
     with pytest.raises(InputError, match=culprit):
         read_scenario(path)
+
+
+def test_a_push_direction_of_the_wrong_length_names_it(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text(SMALL.replace("direction = [1.0, 0.0, 0.0]", "direction = [1.0, 0.0]"))
+    with pytest.raises(InputError, match=r"\[push\] direction has 2 values.*k = 3"):
+        run_scenario(read_scenario(path))
 
 
 def test_flexctrl_run_writes_the_run_and_its_figure(tmp_path, capsys):

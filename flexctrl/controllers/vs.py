@@ -82,11 +82,13 @@ DEFAULT_VS_DAMPING_RATIO = 1.0
 #: damped spring on every joint, slow against the end-tip loop.
 DEFAULT_POSTURE_GAINS = (100.0, 20.0)
 #: Default damping of the VS level (:class:`~flexctrl.solvers.DampedLevel`,
-#: dimensionless: rows are normalized so that the longest has unit length). The VS
-#: level competes with the posture level for the arm's self-motion; with
-#: lambda = 1 >= every normalized singular value, the posture keeps at least half of
-#: its authority along every self-motion direction, which keeps that motion from
-#: drifting. Smaller values (0.01-0.5) let the Panda on a 6-DOF mount diverge.
+#: dimensionless: rows are normalized so that the longest has unit length, which bounds
+#: the normalized singular values by sqrt(m); measured 0.58 and 0.76 on the Panda's
+#: x-y-z and 6-DOF mounts). The VS level competes with the posture level for the arm's
+#: self-motion; with lambda = 1 above those singular values the posture keeps at least
+#: half of its authority along every self-motion direction, which keeps that motion
+#: from drifting. On the Panda's 6-DOF mount lambda = 0.1 diverges, 0.2 completes
+#: with little VS, 0.3-1 work best (README, "Your robot").
 DEFAULT_VS_DAMPING = 1.0
 
 Level = Task | Sequence[Task]
@@ -292,7 +294,7 @@ class _PrioritizedVS(VSController):
                  g_b: ArrayLike | None = None,
                  f_m_des: TimeProfile | Callable | ArrayLike | None = None,
                  v_b_des: ArrayLike | None = None, beta_max: float | None = None,
-                 directions: str | ArrayLike = "xy",
+                 directions: str | ArrayLike | None = None,
                  orientation: ArrayLike | bool | None = None,
                  vs_axes: Sequence[str | int] | None = None,
                  vs_method: SingularityConsistentLevel | DampedLevel | None = None,
@@ -301,6 +303,8 @@ class _PrioritizedVS(VSController):
                  static_load: ArrayLike | str | None = "initial",
                  vs_damping_ratio: float = DEFAULT_VS_DAMPING_RATIO,
                  base_acceleration: str = "predicted") -> None:
+        if directions is None:
+            directions = "xy" if _is_planar(robot) else "xyz"
         end_tip = _end_tip_task(target, K_p, K_v, directions)
         force = _imposed_force_task(robot, g_b, f_m_des, v_b_des,
                                     axes=base_axis_indices(robot, vs_axes),
@@ -349,7 +353,8 @@ _COMMON_ARGS = """
             paper's 1e4 is 1e4 1/(kg m^3)); only for the paper's two-level stack. Its
             units depend on the robot's size, so by default the VS level uses
             ``vs_method`` instead.
-        directions: end-tip directions (``"xy"`` for the planar robot, ``"xyz"`` in 3-D).
+        directions: end-tip directions: ``"xy"`` for a planar robot (its end-tip never
+            leaves the x-y plane, as the paper's), ``"xyz"`` otherwise (default: chosen so).
         orientation: also hold the end-tip frame's orientation at this rotation
             matrix, or (``True``) at the orientation of the first state: a 6-D hand task.
         vs_axes: base coordinates the VS task acts on (names such as ``"x"``, ``"rz"``

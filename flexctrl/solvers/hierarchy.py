@@ -10,11 +10,14 @@ built level by level (the recursive null-space formulation of task priority):
     y_i = \\mathrm{solve}_i(M_i, e_i),\\quad M_i = A_i Z_{i-1},\\quad
     e_i = r_i - A_i \\ddot q_{i-1},
 
-with :math:`Z_0 = I` and :math:`Z_i` what is left after level i: an orthonormal basis
-of :math:`\\ker M_i` after an exact level (:math:`Z_i = Z_{i-1} \\ker M_i`), and after a
-damped or clamped level also the share of each direction that the level gave up.
-A level never disturbs the exact levels above it (:math:`A_j Z_{i-1} = 0`); below a
-damped level, a lower level may move along what that level gave up.
+with :math:`Z_0 = I` and :math:`Z_i = Z_{i-1} \\ker M_i` an orthonormal basis of what
+is left after level i. A level never disturbs the levels above it
+(:math:`A_j Z_{i-1} = 0`). What a damped or clamped level gives up near a singularity
+reaches the levels below differently: its correction is taken about what they would
+do without it, :math:`y_i = y_{low} + G_i (e_i - M_i y_{low})` (:math:`G_i` the level's
+damped or scaled inverse), so along a direction the level hardly uses, the lower levels
+keep control even where :math:`\\ker M_i` is empty. (This solves the levels below once
+more per such level.)
 
 **A scale-free singularity index.** For level i the index
 
@@ -301,6 +304,8 @@ class HierarchicalSolver:
         measures: list[float] = []
         scales: list[float] = []
         qdd = self._solve_from(0, tasks, np.zeros(n), None, measures, scales)
+        scales = [_fraction_met(t.rows, t.rhs, qdd) if f is None else f
+                  for t, f in zip(tasks, scales, strict=True)]
         sc = [(mu / m.mu_min) ** 2 for mu, m in zip(measures, self.methods, strict=True)
               if isinstance(m, SingularityConsistentLevel)]
         return SolverResult(qdd=qdd, determinant=math.prod(measures[1:]) if len(measures) > 1
@@ -316,9 +321,9 @@ class HierarchicalSolver:
         for j in range(i, len(tasks)):
             task, method = tasks[j], self.methods[j]
             if B is not None and B.shape[1] == 0:
-                if measures is not None:
+                if measures is not None:  # no joint left: met as far as the final qdd meets it
                     measures.append(0.0)
-                    scales.append(0.0)
+                    scales.append(None)
                 continue
             A = task.rows
             e = task.rhs - A @ qdd

@@ -39,7 +39,9 @@ class SolverResult:
         scales: per level, the fraction of the level's residual that its correction
             removed, :math:`1 - \\lVert W(M\\,dy - e)\\rVert / \\lVert W e \\rVert`
             (1: met; below 1: given up in part near a singularity, or a least-squares
-            level with more rows than joints left; 0 for a level left no joint).
+            level with more rows than joints left); for a level the levels above leave no
+            joint, how far the final solution meets it (it still acts through the damped
+            level above it, see :mod:`flexctrl.solvers.hierarchy`).
     """
 
     qdd: np.ndarray

@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections import defaultdict
 from pathlib import Path
 
+from .._atomic import write_text_atomically
 from .engine import run_sweep
 from .plot import save_map
 from .scenario import CONTROLLER_LABELS
@@ -158,6 +159,4 @@ def run_comparison(out: str | Path = "results/compare", *, workers: int | None =
         "bounded runs / runs, 3 N push\n\n"
         + robustness_table(rows["compare-model-error"], rows["compare-noise"]),
     ])
-    path = out / "comparison.md"
-    path.write_text(text + "\n")
-    return path
+    return write_text_atomically(out / "comparison.md", text + "\n")

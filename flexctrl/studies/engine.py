@@ -21,6 +21,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 
+from .._atomic import atomic_path
 from ..errors import InputError
 from .scenario import OUTCOME_COLUMNS, PARAMETERS, row_key, run_row
 from .spec import SweepSpec, load_spec
@@ -81,14 +82,13 @@ def read_rows(path: Path) -> list[dict]:
 
 
 def write_rows(path: Path, rows: Iterable[dict]) -> None:
-    """Write a complete results file atomically (header and rows)."""
-    tmp = path.with_suffix(".csv.tmp")
-    with open(tmp, "w", newline="") as f:
+    """Write a complete results file atomically (header and rows): a temporary file of
+    its own in the same folder, flushed, then renamed into place."""
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(COLUMNS)
         for row in rows:
             w.writerow([format_value(row[c]) for c in COLUMNS])
-    os.replace(tmp, path)
 
 
 # ------------------------------------------------------------------ executors
