@@ -226,6 +226,17 @@ def test_a_stack_too_large_for_the_arm_fails_when_built(panda_6):
         fc.PIVS(panda_6, directions="xyz", beta_max=1e4, posture=None)
 
 
+def test_the_default_hand_task_is_3d_on_a_robot_that_leaves_the_plane(panda_xyz, robot):
+    # PIVS(robot) with no directions: x, y, z for the Panda (its end-tip leaves the x-y
+    # plane), x, y for the paper's planar arm.
+    assert fc.PIVS(panda_xyz).end_tip.dimension == 3
+    assert fc.PIVS(robot).end_tip.dimension == 2
+    q0 = panda_xyz.equilibrium(ARM)
+    traj = fc.simulate(panda_xyz, fc.PIVS(panda_xyz), duration=1.0, q0=q0,
+                       external_force=push(panda_xyz))
+    assert np.abs(traj.signals["end_tip_error"]).max() < 1e-3  # z included
+
+
 def test_a_6d_hand_with_vs_on_the_xyz_mount(panda_xyz):
     # position and orientation held (6 rows), VS damped in the one joint left
     q0 = panda_xyz.equilibrium(ARM)
