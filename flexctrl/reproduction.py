@@ -2,13 +2,18 @@
 
 ``reproduce(["fig4", ...], out)`` runs each study, writes ``<figure>.png`` and
 ``<figure>.npz`` (the trajectory; its keys are listed in ``NPZ_KEYS``) and returns
-the metrics. ``beta_max_map`` and ``push_map`` sweep one parameter and draw one
-PNG each. Runs are independent, so sweeps use every core.
+the metrics. Each figure's files are written as a set (see :func:`reproduce`), so an
+interrupted run never leaves a figure half-updated. ``beta_max_map`` and ``push_map``
+sweep one parameter and draw one PNG each. Runs are independent, so sweeps use every core.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
+import shutil
+import tempfile
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -17,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from . import plots
+from ._atomic import write_text_atomically
 from .analysis import (
     GrossMotionMetrics,
     VSMetrics,
@@ -136,6 +142,15 @@ def reproduce(names: Sequence[str] | None = None, out: str | Path = "results",
         html: also write a self-contained HTML animation next to each run's PNG.
         **options: for every study (e.g. ``beta_max=300``; Fig. 7 takes
             ``beta_max`` and ``control_period``).
+
+    Files are written so that an interrupt (Ctrl-C, SIGTERM, a crash) never leaves a
+    half-updated figure: each figure's files (``.npz``, ``.png``, optional ``.html``)
+    are written into a hidden staging folder in ``out`` and renamed into place together
+    once all of them exist; ``metrics.md`` is written atomically at the end. While the
+    run goes on, ``out/INCOMPLETE`` says which figures are written and which are not
+    (their previous files, if any, are untouched); it is removed when everything,
+    ``metrics.md`` included, is written. A staging folder left by a killed run is
+    removed by the next run.
     """
     names = list(FIGURES) if not names else list(names)
     unknown = [n for n in names if n not in FIGURES]
@@ -143,17 +158,52 @@ def reproduce(names: Sequence[str] | None = None, out: str | Path = "results",
         raise InputError(f"unknown figure(s) {unknown}; available: {sorted(FIGURES)}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    for stale in out.glob(f"{STAGING_PREFIX}*"):  # left by a killed run
+        shutil.rmtree(stale, ignore_errors=True)
     metrics: list[Metrics] = []
+    done: list[str] = []
     for name in names:
+        _mark_incomplete(out, names, done)
         spec = FIGURES[name]
-        metrics.extend(spec.make(out, options))
-        if html:
-            for run in spec.runs:
-                write_animation(Trajectory.load(out / f"{run}.npz"), out / f"{run}.html")
+        staging = Path(tempfile.mkdtemp(prefix=f"{STAGING_PREFIX}{name}-", dir=out))
+        try:
+            metrics.extend(spec.make(staging, options))
+            if html:
+                for run in spec.runs:
+                    write_animation(Trajectory.load(staging / f"{run}.npz"),
+                                    staging / f"{run}.html")
+            for file in sorted(staging.iterdir()):  # the set, renamed in one go
+                if file.is_file() and not file.name.startswith("."):
+                    os.replace(file, out / file.name)
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
+        done.append(name)
+    _mark_incomplete(out, names, done)
     text = tables(metrics)
     if text:
-        (out / "metrics.md").write_text(text + "\n")
+        write_text_atomically(out / "metrics.md", text + "\n")
+    with contextlib.suppress(FileNotFoundError):
+        (out / INCOMPLETE).unlink()
     return metrics
+
+
+#: The marker file ``reproduce`` keeps in the output folder while it runs.
+INCOMPLETE = "INCOMPLETE"
+#: Prefix of the hidden folders a figure's files are staged in.
+STAGING_PREFIX = ".flexctrl-staging-"
+
+
+def _mark_incomplete(out: Path, names: Sequence[str], done: Sequence[str]) -> None:
+    """Write ``out/INCOMPLETE``: which figures of this run are written and which not."""
+    todo = [n for n in names if n not in done]
+    lines = [f"flexctrl reproduce {' '.join(names)} started writing here "
+             f"({time.strftime('%Y-%m-%d %H:%M:%S')}) and has not finished.",
+             "Each figure's files are replaced as a set: a figure listed as not yet written",
+             "still has its previous files (if any), consistent with each other.", "",
+             f"written: {', '.join(done) or '(none)'}",
+             f"not yet written: {', '.join(todo) or '(none)'}",
+             "metrics.md: not yet updated for this run"]
+    write_text_atomically(out / INCOMPLETE, "\n".join(lines) + "\n")
 
 
 def tables(metrics: Sequence[Metrics]) -> str:
