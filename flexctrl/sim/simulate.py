@@ -159,13 +159,6 @@ def simulate(
     if period > duration:
         raise InputError(f"control_period ({period:g} s) is longer than duration "
                          f"({duration:g} s): the run would simulate one whole period")
-    end = t0 + duration
-    if not math.isfinite(end) or np.spacing(max(abs(t0), abs(end))) > 1e-6 * period:
-        raise InputError(f"t0 = {t0:g} s is too large to resolve control_period = {period:g} s "
-                         f"in floating point (spacing {np.spacing(max(abs(t0), abs(end))):g} s "
-                         f"at t0 + duration); use a smaller t0")
-    if on_divergence not in ("stop", "raise"):
-        raise InputError(f"on_divergence must be 'stop' or 'raise', got {on_divergence!r}")
     if isinstance(max_samples, bool) or not isinstance(max_samples, (int, np.integer)) \
             or max_samples < 2:
         raise InputError(f"max_samples must be an integer >= 2, got {max_samples!r}")
@@ -174,6 +167,13 @@ def simulate(
         raise InputError(f"duration = {duration:g} s at control_period = {period:g} s needs "
                          f"{n_periods + 1:.4g} samples, more than max_samples = {max_samples:g}; "
                          f"shorten the run, lengthen the period or raise max_samples")
+    end = t0 + duration
+    if not math.isfinite(end) or np.spacing(max(abs(t0), abs(end))) > 1e-6 * period:
+        raise InputError(f"t0 = {t0:g} s (t0 + duration = {end:g} s) is too large to resolve "
+                         f"control_period = {period:g} s in floating point (spacing "
+                         f"{np.spacing(max(abs(t0), abs(end))):g} s); use a smaller t0")
+    if on_divergence not in ("stop", "raise"):
+        raise InputError(f"on_divergence must be 'stop' or 'raise', got {on_divergence!r}")
     if bounds is None:
         bounds = StateBounds()
     elif not isinstance(bounds, StateBounds):
