@@ -183,8 +183,10 @@ def test_a_non_finite_torque_is_reported(robot):
                        q0=paper_initial_configuration(robot))
     assert traj.status == "diverged"
     assert "non-finite torque" in traj.message
-    assert traj.stop_time == pytest.approx(0.051)
-    assert np.all(np.isfinite(traj.q))
+    # the controller returns NaN from t = 0.05 s on: the run stops at that step, not a
+    # period later, and no NaN row reaches the arrays
+    assert traj.stop_time == pytest.approx(0.05)
+    assert np.all(np.isfinite(traj.q)) and np.all(np.isfinite(traj.tau))
 
 
 def test_base_deflection_bound(robot):
