@@ -294,10 +294,13 @@ def simulate(
     status, message, stop_time, last = "completed", "", None, n_samples - 1
     failure: BaseException | None = None
     wall = time.perf_counter()
+    row_shapes: dict[str, tuple] = {}
     for i in range(n_samples):
         t = grid[i]
         if controller is not None:
-            q, v, a_seen = y[:nq].copy(), y[nq:].copy(), a_meas.copy()
+            # read-only views: the controller cannot write into the plant's state (y is
+            # never changed in place: every step makes a new one), and nothing is copied
+            q, v, a_seen = y[:nq], y[nq:], a_meas[:]
             q.flags.writeable = v.flags.writeable = a_seen.flags.writeable = False
             try:
                 out = controller(t, q, v, a_seen)
@@ -337,7 +340,12 @@ def simulate(
                     series = signals.get(key)
                     if series is None:
                         series = signals[key] = _new_signal(key, val, n_samples)
-                    _log_value(series, key, val, i)
+                        row_shapes[key] = series.shape[1:]
+                    kind = type(val)
+                    if kind is float or (kind is np.ndarray and val.shape == row_shapes[key]):
+                        series[i] = val  # the usual case, checked in two comparisons
+                    else:
+                        _log_value(series, key, val, i)
         y_log[i] = y
         tau_log[i] = tau
         f_log[i] = force(t, 1)
