@@ -1,9 +1,15 @@
 """The ``flexctrl`` command: ``info``, ``simulate``, ``reproduce``, ``run``, ``map``,
-``view``, ``sweep``, ``compare``."""
+``view``, ``sweep``, ``compare``.
+
+Every input is checked before any work: option values at parse time (argparse exits
+with status 2 and its usage line), output folders and option combinations before the
+first run (one ``flexctrl: error: ...`` line on stderr, status 2).
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from collections.abc import Sequence
@@ -15,7 +21,58 @@ matplotlib.use("Agg")  # the command line never opens windows
 
 import numpy as np
 
-from .errors import FlexctrlError
+from . import __version__
+from ._atomic import check_writable_folder
+from .errors import FlexctrlError, InputError
+
+#: The paper's push acts from t = 1 s for 50 ms (Sec. 5.1 and 5.2, ``flexctrl simulate``).
+PUSH_START, PUSH_END = 1.0, 1.05
+
+#: Commands that take ``--urdf`` (the others always use their own robots).
+URDF_COMMANDS = ("info", "simulate")
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer (>= 1), got {text!r}")
+    return value
+
+
+def finite_float(text: str) -> float:
+    """An argparse type: a finite float (no nan, no inf)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """An argparse type: a finite float > 0."""
+    value = finite_float(text)
+    if value <= 0.0:
+        raise argparse.ArgumentTypeError(f"expected a positive number (> 0), got {text!r}")
+    return value
+
+
+def nonnegative_float(text: str) -> float:
+    """An argparse type: a finite float >= 0."""
+    value = finite_float(text)
+    if value < 0.0:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
+    return value
+
+
+def _out_folder(folder: str | Path) -> Path:
+    """``--out`` as a writable folder (created if missing), checked before any run."""
+    return check_writable_folder(folder, "--out folder")
 
 
 def _robot(args):
@@ -46,6 +103,7 @@ def cmd_simulate(args) -> int:
     from .scenarios import paper_impulse, paper_initial_configuration
     from .sim import simulate
 
+    out = _out_folder(args.out)
     robot = _robot(args)
     q0 = paper_initial_configuration(robot)
     controller = None
@@ -54,16 +112,38 @@ def cmd_simulate(args) -> int:
     traj = simulate(robot, controller, duration=args.duration, q0=q0,
                     external_force=paper_impulse(args.impulse),
                     control_period=args.control_period)
-    out = Path(args.out)
     name = f"simulate_{args.controller}"
     traj.save(out / f"{name}.npz")
     title = (f"{'free' if controller is None else 'PD-held'} response to a "
              f"{args.impulse:g} N, 50 ms push at t = 1 s")
     save(response_figure(traj, title), out / f"{name}.png")
-    peak = np.abs(traj.base_deflection[traj.t >= 1.0]).max()
+    after = traj.t >= PUSH_START
+    if after.any():
+        peak = f"peak base deflection {1e3 * np.abs(traj.base_deflection[after]).max():.3f} mm"
+    else:
+        peak = (f"push at t = {PUSH_START:g} s not reached (the run ends at {traj.t[-1]:g} s); "
+                f"largest base deflection {1e3 * np.abs(traj.base_deflection).max():.3f} mm")
     print(f"{name}: {traj.status}{' (' + traj.message + ')' if traj.message else ''}; "
-          f"peak base deflection {1e3 * peak:.3f} mm; wrote {out / name}.npz and .png")
+          f"{peak}; wrote {out / name}.npz and .png")
     return 0
+
+
+#: Why a figure does not use a ``reproduce`` option.
+_IGNORED_BECAUSE = {
+    "beta_max": "PFVS has no beta_max clamp",
+    "duration": "Fig. 7's runs have their own lengths",
+}
+
+
+def _figures_using(option: str) -> set[str]:
+    """The figures of ``flexctrl reproduce`` whose runs use ``option``."""
+    from .scenarios import SEC51_FIGURES
+
+    if option == "beta_max":  # PIVS and RLVS clamp beta; Fig. 7's phases too
+        return {f for f, c in SEC51_FIGURES.items() if c != "PFVS"} | {"fig7"}
+    if option == "duration":  # Fig. 7 runs its own plan, switch and hold
+        return set(SEC51_FIGURES)
+    raise ValueError(option)
 
 
 def cmd_reproduce(args) -> int:
@@ -78,9 +158,28 @@ def cmd_reproduce(args) -> int:
     if args.beta_max is not None:
         options["beta_max"] = args.beta_max
     if args.duration is not None:
+        if args.duration <= PUSH_END:
+            raise InputError(
+                f"--duration {args.duration:g} s ends before the push (t = {PUSH_START:g} s to "
+                f"{PUSH_END:g} s) is over, so there is nothing to measure: give more than "
+                f"{PUSH_END:g} s")
         options["duration"] = args.duration
+    for option, value in options.items():
+        users = _figures_using(option)
+        ignoring = [n for n in names if n not in users]
+        if not ignoring:
+            continue
+        flag = "--" + option.replace("_", "-")
+        if args.figures:  # named explicitly: refuse rather than ignore
+            raise InputError(f"{flag} does not apply to {', '.join(ignoring)} "
+                             f"({_IGNORED_BECAUSE[option]}); it applies to "
+                             f"{', '.join(n for n in FIGURES if n in users)}")
+        print(f"flexctrl: note: {flag} {value:g} applies to "
+              f"{', '.join(n for n in names if n in users)} only, not to {', '.join(ignoring)} "
+              f"({_IGNORED_BECAUSE[option]})", file=sys.stderr)
+    out = _out_folder(args.out)
     start = time.perf_counter()
-    metrics = reproduce(names, args.out, html=args.html, **options)
+    metrics = reproduce(names, out, html=args.html, **options)
     for name in names:
         print(f"{name}: {FIGURES[name].description} -> {Path(args.out) / name}.png, .npz")
     if metrics:
@@ -133,7 +232,7 @@ def cmd_run(args) -> int:
 
     scenario = read_scenario(args.scenario)
     name = Path(scenario["source"]).stem
-    out = Path(args.out)
+    out = _out_folder(args.out)
     start = time.perf_counter()
     traj = run_scenario(scenario)
     wall = time.perf_counter() - start
@@ -158,10 +257,11 @@ def cmd_map(args) -> int:
     """``flexctrl map``: outcome maps against beta_max or against the push."""
     from .reproduction import beta_max_map, push_map
 
+    out = _out_folder(args.out)
     if args.which == "beta-max":
-        path, results = beta_max_map(args.out, workers=args.workers)
+        path, results = beta_max_map(out, workers=args.workers)
     else:
-        path, results = push_map(args.out, workers=args.workers)
+        path, results = push_map(out, workers=args.workers)
     for name, rows in results.items():
         outcome = " ".join("ok" if m.bounded else "x" for m in rows)
         print(f"{name}: {outcome}")
@@ -175,7 +275,7 @@ def cmd_sweep(args) -> int:
     from .studies.plot import save_map
 
     spec = load_spec(args.spec)
-    out = Path(args.out) if args.out else Path("results") / spec.name
+    out = _out_folder(Path(args.out) if args.out else Path("results") / spec.name)
     start = time.perf_counter()
     res = run_sweep(spec, out, workers=args.workers, scheduler=args.scheduler,
                     progress=not args.no_progress, limit=args.limit)
@@ -194,7 +294,7 @@ def cmd_compare(args) -> int:
     """``flexctrl compare``: the comparison of all controllers (four sweeps)."""
     from .studies.compare import run_comparison
 
-    path = run_comparison(args.out, workers=args.workers, scheduler=args.scheduler,
+    path = run_comparison(_out_folder(args.out), workers=args.workers, scheduler=args.scheduler,
                           progress=not args.no_progress)
     print(path.read_text())
     print(f"wrote {path} and one CSV and map PNG per question under {path.parent}")
@@ -202,82 +302,165 @@ def cmd_compare(args) -> int:
 
 
 def _execution_options(s) -> None:
-    s.add_argument("--workers", type=int, default=None,
-                   help="processes (default: all cores; 1: serial)")
+    s.add_argument("--workers", type=positive_int, default=None,
+                   help="processes, >= 1 (default: all cores; 1: serial)")
     s.add_argument("--scheduler", default=None,
                    help="run on Dask: a scheduler address (tcp://host:8786), or 'local' for "
-                        "a LocalCluster of --workers processes on 127.0.0.1")
+                        "a LocalCluster of --workers processes on 127.0.0.1 (default: no Dask, "
+                        "local processes)")
     s.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+#: The commands and what they do, for the top-level help.
+_HELP = {
+    "info": "the robot's joints, masses, stiffness, damping and det A (writes nothing)",
+    "simulate": "free or PD-held response to the paper's push -> OUT/simulate_*.npz, .png",
+    "reproduce": "the paper's figures 4-7 -> OUT/fig*.png, fig*.npz, metrics.md",
+    "view": "play a run in Meshcat (a local server; prints its URL)",
+    "run": "your robot on a compliant mount, from a TOML scenario -> OUT/<name>.npz, .png",
+    "map": "outcome maps against beta_max or the push -> OUT/map_*.png",
+    "sweep": "run a sweep spec -> OUT/results.csv (one row per run) and a map PNG",
+    "compare": "all controllers on the same pushes, thresholds, model error and noise -> "
+               "OUT/comparison.md, a CSV and a map per question",
+}
+
+_OUT_HELP = "output folder, created if missing (default: %(default)s)"
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The command line's parser."""
-    p = argparse.ArgumentParser(prog="flexctrl", description=__doc__)
-    p.add_argument("--urdf", default=None, help="a flexible-base URDF (default: the paper robot)")
-    sub = p.add_subparsers(dest="command", required=True)
+    raw = argparse.RawDescriptionHelpFormatter
+    p = argparse.ArgumentParser(
+        prog="flexctrl",
+        description="Control of robot manipulators on flexible (compliant) bases: the paper's "
+                    "figures (Hara, Sato and Kanamiya), simulations, outcome maps and sweeps. "
+                    "SI units throughout.",
+        epilog="OUT is each command's --out folder (default: results/, for compare "
+               "results/compare/, for sweep results/<spec name>/). 'flexctrl COMMAND -h' "
+               "describes a command's options, units and defaults.")
+    p.add_argument("--version", action="version", version=f"flexctrl {__version__}",
+                   help="print flexctrl's version and exit")
+    p.add_argument("--urdf", default=None, metavar="URDF",
+                   help="a flexible-base URDF for 'info' and 'simulate' (the same as their own "
+                        "--urdf; default: the paper robot)")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                           title="commands")
 
-    s = sub.add_parser("info", help="the robot's joints, masses, stiffness, damping and det A")
+    def urdf_option(s) -> None:
+        s.add_argument("--urdf", default=argparse.SUPPRESS, metavar="URDF",
+                       help="a flexible-base URDF with a <flexctrl> block (see "
+                            "urdf/flexible_base_3link.urdf; default: the paper robot of "
+                            "Table 1)")
+
+    s = sub.add_parser("info", help=_HELP["info"],
+                       description="Print the robot's joints, masses, stiffness and damping, "
+                                   "and det A at the paper's q = [45 45 45] deg (for a "
+                                   "3-joint arm on a 1-DOF base). Writes no file.")
+    urdf_option(s)
     s.set_defaults(func=cmd_info)
 
-    s = sub.add_parser("simulate", help="free or PD-held response to the paper's impulse")
-    s.add_argument("--controller", choices=("free", "pd"), default="pd")
-    s.add_argument("--duration", type=float, default=5.0, help="simulated time, s")
-    s.add_argument("--impulse", type=float, default=3.0, help="push magnitude, N (50 ms)")
-    s.add_argument("--kp", type=float, default=10.0, help="PD gain, N m/rad")
-    s.add_argument("--kd", type=float, default=0.5, help="PD gain, N m s/rad")
-    s.add_argument("--control-period", type=float, default=1e-3, help="s")
-    s.add_argument("--out", default="results", help="output folder (default results/)")
+    s = sub.add_parser("simulate", help=_HELP["simulate"],
+                       description="Simulate the robot from q = [45 45 45] deg at rest, pushed "
+                                   "on the base for 50 ms at t = 1 s; write "
+                                   "OUT/simulate_<controller>.npz and .png.")
+    urdf_option(s)
+    s.add_argument("--controller", choices=("free", "pd"), default="pd",
+                   help="'free': no torque; 'pd': a joint PD holding the initial posture "
+                        "(default: %(default)s)")
+    s.add_argument("--duration", type=positive_float, default=5.0,
+                   help="simulated time, s (default: %(default)s)")
+    s.add_argument("--impulse", type=finite_float, default=3.0,
+                   help="push on the base along x, N, for 50 ms from t = 1 s (negative: "
+                        "toward -x; default: %(default)s)")
+    s.add_argument("--kp", type=nonnegative_float, default=10.0,
+                   help="PD stiffness, N m/rad (default: %(default)s)")
+    s.add_argument("--kd", type=nonnegative_float, default=0.5,
+                   help="PD damping, N m s/rad (default: %(default)s)")
+    s.add_argument("--control-period", type=float, default=1e-3,
+                   help="control (and logging) period, s (default: %(default)s)")
+    s.add_argument("--out", default="results", help=_OUT_HELP)
     s.set_defaults(func=cmd_simulate)
 
-    s = sub.add_parser("reproduce", help="the paper's figures as PNG + .npz, and their metrics")
+    s = sub.add_parser("reproduce", help=_HELP["reproduce"],
+                       description="Run the paper's studies and write, for each figure, "
+                                   "OUT/figN.png and OUT/figN.npz (Fig. 7: fig7, fig7_auto and "
+                                   "fig7_literal), the metrics tables to OUT/metrics.md, and "
+                                   "with --html OUT/<run>.html.")
     s.add_argument("figures", nargs="*", metavar="FIGURE",
                    help="fig4 fig5 fig6 fig7 (default: all)")
-    s.add_argument("--out", default="results", help="output folder (default results/)")
-    s.add_argument("--beta-max", type=float, default=None,
-                   help="override the paper's beta_max = 1e4 (PIVS, RLVS)")
-    s.add_argument("--duration", type=float, default=None, help="simulated time, s")
+    s.add_argument("--out", default="results", help=_OUT_HELP)
+    s.add_argument("--beta-max", type=positive_float, default=None,
+                   help="override the paper's beta_max = 1e4, 1/(kg m^3), > 0 (used by fig4, "
+                        "fig5 and fig7; PFVS of fig6 has no clamp)")
+    s.add_argument("--duration", type=positive_float, default=None,
+                   help="simulated time of fig4-fig6, s, more than 1.05 (the push ends there; "
+                        "default: the paper's 6 s; fig7 has its own)")
     s.add_argument("--html", action="store_true",
                    help="also write self-contained HTML animations next to the PNGs")
     s.set_defaults(func=cmd_reproduce)
 
-    s = sub.add_parser("view", help="play a run in Meshcat (starts a server, prints its URL)")
+    s = sub.add_parser("view", help=_HELP["view"],
+                       description="Play a saved run in Meshcat: start a local server, print "
+                                   "its URL, serve until Ctrl-C. A figure's run is read from "
+                                   "RESULTS/<run>.npz (made there first if missing).")
     s.add_argument("run", help="fig4 ... fig7, fig7_auto, fig7_literal, or a .npz file")
     s.add_argument("--results", default="results",
-                   help="where the figures' .npz are (made there if missing)")
-    s.add_argument("--exaggeration", type=float, default=10.0,
-                   help="factor on the drawn base deflection (default 10)")
+                   help="where the figures' .npz are, made there if missing (default: "
+                        "%(default)s)")
+    s.add_argument("--exaggeration", type=finite_float, default=10.0,
+                   help="factor on the drawn base deflection (default: %(default)s)")
     s.add_argument("--html", default=None, help="also save the animation as this HTML file")
     s.add_argument("--no-wait", action="store_true",
                    help="return at once instead of serving until Ctrl-C")
     s.set_defaults(func=cmd_view)
 
-    s = sub.add_parser("run", help="your robot on a compliant mount, from a TOML scenario")
+    s = sub.add_parser("run", help=_HELP["run"],
+                       description="Run a TOML scenario (robot, mount, controller, push) and "
+                                   "write OUT/<name>.npz and OUT/<name>.png, <name> being the "
+                                   "scenario file's stem. Exit status 1 if the run diverged.")
     s.add_argument("scenario", help="a scenario TOML file (see flexctrl/robots/*.toml), or a "
                                     "shipped one: panda-6dof, panda-xyz")
-    s.add_argument("--out", default="results", help="output folder (default results/): "
-                                                    "<name>.npz and <name>.png")
+    s.add_argument("--out", default="results", help=_OUT_HELP)
     s.set_defaults(func=cmd_run)
 
-    s = sub.add_parser("map", help="outcome maps: against beta_max, or against the push")
-    s.add_argument("which", choices=("beta-max", "push"))
-    s.add_argument("--out", default="results", help="output folder (default results/)")
-    s.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    s = sub.add_parser(
+        "map", help=_HELP["map"],
+        formatter_class=raw,
+        description="Run the Sec. 5.1 study (q = [45 45 45] deg, a push at t = 1 s for\n"
+                    "50 ms) over a range and draw which runs stay bounded:\n"
+                    "  beta-max  PIVS and RLVS, 8 s each, push 3 N, beta_max at 17 values\n"
+                    "            log-spaced from 1e1 to 1e5 1/(kg m^3) -> OUT/map_beta_max.png\n"
+                    "  push      PIVS, RLVS and PFVS, 6 s each, push at 12 values\n"
+                    "            +/- 0.5, 1, 2, 3, 4.5, 6 N -> OUT/map_push.png")
+    s.add_argument("which", choices=("beta-max", "push"),
+                   help="the map: 'beta-max' (34 runs) or 'push' (36 runs)")
+    s.add_argument("--out", default="results", help=_OUT_HELP)
+    s.add_argument("--workers", type=positive_int, default=None,
+                   help="processes, >= 1 (default: all cores; 1: serial)")
     s.set_defaults(func=cmd_map)
 
-    s = sub.add_parser("sweep", help="run a sweep spec: one CSV row per run and a map PNG")
+    s = sub.add_parser("sweep", help=_HELP["sweep"],
+                       description="Run the runs of a sweep spec that OUT/results.csv does not "
+                                   "hold yet (one row per run, written as it finishes), then "
+                                   "draw OUT/<spec name>.png. Rerun the same command to "
+                                   "resume.")
     s.add_argument("spec", help="a TOML spec file, or a shipped spec: beta-max, push, "
                                 "compare-push, compare-thresholds, compare-model-error, "
                                 "compare-noise")
     s.add_argument("--out", default=None,
-                   help="output folder (default results/<spec name>); rerun to resume")
-    s.add_argument("--limit", type=int, default=None,
-                   help="stop after this many new runs (resume later)")
+                   help="output folder, created if missing (default: results/<spec name>)")
+    s.add_argument("--limit", type=positive_int, default=None,
+                   help="stop after this many new runs, >= 1 (default: no limit; rerun to "
+                        "resume)")
     _execution_options(s)
     s.set_defaults(func=cmd_sweep)
 
-    s = sub.add_parser("compare", help="all controllers on the same pushes, thresholds, model "
-                                       "error and noise (four sweeps and a summary)")
-    s.add_argument("--out", default="results/compare", help="output folder")
+    s = sub.add_parser("compare", help=_HELP["compare"],
+                       description="Run the four comparison sweeps (compare-push, "
+                                   "compare-thresholds, compare-model-error, compare-noise) "
+                                   "into OUT/<spec name>/ (a CSV and a map PNG each) and write "
+                                   "the summary OUT/comparison.md.")
+    s.add_argument("--out", default="results/compare", help=_OUT_HELP)
     _execution_options(s)
     s.set_defaults(func=cmd_compare)
     return p
@@ -287,11 +470,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``flexctrl`` command; flexctrl errors print one line and return 2."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if getattr(args, "urdf", None) is not None and args.command not in URDF_COMMANDS:
+        parser.error(f"--urdf applies to {' and '.join(URDF_COMMANDS)} only, not to "
+                     f"{args.command!r} (which uses its own robots)")
     try:
         return args.func(args)
     except FlexctrlError as exc:
-        print(f"flexctrl: error: {exc}", file=sys.stderr)
-        return 2
+        message = str(exc)
+    except OSError as exc:  # a file that cannot be read or written, the disk full, ...
+        where = f"{exc.filename}: " if exc.filename else ""
+        message = f"{where}{exc.strerror or exc}"
+    except MemoryError:
+        message = "out of memory (ask for a shorter run, fewer runs or fewer workers)"
+    print(f"flexctrl: error: {' '.join(message.split())}", file=sys.stderr)
+    return 2
 
 
 if __name__ == "__main__":

@@ -99,12 +99,83 @@ def read_flexctrl_block(urdf_text: str, source: str = "URDF") -> FlexctrlBlock:
 
 def _read_urdf(urdf_path: str | Path) -> tuple[Path, str]:
     path = Path(urdf_path)
+    if path.is_dir():
+        raise ModelError(f"URDF file {str(path)!r} is a directory, not a URDF file")
     if not path.is_file():
         raise ModelError(f"URDF file {str(path)!r} does not exist")
     try:
         return path, path.read_text()
     except (OSError, UnicodeDecodeError) as exc:
         raise ModelError(f"URDF file {str(path)!r} cannot be read: {exc}") from None
+
+
+_INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+
+def _parse(urdf_text: str, source: str) -> ET.Element:
+    try:
+        return ET.fromstring(urdf_text)
+    except ET.ParseError as exc:
+        raise ModelError(f"{source} does not parse as XML: {exc}") from None
+
+
+def check_urdf_bodies(urdf_text: str, source: str = "URDF") -> None:
+    """Refuse what Pinocchio would load without complaint but flexctrl cannot simulate:
+    a link whose mass is negative or not finite, or whose rotational inertia is not a
+    finite positive semi-definite matrix.
+
+    Raises:
+        ModelError: naming the link.
+    """
+    root = _parse(urdf_text, source)
+    for link in root.iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        name = link.get("name", "?")
+        mass_el = inertial.find("mass")
+        try:
+            mass = float(mass_el.get("value", "0")) if mass_el is not None else 0.0
+        except ValueError:
+            raise ModelError(f"{source}: link {name!r} has a non-numeric mass "
+                             f"{mass_el.get('value')!r}") from None
+        if not (np.isfinite(mass) and mass >= 0.0):
+            raise ModelError(f"{source}: link {name!r} has mass {mass:g} kg; a mass must be "
+                             "finite and >= 0")
+        inertia_el = inertial.find("inertia")
+        if inertia_el is None:
+            continue
+        try:
+            xx, xy, xz, yy, yz, zz = (float(inertia_el.get(key, "0")) for key in _INERTIA_KEYS)
+        except ValueError:
+            raise ModelError(f"{source}: link {name!r} has a non-numeric <inertia> "
+                             "entry") from None
+        inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+        if not np.all(np.isfinite(inertia)):
+            raise ModelError(f"{source}: link {name!r} has a non-finite <inertia>")
+        smallest = float(np.linalg.eigvalsh(inertia)[0])
+        if smallest < -1e-12 * max(1.0, float(np.abs(inertia).max())):
+            raise ModelError(f"{source}: link {name!r} has an <inertia> that is not positive "
+                             f"semi-definite (smallest eigenvalue {smallest:g} kg m^2)")
+
+
+def check_mimic_joints(urdf_text: str, source: str = "URDF",
+                       locked_joints: Sequence[str] = ()) -> None:
+    """Refuse a ``<mimic>`` joint (Pinocchio ignores the tag, so the joint would move on
+    its own) unless it is in ``locked_joints``.
+
+    Raises:
+        ModelError: naming the joint and the joint it mimics.
+    """
+    locked = set(locked_joints)
+    for joint in _parse(urdf_text, source).iter("joint"):
+        mimic = joint.find("mimic")
+        if mimic is not None and joint.get("name") not in locked:
+            raise ModelError(
+                f"{source}: joint {joint.get('name')!r} mimics joint {mimic.get('joint')!r} "
+                "(<mimic>), which Pinocchio ignores: it would move as an independent joint. "
+                "Lock it (mount_on_compliant_base(..., locked_joints=[...])) or remove the "
+                "<mimic> tag to make it a joint of its own")
 
 
 def _build_pinocchio_models(path: Path, text: str, package_dirs, root_joint=None):
@@ -187,6 +258,8 @@ def load_robot(
             "gravity": _as_list(gravity)}
     path, text = _read_urdf(urdf_path)
     block = read_flexctrl_block(text, f"URDF file {str(path)!r}")
+    check_urdf_bodies(text, f"URDF file {str(path)!r}")
+    check_mimic_joints(text, f"URDF file {str(path)!r}")
     model, collision, visual = _build_pinocchio_models(path, text, package_dirs)
 
     if base_joints is None:
@@ -304,6 +377,21 @@ def _lock_joints(model: pin.Model, geometries: list, locked: Mapping[str, float]
                             for n in positions}
 
 
+def _base_inertia(value: ArrayLike) -> np.ndarray:
+    """``base_inertia`` as a symmetric positive definite 3 x 3 matrix, or a ModelError."""
+    inertia = _checks.square_matrix(value, 3, "base_inertia")
+    if not np.allclose(inertia, inertia.T, rtol=0.0,
+                       atol=1e-12 * max(1.0, float(np.abs(inertia).max()))):
+        raise ModelError(f"base_inertia must be a symmetric positive definite 3x3 matrix, "
+                         f"kg m^2; got the non-symmetric {inertia.tolist()}")
+    smallest = float(np.linalg.eigvalsh(inertia)[0])
+    if smallest <= 0.0:
+        raise ModelError(f"base_inertia must be a symmetric positive definite 3x3 matrix, "
+                         f"kg m^2 (the base body's rotational inertia about its centre); its "
+                         f"smallest eigenvalue is {smallest:g}")
+    return inertia
+
+
 def mount_on_compliant_base(
     arm: str | Path | pin.Model,
     *,
@@ -365,7 +453,7 @@ def mount_on_compliant_base(
         raise ModelError(f"base axes repeat: {axes}")
     base_mass = _checks.positive(base_mass, "base_mass")
     inertia = (np.eye(3) * 0.4 * base_mass * 0.05**2 if base_inertia is None
-               else _checks.square_matrix(base_inertia, 3, "base_inertia"))
+               else _base_inertia(base_inertia))
     source = None
     example = None
     if isinstance(arm, pin.Model):
@@ -376,12 +464,15 @@ def mount_on_compliant_base(
             arm, package = example_robot_urdf(arm)
             package_dirs = [*(package_dirs or []), package]
         path, text = _read_urdf(arm)
+        check_urdf_bodies(text, f"URDF file {str(path)!r}")
         arm_model, arm_collision, arm_visual = _build_pinocchio_models(path, text, package_dirs)
         source = str(path)
     locked = {}
     if locked_joints:
         arm_model, (arm_collision, arm_visual), locked = _lock_joints(
             arm_model, [arm_collision, arm_visual], locked_joints)
+    if source is not None:  # after the locked joints' names were checked
+        check_mimic_joints(text, f"URDF file {source!r}", list(locked))
     base = pin.Model()
     base.name = f"{arm_model.name}_on_{''.join(axes)}_base"
     parent = 0

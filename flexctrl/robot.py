@@ -32,6 +32,64 @@ from .errors import ModelError
 from .state import RobotState
 
 
+def _links_of(model: pin.Model, joint_id: int) -> list[str]:
+    """The URDF links that Pinocchio merged into the body of joint ``joint_id``."""
+    return [f.name for f in model.frames
+            if f.type == pin.FrameType.BODY and f.parentJoint == joint_id]
+
+
+def _body_name(model: pin.Model, joint_id: int) -> str:
+    links = _links_of(model, joint_id)
+    return (f"joint {model.names[joint_id]!r}"
+            + (f" (link{'s' if len(links) > 1 else ''} {', '.join(links)})" if links else ""))
+
+
+def check_body_inertias(model: pin.Model) -> None:
+    """Refuse a body (the links a joint carries) whose mass is negative or not finite, or
+    whose rotational inertia about its centre of mass is not positive semi-definite.
+
+    Raises:
+        ModelError: naming the joint and its links.
+    """
+    for j in range(1, model.njoints):
+        body = model.inertias[j]
+        mass, inertia = float(body.mass), np.asarray(body.inertia)
+        if not (np.isfinite(mass) and np.all(np.isfinite(inertia))
+                and np.all(np.isfinite(body.lever))):
+            raise ModelError(f"{_body_name(model, j)} has a non-finite mass, centre of mass "
+                             "or inertia")
+        if mass < 0.0:
+            raise ModelError(f"{_body_name(model, j)} has a negative mass ({mass:g} kg)")
+        smallest = float(np.linalg.eigvalsh(0.5 * (inertia + inertia.T))[0])
+        if smallest < -1e-12 * max(1.0, float(np.abs(inertia).max())):
+            raise ModelError(f"{_body_name(model, j)} has a rotational inertia that is not "
+                             f"positive semi-definite (smallest eigenvalue {smallest:g} kg m^2)")
+
+
+def check_joint_space_inertia(model: pin.Model, M: np.ndarray, where: str) -> None:
+    """Refuse a joint-space inertia H (Pinocchio's upper triangle ``M``) that is not
+    positive definite: some joint motion moves no mass (a moving leaf body of zero mass
+    and zero inertia, say), so the forward dynamics is singular and gives NaN.
+
+    Raises:
+        ModelError: naming the joints of the motion that moves no mass.
+    """
+    H = np.triu(M) + np.triu(M, 1).T
+    eig, vectors = np.linalg.eigh(H)
+    if eig[0] > 1e-12 * max(float(eig[-1]), 0.0):
+        return
+    mode = np.abs(vectors[:, 0])
+    joints = [j for j in range(1, model.njoints)
+              if model.joints[j].nv
+              and mode[model.joints[j].idx_v:model.joints[j].idx_v + model.joints[j].nv].max()
+              >= 0.3 * mode.max()]
+    raise ModelError(
+        f"the joint-space inertia H is not positive definite at {where} (smallest eigenvalue "
+        f"{eig[0]:.3g}): moving {', '.join(_body_name(model, j) for j in joints)} moves no "
+        "mass, so the dynamics is singular; give the bodies that joint moves a mass and an "
+        "inertia (or make it a fixed joint)")
+
+
 class FlexibleBaseRobot:
     """A Pinocchio model whose first ``k`` velocity coordinates are a compliant base.
 
@@ -167,12 +225,14 @@ class FlexibleBaseRobot:
         self.arm_root_ids: tuple[int, ...] = tuple(
             j for j in self.arm_joint_ids if model.parents[j] in ids)
         data = self.data
+        check_body_inertias(model)
         pin.computeAllTerms(model, data, self.q_rest, np.zeros(self.nv))
         self.total_mass: float = float(data.mass[0])
         self.arm_mass: float = float(sum(data.mass[j] for j in self.arm_root_ids))
         self.base_mass: float = self.total_mass - self.arm_mass
         if self.arm_mass <= 0.0:
             raise ModelError("the arm has no mass: nothing to react against the base")
+        check_joint_space_inertia(model, data.M, "the rest configuration")
         # A purely translational base (prismatic joints along fixed orthonormal world
         # directions E) makes H_bm q_dot integrable: the arm's moment relative to the
         # base, X = M_arm E (c_arm - p_base), with X_dot = H_bm q_dot.
