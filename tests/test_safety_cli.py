@@ -12,7 +12,6 @@ comes after the work shows.
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 
 import numpy as np
@@ -88,18 +87,20 @@ def test_an_unwritable_out_is_refused_before_any_run(tmp_path, capsys, no_work, 
     assert f"--out folder {folder!r}" in line and says in line
 
 
-def test_a_read_only_folder_is_refused(tmp_path, capsys, no_work):
-    # root writes into a 0o555 folder anyway: only check where the permission holds
+def test_a_read_only_folder_is_refused(tmp_path, capsys, no_work, monkeypatch):
+    # Root writes into a 0o555 folder anyway (the tests run as root in CI), so the
+    # refusal of the probe file is simulated: a folder where creating a file fails with
+    # EACCES is refused as "not writable", before any work.
+    import tempfile
+
+    def refuse(*args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
     folder = tmp_path / "ro"
     folder.mkdir()
-    folder.chmod(0o555)
-    try:
-        if os.access(folder, os.W_OK):
-            pytest.skip("running as root: a read-only mode does not stop writes")
-        code, _, err = run(["simulate", "--out", str(folder)], capsys)
-        assert code == 2 and "is not writable" in one_error_line(err)
-    finally:
-        folder.chmod(0o755)
+    monkeypatch.setattr(tempfile, "NamedTemporaryFile", refuse)
+    code, _, err = run(["simulate", "--out", str(folder)], capsys)
+    assert code == 2 and "is not writable" in one_error_line(err)
 
 
 # ------------------------------------------------------ refused at parse time
