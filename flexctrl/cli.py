@@ -23,6 +23,7 @@ import numpy as np
 
 from . import __version__
 from ._atomic import check_writable_folder
+from ._meshcat_server import DEFAULT_HOST
 from .errors import FlexctrlError, InputError
 
 #: The paper's push acts from t = 1 s for 50 ms (Sec. 5.1 and 5.2, ``flexctrl simulate``).
@@ -179,7 +180,7 @@ def cmd_reproduce(args) -> int:
               f"({_IGNORED_BECAUSE[option]})", file=sys.stderr)
     out = _out_folder(args.out)
     start = time.perf_counter()
-    metrics = reproduce(names, out, html=args.html, **options)
+    metrics = reproduce(names, out, html=args.html, host=args.host, **options)
     for name in names:
         print(f"{name}: {FIGURES[name].description} -> {Path(args.out) / name}.png, .npz")
     if metrics:
@@ -208,20 +209,45 @@ def cmd_view(args) -> int:
             reproduce([runs[args.run]], args.results)
     traj = Trajectory.load(path)
     robot = robot_for(traj)  # the robot the run was simulated with, from its metadata
-    view = MeshcatView(robot)
-    view.animate(traj, exaggeration=args.exaggeration, **decorations(traj, robot))
-    print(f"Meshcat: {view.url}  (open Controls > Animations to play, pause or scrub)")
-    if args.html:
-        print(f"wrote {view.save_html(args.html)}")
-    if not args.no_wait:
-        try:
-            print("serving; press Ctrl-C to stop")
+    import signal
+    import threading
+
+    caught: list[int] = []
+
+    def stop(signum: int, frame: object) -> None:  # SIGTERM unwinds like Ctrl-C
+        caught.append(signum)
+        raise KeyboardInterrupt
+
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, stop) if main_thread else None
+    serving = False
+    try:
+        # the view owns its server: leaving the block (or any signal) stops it
+        with MeshcatView(robot, host=args.host) as view:
+            view.animate(traj, exaggeration=args.exaggeration, **decorations(traj, robot))
+            if args.html:
+                print(f"wrote {view.save_html(args.html)} (plays in a browser: "
+                      "Controls > Animations)")
+            if args.no_wait:
+                print("drawn; stopping the Meshcat server (--no-wait)")
+                return 0
+            if args.host not in ("127.0.0.1", "localhost", "::1"):
+                print(f"flexctrl: warning: serving the scene to every machine that can reach "
+                      f"{args.host}, without authentication", file=sys.stderr)
+            print(f"Meshcat: {view.url}  (open Controls > Animations to play, pause or scrub)")
+            print("serving; press Ctrl-C to stop", flush=True)
+            serving = True
             while True:
                 time.sleep(1.0)
-        except KeyboardInterrupt:
-            pass
-    view.close()
-    return 0
+    except KeyboardInterrupt:
+        if serving:  # the way to stop serving
+            print("stopped the Meshcat server")
+            return 0
+        print("flexctrl: interrupted; the Meshcat server is stopped", file=sys.stderr)
+        return 128 + (caught[0] if caught else signal.SIGINT)
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
 
 
 def cmd_run(args) -> int:
@@ -325,6 +351,9 @@ _HELP = {
 }
 
 _OUT_HELP = "output folder, created if missing (default: %(default)s)"
+_HOST_HELP = ("address the Meshcat web server listens on (default: %(default)s, this machine "
+              "only). WARNING: another address (0.0.0.0, a LAN address) exposes the scene, "
+              "without authentication, to every machine on that network")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -397,6 +426,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "default: the paper's 6 s; fig7 has its own)")
     s.add_argument("--html", action="store_true",
                    help="also write self-contained HTML animations next to the PNGs")
+    s.add_argument("--host", default=DEFAULT_HOST, help=_HOST_HELP)
     s.set_defaults(func=cmd_reproduce)
 
     s = sub.add_parser("view", help=_HELP["view"],
@@ -411,7 +441,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="factor on the drawn base deflection (default: %(default)s)")
     s.add_argument("--html", default=None, help="also save the animation as this HTML file")
     s.add_argument("--no-wait", action="store_true",
-                   help="return at once instead of serving until Ctrl-C")
+                   help="draw, stop the server and return instead of serving until Ctrl-C "
+                        "(with --html, to write the file only)")
+    s.add_argument("--host", default=DEFAULT_HOST, help=_HOST_HELP)
     s.set_defaults(func=cmd_view)
 
     s = sub.add_parser("run", help=_HELP["run"],

@@ -23,6 +23,7 @@ import numpy as np
 
 from . import plots
 from ._atomic import write_text_atomically
+from ._meshcat_server import DEFAULT_HOST
 from .analysis import (
     GrossMotionMetrics,
     VSMetrics,
@@ -133,13 +134,15 @@ FIGURES["fig7"] = FigureSpec("fig7", "Sec. 5.2, gross path-following VS motion s
 
 
 def reproduce(names: Sequence[str] | None = None, out: str | Path = "results",
-              html: bool = False, **options) -> list[Metrics]:
+              html: bool = False, host: str = DEFAULT_HOST, **options) -> list[Metrics]:
     """Write the named figures (all if None) into ``out``; return their metrics.
 
     Args:
         names: figure names (``fig4`` ... ``fig7``).
         out: output folder.
         html: also write a self-contained HTML animation next to each run's PNG.
+        host: address the temporary Meshcat server of ``html`` listens on (default
+            127.0.0.1; another host exposes the scene to that network meanwhile).
         **options: for every study (e.g. ``beta_max=300``; Fig. 7 takes
             ``beta_max`` and ``control_period``).
 
@@ -171,7 +174,7 @@ def reproduce(names: Sequence[str] | None = None, out: str | Path = "results",
             if html:
                 for run in spec.runs:
                     write_animation(Trajectory.load(staging / f"{run}.npz"),
-                                    staging / f"{run}.html")
+                                    staging / f"{run}.html", host=host)
             for file in sorted(staging.iterdir()):  # the set, renamed in one go
                 if file.is_file() and not file.name.startswith("."):
                     os.replace(file, out / file.name)
@@ -287,10 +290,12 @@ def decorations(traj, robot=None) -> dict:
 
 
 def write_animation(traj, path: str | Path, *, exaggeration: float = 10.0,
-                    viewer=None) -> Path:
-    """A self-contained HTML animation of a saved study run, with its overlays."""
+                    viewer=None, host: str = DEFAULT_HOST) -> Path:
+    """A self-contained HTML animation of a saved study run, with its overlays;
+    ``host`` is the address of the temporary Meshcat server (see
+    :func:`flexctrl.viz.export_html`)."""
     from .viz import export_html  # meshcat is only needed here
 
     robot = paper_robot()
-    return export_html(traj, path, robot=robot, viewer=viewer, exaggeration=exaggeration,
-                       **decorations(traj, robot))
+    return export_html(traj, path, robot=robot, viewer=viewer, host=host,
+                       exaggeration=exaggeration, **decorations(traj, robot))

@@ -13,6 +13,13 @@ to a 0.3 m arm are otherwise invisible).
 from __future__ import annotations
 
 import io
+import os
+import selectors
+import signal
+import subprocess
+import sys
+import time
+import weakref
 from pathlib import Path
 
 import meshcat
@@ -20,15 +27,26 @@ import meshcat.geometry as mg
 import meshcat.transformations as tf
 import numpy as np
 import pinocchio as pin
+import zmq
 from meshcat.animation import Animation
+from meshcat.visualizer import ViewerWindow
 from numpy.typing import ArrayLike
 from pinocchio.visualize import MeshcatVisualizer
 
 from . import _checks
-from .errors import InputError, ModelError
+from ._atomic import write_text_atomically
+from ._meshcat_server import DEFAULT_HOST
+from .errors import FlexctrlError, InputError, ModelError
 from .loaders import load_robot, paper_robot, robot_from_spec
 from .robot import FlexibleBaseRobot
 from .sim.trajectory import Trajectory
+
+#: How long a new Meshcat server may take to print its URLs, s.
+STARTUP_TIMEOUT = 30.0
+#: How long a stopped server may take to exit after SIGTERM before it gets SIGKILL, s.
+STOP_TIMEOUT = 5.0
+#: The launcher run as the server process (meshcat's bridge bound to one address).
+SERVER_SCRIPT = Path(__file__).with_name("_meshcat_server.py")
 
 #: Colours of the overlays (0xRRGGBB).
 END_TIP_PATH_COLOUR = 0xD62728
@@ -77,13 +95,156 @@ def _arrow(length: float, radius: float) -> list[tuple[str, mg.Geometry, np.ndar
             ("head", mg.Cylinder(head, radiusTop=0.0, radiusBottom=2.5 * radius), head_tf)]
 
 
+class ServerError(FlexctrlError, RuntimeError):
+    """A Meshcat server that did not start, or a view whose server is stopped."""
+
+
+def _start_server(host: str, timeout: float) -> tuple[subprocess.Popen, str, str]:
+    """Start :data:`SERVER_SCRIPT` listening on ``host``; the process, its ZeroMQ URL and
+    its web URL, read from its first two lines within ``timeout`` s.
+
+    The child runs in a session of its own (so a Ctrl-C meant for a notebook cell
+    does not stop it) and watches its stdin: the write end stays open here, and the
+    kernel closes it when this process dies, however, so the child exits with us.
+    """
+    env = dict(os.environ)
+    meshcat_home = str(Path(meshcat.__file__).resolve().parent.parent)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (meshcat_home, env.get("PYTHONPATH")) if p)
+    cmd = [sys.executable, "-u", str(SERVER_SCRIPT), "--host", host,
+           "--parent-pid", str(os.getpid())]
+    proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, env=env, start_new_session=True)
+    try:
+        assert proc.stdout is not None
+        fd = proc.stdout.fileno()
+        urls: dict[str, str] = {}
+        output = b""
+        deadline = time.monotonic() + timeout
+        with selectors.DefaultSelector() as sel:
+            sel.register(fd, selectors.EVENT_READ)
+            while not {"zmq_url", "web_url"} <= urls.keys():
+                remaining = deadline - time.monotonic()
+                if remaining <= 0 or not sel.select(remaining):
+                    raise ServerError(f"the Meshcat server did not start within {timeout:g} s: "
+                                      f"{output.decode(errors='replace').strip()!r}")
+                chunk = os.read(fd, 65536)
+                if not chunk:
+                    proc.wait()
+                    raise ServerError(f"the Meshcat server exited (status {proc.returncode}) "
+                                      f"before it served: "
+                                      f"{output.decode(errors='replace').strip()!r}")
+                output += chunk
+                whole = output[:output.rfind(b"\n") + 1]  # only lines already ended
+                for line in whole.decode(errors="replace").splitlines():
+                    key, _, value = line.partition("=")
+                    if key in ("zmq_url", "web_url") and value:
+                        urls[key] = value
+        proc.stdout.close()  # the child sends the rest of its output to the null device
+        return proc, urls["zmq_url"], urls["web_url"]
+    except BaseException:
+        _stop_server(proc)
+        raise
+
+
+def _stop_server(proc: subprocess.Popen) -> None:
+    """Stop a server started by :func:`_start_server` and release its pipes: close
+    its stdin (it exits on end of file), SIGTERM to its process group, SIGKILL after
+    :data:`STOP_TIMEOUT` s, then reap it."""
+    if proc.stdin is not None:
+        proc.stdin.close()
+    if proc.poll() is None:  # not reaped: its pid (= its group's id) is still its own
+        try:
+            os.killpg(proc.pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass
+        try:
+            proc.wait(STOP_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    if proc.stdout is not None:
+        proc.stdout.close()
+
+
+class ServerWindow(ViewerWindow):
+    """A meshcat window (what a ``meshcat.Visualizer`` sends its commands through)
+    that owns what it opens: its ZeroMQ context and REQ socket and, unless it
+    connects to ``zmq_url``, the server process it starts. :meth:`close` releases
+    them all; meshcat's own window leaks its sockets and the server's pipes.
+
+    Args:
+        host: address the new server's web page listens on (its ZeroMQ socket is
+            always on 127.0.0.1).
+        zmq_url: connect to this running server instead of starting one.
+        timeout: how long starting (or asking a running server for its URL) may
+            take, s.
+    """
+
+    def __init__(self, host: str = DEFAULT_HOST, zmq_url: str | None = None,
+                 timeout: float = STARTUP_TIMEOUT) -> None:
+        self.context = zmq.Context()
+        self.zmq_socket: zmq.Socket | None = None
+        self.server_proc: subprocess.Popen | None = None
+        self.closed = False
+        try:
+            if zmq_url is None:
+                self.server_proc, self.zmq_url, self.web_url = _start_server(host, timeout)
+                self.connect_zmq()
+            else:
+                self.zmq_url = zmq_url
+                self.connect_zmq()
+                self.zmq_socket.send(b"url")
+                if not self.zmq_socket.poll(1e3 * timeout):
+                    raise ServerError(f"no Meshcat server answered at {zmq_url} within "
+                                      f"{timeout:g} s")
+                self.web_url = self.zmq_socket.recv().decode("utf-8")
+                self.connect_zmq()  # meshcat does so too: the bridge wants a fresh peer
+        except BaseException:
+            self.close()
+            raise
+
+    def connect_zmq(self) -> None:
+        """A new REQ socket to the server (the previous one is closed)."""
+        if self.zmq_socket is not None:
+            self.zmq_socket.close(linger=0)
+        self.zmq_socket = self.context.socket(zmq.REQ)
+        self.zmq_socket.setsockopt(zmq.LINGER, 0)
+        self.zmq_socket.connect(self.zmq_url)
+
+    def close(self) -> None:
+        """Close the socket and the context, stop the server (if this window started
+        it) and release its pipes; safe to call twice."""
+        if self.closed:
+            return
+        self.closed = True
+        if self.zmq_socket is not None:
+            self.zmq_socket.close(linger=0)
+        self.context.term()
+        if self.server_proc is not None:
+            _stop_server(self.server_proc)
+
+
 class MeshcatView:
     """The robot in Meshcat, and animations of its runs.
 
+    Unless given a ``viewer``, the view owns its Meshcat server (a child process,
+    :mod:`flexctrl._meshcat_server`), the ZeroMQ socket to it and the pipes:
+    :meth:`close` (or leaving a ``with MeshcatView(...) as view:`` block, or the
+    view being garbage-collected, or the interpreter exiting) stops the server and
+    releases them all. The server also exits by itself as soon as this process dies,
+    whatever signal killed it.
+
     Args:
         robot: a robot with a visual model (URDF ``<visual>`` elements).
-        viewer: an existing ``meshcat.Visualizer``; a new server is started if None.
-        zmq_url: connect to a running ``meshcat-server`` instead.
+        viewer: an existing ``meshcat.Visualizer``; a new server is started if None
+            (the view then never stops that viewer's server).
+        zmq_url: connect to a running ``meshcat-server`` instead (the view closes
+            its socket, and leaves that server running).
+        host: address the new server's web page listens on. The default,
+            127.0.0.1, serves this machine only; another host (e.g. 0.0.0.0 or a
+            LAN address) exposes the scene, without any authentication, to that
+            network. The server's ZeroMQ command socket always listens on 127.0.0.1.
+        startup_timeout: how long the server may take to start, s.
         open: open the page in a browser.
         root: name of the robot's node in the scene.
         camera_target: point the camera looks at (3,), m; if None the camera frames
@@ -93,28 +254,58 @@ class MeshcatView:
     """
 
     def __init__(self, robot: FlexibleBaseRobot, *, viewer: meshcat.Visualizer | None = None,
-                 zmq_url: str | None = None, open: bool = False, root: str = "flexctrl",
-                 camera_target: ArrayLike | None = None,
+                 zmq_url: str | None = None, host: str = DEFAULT_HOST,
+                 startup_timeout: float = STARTUP_TIMEOUT, open: bool = False,
+                 root: str = "flexctrl", camera_target: ArrayLike | None = None,
                  camera_offset: ArrayLike = (0.0, -0.25, 0.55)) -> None:
         if robot.visual_model is None or robot.visual_model.ngeoms == 0:
             raise ModelError("the robot has no visual geometry to draw")
+        if not isinstance(host, str) or not host.strip():
+            raise InputError(f"host must be a host name or an IP address, got {host!r}")
+        startup_timeout = _checks.positive(startup_timeout, "startup_timeout")
         self.robot = robot
         self.viz = MeshcatVisualizer(robot.model, robot.collision_model, robot.visual_model)
-        self.viewer = viewer if viewer is not None else meshcat.Visualizer(zmq_url=zmq_url)
-        self.viz.initViewer(viewer=self.viewer, open=open)
-        self.viz.loadViewerModel(root)
-        self.root = root
-        self.overlay = self.viewer[f"{root}_overlay"]
-        self._drawn: set[str] = set()
-        self._style()
-        self.show(robot.q_rest, frame=camera_target is None)
-        if camera_target is not None:
-            self.set_camera(camera_target, camera_offset)
+        self._window: ServerWindow | None = None
+        if viewer is None:
+            self._window = ServerWindow(host=host, zmq_url=zmq_url, timeout=startup_timeout)
+            viewer = meshcat.Visualizer(window=self._window)
+        # closes the window when the view is collected or at exit; close() calls it
+        self._finalizer = weakref.finalize(self, self._window.close) if self._window \
+            else None
+        self.viewer = viewer
+        try:
+            self.viz.initViewer(viewer=self.viewer, open=open)
+            self.viz.loadViewerModel(root)
+            self.root = root
+            self.overlay = self.viewer[f"{root}_overlay"]
+            self._drawn: set[str] = set()
+            self._style()
+            self.show(robot.q_rest, frame=camera_target is None)
+            if camera_target is not None:
+                self.set_camera(camera_target, camera_offset)
+        except BaseException:
+            self.close()
+            raise
+
+    def __enter__(self) -> MeshcatView:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
 
     # ------------------------------------------------------------- the scene
     @property
+    def serving(self) -> bool:
+        """Whether the page at :attr:`url` can be opened: False once the view's own
+        server is stopped (a viewer passed in is assumed to serve)."""
+        return self._window is None or not self._window.closed
+
+    @property
     def url(self) -> str:
-        """Address of the live Meshcat page."""
+        """Address of the live Meshcat page; a :class:`ServerError` once the view's
+        server is stopped."""
+        if not self.serving:
+            raise ServerError("this view's Meshcat server is stopped")
         return self.viewer.url()
 
     def _style(self) -> None:
@@ -337,40 +528,39 @@ class MeshcatView:
         return self.viewer.static_html()
 
     def save_html(self, path: str | Path) -> Path:
-        """Write :meth:`html` to ``path``."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(self.html())
-        return path
+        """Write :meth:`html` to ``path`` (atomically: a failed write leaves an
+        existing file as it was); the path written."""
+        return write_text_atomically(path, self.html())
 
     def close(self) -> None:
-        """Stop the Meshcat server this view started (if it started one)."""
-        proc = getattr(self.viewer.window, "server_proc", None)
-        if proc is not None:
-            proc.kill()
-            proc.wait()
+        """Stop the Meshcat server this view started, close its socket, context and
+        pipes (nothing for a viewer passed in); safe to call twice."""
+        if self._finalizer is not None:
+            self._finalizer()
 
 
 def export_html(source: Trajectory | str | Path, path: str | Path, *,
                 robot: FlexibleBaseRobot | None = None, viewer: meshcat.Visualizer | None = None,
-                **animate: object) -> Path:
-    """Animate a run and write it as a self-contained HTML file.
+                host: str = DEFAULT_HOST, **animate: object) -> Path:
+    """Animate a run and write it as a self-contained HTML file (atomically).
 
     Args:
         source: a trajectory or a saved ``.npz``.
         path: the HTML file to write.
         robot: the robot (from the trajectory's metadata if None).
         viewer: a running ``meshcat.Visualizer`` to reuse (a server is started and
-            stopped otherwise).
+            stopped otherwise; its URL is not printed, it serves only meanwhile).
+        host: address that temporary server listens on (default 127.0.0.1, this
+            machine only; another host exposes the scene to that network while the
+            file is written).
         **animate: options of :meth:`MeshcatView.animate`.
+
+    Returns:
+        The path written.
     """
     traj = load_trajectory(source)
     robot = robot_for(traj) if robot is None else robot
-    view = MeshcatView(robot, viewer=viewer)
-    try:
+    with MeshcatView(robot, viewer=viewer, host=host) as view:
         view.animate(traj, **animate)
         return view.save_html(path)
-    finally:
-        if viewer is None:
-            view.close()
 
