@@ -235,8 +235,8 @@ def cmd_view(args) -> int:
                 print(f"flexctrl: warning: serving the scene to every machine that can reach "
                       f"{args.host}, without authentication", file=sys.stderr)
             print(f"Meshcat: {view.url}  (open Controls > Animations to play, pause or scrub)")
+            serving = True  # before saying so: a signal right after the line stops serving
             print("serving; press Ctrl-C to stop", flush=True)
-            serving = True
             while True:
                 time.sleep(1.0)
     except KeyboardInterrupt:

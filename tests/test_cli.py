@@ -101,7 +101,8 @@ def test_view_serves_a_saved_run_and_writes_html(tmp_path, capsys):
     assert main(["view", "fig6", "--results", str(tmp_path), "--no-wait",
                  "--html", str(html)]) == 0
     out = capsys.readouterr().out
-    assert "http://127.0.0.1:" in out and "Animations" in out
+    # --no-wait stops the server at once: it prints no URL of a server that is gone
+    assert "http://" not in out and "--no-wait" in out
     assert html.stat().st_size > 500_000
     assert main(["view", "fig9", "--results", str(tmp_path), "--no-wait"]) == 2
     assert "unknown run 'fig9'" in capsys.readouterr().err

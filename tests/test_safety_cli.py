@@ -157,7 +157,7 @@ def test_reproduce_of_all_figures_says_where_an_option_does_not_apply(tmp_path, 
     monkeypatch.setattr(flexctrl.reproduction, "reproduce",
                         lambda names, out, html, **options: seen.update(options) or [])
     code, _, err = run(["reproduce", "--beta-max", "100", "--out", str(tmp_path)], capsys)
-    assert code == 0 and seen == {"beta_max": 100.0}
+    assert code == 0 and seen["beta_max"] == 100.0  # it acts (beside the viewer's host)
     assert "--beta-max 100 applies to fig4, fig5, fig7 only, not to fig6" in err
 
 

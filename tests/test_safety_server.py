@@ -286,7 +286,7 @@ def test_a_signal_while_the_server_starts_leaves_no_server(results, sig):
 
 def test_host_reaches_the_bind_and_a_killed_command_takes_its_server_along(results):
     with Command("view", str(results / "fig6.npz"), "--host", OTHER_LOOPBACK) as cmd:
-        out = cmd.read_until("serving")
+        out = cmd.read_until("press Ctrl-C")  # (the warning itself says "serving")
         assert f"http://{OTHER_LOOPBACK}:" in out and "warning" in out
         [server] = servers_of(cmd.pid)
         sockets = server_sockets(server)
