@@ -147,9 +147,38 @@ def test_measured_base_acceleration_is_the_previous_torques_result(robot):
 
 
 def test_plain_function_controller(robot):
+    # A plain function is called at every control instant with (t, q, v, a) and its
+    # return is the torque applied until the next instant: a constant torque on joint 1
+    # from rest spins it up as the arm row of Eq. (1) says (H qdd = tau at rest, gravity
+    # does no work in the plane), and the recorded tau is exactly what it returned.
+    # A broken controller (a wrong sign, the wrong joint, tau not held) fails this.
     q0 = paper_initial_configuration(robot)
-    traj = fc.simulate(robot, lambda t, q, v, a: -0.1 * v[1:], duration=0.1, q0=q0)
-    assert traj.completed and traj.tau.shape == (len(traj), 3)
+    calls = []
+
+    def push_joint_1(t, q, v, a):
+        calls.append(t)
+        return np.array([0.01, 0.0, 0.0])
+
+    traj = fc.simulate(robot, push_joint_1, duration=0.1, q0=q0)
+    assert traj.completed and len(calls) == len(traj)
+    np.testing.assert_allclose(calls, traj.t)
+    np.testing.assert_array_equal(traj.tau, np.tile([0.01, 0.0, 0.0], (len(traj), 1)))
+    # the motion is that of the constant torque: an adaptive integrator (scipy, 1e-12)
+    # of the same equation of motion agrees to 1e-9 rad at the end (RK4 at 1 ms: 1e-12)
+    import pinocchio as pin
+    from scipy.integrate import solve_ivp
+
+    data = robot.model.createData()
+    u = np.r_[0.0, 0.01, 0.0, 0.0]
+
+    def f(t, y):
+        q, v = y[:4], y[4:]
+        load = u - robot.stiffness_matrix @ (q - robot.q_rest) - robot.damping_matrix @ v
+        return np.r_[v, pin.aba(robot.model, data, q, v, load)]
+
+    ref = solve_ivp(f, (0.0, 0.1), np.r_[q0, np.zeros(4)], rtol=1e-12, atol=1e-14).y[:, -1]
+    np.testing.assert_allclose(np.r_[traj.q[-1], traj.v[-1]], ref, atol=1e-9)
+    assert traj.v[-1, 1] > 0.0 and traj.q[-1, 1] - q0[1] > 1e-5  # joint 1 turns the right way
 
 
 class _Unstable(fc.Controller):
