@@ -14,6 +14,13 @@ for run in fig6 fig7; do
         --user-data-dir="$(mktemp -d)" --window-size=900,650 --virtual-time-budget=5000 \
         --screenshot="$out/meshcat_$run.png" "file://$PWD/$out/$run.html" 2>/dev/null
 done
+# Your robot: the Panda on a 6-DOF mount (README "Your robot"), its figure and a screenshot.
+flexctrl run panda-6dof --out "$out"
+flexctrl view "$out/panda_6dof.npz" --no-wait --html "$out/panda_6dof.html"
+chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run \
+    --disable-background-networking --disable-component-update --disable-sync \
+    --user-data-dir="$(mktemp -d)" --window-size=900,650 --virtual-time-budget=6000 \
+    --screenshot="$out/meshcat_panda_6dof.png" "file://$PWD/$out/panda_6dof.html" 2>/dev/null
 rm -f "$out"/*.npz "$out"/*.html   # data and animations stay out of git; flexctrl makes them
 echo "wrote $(ls "$out")"
 # The comparison of all controllers (README "Studies"): one map per question.
