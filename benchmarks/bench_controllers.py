@@ -4,9 +4,10 @@ the Fig. 6 run.
 
 Run:  python benchmarks/bench_controllers.py [--repeats 15]
 
-Each step is timed on a fresh state, as in a simulation (the controller is called
-with q, v and the measured base acceleration). Medians over interleaved repeats;
-the minimum is printed too, since these 2-core machines are noisy.
+Each step is timed on a fresh state, as in a simulation (the controller's ``step`` is
+called with q, v and the measured base acceleration, as ``simulate`` calls it; the
+public ``controller(t, q, v, a)`` adds the input checks, printed too). Medians over
+interleaved repeats; the minimum is printed too, since these 2-core machines are noisy.
 """
 
 from __future__ import annotations
@@ -68,7 +69,10 @@ def main() -> None:
     controllers = {name: VSStudy(name).build_controller(robot) for name in ("PIVS", "RLVS",
                                                                                "PFVS")}
     data = robot.model.createData()
-    cases = {name: (lambda c=c: c(1.0, q, v, a)) for name, c in controllers.items()}
+    # the step as the simulator calls it (Controller.step: no input checks, the
+    # simulator's arrays are checked by construction), and the public call with them
+    cases = {name: (lambda c=c: c.step(1.0, q, v, a)) for name, c in controllers.items()}
+    cases["PIVS, public call with input checks"] = lambda: controllers["PIVS"](1.0, q, v, a)
     cases.update({f"naive {name}": (lambda n=name: naive_step(robot, data, n, x0[:2], 1.0,
                                                               q, v, a))
                   for name in controllers})
@@ -88,7 +92,8 @@ def main() -> None:
         print(f"{name} step: median {ours:6.2f} us (min {min(times[name]):6.2f})   "
               f"[target <= 30 us];  naive numpy/pinv {naive:6.1f} us -> "
               f"speed-up {naive / ours:.1f}x")
-    print(f"of which RobotState: {med['RobotState alone']:.2f} us")
+    print(f"of which RobotState: {med['RobotState alone']:.2f} us; PIVS through the public "
+          f"call (checks q, v, a): {med['PIVS, public call with input checks']:.2f} us")
     # sanity: both implementations agree on the torque
     for name, c in controllers.items():
         tau = c(1.0, q, v, a).tau

@@ -52,7 +52,8 @@ def main() -> None:
     state = RobotState(robot, q, v, "predicted")
     rows = pivs._evaluate(state, 0.0)
     result = pivs.solver.solve(rows)
-    cases = {f"{name} step": (lambda c=c: c(0.0, q, v, a)) for name, c in controllers.items()}
+    cases = {f"{name} step": (lambda c=c: c.step(0.0, q, v, a))
+             for name, c in controllers.items()}
     cases.update({
         "  state (predicted base acceleration)": lambda: RobotState(robot, q, v, "predicted"),
         "  tasks": lambda: pivs._evaluate(state, 0.0),

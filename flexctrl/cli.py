@@ -499,14 +499,31 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the ``flexctrl`` command; flexctrl errors print one line and return 2."""
+    """Run the ``flexctrl`` command; flexctrl errors print one line and return 2; Ctrl-C
+    or SIGTERM prints one line and returns 130 (files already written stay whole: every
+    write is atomic, and ``reproduce`` leaves OUT/INCOMPLETE naming what is missing)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "urdf", None) is not None and args.command not in URDF_COMMANDS:
         parser.error(f"--urdf applies to {' and '.join(URDF_COMMANDS)} only, not to "
                      f"{args.command!r} (which uses its own robots)")
+    import signal
+    import threading
+
+    def terminate(signum: int, frame: object) -> None:  # SIGTERM unwinds like Ctrl-C
+        raise KeyboardInterrupt
+
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, terminate) if main_thread else None
     try:
         return args.func(args)
+    except KeyboardInterrupt:
+        out = getattr(args, "out", None)
+        marker = Path(out) / "INCOMPLETE" if out else None
+        note = (f"; {marker} says what is not written" if marker and marker.is_file()
+                else "")
+        print(f"flexctrl: interrupted{note}", file=sys.stderr)
+        return 130
     except FlexctrlError as exc:
         message = str(exc)
     except OSError as exc:  # a file that cannot be read or written, the disk full, ...
@@ -514,6 +531,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         message = f"{where}{exc.strerror or exc}"
     except MemoryError:
         message = "out of memory (ask for a shorter run, fewer runs or fewer workers)"
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
     print(f"flexctrl: error: {' '.join(message.split())}", file=sys.stderr)
     return 2
 

@@ -270,3 +270,29 @@ def test_every_option_of_every_command_has_help():
     for text in ("simulated time, s (default: 5.0)", "N m/rad (default: 10.0)",
                  "(default: results)", "OUT/simulate_<controller>.npz"):
         assert text in simulate, text
+
+
+# ------------------------------------------------------------ interrupted commands
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_an_interrupted_command_says_so_in_one_line(tmp_path, sig):
+    # Ctrl-C or SIGTERM in the middle of a long command (the push map, serial: about
+    # 17 s) ends it with one line and status 130, never a traceback.
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-m", "flexctrl.cli", "map", "push", "--workers",
+                             "1", "--out", str(tmp_path)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        time.sleep(4.0)  # imports done, runs under way
+        assert proc.poll() is None, "the map finished before the signal: use a longer one"
+        proc.send_signal(getattr(signal, sig))
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 130
+    assert "flexctrl: interrupted" in err and "Traceback" not in err

@@ -297,11 +297,13 @@ def test_host_reaches_the_bind_and_a_killed_command_takes_its_server_along(resul
         assert_all_stopped(cmd.pid, [server], set(sockets))
 
 
-def test_sigterm_during_reproduce_html_leaves_no_server(tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_a_signal_during_reproduce_html_leaves_no_server(tmp_path, sig):
     with Command("reproduce", "fig6", "--html", "--out", str(tmp_path)) as cmd:
         [server] = wait_until(lambda: servers_of(cmd.pid), "the HTML export's server")
-        os.kill(cmd.pid, signal.SIGTERM)
-        cmd.finish()
+        os.kill(cmd.pid, sig)
+        status, out = cmd.finish()
+        assert status == 130 and "interrupted" in out and "Traceback" not in out, out
         wait_until(lambda: gone(server), "the server to exit")
         assert not servers_of(cmd.pid)
         assert not (tmp_path / "fig6.html").exists()  # interrupted: no partial file

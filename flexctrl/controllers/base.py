@@ -96,9 +96,21 @@ class Controller(ABC):
         if self.base_acceleration == "predicted":
             if base_acceleration is not None:
                 _checks.vector(base_acceleration, robot.k, "base_acceleration", copy=False)
+        else:
+            base_acceleration = _checks.vector(base_acceleration, robot.k,
+                                               "base_acceleration", copy=False)
+        return self.step(t, q, v, base_acceleration)
+
+    def step(self, t: float, q: np.ndarray, v: np.ndarray,
+             base_acceleration: np.ndarray | None) -> ControlOutput:
+        """:meth:`__call__` without its input checks, for callers that guarantee them:
+        ``q`` (nq,) and ``v`` (nv,) finite float64 arrays, ``base_acceleration`` a finite
+        (k,) float64 array (or None with ``base_acceleration="predicted"``). The simulator
+        calls this - its state is such arrays by construction and is checked for
+        finiteness every period - which saves the checks' microseconds per step."""
+        robot = self.robot
+        if self.base_acceleration == "predicted":
             return self.compute(t, RobotState(robot, q, v, "predicted"))
-        base_acceleration = _checks.vector(base_acceleration, robot.k, "base_acceleration",
-                                           copy=False)
         state = RobotState(robot, q, v, base_acceleration)
         if not self._checked_feedthrough:
             self._checked_feedthrough = True

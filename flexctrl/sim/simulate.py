@@ -35,7 +35,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from .. import _checks
-from ..controllers.base import ControlOutput
+from ..controllers.base import Controller, ControlOutput
 from ..errors import DivergedError, InputError
 from ..profiles import TimeProfile, as_profile
 from ..robot import FlexibleBaseRobot
@@ -295,6 +295,9 @@ def simulate(
     failure: BaseException | None = None
     wall = time.perf_counter()
     row_shapes: dict[str, tuple] = {}
+    # a flexctrl Controller is called through its trusted entry: q, v and the measured
+    # acceleration are finite float64 arrays of the right sizes by construction here
+    step = controller.step if isinstance(controller, Controller) else controller
     for i in range(n_samples):
         t = grid[i]
         if controller is not None:
@@ -303,7 +306,7 @@ def simulate(
             q, v, a_seen = y[:nq], y[nq:], a_meas[:]
             q.flags.writeable = v.flags.writeable = a_seen.flags.writeable = False
             try:
-                out = controller(t, q, v, a_seen)
+                out = step(t, q, v, a_seen)
             except Exception as exc:  # keep the run so far; say when and what
                 status, stop_time, last, failure = "failed", float(t), i - 1, exc
                 message = (f"the controller raised {type(exc).__name__}: {exc} at "
