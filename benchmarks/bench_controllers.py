@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +24,7 @@ from flexctrl.scenarios import VSStudy, paper_initial_configuration
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _baseline import baseline_state
+from _timing import interleaved_times
 
 KP, KV, GB, BMAX = 4e4, 3e2, 20.0, 1e4
 
@@ -77,13 +77,7 @@ def main() -> None:
                                                               q, v, a))
                   for name in controllers})
     cases["RobotState alone"] = lambda: fc.RobotState(robot, q, v, a)
-    times = {name: [] for name in cases}
-    for _ in range(args.repeats):
-        for name, fn in cases.items():
-            t = time.perf_counter()
-            for _ in range(args.number):
-                fn()
-            times[name].append((time.perf_counter() - t) / args.number * 1e6)
+    times = interleaved_times(cases, args.repeats, args.number)
     med = {name: float(np.median(ts)) for name, ts in times.items()}
     print(f"flexctrl {fc.__version__}, pinocchio {pin.__version__}; {args.repeats} interleaved "
           f"repeats of {args.number} steps")

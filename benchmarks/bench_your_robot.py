@@ -14,13 +14,17 @@ of the 6 s PIVS run of the tests (50 N push). Targets: step <= 80 us, run >= 5x.
 from __future__ import annotations
 
 import argparse
-import time
+import sys
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 import flexctrl as fc
 from flexctrl.state import RobotState
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _timing import interleaved_times
 
 ARM = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
 
@@ -60,13 +64,7 @@ def main() -> None:
         "  hierarchical solve": lambda: pivs.solver.solve(rows),
         "  Eq. (12)": lambda: fc.computed_torque(state, result.qdd),
     })
-    times: dict[str, list[float]] = {name: [] for name in cases}
-    for _ in range(args.repeats):
-        for name, fn in cases.items():
-            t = time.perf_counter()
-            for _ in range(args.number):
-                fn()
-            times[name].append((time.perf_counter() - t) / args.number * 1e6)
+    times = interleaved_times(cases, args.repeats, args.number)
     print(f"flexctrl {fc.__version__}, pinocchio {pin.__version__}; Panda on a 6-DOF mount "
           f"(k = {robot.k}, n = {robot.n}); {args.repeats} interleaved repeats of "
           f"{args.number} calls")
