@@ -132,7 +132,7 @@ def test_a_spring_too_soft_for_the_weight_has_no_equilibrium():
 def test_at_equilibrium_the_mount_stays_at_rest(panda_6):
     # PIVS with its defaults, started at the static equilibrium, no push: the static
     # load is the VS task's reference, so nothing moves. Bound from the issue: 1e-9 m
-    # over 2 s (measured: below 1e-15 m).
+    # over 2 s (measured: 3e-15 m).
     q0 = panda_6.equilibrium(ARM)
     traj = fc.simulate(panda_6, fc.PIVS(panda_6, directions="xyz"), duration=2.0, q0=q0)
     assert traj.completed
