@@ -127,9 +127,7 @@ class VSController(Controller):
         self.name = name
         if imposed_force is not None and not any(task is imposed_force for task in self.tasks):
             raise InputError("the imposed-force task must be part of the stack")
-        self._force_level = next((i for i, lv in enumerate(self.levels)
-                                  if imposed_force is not None and imposed_force in lv), None)
-        self._end_tip_level = next((i for i, lv in enumerate(self.levels) if end_tip in lv), None)
+        self.task_rows: dict = {}
         self._single = all(len(level) == 1 for level in self.levels)
         self._orientation = next((task for task in self.tasks
                                   if isinstance(task, EndTipOrientationTask)), None)
@@ -171,34 +169,37 @@ class VSController(Controller):
             task.reset()
 
     def _evaluate(self, state: RobotState, t: float):
+        """One TaskRows per level; each task is evaluated once, and its rows are kept in
+        ``self.task_rows`` (task -> TaskRows) for the step's logs."""
         if self._single:
-            return [level[0].evaluate(state, t) for level in self.levels]
-        return [stack_level([task.evaluate(state, t) for task in level])
-                for level in self.levels]
+            rows = [level[0].evaluate(state, t) for level in self.levels]
+            self.task_rows = dict(zip(self.tasks, rows, strict=True))
+            return rows
+        self.task_rows = {task: task.evaluate(state, t) for task in self.tasks}
+        return [stack_level([self.task_rows[task] for task in level]) for level in self.levels]
 
     def compute(self, t: float, state: RobotState) -> ControlOutput:
         rows = self._evaluate(state, t)
         result = self.solver.solve(rows)
         tau = computed_torque(state, result.qdd)
-        if self._end_tip_level is not None and self._single:
-            error = rows[self._end_tip_level].error
-        else:
-            error = self.end_tip.error(state, t)
+        done = self.task_rows
+        end_tip = done.get(self.end_tip)
+        error = end_tip.error if end_tip is not None else self.end_tip.error(state, t)
         log = {"beta": result.beta, "clamped": float(result.clamped),
                "end_tip_error": error, "qdd_ref": result.qdd}
         if self.imposed_force is not None:
+            force = done[self.imposed_force]
             if self._det_a_sign is not None:
                 log["det_A"] = self._det_a_sign * result.determinant
             elif self._log_det_a:
-                log["det_A"] = singularity_measure(np.concatenate(
-                    (self.end_tip.rows(state), self.imposed_force.rows(state))))
-            log["f_m_ref"] = (rows[self._force_level].reference if self._single
-                              else self.imposed_force.reference(state, t))
+                rows_e = end_tip.rows if end_tip is not None else self.end_tip.rows(state)
+                log["det_A"] = singularity_measure(np.concatenate((rows_e, force.rows)))
+            log["f_m_ref"] = force.reference
         if result.measures:
             log["level_index"] = np.array(result.measures)
             log["level_scale"] = np.array(result.scales)
         if self._orientation is not None:
-            log["orientation_error"] = self._orientation.error(state)
+            log["orientation_error"] = done[self._orientation].error
         log.update(self.extra_log(state, result))
         return ControlOutput(tau, log)
 
@@ -496,5 +497,6 @@ class PFVS(VSController):
     def extra_log(self, state: RobotState, result) -> dict:
         if isinstance(self.solver, StackedPseudoinverse):
             return {"det_B": result.determinant}
-        B = np.concatenate((self._path.rows(state), self._force.rows(state)))
-        return {"det_B": singularity_measure(B)}
+        rows = self.task_rows  # this step's, evaluated once
+        return {"det_B": singularity_measure(np.concatenate((rows[self._path].rows,
+                                                             rows[self._force].rows)))}
