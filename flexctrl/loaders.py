@@ -69,13 +69,10 @@ class FlexctrlBlock:
     end_tip_frame: str | None = None
 
 
-def read_flexctrl_block(urdf_text: str, source: str = "URDF") -> FlexctrlBlock:
-    """Parse the ``<flexctrl>`` block of a URDF: compliant joints and end-tip frame."""
-    try:
-        root = ET.fromstring(urdf_text)
-    except ET.ParseError as exc:
-        raise ModelError(f"{source} does not parse as XML: {exc}") from None
-    block = root.find("flexctrl")
+def read_flexctrl_block(urdf: str | ET.Element, source: str = "URDF") -> FlexctrlBlock:
+    """Parse the ``<flexctrl>`` block of a URDF (its text, or its parsed root element):
+    compliant joints and end-tip frame."""
+    block = _parse(urdf, source).find("flexctrl")
     if block is None:
         return FlexctrlBlock()
     joints = []
@@ -112,14 +109,17 @@ def _read_urdf(urdf_path: str | Path) -> tuple[Path, str]:
 _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 
 
-def _parse(urdf_text: str, source: str) -> ET.Element:
+def _parse(urdf: str | ET.Element, source: str) -> ET.Element:
+    """The URDF's root element, parsed once (a parsed root is passed through)."""
+    if isinstance(urdf, ET.Element):
+        return urdf
     try:
-        return ET.fromstring(urdf_text)
+        return ET.fromstring(urdf)
     except ET.ParseError as exc:
         raise ModelError(f"{source} does not parse as XML: {exc}") from None
 
 
-def check_urdf_bodies(urdf_text: str, source: str = "URDF") -> None:
+def check_urdf_bodies(urdf: str | ET.Element, source: str = "URDF") -> None:
     """Refuse what Pinocchio would load without complaint but flexctrl cannot simulate:
     a link whose mass is negative or not finite, or whose rotational inertia is not a
     finite positive semi-definite matrix.
@@ -127,8 +127,7 @@ def check_urdf_bodies(urdf_text: str, source: str = "URDF") -> None:
     Raises:
         ModelError: naming the link.
     """
-    root = _parse(urdf_text, source)
-    for link in root.iter("link"):
+    for link in _parse(urdf, source).iter("link"):
         inertial = link.find("inertial")
         if inertial is None:
             continue
@@ -159,7 +158,7 @@ def check_urdf_bodies(urdf_text: str, source: str = "URDF") -> None:
                              f"semi-definite (smallest eigenvalue {smallest:g} kg m^2)")
 
 
-def check_mimic_joints(urdf_text: str, source: str = "URDF",
+def check_mimic_joints(urdf: str | ET.Element, source: str = "URDF",
                        locked_joints: Sequence[str] = ()) -> None:
     """Refuse a ``<mimic>`` joint (Pinocchio ignores the tag, so the joint would move on
     its own) unless it is in ``locked_joints``.
@@ -168,7 +167,7 @@ def check_mimic_joints(urdf_text: str, source: str = "URDF",
         ModelError: naming the joint and the joint it mimics.
     """
     locked = set(locked_joints)
-    for joint in _parse(urdf_text, source).iter("joint"):
+    for joint in _parse(urdf, source).iter("joint"):
         mimic = joint.find("mimic")
         if mimic is not None and joint.get("name") not in locked:
             raise ModelError(
@@ -178,12 +177,9 @@ def check_mimic_joints(urdf_text: str, source: str = "URDF",
                 "<mimic> tag to make it a joint of its own")
 
 
-def _build_pinocchio_models(path: Path, text: str, package_dirs, root_joint=None):
-    """Pinocchio model + collision + visual geometry from a URDF, with a clear error."""
-    try:
-        ET.fromstring(text)
-    except ET.ParseError as exc:
-        raise ModelError(f"URDF file {str(path)!r} does not parse as XML: {exc}") from None
+def _build_pinocchio_models(path: Path, package_dirs, root_joint=None):
+    """Pinocchio model + collision + visual geometry from a URDF whose XML the caller
+    has parsed (and so checked), with a clear error."""
     dirs = [str(path.parent)] + [str(d) for d in (package_dirs or [])]
     try:
         if root_joint is None:
@@ -257,10 +253,12 @@ def load_robot(
             "package_dirs": [str(d) for d in package_dirs or []],
             "gravity": _as_list(gravity)}
     path, text = _read_urdf(urdf_path)
-    block = read_flexctrl_block(text, f"URDF file {str(path)!r}")
-    check_urdf_bodies(text, f"URDF file {str(path)!r}")
-    check_mimic_joints(text, f"URDF file {str(path)!r}")
-    model, collision, visual = _build_pinocchio_models(path, text, package_dirs)
+    source = f"URDF file {str(path)!r}"
+    root = _parse(text, source)
+    block = read_flexctrl_block(root, source)
+    check_urdf_bodies(root, source)
+    check_mimic_joints(root, source)
+    model, collision, visual = _build_pinocchio_models(path, package_dirs)
 
     if base_joints is None:
         if not block.compliant_joints:
@@ -464,15 +462,16 @@ def mount_on_compliant_base(
             arm, package = example_robot_urdf(arm)
             package_dirs = [*(package_dirs or []), package]
         path, text = _read_urdf(arm)
-        check_urdf_bodies(text, f"URDF file {str(path)!r}")
-        arm_model, arm_collision, arm_visual = _build_pinocchio_models(path, text, package_dirs)
+        root = _parse(text, f"URDF file {str(path)!r}")
+        check_urdf_bodies(root, f"URDF file {str(path)!r}")
+        arm_model, arm_collision, arm_visual = _build_pinocchio_models(path, package_dirs)
         source = str(path)
     locked = {}
     if locked_joints:
         arm_model, (arm_collision, arm_visual), locked = _lock_joints(
             arm_model, [arm_collision, arm_visual], locked_joints)
     if source is not None:  # after the locked joints' names were checked
-        check_mimic_joints(text, f"URDF file {source!r}", list(locked))
+        check_mimic_joints(root, f"URDF file {source!r}", list(locked))
     base = pin.Model()
     base.name = f"{arm_model.name}_on_{''.join(axes)}_base"
     parent = 0
