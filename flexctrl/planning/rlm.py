@@ -30,9 +30,9 @@ from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
 from .. import _checks
+from ..directions import world_directions
 from ..errors import InputError, ModelError
 from ..robot import FlexibleBaseRobot
-from ..tasks.end_tip import world_directions
 
 
 def _check_translational_k1(robot: FlexibleBaseRobot) -> None:
