@@ -1,24 +1,11 @@
-"""Integrate the full equation of motion, Eq. (1)/(11), under a sampled controller.
+"""The closed loop: a sampled controller driving a plant, Eq. (1)/(11).
 
-The plant is
-
-.. math::
-
-    H(q) \\dot v + c(q, v) + D v + K (q - q_{rest}) = [F_{ext}(t);\\ \\tau],
-
-with ``H`` and ``c`` from Pinocchio (``aba``), the base spring ``K_b`` and damper
-``D_b``, and the joint damping ``D_m`` of the robot. The controller is called every
-``control_period`` and its torque is held until the next call (zero-order hold).
-Between calls the plant is integrated with fixed-step RK4, the steps cut so that
-they land on every breakpoint of the external force.
-
-What the controller sees at the control instant :math:`t_k`: the configuration,
-the velocity, and the base acceleration sampled just before :math:`t_k` - the
-acceleration the plant had at the end of the previous period, under the torque of
-the previous control step (at :math:`t_0`: under zero torque). This is what an
-accelerometer read at :math:`t_k` reports; it avoids the algebraic loop of a
-controller whose torque would change its own measurement (Eq. (12) uses
-:math:`\\dot V_b` to compute :math:`\\tau`).
+:func:`simulate` calls the controller every ``control_period`` and advances a
+:class:`~flexctrl.sim.plant.Plant` (Pinocchio's by default, MuJoCo's with
+``plant="mujoco"``) between the calls, under the rules of a sampled loop written once
+here for every plant and documented in :mod:`flexctrl.sim.plant`: control instants
+snapped onto the force's edges, torque held (zero before the first call), periods cut
+at the force's breakpoints, the base acceleration sampled at the force's left limit.
 """
 
 from __future__ import annotations
@@ -39,6 +26,7 @@ from ..controllers.base import Controller, ControlOutput
 from ..errors import DivergedError, InputError
 from ..profiles import TimeProfile, as_profile
 from ..robot import FlexibleBaseRobot
+from .plant import Plant, as_plant
 from .trajectory import Trajectory
 
 ControllerLike = Callable[[float, np.ndarray, np.ndarray, np.ndarray], "ControlOutput | ArrayLike"]
@@ -96,6 +84,7 @@ def simulate(
     torque_limits: ArrayLike | str | None = None,
     metadata: dict | None = None,
     max_samples: int = 10_000_000,
+    plant: Plant | str = "pinocchio",
 ) -> Trajectory:
     """Simulate ``robot`` from ``(q0, v0)`` for ``duration`` seconds.
 
@@ -113,7 +102,9 @@ def simulate(
         external_force: :math:`F_{ext}(t)` on the base, N (k,), e.g.
             :class:`flexctrl.Impulse`; a profile, a function of t, a constant or None.
         control_period: time between controller calls, s (> 0).
-        integration_step: largest RK4 step, s; the control period if omitted.
+        integration_step: the plant's integration step, s: the largest RK4 step of the
+            Pinocchio plant (the control period if omitted), MuJoCo's timestep (1e-4 s if
+            omitted). Give it to the plant's constructor when passing a plant object.
         t0: initial time, s; refused when it is so large that floating point cannot
             resolve the control instants (the spacing of doubles at ``t0 + duration``
             above ``1e-6 * control_period``).
@@ -138,6 +129,11 @@ def simulate(
             allocated (each sample holds about ``8 * (2 nv + n + 3 k)`` bytes plus the
             logged signals).
 
+        plant: ``"pinocchio"`` (:class:`~flexctrl.sim.plant.PinocchioPlant`: ABA in
+            fixed-step RK4), ``"mujoco"`` (``flexctrl.sim.mujoco_plant.MujocoPlant``, the
+            ``[mujoco]`` extra: MuJoCo's RK4) or a :class:`~flexctrl.sim.plant.Plant`
+            of this robot.
+
     The controller receives read-only copies of ``q`` and ``v`` (and of the base
     acceleration): it cannot write into the plant's state.
 
@@ -151,8 +147,8 @@ def simulate(
     """
     period = _checks.positive(control_period, "control_period")
     duration = _checks.positive(duration, "duration")
-    h_max = period if integration_step is None else _checks.positive(
-        integration_step, "integration_step")
+    if integration_step is not None:
+        integration_step = _checks.positive(integration_step, "integration_step")
     t0 = float(t0)
     if not math.isfinite(t0):
         raise InputError(f"t0 must be finite, got {t0}")
@@ -202,76 +198,8 @@ def simulate(
             raise InputError(f"torque_limits must be {n} positive limits (N m), got "
                              f"{torque_limits!r}")
     grid, inner = _grid(t0, period, n_periods, force.breakpoints)
-
-    data = model.createData()  # the plant's own; the controller keeps robot.data
-    aba = pin.aba
-    # u = [F_ext; tau] - K (q - q_rest) - D v  ==  u_in + Kq_rest - KD @ [q; v]
-    Kq = np.zeros((nv, nq))
-    Kq[:k, :k] = robot.K_b
-    KD = np.hstack([Kq, robot.damping_matrix])
-    Kq_rest = Kq @ robot.q_rest
-
-    def accel(y: np.ndarray, u: np.ndarray) -> np.ndarray:
-        return aba(model, data, y[:nq], y[nq:], u - KD @ y)
-
-    if robot.is_euclidean:
-        def rk4(y: np.ndarray, h: float, ua: np.ndarray, um: np.ndarray, ub: np.ndarray):
-            # y = [q; v]; written out because this loop is the simulator's hot path
-            hh = 0.5 * h
-            v1 = y[nq:]
-            k1 = np.concatenate((v1, aba(model, data, y[:nq], v1, ua - KD @ y)))
-            y2 = y + hh * k1
-            v2 = y2[nq:]
-            k2 = np.concatenate((v2, aba(model, data, y2[:nq], v2, um - KD @ y2)))
-            y3 = y + hh * k2
-            v3 = y3[nq:]
-            k3 = np.concatenate((v3, aba(model, data, y3[:nq], v3, um - KD @ y3)))
-            y4 = y + h * k3
-            v4 = y4[nq:]
-            k4 = np.concatenate((v4, aba(model, data, y4[:nq], v4, ub - KD @ y4)))
-            return y + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-    else:
-        # Configurations on a Lie group (e.g. continuous joints): stages move along
-        # pin.integrate from the step's start (RK4 in local coordinates).
-        def advance(y: np.ndarray, c: float, dy: np.ndarray) -> np.ndarray:
-            return np.concatenate((pin.integrate(model, y[:nq], c * dy[:nv]),
-                                   y[nq:] + c * dy[nv:]))
-
-        def rk4(y: np.ndarray, h: float, ua: np.ndarray, um: np.ndarray, ub: np.ndarray):
-            k1 = np.concatenate((y[nq:], accel(y, ua)))
-            y2 = advance(y, 0.5 * h, k1)
-            k2 = np.concatenate((y2[nq:], accel(y2, um)))
-            y3 = advance(y, 0.5 * h, k2)
-            k3 = np.concatenate((y3[nq:], accel(y3, um)))
-            y4 = advance(y, h, k3)
-            k4 = np.concatenate((y4[nq:], accel(y4, ub)))
-            return advance(y, h / 6.0, k1 + 2.0 * (k2 + k3) + k4)
-
-    def inputs(t: float, side: int, tau: np.ndarray) -> np.ndarray:
-        return np.concatenate((force(t, side), tau)) + Kq_rest
-
-    def integrate_period(y: np.ndarray, i: int, tau: np.ndarray):
-        """The state at the end of period i, and the input just before that end."""
-        a, b = grid[i], grid[i + 1]
-        if i not in inner and b - a <= h_max * (1.0 + 1e-9):  # one step (the common case)
-            fa, fm, fb = force(a, 1), force(0.5 * (a + b), 1), force(b, -1)
-            ua = np.concatenate((fa, tau)) + Kq_rest
-            if fa is fm and fm is fb:
-                return rk4(y, b - a, ua, ua, ua), ua
-            ub = np.concatenate((fb, tau)) + Kq_rest
-            return rk4(y, b - a, ua, np.concatenate((fm, tau)) + Kq_rest, ub), ub
-        edges = (a, *inner[i], b) if i in inner else (a, b)
-        for ea, eb in itertools.pairwise(edges):
-            steps = max(1, math.ceil((eb - ea) / h_max - 1e-9))
-            h = (eb - ea) / steps
-            for s in range(steps):
-                ta = ea + s * h
-                tb = eb if s == steps - 1 else ta + h
-                fa, fm, fb = force(ta, 1), force(ta + 0.5 * h, 1), force(tb, -1)
-                ua = np.concatenate((fa, tau)) + Kq_rest
-                ub = np.concatenate((fb, tau)) + Kq_rest
-                y = rk4(y, h, ua, np.concatenate((fm, tau)) + Kq_rest, ub)
-        return y, ub
+    plant = as_plant(plant, robot, integration_step, period)
+    plant.reset(q0, v0)
 
     y_center = np.concatenate((robot.q_rest, np.zeros(nv)))
     y_bound = np.full(nq + nv, np.inf)
@@ -288,9 +216,11 @@ def simulate(
 
     if controller is not None and hasattr(controller, "reset"):
         controller.reset()
-    tau = np.zeros(n)
-    y = np.concatenate((q0, v0))
-    a_meas = accel(y, inputs(grid[0], -1, tau))[:k].copy()
+    tau = np.zeros(n)  # rule 2: zero torque before the first call
+    q, v = plant.q, plant.v
+    y = np.concatenate((q, v))
+    a_meas = plant.acceleration(tau, force(grid[0], -1))[:k]  # rule 4 at t0
+    a_meas.flags.writeable = False
     status, message, stop_time, last = "completed", "", None, n_samples - 1
     failure: BaseException | None = None
     wall = time.perf_counter()
@@ -298,15 +228,12 @@ def simulate(
     # a flexctrl Controller is called through its trusted entry: q, v and the measured
     # acceleration are finite float64 arrays of the right sizes by construction here
     step = controller.step if isinstance(controller, Controller) else controller
+    integrate, acceleration = plant.integrate, plant.acceleration
     for i in range(n_samples):
         t = grid[i]
         if controller is not None:
-            # read-only views: the controller cannot write into the plant's state (y is
-            # never changed in place: every step makes a new one), and nothing is copied
-            q, v, a_seen = y[:nq], y[nq:], a_meas[:]
-            q.flags.writeable = v.flags.writeable = a_seen.flags.writeable = False
             try:
-                out = step(t, q, v, a_seen)
+                out = step(t, q, v, a_meas)  # read-only arrays: the plant's state is safe
             except Exception as exc:  # keep the run so far; say when and what
                 status, stop_time, last, failure = "failed", float(t), i - 1, exc
                 message = (f"the controller raised {type(exc).__name__}: {exc} at "
@@ -355,12 +282,20 @@ def simulate(
         a_log[i] = a_meas
         if i == n_periods:
             break
-        y, u_end = integrate_period(y, i, tau)
+        t_next = grid[i + 1]
+        if i in inner:  # rule 3: pieces that end on the force's breakpoints
+            for ea, eb in itertools.pairwise((t, *inner[i], t_next)):
+                integrate(ea, eb, tau, force)
+        else:
+            integrate(t, t_next, tau, force)
+        q, v = plant.q, plant.v
+        y = np.concatenate((q, v))
         if not (np.abs(y - y_center) <= y_bound).all():
-            status, stop_time, last = "diverged", float(grid[i + 1]), i
-            message = _divergence_cause(y, y_center, y_bound, robot, tau, grid[i + 1], bounds)
+            status, stop_time, last = "diverged", float(t_next), i
+            message = _divergence_cause(y, y_center, y_bound, robot, tau, t_next, bounds)
             break
-        a_meas = accel(y, u_end)[:k].copy()
+        a_meas = acceleration(tau, force(t_next, -1))[:k]  # rule 4
+        a_meas.flags.writeable = False
     wall = time.perf_counter() - wall
 
     rows = last + 1
@@ -371,7 +306,9 @@ def simulate(
         "base_joints": list(robot.base_joint_names), "arm_joints": list(robot.arm_joint_names),
         "base_units": ["m" if model.joints[j].shortname().startswith("JointModelP") else "rad"
                        for j in robot.base_joint_ids],
-        "duration": n_periods * period, "control_period": period, "integration_step": h_max,
+        "duration": n_periods * period, "control_period": period,
+        "integration_step": getattr(plant, "integration_step", integration_step),
+        "plant": plant.describe(),
         "t0": t0, "q0": q0.tolist(), "v0": v0.tolist(),
         "external_force": force.describe(),
         "controller": (controller.describe() if hasattr(controller, "describe")

@@ -1,0 +1,244 @@
+"""The plant: what the simulation loop drives between two control instants.
+
+A :class:`Plant` holds the state :math:`(q, v)` of a flexible-base robot and
+integrates its full equation of motion, Eq. (1)/(11),
+
+.. math::
+
+    H(q) \\dot v + c(q, v) + D v + K (q - q_{rest}) = [F_{ext}(t);\\ \\tau],
+
+over an interval in which the torque :math:`\\tau` is held and the external force
+:math:`F_{ext}` on the base is smooth. The rules of a sampled closed loop (where the
+control instants fall, what is held, when the accelerometer is read) are the loop's,
+in :func:`flexctrl.simulate`, written once for every plant:
+
+1. the control instants are ``t0 + i * control_period``, each moved onto a breakpoint
+   of the external force that lies within ``1e-9`` periods of it;
+2. the torque a controller returns at :math:`t_i` is held until :math:`t_{i+1}`
+   (zero-order hold); before the first call it is zero;
+3. a period that contains a breakpoint of the force is integrated in pieces that end
+   on it (:meth:`Plant.integrate` is only asked to cross smooth parts of the force,
+   which it reads as ``force(t, +1)`` after an instant and ``force(t, -1)`` before);
+4. the base acceleration the controller sees at :math:`t_i` is
+   :meth:`Plant.acceleration` at the state reached, under the torque held over the
+   period that ends there and the force's left limit ``force(t_i, -1)`` - what an
+   accelerometer read at :math:`t_i` reports; at :math:`t_0` under zero torque.
+
+A plant needs only the four members below; the loop's tests run on
+:class:`PinocchioPlant` and on a minimal plant written in the tests themselves, and
+``flexctrl.sim.mujoco_plant.MujocoPlant`` is a second engine behind the same interface.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from .. import _checks
+from ..errors import InputError
+from ..robot import FlexibleBaseRobot
+
+#: ``force(t, side)``: the external force on the base at time t (s), N or N m (k,);
+#: ``side = +1`` for the limit from the right, ``-1`` from the left.
+ForceProfile = Callable[[float, int], np.ndarray]
+
+
+class Plant(ABC):
+    """A simulated flexible-base robot: its state and its dynamics.
+
+    Attributes:
+        robot: the robot it simulates (sizes, joint names, the spring's rest).
+    """
+
+    robot: FlexibleBaseRobot
+
+    @abstractmethod
+    def reset(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Set the state: configuration ``q`` (nq,) and velocity ``v`` (nv,)."""
+
+    @property
+    @abstractmethod
+    def q(self) -> np.ndarray:
+        """The configuration (nq,): a read-only array the plant does not change later
+        (each integration makes a new one)."""
+
+    @property
+    @abstractmethod
+    def v(self) -> np.ndarray:
+        """The velocity (nv,), ``[V_b; q_dot]``, read-only like :attr:`q`."""
+
+    @abstractmethod
+    def acceleration(self, tau: np.ndarray, f_ext: np.ndarray) -> np.ndarray:
+        """The generalized acceleration :math:`\\dot v` (nv,) at the current state under
+        the arm torque ``tau`` (n,), N m, and the base force ``f_ext`` (k,), N or N m
+        (Eq. (1) solved for :math:`\\dot v`); the state is not changed."""
+
+    @abstractmethod
+    def integrate(self, t_start: float, t_end: float, tau: np.ndarray,
+                  force: ForceProfile) -> None:
+        """Advance the state from ``t_start`` to ``t_end`` (s) with ``tau`` (n,), N m,
+        held and the base force ``force(t, side)``, smooth on the open interval."""
+
+    def describe(self) -> dict:
+        """What the trajectory's metadata records about this plant."""
+        return {"type": type(self).__name__}
+
+
+class PinocchioPlant(Plant):
+    """flexctrl's own plant: Pinocchio's ABA inside fixed-step RK4.
+
+    Each call of :meth:`integrate` takes ``ceil((t_end - t_start) / integration_step)``
+    equal RK4 steps; a stage's input is the force at the stage's time (from the right
+    at the step's start and middle, from the left at its end). Configurations on a Lie
+    group (continuous joints) advance along ``pin.integrate`` (RK4 in local
+    coordinates).
+
+    Args:
+        robot: the robot.
+        integration_step: largest RK4 step, s (> 0).
+    """
+
+    def __init__(self, robot: FlexibleBaseRobot, integration_step: float = 1e-3) -> None:
+        self.robot = robot
+        self.integration_step = _checks.positive(integration_step, "integration_step")
+        model = robot.model
+        nq, nv, k = robot.nq, robot.nv, robot.k
+        self._model = model
+        self._data = model.createData()  # the plant's own; controllers keep robot.data
+        self._nq = nq
+        # u = [F_ext; tau] - K (q - q_rest) - D v  ==  u_in + Kq_rest - KD @ [q; v]
+        Kq = np.zeros((nv, nq))
+        Kq[:k, :k] = robot.K_b
+        self._KD = np.hstack([Kq, robot.damping_matrix])
+        self._Kq_rest = Kq @ robot.q_rest
+        self._rk4 = self._rk4_vector if robot.is_euclidean else self._rk4_lie
+        self._y = np.concatenate((robot.q_rest, np.zeros(nv)))
+        self._views()
+
+    def _views(self) -> None:
+        q, v = self._y[:self._nq], self._y[self._nq:]
+        q.flags.writeable = v.flags.writeable = False
+        self._q, self._v = q, v
+
+    def reset(self, q: np.ndarray, v: np.ndarray) -> None:
+        r = self.robot
+        self._y = np.concatenate((r.check_configuration(q),
+                                  _checks.vector(v, r.nv, "v (velocity)")))
+        self._views()
+
+    @property
+    def q(self) -> np.ndarray:
+        return self._q
+
+    @property
+    def v(self) -> np.ndarray:
+        return self._v
+
+    @property
+    def y(self) -> np.ndarray:
+        """The state ``[q; v]`` (nq + nv,), read-only."""
+        return self._y
+
+    def acceleration(self, tau: np.ndarray, f_ext: np.ndarray) -> np.ndarray:
+        y = self._y
+        u = np.concatenate((f_ext, tau)) + self._Kq_rest
+        return pin.aba(self._model, self._data, y[:self._nq], y[self._nq:], u - self._KD @ y)
+
+    def integrate(self, t_start: float, t_end: float, tau: np.ndarray,
+                  force: ForceProfile) -> None:
+        Kq_rest, rk4 = self._Kq_rest, self._rk4
+        y = self._y
+        steps = max(1, math.ceil((t_end - t_start) / self.integration_step - 1e-9))
+        if steps == 1:  # the common case: one step per control period
+            h = t_end - t_start
+            fa, fm, fb = force(t_start, 1), force(t_start + 0.5 * h, 1), force(t_end, -1)
+            ua = np.concatenate((fa, tau)) + Kq_rest
+            if fa is fm and fm is fb:  # a constant force returns the same array
+                y = rk4(y, h, ua, ua, ua)
+            else:
+                y = rk4(y, h, ua, np.concatenate((fm, tau)) + Kq_rest,
+                        np.concatenate((fb, tau)) + Kq_rest)
+        else:
+            h = (t_end - t_start) / steps
+            for s in range(steps):
+                ta = t_start + s * h
+                tb = t_end if s == steps - 1 else ta + h
+                fa, fm, fb = force(ta, 1), force(ta + 0.5 * h, 1), force(tb, -1)
+                y = rk4(y, h, np.concatenate((fa, tau)) + Kq_rest,
+                        np.concatenate((fm, tau)) + Kq_rest,
+                        np.concatenate((fb, tau)) + Kq_rest)
+        self._y = y
+        self._views()
+
+    def _rk4_vector(self, y: np.ndarray, h: float, ua: np.ndarray, um: np.ndarray,
+                    ub: np.ndarray) -> np.ndarray:
+        # written out because this is the simulator's hot path
+        model, data, nq, KD, aba = self._model, self._data, self._nq, self._KD, pin.aba
+        hh = 0.5 * h
+        v1 = y[nq:]
+        k1 = np.concatenate((v1, aba(model, data, y[:nq], v1, ua - KD @ y)))
+        y2 = y + hh * k1
+        v2 = y2[nq:]
+        k2 = np.concatenate((v2, aba(model, data, y2[:nq], v2, um - KD @ y2)))
+        y3 = y + hh * k2
+        v3 = y3[nq:]
+        k3 = np.concatenate((v3, aba(model, data, y3[:nq], v3, um - KD @ y3)))
+        y4 = y + h * k3
+        v4 = y4[nq:]
+        k4 = np.concatenate((v4, aba(model, data, y4[:nq], v4, ub - KD @ y4)))
+        return y + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+
+    def _rk4_lie(self, y: np.ndarray, h: float, ua: np.ndarray, um: np.ndarray,
+                 ub: np.ndarray) -> np.ndarray:
+        model, data, nq, KD = self._model, self._data, self._nq, self._KD
+        nv = self.robot.nv
+
+        def accel(z: np.ndarray, u: np.ndarray) -> np.ndarray:
+            return pin.aba(model, data, z[:nq], z[nq:], u - KD @ z)
+
+        def advance(z: np.ndarray, c: float, dz: np.ndarray) -> np.ndarray:
+            return np.concatenate((pin.integrate(model, z[:nq], c * dz[:nv]), z[nq:] + c * dz[nv:]))
+
+        k1 = np.concatenate((y[nq:], accel(y, ua)))
+        y2 = advance(y, 0.5 * h, k1)
+        k2 = np.concatenate((y2[nq:], accel(y2, um)))
+        y3 = advance(y, 0.5 * h, k2)
+        k3 = np.concatenate((y3[nq:], accel(y3, um)))
+        y4 = advance(y, h, k3)
+        k4 = np.concatenate((y4[nq:], accel(y4, ub)))
+        return advance(y, h / 6.0, k1 + 2.0 * (k2 + k3) + k4)
+
+    def describe(self) -> dict:
+        return {"type": "PinocchioPlant", "integrator": "RK4",
+                "integration_step": self.integration_step, "pinocchio": pin.__version__}
+
+
+def as_plant(plant: Plant | str, robot: FlexibleBaseRobot, integration_step: float | None,
+             control_period: float) -> Plant:
+    """The plant ``simulate`` drives: ``"pinocchio"`` (default), ``"mujoco"`` (the
+    ``[mujoco]`` extra) or a :class:`Plant` of the same robot."""
+    if isinstance(plant, Plant):
+        if integration_step is not None:
+            raise InputError("integration_step belongs to the plant: pass it when "
+                             "constructing the plant object, not to simulate()")
+        if plant.robot is not robot:
+            raise InputError(f"the plant simulates {plant.robot.name!r}, not the robot "
+                             f"{robot.name!r} given to simulate()")
+        return plant
+    if plant == "pinocchio":
+        return PinocchioPlant(robot, control_period if integration_step is None
+                              else integration_step)
+    if plant == "mujoco":
+        try:
+            from .mujoco_plant import MujocoPlant
+        except ImportError as exc:
+            raise InputError(f"plant='mujoco' needs the mujoco package: pip install "
+                             f"'flexctrl[mujoco]' ({exc})") from None
+        return MujocoPlant(robot) if integration_step is None else MujocoPlant(
+            robot, timestep=integration_step)
+    raise InputError(f"plant must be 'pinocchio', 'mujoco' or a flexctrl.sim.Plant, got "
+                     f"{plant!r}")
