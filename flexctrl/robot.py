@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike
 
 from . import _checks
 from .errors import ModelError
-from .state import RobotState
+from .state import RobotState, Workspace
 
 
 def _links_of(model: pin.Model, joint_id: int) -> list[str]:
@@ -146,7 +146,8 @@ class FlexibleBaseRobot:
         spec: dict | None = None,
     ) -> None:
         self.model = model
-        self.data = model.createData()
+        #: the Pinocchio data the robot's states are computed in (see RobotState)
+        self.workspace = Workspace(model)
         self._aux_data = model.createData()  # for occasional queries (statics)
         self.visual_model = visual_model
         self.collision_model = collision_model
@@ -224,7 +225,7 @@ class FlexibleBaseRobot:
         # Arm = every body outside the base: the subtrees hanging from the base.
         self.arm_root_ids: tuple[int, ...] = tuple(
             j for j in self.arm_joint_ids if model.parents[j] in ids)
-        data = self.data
+        data = self._aux_data
         check_body_inertias(model)
         pin.computeAllTerms(model, data, self.q_rest, np.zeros(self.nv))
         self.total_mass: float = float(data.mass[0])
@@ -244,10 +245,15 @@ class FlexibleBaseRobot:
                                  for j in ids))
         #: world directions of a translational base (k x 3), else None
         self.base_axes: np.ndarray | None = E.copy() if translational else None
-        self._base_origin = (E @ data.oMi[ids[-1]].translation - self.base_rest
-                             if translational else None)
+        #: for a translational base, the base frame's world position along the base
+        #: axes minus the base coordinates, E p_b - q_b (k,), m: a constant; else None
+        self.base_frame_offset: np.ndarray | None = (
+            E @ data.oMi[ids[-1]].translation - self.base_rest if translational else None)
 
-        self._data_owner = None  # the RobotState whose terms self.data holds
+    @property
+    def data(self) -> pin.Data:
+        """The Pinocchio data of :attr:`workspace` (holding the last state computed)."""
+        return self.workspace.data
 
     # ------------------------------------------------------------------ states
     def state(self, q: ArrayLike, v: ArrayLike | None = None,

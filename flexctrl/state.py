@@ -1,10 +1,11 @@
 """The robot at one state (q, v): every quantity the tasks and controllers read.
 
 A :class:`RobotState` runs Pinocchio once (``computeAllTerms`` and the end-tip
-frame queries) and copies what the controllers need into its own arrays, so two
-states of the same robot never interfere and a task reads, never recomputes. The
-centre-of-mass terms, which controllers rarely need, are copied on first use; if
-another state has been computed since, they are recomputed for this q.
+frame queries) on its robot's :class:`Workspace` and copies what the controllers need
+into its own arrays, so two states of the same robot never interfere and a task reads,
+never recomputes. The centre-of-mass terms, which controllers rarely need, are copied
+on first use; if another state has been computed in the workspace since, they are
+recomputed for this q.
 """
 
 from __future__ import annotations
@@ -22,6 +23,25 @@ if TYPE_CHECKING:
     from .robot import FlexibleBaseRobot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class Workspace:
+    """The Pinocchio ``data`` that the states of one model are computed in, and which
+    state's terms it holds now (the one owner of that data: a state claims it when it
+    is computed and releases it when a later query overwrites it).
+
+    Attributes:
+        model: the Pinocchio model.
+        data: its ``pin.Data``.
+        holder: the :class:`RobotState` whose terms ``data`` holds, or None.
+    """
+
+    __slots__ = ("data", "holder", "model")
+
+    def __init__(self, model: pin.Model) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.holder: RobotState | None = None
 
 
 class RobotState:
@@ -75,7 +95,8 @@ class RobotState:
 
     def __init__(self, robot: FlexibleBaseRobot, q: np.ndarray, v: np.ndarray,
                  base_acceleration: np.ndarray | str) -> None:
-        model, data = robot.model, robot.data
+        workspace = robot.workspace
+        model, data = workspace.model, workspace.data
         k = robot.k
         fid = robot.end_tip_frame_id
         q = q.copy()
@@ -96,7 +117,7 @@ class RobotState:
         self.c = c
         self.c_b = c[:k]
         self.c_m = c[k:]
-        robot._data_owner = self  # robot.data holds this state's terms until the next state
+        workspace.holder = self  # data holds this state's terms until the next state
 
         J6 = pin.getFrameJacobian(model, data, fid, _LWA)
         self.end_tip_frame_jacobian = J6
@@ -173,10 +194,11 @@ class RobotState:
         first use (controllers rarely need them), from robot.data if it still holds
         this state, else recomputed by Pinocchio for this q."""
         robot = self.robot
-        model, data = robot.model, robot.data
-        if robot._data_owner is not self:
+        workspace = robot.workspace
+        model, data = workspace.model, workspace.data
+        if workspace.holder is not self:
             pin.jacobianCenterOfMass(model, data, self.q, False)
-            robot._data_owner = None
+            workspace.holder = None
         # Pinocchio's subtree centres data.com[j > 0] are expressed in different frames
         # by different algorithms; the total one, data.com[0], is always in the world.
         # So: arm = total minus the base bodies.
@@ -192,11 +214,11 @@ class RobotState:
         """World positions of the joint origins, base joints first (njoints - 1, 3), m;
         read on first use (recomputed by forward kinematics if another state has been
         computed since)."""
-        robot = self.robot
-        model, data = robot.model, robot.data
-        if robot._data_owner is not self:
+        workspace = self.robot.workspace
+        model, data = workspace.model, workspace.data
+        if workspace.holder is not self:
             pin.forwardKinematics(model, data, self.q)
-            robot._data_owner = None
+            workspace.holder = None
         return np.array([data.oMi[j].translation for j in range(1, model.njoints)])
 
     @cached_property
@@ -210,7 +232,7 @@ class RobotState:
         r = self.robot
         if r.base_axes is None:
             raise ModelError("the arm's moment needs a translational (prismatic) base")
-        return r.arm_mass * (r.base_axes @ self.arm_com - self.q[: r.k] - r._base_origin)
+        return r.arm_mass * (r.base_axes @ self.arm_com - self.q[: r.k] - r.base_frame_offset)
 
     @property
     def arm_moment_rate(self) -> np.ndarray:
