@@ -4,6 +4,8 @@ Properties are checked with hypothesis on random stacks."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -93,6 +95,34 @@ def test_singularity_consistent_level_scales_by_the_index(seed, n, mu_min):
     np.testing.assert_allclose(sc.qdd, first + scale * (exact.qdd - first), atol=1e-9)
     assert sc.scales[1] == pytest.approx(scale)
     assert sc.clamped == (scale < 1.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=seeds, n=st.integers(3, 8), data=st.data())
+def test_measures_are_the_levels_indices_and_nothing_else(seed, n, data):
+    # measures[i] = sqrt(det(M_i M_i^T) / det(A_i A_i^T)), M_i = A_i Z_{i-1} and Z_{i-1}
+    # an orthonormal basis of the kernel of the rows above, computed here with numpy;
+    # the square-stack measures of the other solvers are not computed (NaN); the
+    # deprecated determinant is their product from level 2 on, as it was.
+    rng = np.random.default_rng(seed)
+    sizes = data.draw(st.lists(st.integers(1, 3), min_size=1, max_size=4).filter(
+        lambda s: sum(s) <= n))
+    levels = [level(rng, m, n, f"l{i}") for i, m in enumerate(sizes)]
+    methods = tuple(data.draw(st.sampled_from([ExactLevel(), SingularityConsistentLevel(0.05)]))
+                    for _ in levels)
+    res = HierarchicalSolver(methods).solve(levels)
+    expected = [1.0]
+    for i in range(1, len(levels)):
+        above = np.vstack([t.rows for t in levels[:i]])
+        Z = np.linalg.svd(above)[2][above.shape[0]:].T
+        A = levels[i].rows
+        M = A @ Z
+        expected.append(np.sqrt(np.linalg.det(M @ M.T) / np.linalg.det(A @ A.T)))
+    np.testing.assert_allclose(res.measures, expected, rtol=1e-9, atol=1e-12)
+    assert np.isnan(res.det_A) and np.isnan(res.gram_root) and np.isnan(res.beta_denominator)
+    with pytest.warns(DeprecationWarning, match="deprecated"):
+        legacy = res.determinant
+    assert legacy == (math.prod(res.measures[1:]) if len(levels) > 1 else 1.0)
 
 
 def test_the_index_is_scale_free_and_zero_at_a_singularity(rng):

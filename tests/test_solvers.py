@@ -63,7 +63,8 @@ def test_closed_forms_equal_the_general_path(p, data):
     fast, general = sc.solve(tasks), sc.solve_general(tasks)
     scale = 1.0 + np.abs(general.qdd).max()
     np.testing.assert_allclose(fast.qdd, general.qdd, atol=1e-9 * scale)
-    assert fast.determinant == pytest.approx(general.determinant, abs=1e-12)
+    for name in ("det_A", "gram_root", "beta_denominator"):
+        assert getattr(fast, name) == pytest.approx(getattr(general, name), abs=1e-12), name
     assert fast.clamped == general.clamped
     stacked = StackedPseudoinverse()
     sub = [TaskRows("a", A[:p], np.zeros(p), r[:p])]
@@ -117,7 +118,7 @@ def test_non_square_stack_gives_the_classical_task_priority_solution(p, data):
     N = np.eye(n) - Pp @ P
     classical = Pp @ r[:p] + np.linalg.pinv(S @ N) @ (r[p:] - S @ Pp @ r[:p])
     np.testing.assert_allclose(res.qdd, classical, atol=1e-8)
-    assert res.determinant == pytest.approx(np.linalg.det(A @ A.T), rel=1e-9, abs=1e-14)
+    assert res.beta_denominator == pytest.approx(np.linalg.det(A @ A.T), rel=1e-9, abs=1e-14)
 
 
 @settings(max_examples=100, deadline=None)
@@ -133,9 +134,10 @@ def test_null_vector_stays_in_the_kernel_and_finite_at_exact_singularity(p, n, d
     A = np.vstack([P, S])
     r = data.draw(arrays(np.float64, n, elements=entries))
     res = SingularityConsistentSolver(beta_max=1e4).solve(rows_of(A, r, p))
-    assert abs(res.determinant) < 1e-12 and res.clamped and abs(res.beta) == 1e4
+    assert abs(res.det_A) < 1e-12 and res.clamped and abs(res.beta) == 1e4
+    assert res.beta_denominator == res.det_A and res.gram_root == abs(res.det_A)
     if n == 3:
-        assert res.determinant == 0.0 and res.beta == 1e4
+        assert res.det_A == 0.0 and res.beta == 1e4
     assert np.all(np.isfinite(res.qdd)) and np.all(np.isfinite(res.null_vector))
     np.testing.assert_allclose(P @ res.null_vector, 0.0,
                                atol=1e-9 * (1.0 + np.abs(res.null_vector).max()))
@@ -155,7 +157,7 @@ def test_every_solver_is_finite_at_the_paper_singularity(robot):
                 StackedPseudoinverse().solve([e, f]),
                 StackedPseudoinverse().solve([e, f][::-1])):
         assert np.all(np.isfinite(res.qdd))
-        assert abs(res.determinant) < 1e-12
+        assert abs(res.det_A) < 1e-12 and res.gram_root == abs(res.det_A)
         assert res.rank == 2
     sc = SingularityConsistentSolver(beta_max=1e4).solve([e, f])
     assert sc.clamped and abs(sc.beta) == 1e4
@@ -213,3 +215,99 @@ def test_tall_stack_gets_least_squares():
     res = StackedPseudoinverse().solve([TaskRows("a", A, np.zeros(3), r)])
     np.testing.assert_allclose(res.qdd, np.linalg.lstsq(A, r, rcond=None)[0])
     assert res.degenerate
+
+
+# ------------------------------------------------ the result's singularity measures
+
+
+def assert_measure(value, expected):
+    assert value == pytest.approx(expected, rel=1e-9, abs=1e-12)
+
+
+def assert_gram_root(value, A):
+    """value = sqrt(det(A A^T)) (sqrt(det(A^T A)) for a tall A; |det A| when square),
+    against numpy: compared squared, since the root of a round-off det(A A^T) ~ 1e-17
+    at a rank-deficient A is 1e-9."""
+    assert value >= 0.0
+    if A.shape[0] == A.shape[1]:
+        assert_measure(value, abs(np.linalg.det(A)))
+    G = A @ A.T if A.shape[0] <= A.shape[1] else A.T @ A
+    assert_measure(value**2, np.linalg.det(G))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(1, 4), st.integers(1, 5), st.data())
+def test_stacked_measures_are_what_their_names_say(m, n, data):
+    A = data.draw(matrix(m, n))
+    r = data.draw(arrays(np.float64, m, elements=entries))
+    tasks = [TaskRows("all", A, np.zeros(m), r)]
+    for res in (StackedPseudoinverse().solve(tasks), StackedPseudoinverse().solve_general(tasks)):
+        if m == n:
+            assert_measure(res.det_A, np.linalg.det(A))
+        else:
+            assert np.isnan(res.det_A)
+        assert_gram_root(res.gram_root, A)
+        assert np.isnan(res.beta_denominator) and np.isnan(res.beta)
+        assert res.measures == ()
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(1, 3), st.data())
+def test_prioritized_measures_are_what_their_names_say(p, data):
+    n = data.draw(st.integers(p + 1, 5))
+    m = n if data.draw(st.booleans()) else data.draw(st.integers(p + 1, n))
+    A = data.draw(matrix(m, n))
+    r = data.draw(arrays(np.float64, m, elements=entries))
+    assume(well_conditioned(A[:p]))
+    tasks = rows_of(A, r, p)
+    solver = SingularityConsistentSolver(beta_max=data.draw(st.floats(1e-3, 1e8)))
+    for res in (solver.solve(tasks), solver.solve_general(tasks)):
+        if m == n:
+            assert_measure(res.det_A, np.linalg.det(A))
+            assert res.beta_denominator == res.det_A
+        else:
+            assert np.isnan(res.det_A)
+            # a squared determinant for a wide stack: beta_max is on that scale
+            assert_measure(res.beta_denominator, np.linalg.det(A @ A.T))
+        assert_gram_root(res.gram_root, A)
+        if not res.clamped:
+            assert res.beta == 1.0 / res.beta_denominator
+        else:
+            assert abs(res.beta) == solver.beta_max
+
+
+@pytest.mark.parametrize("m, n", [(3, 3), (2, 3), (4, 6), (2, 5)])
+def test_classical_priority_measures(m, n, rng):
+    from flexctrl.controllers import ClassicalPrioritySolver
+
+    for _ in range(10):
+        A, r = rng.normal(size=(m, n)), rng.normal(size=m)
+        res = ClassicalPrioritySolver().solve(rows_of(A, r, 1))
+        if m == n:
+            assert_measure(res.det_A, np.linalg.det(A))
+        else:
+            assert np.isnan(res.det_A)
+        assert_gram_root(res.gram_root, A)
+        assert np.isnan(res.beta_denominator)
+
+
+def test_determinant_is_a_deprecated_alias_for_what_it_meant(rng):
+    A, r = rng.normal(size=(3, 3)), rng.normal(size=3)
+    square = rows_of(A, r, 2)
+    wide = rows_of(np.vstack([A[:1], rng.normal(size=(1, 3))]), r[:2], 1)
+    cases = [
+        (SingularityConsistentSolver().solve(square), "beta_denominator"),
+        (SingularityConsistentSolver().solve(wide), "beta_denominator"),
+        (StackedPseudoinverse().solve(square), "det_A"),
+        (StackedPseudoinverse().solve(wide), "gram_root"),
+        (StackedPseudoinverse().solve_general(wide), "gram_root"),
+    ]
+    for res, field in cases:
+        with pytest.warns(DeprecationWarning, match="det_A, gram_root, beta_denominator"):
+            value = res.determinant
+        assert value == getattr(res, field)
+    # the old values: det A (square), det(A A^T) (wide, prioritized), sqrt(det(B B^T))
+    with pytest.warns(DeprecationWarning):
+        assert cases[0][0].determinant == pytest.approx(np.linalg.det(A), rel=1e-12)
+    with pytest.raises(TypeError):
+        fc.SolverResult(np.zeros(3), 1.0)  # no positional measure: its meaning changed

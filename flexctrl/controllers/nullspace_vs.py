@@ -30,6 +30,7 @@ an exactly zero one) are dropped, which at an exact singularity drops the VS tas
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -40,7 +41,7 @@ from .. import _checks
 from ..errors import InputError
 from ..profiles import TimeProfile
 from ..robot import FlexibleBaseRobot
-from ..solvers.linalg import min_norm_solution, singularity_measure
+from ..solvers.linalg import determinant, gram_root, min_norm_solution
 from ..solvers.result import SolverResult
 from ..solvers.stack import stack
 from ..tasks import EndTipTarget
@@ -57,8 +58,9 @@ class ClassicalPrioritySolver:
 
         \\ddot q = P^+ r_P + N (S N)^+ (r_S - S P^+ r_P), \\qquad N = I - P^+ P.
 
-    The reported ``determinant`` is :func:`~flexctrl.solvers.linalg.singularity_measure`
-    of :math:`A = [P; S]` (signed det A for a square stack); ``beta`` is NaN.
+    The result reports, of :math:`A = [P; S]`, ``det_A`` (signed, square stacks only)
+    and ``gram_root`` (:math:`\\sqrt{\\det(A A^T)}`); ``beta`` and ``beta_denominator``
+    are NaN.
 
     Args:
         min_singular_value: singular values of :math:`S N` at or below this absolute
@@ -97,7 +99,9 @@ class ClassicalPrioritySolver:
         inv[keep] = 1.0 / s[keep]
         e = r_S - S @ x_P
         qdd = x_P + N @ (Vt.T @ (inv * (U.T @ e)))
-        return SolverResult(qdd=qdd, determinant=singularity_measure(A),
+        square = A.shape[0] == n
+        det = determinant(A) if square else math.nan
+        return SolverResult(qdd=qdd, det_A=det, gram_root=abs(det) if square else gram_root(A),
                             clamped=bool((~keep).any()), degenerate=degenerate,
                             tasks=tasks, rcond=self.rcond)
 

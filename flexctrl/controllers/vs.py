@@ -45,7 +45,7 @@ from ..solvers import (
     StackedPseudoinverse,
     stack_level,
 )
-from ..solvers.linalg import singularity_measure
+from ..solvers.linalg import gram_root, singularity_measure
 from ..state import RobotState
 from ..tasks import (
     EndTipOrientationTask,
@@ -190,7 +190,7 @@ class VSController(Controller):
         if self.imposed_force is not None:
             force = done[self.imposed_force]
             if self._det_a_sign is not None:
-                log["det_A"] = self._det_a_sign * result.determinant
+                log["det_A"] = self._det_a_sign * result.det_A
             elif self._log_det_a:
                 rows_e = end_tip.rows if end_tip is not None else self.end_tip.rows(state)
                 log["det_A"] = singularity_measure(np.concatenate((rows_e, force.rows)))
@@ -496,7 +496,7 @@ class PFVS(VSController):
 
     def extra_log(self, state: RobotState, result) -> dict:
         if isinstance(self.solver, StackedPseudoinverse):
-            return {"det_B": result.determinant}
+            return {"det_B": result.gram_root}
         rows = self.task_rows  # this step's, evaluated once
-        return {"det_B": singularity_measure(np.concatenate((rows[self._path].rows,
-                                                             rows[self._force].rows)))}
+        return {"det_B": gram_root(np.concatenate((rows[self._path].rows,
+                                                   rows[self._force].rows)))}

@@ -53,8 +53,8 @@ _PAPER_LAW = getattr(vs, "PAPER_LAW", {})
 @dataclass
 class PrimaryOnlyWhenOff:
     """A solver that defers to ``inner`` while ``switch.active`` and otherwise returns
-    the primary task's minimum-norm solution :math:`P^+ r_P` (beta reported as 0, the
-    determinant still that of the full stack).
+    the primary task's minimum-norm solution :math:`P^+ r_P` (beta reported as 0;
+    ``det_A``, ``gram_root`` and ``beta_denominator`` still those of the full stack).
 
     Attributes:
         inner: the solver used while the switch is on.

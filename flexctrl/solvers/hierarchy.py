@@ -308,8 +308,9 @@ class HierarchicalSolver:
                   for t, f in zip(tasks, scales, strict=True)]
         sc = [(mu / m.mu_min) ** 2 for mu, m in zip(measures, self.methods, strict=True)
               if isinstance(m, SingularityConsistentLevel)]
-        return SolverResult(qdd=qdd, determinant=math.prod(measures[1:]) if len(measures) > 1
-                            else 1.0, beta=min(1.0, sc[0]) if sc else float("nan"),
+        # singularity measures: the levels' indices (det_A, gram_root and
+        # beta_denominator are not computed: NaN)
+        return SolverResult(qdd=qdd, beta=min(1.0, sc[0]) if sc else float("nan"),
                             clamped=any(s < 1.0 for s in sc), tasks=tasks, rcond=self.rcond,
                             measures=tuple(measures), scales=tuple(scales))
 

@@ -81,15 +81,22 @@ def gram_determinant(A: np.ndarray) -> float:
     return float(np.linalg.det(A @ A.T))
 
 
-def singularity_measure(A: np.ndarray) -> float:
-    """The paper's :math:`\\det A` for a square stack (signed), and
-    :math:`\\sqrt{\\det(A A^T)}` (>= 0, the product of A's singular values) for a
-    wide one such as the 2 x 3 :math:`B` of Eq. (15); :math:`\\sqrt{\\det(A^T A)}`
-    for a tall one."""
+def gram_root(A: np.ndarray) -> float:
+    """:math:`\\sqrt{\\det(A A^T)}` (:math:`\\sqrt{\\det(A^T A)}` for a tall A): the
+    product of A's min(m, n) singular values, >= 0, such as :math:`\\det B` of
+    Eq. (15) for the 2 x 3 :math:`B`; :math:`|\\det A|` for a square A."""
     m, n = A.shape
     if m == n:
-        return determinant(A)
+        return abs(determinant(A))
     return math.sqrt(max(gram_determinant(A if m < n else A.T), 0.0))
+
+
+def singularity_measure(A: np.ndarray) -> float:
+    """The paper's :math:`\\det A` for a square stack (signed), and :func:`gram_root`
+    (:math:`\\sqrt{\\det(A A^T)}`, >= 0) for a wide one such as the 2 x 3 :math:`B`
+    of Eq. (15) (:math:`\\sqrt{\\det(A^T A)}` for a tall one)."""
+    m, n = A.shape
+    return determinant(A) if m == n else gram_root(A)
 
 
 def hadamard_ratio(G: np.ndarray) -> float:

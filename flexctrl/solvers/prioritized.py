@@ -3,6 +3,7 @@ in the paper's case Eq. (13) (reactionless VS) and Eq. (14) (pseudoinverse VS)."
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -14,7 +15,7 @@ from ..tasks.task import TaskRows
 from . import small
 from .beta import SignedClamp
 from .linalg import det_adjugate, gram_determinant, min_norm_solution, null_space_basis
-from .result import SolverResult
+from .result import NAN, SolverResult
 from .stack import stack
 
 
@@ -67,6 +68,12 @@ class SingularityConsistentSolver:
     :math:`\\det(A)^2`), so ``beta_max`` must be chosen on that scale. Stacks with
     more rows than joints are refused.
 
+    **What the result reports.** :attr:`SolverResult.beta_denominator` is the value
+    :math:`\\beta = 1/\\cdot` uses: :math:`\\det A` for a square stack, :math:`\\delta`
+    for a wide one; :attr:`SolverResult.det_A` is :math:`\\det A` (square stacks only)
+    and :attr:`SolverResult.gram_root` is :math:`\\sqrt{\\det(A A^T)}`
+    (:math:`|\\det A|`, or :math:`\\sqrt{\\delta}`).
+
     Args:
         beta_max: the clamp of :math:`|\\beta|` (> 0), in units of :math:`1/\\det A`;
             the paper's 1e4.
@@ -117,8 +124,9 @@ class SingularityConsistentSolver:
         beta, clamped = self.clamp(det)
         qdd = np.array([x_P[0] + beta * n0, x_P[1] + beta * n1, x_P[2] + beta * n2])
         null = (n0, n1, n2)
-        return SolverResult(qdd=qdd, determinant=det, beta=beta, clamped=clamped,
-                            tasks=tasks, rcond=self.rcond, null_vector=np.array(null))
+        return SolverResult(qdd=qdd, det_A=det, gram_root=abs(det), beta_denominator=det,
+                            beta=beta, clamped=clamped, tasks=tasks, rcond=self.rcond,
+                            null_vector=np.array(null))
 
     def solve_general(self, tasks: Sequence[TaskRows]) -> SolverResult:
         """The same solution with numpy, for any sizes (the closed forms' reference)."""
@@ -127,7 +135,8 @@ class SingularityConsistentSolver:
         P, r_P = A[:p], r[:p]
         x_P, degenerate = min_norm_solution(P, r_P, damping=0.0,
                                             rank_threshold=self.rank_threshold, rcond=self.rcond)
-        if A.shape[0] == n:
+        square = A.shape[0] == n
+        if square:
             det, adj = det_adjugate(A)
             null = adj @ r - det * x_P
         else:
@@ -139,6 +148,8 @@ class SingularityConsistentSolver:
             det = det_PP * det_G
             null = det_PP * (Z @ (M.T @ (adj_G @ e)))
         beta, clamped = self.clamp(det)
-        return SolverResult(qdd=x_P + beta * null, determinant=det, beta=beta, clamped=clamped,
+        return SolverResult(qdd=x_P + beta * null, det_A=det if square else NAN,
+                            gram_root=abs(det) if square else math.sqrt(max(det, 0.0)),
+                            beta_denominator=det, beta=beta, clamped=clamped,
                             degenerate=degenerate, tasks=tasks, rcond=self.rcond,
                             null_vector=null)

@@ -11,8 +11,8 @@ import numpy as np
 from .. import _checks
 from ..tasks.task import TaskRows
 from . import small
-from .linalg import min_norm_solution, singularity_measure
-from .result import SolverResult
+from .linalg import determinant, gram_root, min_norm_solution
+from .result import NAN, SolverResult
 from .stack import stack
 
 
@@ -22,9 +22,9 @@ class StackedPseudoinverse:
     :math:`n_A`.
 
     With the path-following and imposed-force tasks this is Eq. (15),
-    :math:`B = [J_{ey}; h_{bm}]`. The reported measure is :math:`\\det A` for a square
-    stack and :math:`\\sqrt{\\det(A A^T)}` (the product of the singular values) for a
-    wide one such as B.
+    :math:`B = [J_{ey}; h_{bm}]`. The result reports :attr:`SolverResult.gram_root`,
+    :math:`\\sqrt{\\det(A A^T)}` (the product of the singular values; :math:`\\det B`
+    of the paper), and for a square stack :attr:`SolverResult.det_A` (signed).
 
     Args:
         damping: damped-least-squares :math:`\\lambda` (same units as A's entries);
@@ -53,8 +53,12 @@ class StackedPseudoinverse:
                 r = [x for t in tasks for x in (t.reference - t.drift).tolist()]
                 qdd = small.pinv_apply(rows, r, self.rank_threshold)
                 if qdd is not None:
-                    return SolverResult(qdd=np.array(qdd),
-                                        determinant=math.sqrt(max(small.gram_det(rows), 0.0)),
+                    gram = math.sqrt(max(small.gram_det(rows), 0.0))
+                    det = NAN  # square only with one or two joints
+                    if len(rows[0]) == len(rows):
+                        det = rows[0][0] if len(rows) == 1 else \
+                            rows[0][0] * rows[1][1] - rows[0][1] * rows[1][0]
+                    return SolverResult(qdd=np.array(qdd), det_A=det, gram_root=gram,
                                         tasks=tasks, rcond=self.rcond)
         return self.solve_general(tasks)
 
@@ -64,5 +68,7 @@ class StackedPseudoinverse:
         qdd, degenerate = min_norm_solution(A, r, damping=self.damping,
                                             rank_threshold=self.rank_threshold,
                                             rcond=self.rcond)
-        return SolverResult(qdd=qdd, determinant=singularity_measure(A), degenerate=degenerate,
-                            tasks=tasks, rcond=self.rcond)
+        m, n = A.shape
+        det = determinant(A) if m == n else NAN
+        return SolverResult(qdd=qdd, det_A=det, gram_root=abs(det) if m == n else gram_root(A),
+                            degenerate=degenerate, tasks=tasks, rcond=self.rcond)
