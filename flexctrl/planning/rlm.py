@@ -10,11 +10,13 @@ and connected to q.
 Numerical method (any arm with k = 1 translational base coordinate, any n >= 2):
 sweep the first n - 1 arm joints on a grid within their limits and solve for the
 last joint. For a revolute last joint its subtree's centre of mass moves on a
-circle, so along that joint X(q_n) = A + B cos q_n + C sin q_n exactly: three
-states fix A, B, C and the (at most two) solutions follow in closed form; for a
-prismatic last joint X is affine in q_n. Solutions in neighbouring grid cells whose
+circle, so along that joint X(q_n) = A + B cos q_n + C sin q_n exactly: X at three
+values of q_n fixes A, B, C and the (at most two) solutions follow in closed form; for
+a prismatic last joint X is affine in q_n. Solutions in neighbouring grid cells whose
 last-joint angles differ by less than ``max_jump`` are linked, and the area is the
-connected component of the solution nearest to q. The cost grows as grid^(n-1):
+connected component of the solution nearest to q. X at the samples of every cell
+comes from one batch (one CRBA pass per configuration, no RobotState), the end-tip
+positions of the solutions from one batch of forward kinematics. The cost grows as grid^(n-1):
 fine for planar and small arms, not for a 7-DOF arm.
 """
 
@@ -26,6 +28,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
@@ -33,6 +36,9 @@ from .. import _checks
 from ..directions import world_directions
 from ..errors import InputError, ModelError
 from ..robot import FlexibleBaseRobot
+from .singularity import full_configurations, scratch_data
+
+_WORLD = pin.Convention.WORLD
 
 
 def _check_translational_k1(robot: FlexibleBaseRobot) -> None:
@@ -54,29 +60,87 @@ def joint_limits(robot: FlexibleBaseRobot) -> tuple[np.ndarray, np.ndarray]:
 
 def arm_moment(robot: FlexibleBaseRobot, arm_q: ArrayLike) -> float:
     """X (kg m) of the arm at joint positions ``arm_q``; the base at rest."""
-    return float(robot.state(robot.configuration(arm_q)).arm_moment[0])
+    q = _checks.vector(arm_q, robot.nq - robot.k, "arm configuration")
+    return float(_arm_moments(robot, q.reshape(1, -1))[0, 0])
 
 
-def _last_joint_solutions(robot, prefix: np.ndarray, target: float,
-                          revolute: bool) -> list[tuple[int, float]]:
-    """(branch, value) of the last arm joint that give X = target with the others at
-    ``prefix``. For a revolute joint the branches are phi + acos(.) (+1) and
-    phi - acos(.) (-1), each continuous in the prefix between folds."""
-    if revolute:
-        x0, x1, x2 = (arm_moment(robot, np.append(prefix, a)) for a in (0.0, 0.5 * np.pi, np.pi))
+def _arm_moments(robot: FlexibleBaseRobot, arm_qs: np.ndarray) -> np.ndarray:
+    """X (N, k), kg m, at checked arm configurations ``arm_qs`` (N, nq - k), the base at
+    rest: ``RobotState.arm_moment`` of each, by the same arithmetic.
+
+    Per configuration only Pinocchio's CRBA in the world convention runs: its backward
+    pass sums the bodies' world-frame inertias exactly as ``computeAllTerms`` (which a
+    RobotState runs) does, so the total centre of mass ``oYcrb[0].lever`` is the one a
+    RobotState reads, bit for bit (``pin.centerOfMass`` sums in another order and
+    differs in the last bits). The base bodies' share is one constant: with the base
+    at rest their placements are the same for every configuration.
+    """
+    r = robot
+    if r.base_axes is None:
+        raise ModelError("the arm's moment needs a translational (prismatic) base")
+    model, data = r.model, scratch_data(r)
+    Q = full_configurations(r, arm_qs)
+    if not len(Q):
+        return np.zeros((0, r.k))
+    com = np.empty((Q.shape[0], 3))
+    crba = pin.crba
+    for q, c in zip(Q, com, strict=True):
+        crba(model, data, q, _WORLD)
+        c[...] = data.oYcrb[0].lever
+    moment = r.total_mass * com
+    for j in r.base_joint_ids:  # the base's placements: the same at every row
+        body = model.inertias[j]
+        moment -= body.mass * data.oMi[j].act(body.lever)
+    arm_com = moment / r.arm_mass
+    return r.arm_mass * (arm_com @ r.base_axes.T - Q[:, : r.k] - r.base_frame_offset)
+
+
+def _end_tip_positions(robot: FlexibleBaseRobot, arm_qs: np.ndarray) -> np.ndarray:
+    """End-tip positions (N, 3), m, at checked arm configurations (N, nq - k), the base
+    at rest: forward kinematics and the end-tip frame's placement only (the same
+    products as a RobotState's, so the same numbers)."""
+    model, data, fid = robot.model, scratch_data(robot), robot.end_tip_frame_id
+    Q = full_configurations(robot, arm_qs)
+    out = np.empty((Q.shape[0], 3))
+    fk, placement = pin.forwardKinematics, pin.updateFramePlacement
+    for q, x in zip(Q, out, strict=True):
+        fk(model, data, q)
+        x[...] = placement(model, data, fid).translation
+    return out
+
+
+def _last_joint_solutions(robot, prefixes: np.ndarray, target: float,
+                          revolute: bool) -> list[list[tuple[int, float]]]:
+    """For each row of ``prefixes`` (C, n - 1): the (branch, value) of the last arm
+    joint that give X = target with the others at that row. For a revolute joint the
+    branches are phi + acos(.) (+1) and phi - acos(.) (-1), each continuous in the
+    prefix between folds. X at the samples of all rows comes from one batch."""
+    samples = (0.0, 0.5 * np.pi, np.pi) if revolute else (0.0, 1.0)
+    C, n = prefixes.shape[0], prefixes.shape[1] + 1
+    arm = np.empty((C, len(samples), n))
+    arm[:, :, :-1] = prefixes[:, None, :]
+    arm[:, :, -1] = samples
+    X = _arm_moments(robot, arm.reshape(-1, n))[:, 0].reshape(C, len(samples)).tolist()
+    out: list[list[tuple[int, float]]] = []
+    if not revolute:
+        for x0, x1 in X:
+            out.append([] if x1 == x0 else [(0, (target - x0) / (x1 - x0))])
+        return out
+    hypot, atan2, acos, pi = math.hypot, math.atan2, math.acos, math.pi
+    for x0, x1, x2 in X:
         A, B = 0.5 * (x0 + x2), 0.5 * (x0 - x2)
-        C = x1 - A
-        R = math.hypot(B, C)
+        C_ = x1 - A
+        R = hypot(B, C_)
         if R == 0.0:
-            return []
+            out.append([])
+            continue
         c = (target - A) / R
         if abs(c) > 1.0:
-            return []
-        phi, d = math.atan2(C, B), math.acos(c)
-        return [(1, (phi + d + math.pi) % (2 * math.pi) - math.pi),
-                (-1, (phi - d + math.pi) % (2 * math.pi) - math.pi)]
-    x0, x1 = (arm_moment(robot, np.append(prefix, a)) for a in (0.0, 1.0))
-    return [] if x1 == x0 else [(0, (target - x0) / (x1 - x0))]
+            out.append([])
+            continue
+        phi, d = atan2(C_, B), acos(c)
+        out.append([(1, (phi + d + pi) % (2 * pi) - pi), (-1, (phi - d + pi) % (2 * pi) - pi)])
+    return out
 
 
 @dataclass(frozen=True)
@@ -151,20 +215,25 @@ def rlm_area(robot: FlexibleBaseRobot, arm_q: ArrayLike, *, grid: int = 91,
     revolute = "JointModelR" in robot.model.joints[last].shortname()
     axes = [np.linspace(lo[i], hi[i], grid) for i in range(robot.n - 1)]
     cells = list(np.ndindex(*(grid,) * (robot.n - 1)))
-    nodes: list[tuple[tuple[int, ...], float]] = []
+    # the prefixes of all cells, in the order of ``cells`` (row-major)
+    prefixes = (np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)
+                if axes else np.zeros((1, 0)))
+    lo_n, hi_n = float(lo[-1]), float(hi[-1])
+    nodes: list[tuple[int, float]] = []  # (cell's row in prefixes, q_n)
     branch: list[int] = []
     by_cell: dict[tuple[int, ...], list[int]] = {}
-    for cell in cells:
-        prefix = np.array([axes[i][c] for i, c in enumerate(cell)])
-        for b, qn in _last_joint_solutions(robot, prefix, target, revolute):
-            if lo[-1] <= qn <= hi[-1]:
+    solutions = _last_joint_solutions(robot, prefixes, target, revolute)
+    for row, (cell, found) in enumerate(zip(cells, solutions, strict=True)):
+        for b, qn in found:
+            if lo_n <= qn <= hi_n:
                 by_cell.setdefault(cell, []).append(len(nodes))
-                nodes.append((cell, qn))
+                nodes.append((row, qn))
                 branch.append(b)
     if not nodes:
         empty = np.zeros((0, robot.n)), np.zeros((0, 3))
         return RLMArea(target, *empty, *empty, grid=grid)
-    configs = np.array([[*(axes[i][c] for i, c in enumerate(cell)), qn] for cell, qn in nodes])
+    rows, last = zip(*nodes, strict=True)
+    configs = np.column_stack([prefixes[list(rows)], last])
     # connected components: one branch across neighbouring cells, two branches at folds
     neighbours = []
     for cell, idx in by_cell.items():
@@ -192,7 +261,7 @@ def rlm_area(robot: FlexibleBaseRobot, arm_q: ArrayLike, *, grid: int = 91,
             if not seen[b]:
                 seen[b] = True
                 queue.append(b)
-    tips = np.array([robot.state(robot.configuration(c)).end_tip_position for c in configs])
+    tips = _end_tip_positions(robot, configs)
     return RLMArea(target, configs[seen], tips[seen], configs[~seen], tips[~seen], grid=grid)
 
 
