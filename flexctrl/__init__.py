@@ -28,7 +28,7 @@ from .loaders import (
 from .planning import MomentShiftPlan, RLMArea, goal_moment_range, plan_moment_shift, rlm_area
 from .profiles import Constant, FromFunction, Impulse, PiecewiseConstant, TimeProfile, Zero
 from .robot import FlexibleBaseRobot
-from .sim import StateBounds, Trajectory, simulate
+from .sim import PinocchioPlant, Plant, StateBounds, Trajectory, simulate
 from .solvers import SignedClamp, SingularityConsistentSolver, SolverResult, StackedPseudoinverse
 from .state import RobotState
 from .tasks import (
@@ -69,6 +69,8 @@ __all__ = [
     "Phase",
     "PhaseSequence",
     "PiecewiseConstant",
+    "PinocchioPlant",
+    "Plant",
     "QuinticSegment",
     "RLMArea",
     "RobotState",

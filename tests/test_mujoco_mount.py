@@ -1,6 +1,6 @@
 """The mounted Panda's and UR5's dynamics against an independent engine, MuJoCo.
 
-The MuJoCo models are built in ``tests/mujoco_models.py`` from the arms' original URDFs
+The MuJoCo models are built by ``flexctrl/sim/mujoco_plant.py`` from the arms' original URDFs
 (MuJoCo's own URDF importer) plus the mount parameters of ``robot.spec``; nothing that
 Pinocchio computed enters them. At seeded random states (q within the joint limits, the
 base deflected by up to 5 cm / 0.05 rad, v uniform in [-1, 1]) we compare
@@ -28,8 +28,7 @@ import pinocchio as pin
 import pytest
 
 import flexctrl as fc
-
-from .mujoco_models import full_mass_matrix, joint_names, mounted_robot_model
+from flexctrl.sim.mujoco_plant import full_mass_matrix, joint_names, mounted_robot_model
 
 SIX = ("x", "y", "z", "rx", "ry", "rz")
 PANDA_FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]

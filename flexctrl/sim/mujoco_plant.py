@@ -1,0 +1,598 @@
+"""MuJoCo as the plant: :class:`MujocoPlant`, and the MuJoCo model of a flexctrl robot.
+
+``simulate(robot, controller, ..., plant="mujoco")`` (or ``plant=MujocoPlant(robot)``)
+integrates the robot with MuJoCo instead of flexctrl's own RK4 on Pinocchio. Needs the
+``[mujoco]`` extra (``pip install 'flexctrl[mujoco]'``); importing flexctrl does not
+import mujoco, only this module does.
+
+The model (:func:`mujoco_model`) is built from the robot's *description*, independently
+of Pinocchio: MuJoCo's own URDF importer (``mujoco.MjSpec.from_string``) reads the
+original URDF file, Pinocchio's parser read it separately when the robot was loaded, and
+nothing Pinocchio computed (masses, placements, matrices, dynamics) enters the MuJoCo
+model. What it takes from flexctrl is declarative: ``robot.spec`` (the URDF's path or
+the example-robot-data name, the mount's axes, base mass and inertia, mount placement,
+locked joints, stiffness and damping as given), the URDF's ``<flexctrl>`` block
+(the base springs and their rest positions, read as :func:`flexctrl.loaders.load_robot`
+reads them) and the robot's gravity vector. The coefficients in the compiled model are
+then checked against the robot's ``K_b``, ``D_b``, ``D_m`` and ``base_rest``: a robot
+changed after it was built is refused rather than simulated differently.
+
+Robots it can build: the paper robot (``robot.spec == {'kind': 'paper'}``), robots of
+:func:`flexctrl.load_robot` (``kind`` ``'urdf'``) and of
+:func:`flexctrl.mount_on_compliant_base` from a URDF or an example-robot-data name
+(``kind`` ``'mount'``). Not: robots without a spec (a mount of a Pinocchio model, a
+``FlexibleBaseRobot`` made by hand), robots with ``nq != nv`` (continuous joints), and
+stiffness or damping matrices that are not diagonal (MuJoCo's springs and dampers act
+per joint).
+
+How the MuJoCo model is made to hold exactly the URDF's rigid bodies:
+
+* ``<visual>`` and ``<collision>`` are stripped before import (no meshes needed; no geom
+  can then contribute mass), and ``inertiafromgeom`` is off, so every body's mass and
+  inertia is its URDF ``<inertial>`` (a body without one has none);
+* ``fusestatic`` is off (MuJoCo's URDF importer turns it on): bodies welded by fixed
+  joints stay separate bodies (fusing them would be exact too, up to round-off, but
+  we keep the URDF's tree); massless fixed links (``panda_link8``, ``tool0``) are
+  massless static bodies, which MuJoCo accepts;
+* ``balanceinertia`` off, ``boundmass`` / ``boundinertia`` 0: no inertia is altered;
+  a full URDF inertia tensor is diagonalized by the compiler (exact to round-off);
+* every joint has ``armature`` 0, ``frictionloss`` 0 and no limits (so neither the
+  passive force nor a constraint force differs from flexctrl's model); springs are
+  joint ``stiffness`` with ``springref`` (the rest position), dampers joint ``damping``;
+* contacts, limits and every other constraint are disabled (``disableflags``): with no
+  constraint MuJoCo's ``qacc`` is :math:`H^{-1}` times the smooth forces, exact, and
+  neither the constraint solver nor its warmstart plays a part.
+
+The mounted robots' compliant base: one body ``flexible_base`` (mass, inertia about its
+origin, which is its centre of mass) carrying the chain of slide / hinge joints named
+``flex_<axis>``, root first, all at the body's origin. MuJoCo applies the joints of one
+body serially, each about its axis in the frame the previous ones reached - the chain
+flexctrl builds from one-DOF joints. The arm's top-level bodies are attached at the
+mount placement (names prefixed ``arm/``); the locked joints are removed, their bodies
+welded at the locked position (turned about or moved along the joint's axis).
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+try:
+    import mujoco
+except ImportError as exc:  # the optional extra is missing
+    raise ImportError(f"flexctrl's MuJoCo plant needs the mujoco package: pip install "
+                      f"'flexctrl[mujoco]' ({exc})") from exc
+
+from .. import _checks
+from ..errors import InputError
+from ..loaders import (
+    EXAMPLE_ROBOTS,
+    PAPER_URDF_NAME,
+    example_robot_urdf,
+    read_flexctrl_block,
+    urdf_directory,
+)
+from ..robot import FlexibleBaseRobot
+from .plant import ForceProfile, Plant
+
+#: Base axis name -> (MuJoCo joint type, axis in the body frame).
+BASE_AXES = {
+    "x": (mujoco.mjtJoint.mjJNT_SLIDE, (1.0, 0.0, 0.0)),
+    "y": (mujoco.mjtJoint.mjJNT_SLIDE, (0.0, 1.0, 0.0)),
+    "z": (mujoco.mjtJoint.mjJNT_SLIDE, (0.0, 0.0, 1.0)),
+    "rx": (mujoco.mjtJoint.mjJNT_HINGE, (1.0, 0.0, 0.0)),
+    "ry": (mujoco.mjtJoint.mjJNT_HINGE, (0.0, 1.0, 0.0)),
+    "rz": (mujoco.mjtJoint.mjJNT_HINGE, (0.0, 0.0, 1.0)),
+}
+
+#: Prefix of the arm's names in a mounted robot's model (MuJoCo warns on an empty one).
+ARM_PREFIX = "arm/"
+
+#: MuJoCo's integrators by the name :class:`MujocoPlant` takes.
+INTEGRATORS = {
+    "RK4": mujoco.mjtIntegrator.mjINT_RK4,
+    "Euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+}
+
+_D = mujoco.mjtDisableBit
+#: What the plant's models switch off: no contact, limit or other constraint (the
+#: robot has none) and, where MuJoCo has the flag (4.0 has it), no automatic reset of a
+#: diverging state (the loop's bounds see it instead).
+DISABLED = {"contact": _D.mjDSBL_CONTACT, "limit": _D.mjDSBL_LIMIT,
+            "equality": _D.mjDSBL_EQUALITY, "frictionloss": _D.mjDSBL_FRICTIONLOSS,
+            "constraint": _D.mjDSBL_CONSTRAINT}
+if hasattr(_D, "mjDSBL_AUTORESET"):
+    DISABLED["autoreset"] = _D.mjDSBL_AUTORESET
+_BAD_STATE = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+              mujoco.mjtWarning.mjWARN_BADQACC)
+
+
+# ------------------------------------------------------------------ the model
+
+
+def strip_geometry(urdf_text: str) -> str:
+    """The URDF without its ``<visual>`` and ``<collision>`` elements."""
+    root = ET.fromstring(urdf_text)
+    for link in root.iter("link"):
+        for tag in ("visual", "collision"):
+            for element in link.findall(tag):
+                link.remove(element)
+    return ET.tostring(root, encoding="unicode")
+
+
+def exact_compiler(compiler: mujoco.MjsCompiler) -> None:
+    """Compiler settings under which MuJoCo keeps the URDF's inertias as written."""
+    compiler.fusestatic = False
+    compiler.discardvisual = False
+    compiler.balanceinertia = False
+    compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    compiler.boundmass = 0.0
+    compiler.boundinertia = 0.0
+    compiler.settotalmass = -1.0
+
+
+def _coefficient(joint: mujoco.MjsJoint, name: str, value: float) -> None:
+    """Set a joint's linear spring / damper coefficient: MuJoCo 4 stores polynomial
+    coefficients (the linear one first), MuJoCo 3 a scalar."""
+    if np.ndim(getattr(joint, name)) == 0:
+        setattr(joint, name, float(value))
+    else:
+        setattr(joint, name, [float(value), 0.0, 0.0])
+
+
+def no_extras(joint: mujoco.MjsJoint, damping: float, stiffness: float = 0.0,
+              springref: float = 0.0) -> None:
+    """Linear spring and damper only: no armature, dry friction or limit."""
+    _coefficient(joint, "stiffness", stiffness)
+    _coefficient(joint, "damping", damping)
+    joint.springref = float(springref)
+    joint.armature = 0.0
+    joint.frictionloss = 0.0
+    joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+
+
+def full_mass_matrix(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """The dense joint-space inertia matrix of ``data`` (after ``mj_forward``)."""
+    M = np.zeros((model.nv, model.nv))
+    if hasattr(data, "qM"):  # MuJoCo 3: mj_fullM(m, dst, qM)
+        mujoco.mj_fullM(model, M, data.qM)
+    else:  # MuJoCo 4: mj_fullM(m, d, dst)
+        mujoco.mj_fullM(model, data, M)
+    return M
+
+
+def _rotation(quat: np.ndarray) -> np.ndarray:
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, np.asarray(quat, dtype=float))
+    return R.reshape(3, 3)
+
+
+def _weld(joint: mujoco.MjsJoint, position: float) -> None:
+    """Fold a one-DOF joint at ``position`` into its body's placement."""
+    body = joint.parent
+    axis = np.asarray(joint.axis, dtype=float)
+    axis /= np.linalg.norm(axis)
+    R = _rotation(body.quat)
+    if joint.type == mujoco.mjtJoint.mjJNT_SLIDE:
+        body.pos = np.asarray(body.pos) + R @ (axis * position)
+    elif joint.type == mujoco.mjtJoint.mjJNT_HINGE:
+        turn = np.zeros(4)
+        mujoco.mju_axisAngle2Quat(turn, axis, position)
+        anchor = np.asarray(joint.pos, dtype=float)
+        body.pos = np.asarray(body.pos) + R @ (anchor - _rotation(turn) @ anchor)
+        quat = np.zeros(4)
+        mujoco.mju_mulQuat(quat, np.asarray(body.quat, dtype=float), turn)
+        body.quat = quat
+    else:
+        raise InputError(f"cannot weld the locked joint {joint.name!r} of type {joint.type} "
+                         "in the MuJoCo model (only hinge and slide joints)")
+
+
+def arm_urdf_path(arm: str) -> Path:
+    """The URDF file a mount spec's ``arm`` names (an example-robot-data name or a path)."""
+    return example_robot_urdf(arm)[0] if arm in EXAMPLE_ROBOTS else Path(arm)
+
+
+def urdf_spec(urdf_text: str) -> mujoco.MjSpec:
+    """MuJoCo's import of a URDF, geometry stripped, with :func:`exact_compiler`."""
+    spec = mujoco.MjSpec.from_string(strip_geometry(urdf_text))
+    exact_compiler(spec.compiler)
+    return spec
+
+
+def _read(path: Path, robot: FlexibleBaseRobot) -> str:
+    try:
+        return Path(path).read_text()
+    except OSError as exc:
+        raise InputError(f"MujocoPlant reads the URDF of {robot.name!r} again, and cannot: "
+                         f"{exc}") from None
+
+
+def _diagonal(value, size: int, name: str) -> np.ndarray:
+    """A stiffness / damping given as a scalar, vector or matrix, as its diagonal (the
+    robot's own matrices were checked diagonal before)."""
+    return np.diag(_checks.square_matrix(value, size, name)).copy()
+
+
+def _urdf_robot_spec(robot: FlexibleBaseRobot) -> mujoco.MjSpec:
+    """The paper robot or a :func:`flexctrl.load_robot` robot: its URDF as MuJoCo imports
+    it, the ``<flexctrl>`` block's springs, the URDF's ``<dynamics damping>`` (as MuJoCo
+    reads it) unless the spec overrides them."""
+    spec = robot.spec
+    if spec["kind"] == "paper":
+        path, spec = urdf_directory() / PAPER_URDF_NAME, {}
+    else:
+        path = Path(spec["urdf"])
+    text = _read(path, robot)
+    block = read_flexctrl_block(text, f"URDF file {str(path)!r}")
+    springs = {j.name: j for j in block.compliant_joints}
+    base = list(spec.get("base_joints") or [j.name for j in block.compliant_joints])
+    k = len(base)
+    model = urdf_spec(text)
+    joints = {j.name: j for j in model.joints}
+    missing = [name for name in base if name not in joints]
+    if missing:
+        raise InputError(f"MuJoCo's import of {str(path)!r} has no joint {missing}")
+    if spec.get("base_stiffness") is None:
+        stiffness = [springs[name].stiffness if name in springs else np.nan for name in base]
+    else:
+        stiffness = _diagonal(spec["base_stiffness"], k, "base_stiffness")
+    rest = (spec["base_rest"] if spec.get("base_rest") is not None
+            else [springs[name].rest_position if name in springs else 0.0 for name in base])
+    rest = np.broadcast_to(np.asarray(rest, dtype=float), (k,))
+    base_damping = (None if spec.get("base_damping") is None
+                    else _diagonal(spec["base_damping"], k, "base_damping"))
+    arm = [j for j in model.joints if j.name not in base]
+    arm_damping = (None if spec.get("joint_damping") is None
+                   else _diagonal(spec["joint_damping"], len(arm), "joint_damping"))
+    for i, name in enumerate(base):
+        joint = joints[name]
+        d = float(np.ravel(joint.damping)[0]) if base_damping is None else base_damping[i]
+        no_extras(joint, damping=d, stiffness=stiffness[i], springref=rest[i])
+    for i, joint in enumerate(arm):
+        d = float(np.ravel(joint.damping)[0]) if arm_damping is None else arm_damping[i]
+        no_extras(joint, damping=d)
+    return model
+
+
+def _mounted_robot_spec(robot: FlexibleBaseRobot) -> mujoco.MjSpec:
+    """A :func:`flexctrl.mount_on_compliant_base` robot: the arm's URDF as MuJoCo
+    imports it, attached to the base body on its joint chain, as ``robot.spec`` says."""
+    spec = robot.spec
+    axes = list(spec["axes"])
+    k = len(axes)
+    arm = urdf_spec(_read(arm_urdf_path(spec["arm"]), robot))
+    for name, position in spec["locked_joints"].items():
+        joint = arm.joint(name)
+        if position is None:
+            raise InputError(f"the locked joint {name!r} has no position (nq != 1): "
+                             "MujocoPlant welds one-DOF joints only")
+        _weld(joint, float(position))
+        arm.delete(joint)
+    arm_joints = list(arm.joints)
+    damping = _diagonal(spec["joint_damping"], len(arm_joints), "joint_damping")
+    for joint, d in zip(arm_joints, damping, strict=True):
+        no_extras(joint, damping=d)
+
+    top = mujoco.MjSpec()
+    exact_compiler(top.compiler)
+    inertia = np.asarray(spec["base_inertia"], dtype=float)
+    base = top.worldbody.add_body(
+        name="flexible_base", mass=float(spec["base_mass"]), ipos=[0.0, 0.0, 0.0],
+        fullinertia=[inertia[0, 0], inertia[1, 1], inertia[2, 2],
+                     inertia[0, 1], inertia[0, 2], inertia[1, 2]],
+        explicitinertial=True)
+    stiffness = _diagonal(spec["base_stiffness"], k, "base_stiffness")
+    base_damping = _diagonal(spec["base_damping"], k, "base_damping")
+    for axis, K, D in zip(axes, stiffness, base_damping, strict=True):
+        joint_type, direction = BASE_AXES[axis]
+        joint = base.add_joint(name=f"flex_{axis}", type=joint_type, axis=direction)
+        no_extras(joint, damping=D, stiffness=K, springref=0.0)
+
+    mount = np.asarray(spec["mount"], dtype=float)
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, mount[:3, :3].ravel())
+    frame = base.add_frame(pos=mount[:3, 3], quat=quat)
+    for body in list(arm.worldbody.bodies):
+        frame.attach_body(body, ARM_PREFIX, "")
+    return top
+
+
+def check_buildable(robot: FlexibleBaseRobot) -> None:
+    """Raise :class:`InputError` naming why :func:`mujoco_model` cannot build ``robot``."""
+    spec = robot.spec
+    if spec is None:
+        raise InputError(f"MujocoPlant cannot build {robot.name!r}: the robot has no spec "
+                         "(robot.spec is None: it was mounted from a Pinocchio model or made "
+                         "by FlexibleBaseRobot(...) directly), and MuJoCo's model is built "
+                         "from the URDF; load it with fc.paper_robot(), fc.load_robot(urdf) "
+                         "or fc.mount_on_compliant_base(urdf or name)")
+    kind = spec.get("kind")
+    if kind not in ("paper", "urdf", "mount"):
+        raise InputError(f"MujocoPlant cannot build a robot of kind {kind!r} (it builds "
+                         "'paper', 'urdf' and 'mount' robots)")
+    if robot.nq != robot.nv:
+        raise InputError(f"MujocoPlant needs nq == nv (one-DOF joints only); {robot.name!r} "
+                         f"has nq = {robot.nq}, nv = {robot.nv} (a continuous, free or "
+                         "spherical joint): MuJoCo's coordinates would differ from flexctrl's")
+    for matrix, what in ((robot.K_b, "base stiffness K_b"), (robot.D_b, "base damping D_b"),
+                         (robot.D_m, "joint damping D_m")):
+        if _checks.diagonal_or_none(matrix) is None:
+            raise InputError(f"MujocoPlant cannot represent the non-diagonal {what} = "
+                             f"{matrix.tolist()}: MuJoCo's springs and dampers are per joint "
+                             "(joint stiffness / damping), so a coupling between joints has "
+                             "no place in its model")
+
+
+def mujoco_model(robot: FlexibleBaseRobot, *, timestep: float = 1e-4,
+                 integrator: str = "RK4") -> mujoco.MjModel:
+    """The MuJoCo model of ``robot`` (see the module docstring for how it is built).
+
+    Args:
+        robot: a paper, :func:`flexctrl.load_robot` or
+            :func:`flexctrl.mount_on_compliant_base` robot.
+        timestep: MuJoCo's ``opt.timestep``, s.
+        integrator: a name of :data:`INTEGRATORS`.
+
+    qpos = qvel order: a mounted robot's base joints ``flex_<axis>`` root first, then the
+    arm's joints (names prefixed ``arm/``) in the URDF's depth-first order; a URDF robot's
+    joints in the URDF's order. :func:`coordinate_map` matches them to flexctrl's.
+
+    Raises:
+        InputError: the robot cannot be built (:func:`check_buildable`), or an unknown
+            integrator.
+    """
+    check_buildable(robot)
+    if integrator not in INTEGRATORS:
+        raise InputError(f"integrator must be one of {sorted(INTEGRATORS)}, got "
+                         f"{integrator!r}")
+    timestep = _checks.positive(timestep, "timestep")
+    spec = (_mounted_robot_spec(robot) if robot.spec["kind"] == "mount"
+            else _urdf_robot_spec(robot))
+    spec.option.gravity = np.asarray(robot.model.gravity.linear, dtype=float)
+    spec.option.timestep = timestep
+    spec.option.integrator = INTEGRATORS[integrator]
+    flags = 0
+    for bit in DISABLED.values():
+        flags |= int(bit)
+    spec.option.disableflags = flags
+    try:
+        return spec.compile()
+    except ValueError as exc:  # e.g. a massless link between two joints, which MuJoCo
+        # refuses ("mass and inertia of moving bodies must be larger than mjMINVAL")
+        # while Pinocchio accepts it
+        message = " ".join(str(exc).split())
+        raise InputError(f"MuJoCo cannot compile the model of {robot.name!r}: "
+                         f"{message}") from None
+
+
+def mounted_robot_model(robot: FlexibleBaseRobot, *, timestep: float = 1e-4
+                        ) -> mujoco.MjModel:
+    """:func:`mujoco_model` of a ``fc.mount_on_compliant_base`` robot (RK4)."""
+    if robot.spec is None or robot.spec.get("kind") != "mount":
+        raise InputError(f"{robot.name!r} is not a mounted robot (spec {robot.spec!r})")
+    return mujoco_model(robot, timestep=timestep)
+
+
+def joint_names(model: mujoco.MjModel) -> list[str]:
+    """The model's joint names in qpos order, the arm prefix removed."""
+    return [model.joint(j).name.removeprefix(ARM_PREFIX) for j in range(model.njnt)]
+
+
+def coordinate_map(robot: FlexibleBaseRobot, model: mujoco.MjModel
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Where each of flexctrl's coordinates is in MuJoCo's, matched by joint name:
+    ``qpos[qpos_index] == q`` and ``qvel[dof_index] == v``.
+
+    Checks that both models have the same one-DOF joints, each a slide where flexctrl's
+    is prismatic and a hinge where it is revolute, and nothing else that moves.
+
+    Raises:
+        InputError: a joint missing on either side, of another type, or ``nq != nv``.
+    """
+    pin_model = robot.model
+    if model.nq != model.nv:
+        raise InputError(f"the MuJoCo model has nq = {model.nq} != nv = {model.nv} (a free "
+                         "or ball joint); MujocoPlant needs one-DOF joints only")
+    names = joint_names(model)
+    theirs = list(pin_model.names)[1:]
+    if sorted(names) != sorted(theirs) or model.nv != robot.nv:
+        raise InputError(f"MuJoCo's model has the joints {names}, flexctrl's {theirs}")
+    qpos_index = np.empty(robot.nq, dtype=int)
+    dof_index = np.empty(robot.nv, dtype=int)
+    for jid in range(1, pin_model.njoints):
+        name, joint = pin_model.names[jid], pin_model.joints[jid]
+        j = names.index(name)
+        kind = joint.shortname()
+        expected = (mujoco.mjtJoint.mjJNT_SLIDE if kind.startswith("JointModelP")
+                    else mujoco.mjtJoint.mjJNT_HINGE if kind.startswith("JointModelR")
+                    else None)
+        if joint.nq != 1 or joint.nv != 1 or expected is None \
+                or model.jnt_type[j] != expected:
+            raise InputError(f"joint {name!r} is {kind} in flexctrl's model and "
+                             f"{mujoco.mjtJoint(model.jnt_type[j]).name} in MuJoCo's; "
+                             "MujocoPlant maps one-DOF prismatic / revolute joints only")
+        qpos_index[joint.idx_q] = model.jnt_qposadr[j]
+        dof_index[joint.idx_v] = model.jnt_dofadr[j]
+    return qpos_index, dof_index
+
+
+def _check_coefficients(robot: FlexibleBaseRobot, model: mujoco.MjModel,
+                        qpos_index: np.ndarray, dof_index: np.ndarray) -> None:
+    """The compiled springs, rest positions and dampers are the robot's ``K_b``,
+    ``base_rest``, ``D_b`` and ``D_m`` (coordinate by coordinate)."""
+    k = robot.k
+    joint_of_dof = model.dof_jntid[dof_index]
+    stiffness = np.asarray(model.jnt_stiffness, dtype=float).reshape(model.njnt, -1)[:, 0]
+    damping = np.asarray(model.dof_damping, dtype=float).reshape(model.nv, -1)[:, 0]
+    got = {"base stiffness": stiffness[joint_of_dof[:k]],
+           "base rest position": model.qpos_spring[qpos_index[:k]],
+           "base damping": damping[dof_index[:k]],
+           "joint damping": damping[dof_index[k:]],
+           "arm joint stiffness": stiffness[joint_of_dof[k:]]}
+    want = {"base stiffness": np.diag(robot.K_b), "base rest position": robot.base_rest,
+            "base damping": np.diag(robot.D_b), "joint damping": np.diag(robot.D_m),
+            "arm joint stiffness": np.zeros(robot.n)}
+    for what, value in got.items():
+        if not np.allclose(value, want[what], rtol=1e-12, atol=0.0):
+            raise InputError(f"the MuJoCo model built from {robot.name!r}'s description has "
+                             f"{what} {value.tolist()}, the robot {want[what].tolist()}: the "
+                             "robot was changed after it was built (MujocoPlant builds from "
+                             "robot.spec and the URDF); build it again with the values wanted")
+
+
+# ------------------------------------------------------------------ the plant
+
+
+class MujocoPlant(Plant):
+    """The robot integrated by MuJoCo (``mj_step``), behind flexctrl's :class:`Plant`.
+
+    Forces: flexctrl's right-hand side ``[F_ext; tau]`` of Eq. (1) is a generalized force
+    on ``[base coordinates; arm joints]``, and MuJoCo's ``qfrc_applied`` is exactly that
+    (a generalized force per dof, added to the smooth forces), so both go there: the
+    external base force on the base dofs, the torque on the arm dofs. (``xfrc_applied``,
+    a Cartesian wrench at a body's centre of mass, would need ``F_ext`` mapped through the
+    base Jacobian, and for a rotational base chain - intrinsic Euler angles - it is not
+    the generalized force on the base coordinates flexctrl applies.)
+
+    Steps: :meth:`integrate` cuts ``[t_start, t_end]`` into ``n = ceil((t_end -
+    t_start) / timestep)`` equal steps (the same rule as
+    :class:`~flexctrl.sim.plant.PinocchioPlant`, exact: the piece ends on ``t_end`` and
+    no step is shortened), sets ``model.opt.timestep`` to their length ``(t_end -
+    t_start) / n`` for the piece, and calls ``mj_step`` ``n`` times. MuJoCo holds the
+    applied forces over a step (all four RK4 stages see the same ``qfrc_applied``), so
+    the force is read once per step, at its start from the right (``force(t, +1)``): a
+    force constant on the piece is then exact - the paper's rectangular push, whose edges
+    the loop puts on piece ends - and a smooth force is integrated to first order in the
+    step (PinocchioPlant reads it at each stage, fourth order).
+
+    :meth:`acceleration` runs ``mj_forward`` on a second ``MjData`` holding a copy of
+    the state and returns its ``qacc`` (no constraint exists, so it is exact); the
+    plant's state is not touched.
+
+    The coordinates are mapped by joint name (:func:`coordinate_map`, checked at
+    construction): ``q`` and ``v`` are flexctrl's, whatever MuJoCo's order.
+
+    A state whose ``qpos``, ``qvel`` or ``qacc`` is non-finite or beyond 1e10 is not
+    reset to MuJoCo's reference configuration (``mjDSBL_AUTORESET`` is set): it goes on
+    to NaN or beyond the loop's bounds, and the run stops as diverged. Where MuJoCo has
+    no such flag (older versions) it resets the state; the plant then reports a NaN
+    state instead. MuJoCo prints its warning about
+    such a state and appends it to ``MUJOCO_LOG.TXT`` in the working directory.
+
+    Args:
+        robot: the robot (see :func:`mujoco_model` for which robots).
+        timestep: MuJoCo's largest step, s (> 0).
+        integrator: ``"RK4"`` (default; the classical RK4 like PinocchioPlant's),
+            ``"Euler"`` (MuJoCo's semi-implicit Euler, implicit in the damping),
+            ``"implicit"`` or ``"implicitfast"``.
+
+    Raises:
+        InputError: a robot it cannot build (no spec, nq != nv, non-diagonal stiffness
+            or damping, a robot changed after it was built), a bad timestep or
+            integrator.
+    """
+
+    def __init__(self, robot: FlexibleBaseRobot, timestep: float = 1e-4,
+                 integrator: str = "RK4") -> None:
+        self.robot = robot
+        self.timestep = _checks.positive(timestep, "timestep")
+        self.integration_step = self.timestep
+        self.integrator = integrator
+        model = mujoco_model(robot, timestep=self.timestep, integrator=integrator)
+        qpos_index, dof_index = coordinate_map(robot, model)
+        _check_coefficients(robot, model, qpos_index, dof_index)
+        if model.neq or model.ngeom or model.nu or model.na:
+            raise InputError(f"the MuJoCo model of {robot.name!r} has equality constraints, "
+                             "geoms, actuators or activations, which it should not")
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self._probe = mujoco.MjData(model)  # acceleration() computes here
+        identity = np.arange(robot.nv)
+        self._identity = (np.array_equal(qpos_index, identity)
+                          and np.array_equal(dof_index, identity))
+        self._qpos_index, self._dof_index = qpos_index, dof_index
+        self._base_dofs, self._arm_dofs = dof_index[:robot.k], dof_index[robot.k:]
+        self._step = self.timestep
+        self._watch_resets = "autoreset" not in DISABLED
+        self.reset(robot.q_rest, np.zeros(robot.nv))
+
+    # state ------------------------------------------------------------------
+
+    def reset(self, q: np.ndarray, v: np.ndarray) -> None:
+        r = self.robot
+        q = r.check_configuration(q)
+        v = _checks.vector(v, r.nv, "v (velocity)")
+        data = self.data
+        mujoco.mj_resetData(self.model, data)
+        data.qpos[self._qpos_index] = q
+        data.qvel[self._dof_index] = v
+        self._publish()
+
+    def _publish(self) -> None:
+        """New read-only copies of the state in flexctrl's order."""
+        data = self.data
+        if self._identity:
+            q, v = data.qpos.copy(), data.qvel.copy()
+        else:
+            q, v = data.qpos[self._qpos_index], data.qvel[self._dof_index]
+        q.flags.writeable = v.flags.writeable = False
+        self._q, self._v = q, v
+
+    @property
+    def q(self) -> np.ndarray:
+        return self._q
+
+    @property
+    def v(self) -> np.ndarray:
+        return self._v
+
+    # dynamics -----------------------------------------------------------------
+
+    def acceleration(self, tau: np.ndarray, f_ext: np.ndarray) -> np.ndarray:
+        probe, data = self._probe, self.data
+        probe.qpos[:] = data.qpos
+        probe.qvel[:] = data.qvel
+        probe.time = data.time
+        probe.qfrc_applied[self._base_dofs] = f_ext
+        probe.qfrc_applied[self._arm_dofs] = tau
+        mujoco.mj_forward(self.model, probe)
+        return probe.qacc.copy() if self._identity else probe.qacc[self._dof_index]
+
+    def integrate(self, t_start: float, t_end: float, tau: np.ndarray,
+                  force: ForceProfile) -> None:
+        model, data = self.model, self.data
+        length = t_end - t_start
+        steps = max(1, math.ceil(length / self.timestep - 1e-9))
+        h = length / steps
+        if h != self._step:
+            model.opt.timestep = self._step = h
+        qfrc = data.qfrc_applied
+        qfrc[self._arm_dofs] = tau
+        base = self._base_dofs
+        data.time = t_start
+        forces = [force(t_start + s * h, 1) for s in range(steps)]
+        first = forces[0]
+        if all(f is first for f in forces):  # one value for every step (a constant force)
+            qfrc[base] = first
+            mujoco.mj_step(model, data, nstep=steps)
+        else:
+            for f in forces:
+                qfrc[base] = f
+                mujoco.mj_step(model, data)
+        if self._watch_resets and any(data.warning[w].number for w in _BAD_STATE):
+            # MuJoCo reset the state it found bad: report a NaN state, not the reset one
+            data.qpos[:] = np.nan
+            data.qvel[:] = np.nan
+        self._publish()
+
+    def describe(self) -> dict:
+        return {"type": "MujocoPlant", "engine": "MuJoCo", "mujoco": mujoco.__version__,
+                "integrator": self.integrator, "timestep": self.timestep,
+                "force_input": "qfrc_applied, held over each step (read at its start)",
+                "disabled": sorted(DISABLED)}
