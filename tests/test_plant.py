@@ -18,6 +18,7 @@ import flexctrl as fc
 from flexctrl.errors import InputError
 from flexctrl.profiles import Impulse, PiecewiseConstant
 from flexctrl.scenarios import VSStudy, study_push
+from flexctrl.sim.mujoco_plant import MujocoPlant
 from flexctrl.sim.plant import PinocchioPlant, Plant
 
 
@@ -99,10 +100,12 @@ class TimeTorque:
         return np.full(self.n, 1.0 + 1000.0 * t)
 
 
-@pytest.fixture(params=["unit-mass", "pinocchio"])
+@pytest.fixture(params=["unit-mass", "pinocchio", "mujoco"])
 def make_plant(request):
     if request.param == "unit-mass":
         return UnitMassPlant
+    if request.param == "mujoco":
+        return MujocoPlant
     return lambda robot: PinocchioPlant(robot, 1e-3)
 
 
