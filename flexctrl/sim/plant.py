@@ -41,6 +41,7 @@ import pinocchio as pin
 from .. import _checks
 from ..errors import InputError
 from ..robot import FlexibleBaseRobot
+from . import native as _native
 
 #: ``force(t, side)``: the external force on the base at time t (s), N or N m (k,);
 #: ``side = +1`` for the limit from the right, ``-1`` from the left.
@@ -97,12 +98,20 @@ class PinocchioPlant(Plant):
     group (continuous joints) advance along ``pin.integrate`` (RK4 in local
     coordinates).
 
+    For Euclidean configurations the RK4 step runs in C++ (:mod:`flexctrl.sim.native`:
+    the same arithmetic around the same Pinocchio ABA, without the Python glue between
+    its calls), built once per machine on first use; where it cannot be built, or with
+    ``native=False``, the same step runs in Python (results equal to round-off).
+
     Args:
         robot: the robot.
         integration_step: largest RK4 step, s (> 0).
+        native: ``None`` (default): the C++ step where it can be had; ``False``: always
+            Python; ``True``: C++ or an :class:`InputError` saying why not.
     """
 
-    def __init__(self, robot: FlexibleBaseRobot, integration_step: float = 1e-3) -> None:
+    def __init__(self, robot: FlexibleBaseRobot, integration_step: float = 1e-3, *,
+                 native: bool | None = None) -> None:
         self.robot = robot
         self.integration_step = _checks.positive(integration_step, "integration_step")
         model = robot.model
@@ -116,8 +125,30 @@ class PinocchioPlant(Plant):
         self._KD = np.hstack([Kq, robot.damping_matrix])
         self._Kq_rest = Kq @ robot.q_rest
         self._rk4 = self._rk4_vector if robot.is_euclidean else self._rk4_lie
+        self._core = self._native_core(native)
         self._y = np.concatenate((robot.q_rest, np.zeros(nv)))
         self._views()
+
+    def _native_core(self, native: bool | None):
+        if native is False:
+            return None
+        if not self.robot.is_euclidean:
+            if native:
+                raise InputError("native=True: the C++ RK4 step handles Euclidean "
+                                 "configurations only (this robot has Lie-group joints)")
+            return None
+        module = _native.load()
+        if module is None:
+            if native:
+                raise InputError(f"native=True, but the C++ RK4 step is unavailable: "
+                                 f"{_native.failure() or 'FLEXCTRL_NATIVE=0'}")
+            return None
+        return module.Rk4Core(self._model, self._KD, self._Kq_rest)
+
+    @property
+    def native(self) -> bool:
+        """Whether the RK4 step runs in C++."""
+        return self._core is not None
 
     def _views(self) -> None:
         q, v = self._y[:self._nq], self._y[self._nq:]
@@ -145,6 +176,8 @@ class PinocchioPlant(Plant):
 
     def acceleration(self, tau: np.ndarray, f_ext: np.ndarray) -> np.ndarray:
         y = self._y
+        if self._core is not None:
+            return self._core.acceleration(y, f_ext, tau)
         u = np.concatenate((f_ext, tau)) + self._Kq_rest
         return pin.aba(self._model, self._data, y[:self._nq], y[self._nq:], u - self._KD @ y)
 
@@ -153,6 +186,16 @@ class PinocchioPlant(Plant):
         Kq_rest, rk4 = self._Kq_rest, self._rk4
         y = self._y
         steps = max(1, math.ceil((t_end - t_start) / self.integration_step - 1e-9))
+        core = self._core
+        if core is not None:  # the C++ step builds the stage inputs itself
+            h = (t_end - t_start) / steps
+            for s in range(steps):
+                ta = t_start + s * h
+                tb = t_end if s == steps - 1 else ta + h
+                y = core.step(y, h, force(ta, 1), force(ta + 0.5 * h, 1), force(tb, -1), tau)
+            self._y = y
+            self._views()
+            return
         if steps == 1:  # the common case: one step per control period
             h = t_end - t_start
             fa, fm, fb = force(t_start, 1), force(t_start + 0.5 * h, 1), force(t_end, -1)
@@ -214,7 +257,8 @@ class PinocchioPlant(Plant):
 
     def describe(self) -> dict:
         return {"type": "PinocchioPlant", "integrator": "RK4",
-                "integration_step": self.integration_step, "pinocchio": pin.__version__}
+                "integration_step": self.integration_step, "pinocchio": pin.__version__,
+                "step": "C++" if self._core is not None else "Python"}
 
 
 def as_plant(plant: Plant | str, robot: FlexibleBaseRobot, integration_step: float | None,

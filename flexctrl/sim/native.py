@@ -1,0 +1,180 @@
+"""The C++ core of the Pinocchio plant: built once on this machine, then loaded.
+
+:class:`~flexctrl.sim.plant.PinocchioPlant` spends most of a control period in the
+Python glue between its four ABA calls (about 20 us of 26 for the paper robot). The
+same RK4 step written in C++ (``cpp/rk4_plant.cpp``) calls the same Pinocchio ABA
+(the instantiation in the installed ``libpinocchio_default``) and takes a few
+microseconds.
+
+It is compiled against the Pinocchio that is installed - the one whose ``pin.Model``
+objects it receives, so the two always agree - on first use, with the system's C++
+compiler, into a cache folder (``$FLEXCTRL_CACHE`` or ``~/.cache/flexctrl``), keyed by
+the source, the Python, NumPy and Pinocchio versions; later processes load it in
+milliseconds. Where it cannot be built (no compiler, headers missing) the plant keeps
+its Python RK4 and says so once (a :class:`NativeCoreWarning`); ``FLEXCTRL_NATIVE=0``
+turns it off. The build needs ``g++`` (or ``$CXX``) and the Eigen headers of the
+``cmeel-eigen`` package, a dependency of flexctrl.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import hashlib
+import importlib.machinery
+import importlib.util
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import warnings
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+import pinocchio as pin
+
+MODULE_NAME = "flexctrl_rk4_plant"
+SOURCE = Path(__file__).with_name("cpp") / "rk4_plant.cpp"
+#: compile definitions Pinocchio's CMake targets export to their users
+_PINOCCHIO_DEFINES = ("PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", "BOOST_MPL_LIMIT_LIST_SIZE=30",
+                      "BOOST_MPL_LIMIT_VECTOR_SIZE=30", "BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
+                      "BOOST_FUSION_INVOKE_MAX_ARITY=12")
+
+
+class NativeCoreWarning(UserWarning):
+    """The C++ core could not be built or loaded; the Python RK4 runs instead."""
+
+
+class NativeBuildError(RuntimeError):
+    """Why the C++ core could not be built (the compiler's message included)."""
+
+
+_loaded: ModuleType | None = None
+_failure: str | None = None
+
+
+def enabled() -> bool:
+    """Whether the C++ core may be used (``FLEXCTRL_NATIVE`` is not ``0``)."""
+    return os.environ.get("FLEXCTRL_NATIVE", "1").strip().lower() not in ("0", "false", "no",
+                                                                           "off")
+
+
+def cache_dir() -> Path:
+    """Where built cores are kept."""
+    root = os.environ.get("FLEXCTRL_CACHE")
+    return Path(root) if root else Path.home() / ".cache" / "flexctrl"
+
+
+def _prefix() -> Path:
+    """The cmeel prefix the installed Pinocchio lives in (headers and libraries)."""
+    path = Path(pin.__file__).resolve()
+    for parent in path.parents:
+        if parent.name == "cmeel.prefix":
+            return parent
+    raise NativeBuildError(f"cannot find Pinocchio's headers: {path} is not inside a "
+                           f"cmeel.prefix (the layout of the 'pin' wheel)")
+
+
+def _eigen_include(prefix: Path) -> Path:
+    for candidate in (prefix / "include" / "eigen3", Path("/usr/include/eigen3")):
+        if (candidate / "Eigen" / "Core").is_file():
+            return candidate
+    raise NativeBuildError("the Eigen headers are missing: pip install cmeel-eigen")
+
+
+def build_key() -> str:
+    """What a built core depends on: its source, Python, NumPy and Pinocchio."""
+    h = hashlib.sha256(SOURCE.read_bytes())
+    for part in (sys.version, sysconfig.get_config_var("EXT_SUFFIX") or "", np.__version__,
+                 pin.__version__, str(_prefix())):
+        h.update(part.encode())
+    return h.hexdigest()[:16]
+
+
+def compile_command(output: Path) -> list[str]:
+    """The compiler call that builds the core into ``output``."""
+    prefix = _prefix()
+    include = prefix / "include"
+    lib = prefix / "lib"
+    python_lib = f"boost_python{sys.version_info.major}{sys.version_info.minor}"
+    if not any(lib.glob(f"lib{python_lib}.so*")):
+        raise NativeBuildError(f"lib{python_lib}.so is missing from {lib}")
+    cxx = os.environ.get("CXX") or shutil.which("g++") or shutil.which("c++")
+    if not cxx:
+        raise NativeBuildError("no C++ compiler (g++ or $CXX) on this machine")
+    return [cxx, "-O2", "-std=c++17", "-shared", "-fPIC", "-fvisibility=hidden",
+            *(f"-D{d}" for d in _PINOCCHIO_DEFINES),
+            f"-I{include}", f"-I{_eigen_include(prefix)}", f"-I{np.get_include()}",
+            f"-I{sysconfig.get_paths()['include']}",
+            str(SOURCE), "-o", str(output),
+            f"-L{lib}", "-lpinocchio_default", f"-l{python_lib}", "-leigenpy",
+            f"-Wl,-rpath,{lib}"]
+
+
+def build(folder: Path | None = None) -> Path:
+    """Compile the core into the cache (once; other processes wait on a lock) and
+    return the library's path. Raises :class:`NativeBuildError` with the reason."""
+    folder = (cache_dir() if folder is None else Path(folder)) / "native"
+    target = folder / f"{MODULE_NAME}-{build_key()}{sysconfig.get_config_var('EXT_SUFFIX')}"
+    if target.is_file():
+        return target
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise NativeBuildError(f"cannot create the cache folder {folder}: {exc}") from None
+    with open(folder / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # one process compiles, the others wait
+        if target.is_file():
+            return target
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+        os.close(fd)
+        try:
+            command = compile_command(Path(tmp))
+            print("flexctrl: building the C++ core of the Pinocchio plant once for this "
+                  "machine (about a minute)...", file=sys.stderr, flush=True)
+            done = subprocess.run(command, capture_output=True, text=True, timeout=900)
+            if done.returncode != 0:
+                errors = [line for line in done.stderr.splitlines() if "error" in line]
+                raise NativeBuildError("the compiler failed: " + "\n".join(
+                    (errors or done.stderr.splitlines() or ["(no message)"])[:5]))
+            os.replace(tmp, target)  # atomic: never a half-written library
+            for old in folder.glob(f"{MODULE_NAME}-*"):  # builds of other sources/versions
+                if old != target:
+                    with contextlib.suppress(OSError):
+                        old.unlink()
+        finally:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+    return target
+
+
+def load() -> ModuleType | None:
+    """The core's module, building it if needed; None (with one
+    :class:`NativeCoreWarning` per process saying why) when it cannot be had."""
+    global _loaded, _failure
+    if _loaded is not None:
+        return _loaded
+    if not enabled() or _failure is not None:
+        return None
+    try:
+        path = build()
+        loader = importlib.machinery.ExtensionFileLoader(MODULE_NAME, str(path))
+        spec = importlib.util.spec_from_file_location(MODULE_NAME, path, loader=loader)
+        module = importlib.util.module_from_spec(spec)
+        loader.exec_module(module)
+    except (NativeBuildError, OSError, ImportError, subprocess.SubprocessError) as exc:
+        _failure = f"{type(exc).__name__}: {exc}"
+        warnings.warn(f"flexctrl's C++ plant core is unavailable, the Python RK4 runs "
+                      f"instead (same results, slower): {_failure}", NativeCoreWarning,
+                      stacklevel=3)
+        return None
+    _loaded = module
+    return module
+
+
+def failure() -> str | None:
+    """Why :func:`load` returned None in this process, if it did."""
+    return _failure

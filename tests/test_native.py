@@ -1,0 +1,157 @@
+"""The plant's C++ RK4 step (flexctrl/sim/native.py, flexctrl/sim/cpp/rk4_plant.cpp).
+
+It must give the Python RK4's results (the same arithmetic around the same Pinocchio
+ABA: only the matrix-vector products' summation order may differ, so 1e-12 relative
+over a hundred steps), be built once and atomically, and step aside cleanly where it
+cannot be built.
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+import flexctrl as fc
+from flexctrl.errors import InputError
+from flexctrl.profiles import Impulse
+from flexctrl.sim import native
+from flexctrl.sim.plant import PinocchioPlant
+
+
+@pytest.fixture(scope="module")
+def core():
+    module = native.load()
+    assert module is not None, f"the C++ core must build on the test machine: {native.failure()}"
+    return module
+
+
+@pytest.fixture(scope="module")
+def built_library(core):
+    """The path of the library this machine built."""
+    return native.build()
+
+
+@pytest.fixture
+def fresh_native(monkeypatch, tmp_path):
+    """native.py as in a new process, with an empty cache folder."""
+    monkeypatch.setattr(native, "_loaded", None)
+    monkeypatch.setattr(native, "_failure", None)
+    monkeypatch.setenv("FLEXCTRL_CACHE", str(tmp_path / "cache"))
+    return tmp_path
+
+
+def _panda_6dof():
+    return fc.mount_on_compliant_base(
+        "panda", axes=("x", "y", "z", "rx", "ry", "rz"), base_mass=20.0,
+        base_stiffness=[5e4] * 3 + [5e3] * 3, base_damping=[50.0] * 3 + [5.0] * 3,
+        base_inertia=0.5 * np.eye(3), joint_damping=0.1, end_tip_frame="panda_hand_tcp",
+        locked_joints=["panda_finger_joint1", "panda_finger_joint2"])
+
+
+@pytest.mark.parametrize("make_robot", [fc.paper_robot, _panda_6dof], ids=["paper", "panda-6dof"])
+def test_the_cpp_step_equals_the_python_step(core, make_robot, rng):
+    robot = make_robot()
+    fast, slow = PinocchioPlant(robot, 1e-3, native=True), PinocchioPlant(robot, 1e-3, native=False)
+    assert fast.native and not slow.native
+    push = Impulse(3.0, 0.0203, 0.0305, direction=np.eye(robot.k)[0])
+    for _ in range(3):
+        q = robot.q_rest + rng.normal(0, 0.3, robot.nq)
+        v = rng.normal(0, 0.5, robot.nv)
+        tau = rng.normal(0, 1.0, robot.n)
+        fast.reset(q, v)
+        slow.reset(q, v)
+        for i in range(100):  # 100 ms with a push edge inside a period (two pieces)
+            for plant in (fast, slow):
+                plant.integrate(i * 1e-3, (i + 1) * 1e-3, tau, push)
+        scale = np.abs(slow.y).max()
+        np.testing.assert_allclose(fast.y, slow.y, rtol=0, atol=1e-12 * scale)
+        f = push(0.1, -1)
+        a_fast, a_slow = fast.acceleration(tau, f), slow.acceleration(tau, f)
+        np.testing.assert_allclose(a_fast, a_slow, rtol=0, atol=1e-12 * np.abs(a_slow).max())
+
+
+def test_several_steps_per_piece_equal_the_python_step(core, rng):
+    robot = fc.paper_robot()
+    fast = PinocchioPlant(robot, 2.5e-4, native=True)
+    slow = PinocchioPlant(robot, 2.5e-4, native=False)
+    q, v = robot.q_rest + rng.normal(0, 0.3, robot.nq), rng.normal(0, 0.5, robot.nv)
+    for plant in (fast, slow):
+        plant.reset(q, v)
+        plant.integrate(0.0, 1e-3, np.ones(robot.n), Impulse(1.0, 0.0, 1.0))
+    np.testing.assert_allclose(fast.y, slow.y, rtol=0, atol=1e-14)
+
+
+def test_the_paper_runs_do_not_move(core):
+    """Fig. 6 on both steps: base deflection equal to 1e-15 m (measured: 0 to 1e-17)."""
+    from flexctrl.scenarios import VSStudy, paper_initial_configuration, study_push
+    robot = fc.paper_robot()
+    study = VSStudy("PFVS", duration=2.0)
+    runs = [fc.simulate(robot, study.build_controller(robot), duration=2.0,
+                        q0=paper_initial_configuration(robot), external_force=study_push(3.0),
+                        plant=PinocchioPlant(robot, 1e-3, native=flag)) for flag in (True, False)]
+    assert runs[0].metadata["plant"]["step"] == "C++"
+    assert runs[1].metadata["plant"]["step"] == "Python"
+    np.testing.assert_allclose(runs[0].base_deflection, runs[1].base_deflection, rtol=0,
+                               atol=1e-15)
+
+
+def test_the_core_refuses_wrong_sizes(core):
+    robot = fc.paper_robot()
+    plant = PinocchioPlant(robot, native=True)
+    with pytest.raises(ValueError, match="wrong sizes"):
+        plant._core.step(np.zeros(8), 1e-3, np.zeros(2), np.zeros(1), np.zeros(1), np.zeros(3))
+
+
+def _fake_compiler(folder, body: str) -> str:
+    path = folder / "fake-cxx"
+    path.write_text("#!/bin/sh\n" + textwrap.dedent(body))
+    path.chmod(path.stat().st_mode | stat.S_IEXEC)
+    return str(path)
+
+
+def test_without_a_compiler_the_python_step_runs_and_says_why(fresh_native, monkeypatch):
+    failing = _fake_compiler(fresh_native, "echo 'error: no compiler here' >&2\nexit 1\n")
+    monkeypatch.setenv("CXX", failing)
+    robot = fc.paper_robot()
+    with pytest.warns(native.NativeCoreWarning, match="no compiler here"):
+        plant = PinocchioPlant(robot)
+    assert not plant.native and plant.describe()["step"] == "Python"
+    with pytest.raises(InputError, match=r"C\+\+ RK4 step is unavailable.*no compiler here"):
+        PinocchioPlant(robot, native=True)
+    # a failed build leaves nothing behind but the lock
+    assert [p.name for p in (fresh_native / "cache" / "native").iterdir()] == [".lock"]
+
+
+def test_flexctrl_native_0_turns_it_off(fresh_native, monkeypatch):
+    monkeypatch.setenv("FLEXCTRL_NATIVE", "0")
+    monkeypatch.setenv("CXX", "/nonexistent/compiler")  # would fail if it were tried
+    assert native.load() is None
+    assert not PinocchioPlant(fc.paper_robot()).native
+
+
+def test_two_processes_build_once(built_library, fresh_native, monkeypatch):
+    """Two processes that need the core at once: one compiles (under the lock), the
+    other waits and loads the same file; the fake compiler (which copies the library
+    this machine built) counts its calls."""
+    cache, count = fresh_native / "cache", fresh_native / "count"
+    cxx = _fake_compiler(fresh_native, f"""\
+        echo x >> {count}
+        sleep 1
+        while [ "$#" -gt 0 ]; do if [ "$1" = "-o" ]; then out=$2; fi; shift; done
+        cp {built_library} "$out"
+        """)
+    env = {**os.environ, "FLEXCTRL_CACHE": str(cache), "CXX": cxx, "FLEXCTRL_NATIVE": "1"}
+    code = "from flexctrl.sim import native; assert native.load() is not None, native.failure()"
+    procs = [subprocess.Popen([sys.executable, "-c", code], env=env, stderr=subprocess.PIPE,
+                              text=True) for _ in range(2)]
+    for p in procs:
+        _, err = p.communicate(timeout=120)
+        assert p.returncode == 0, err
+    assert count.read_text().count("x") == 1
+    assert len(list((cache / "native").glob("flexctrl_rk4_plant-*"))) == 1
