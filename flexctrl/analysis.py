@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InputError
+from .planning.singularity import det_A, det_A_grid, det_A_many  # noqa: F401 (re-exported)
 from .sim.trajectory import Trajectory
 
 
@@ -219,29 +220,3 @@ def gross_motion_table(rows: Sequence[GrossMotionMetrics]) -> str:
             f"| {num(m.overshoot, 1e3, '.1f')} | {num(m.final_error, 1e3, '.2g')} "
             f"| {num(m.time_to_goal, fmt='.2f')} | {num(m.peak_deflection_phase2, 1e3, '.2g')} |")
     return "\n".join(lines)
-
-
-def det_A(robot, arm_q, directions: str = "xy") -> float:
-    """The dynamic-singularity measure :math:`\\det [J_e; H_{bm}]` at arm joint positions
-    ``arm_q`` (base at rest), for the end-tip ``directions`` (square stacks: signed
-    determinant; otherwise :math:`\\sqrt{\\det(A A^T)}`), kg m^3 for the paper robot."""
-    from .solvers.linalg import singularity_measure
-    from .tasks.end_tip import world_directions
-
-    s = robot.state(robot.configuration(arm_q))
-    S = world_directions(directions)
-    return float(singularity_measure(np.vstack([S @ s.end_tip_jacobian, s.H_bm])))
-
-
-def det_A_grid(robot, arm_q, sweep: tuple[int, int], values: tuple, directions: str = "xy"):
-    """det A over a grid of two arm joints (indices ``sweep``, values ``values``), the
-    other joints held at ``arm_q``. Returns an array of shape
-    ``(len(values[0]), len(values[1]))``."""
-    base = np.array(arm_q, dtype=float)
-    out = np.empty((len(values[0]), len(values[1])))
-    for i, a in enumerate(values[0]):
-        for j, b in enumerate(values[1]):
-            q = base.copy()
-            q[sweep[0]], q[sweep[1]] = a, b
-            out[i, j] = det_A(robot, q, directions)
-    return out

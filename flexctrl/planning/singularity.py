@@ -1,8 +1,8 @@
 """Maps of the dynamic-singularity measure det A over many arm configurations.
 
 :math:`\\det A = \\det [S J_e; H_{bm}]` (Sec. 3: the end-tip task rows stacked on the
-inertia coupling) at arm joint positions with the base at its spring rest, as
-:func:`flexctrl.analysis.det_A` defines it: the signed determinant for a square
+inertia coupling) at arm joint positions with the base at its spring rest (also
+``flexctrl.analysis.det_A`` / ``det_A_grid``): the signed determinant for a square
 stack, :math:`\\sqrt{\\det(A A^T)}` for a wide one and :math:`\\sqrt{\\det(A^T A)}` for
 a tall one (:func:`flexctrl.solvers.linalg.singularity_measure`).
 
