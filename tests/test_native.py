@@ -1,4 +1,4 @@
-"""The plant's C++ RK4 step (flexctrl/sim/native.py, flexctrl/sim/cpp/rk4_plant.cpp).
+"""The plant's C++ RK4 step (flexctrl/native.py, flexctrl/cpp/rk4_plant.cpp).
 
 It must give the Python RK4's results (the same arithmetic around the same Pinocchio
 ABA: only the matrix-vector products' summation order may differ, so 1e-12 relative
@@ -20,7 +20,7 @@ import pytest
 import flexctrl as fc
 from flexctrl.errors import InputError
 from flexctrl.profiles import Impulse
-from flexctrl.sim import native
+from flexctrl import native
 from flexctrl.sim.plant import PinocchioPlant
 
 
@@ -147,7 +147,7 @@ def test_two_processes_build_once(built_library, fresh_native, monkeypatch):
         cp {built_library} "$out"
         """)
     env = {**os.environ, "FLEXCTRL_CACHE": str(cache), "CXX": cxx, "FLEXCTRL_NATIVE": "1"}
-    code = "from flexctrl.sim import native; assert native.load() is not None, native.failure()"
+    code = "from flexctrl import native; assert native.load() is not None, native.failure()"
     procs = [subprocess.Popen([sys.executable, "-c", code], env=env, stderr=subprocess.PIPE,
                               text=True) for _ in range(2)]
     for p in procs:

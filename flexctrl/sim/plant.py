@@ -41,7 +41,7 @@ import pinocchio as pin
 from .. import _checks
 from ..errors import InputError
 from ..robot import FlexibleBaseRobot
-from . import native as _native
+from .. import native as _native
 
 #: ``force(t, side)``: the external force on the base at time t (s), N or N m (k,);
 #: ``side = +1`` for the limit from the right, ``-1`` from the left.
@@ -98,7 +98,7 @@ class PinocchioPlant(Plant):
     group (continuous joints) advance along ``pin.integrate`` (RK4 in local
     coordinates).
 
-    For Euclidean configurations the RK4 step runs in C++ (:mod:`flexctrl.sim.native`:
+    For Euclidean configurations the RK4 step runs in C++ (:mod:`flexctrl.native`:
     the same arithmetic around the same Pinocchio ABA, without the Python glue between
     its calls), built once per machine on first use; where it cannot be built, or with
     ``native=False``, the same step runs in Python (results equal to round-off).

@@ -1,4 +1,4 @@
-// flexctrl's Pinocchio plant, the RK4 step in C++ (flexctrl/sim/native.py builds it).
+// flexctrl's Pinocchio plant, the RK4 step in C++ (flexctrl/native.py builds it).
 //
 // The same arithmetic as PinocchioPlant._rk4_vector in flexctrl/sim/plant.py, with
 // Pinocchio's own ABA (the instantiation in libpinocchio_default that the Python
