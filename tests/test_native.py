@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 import flexctrl as fc
+from flexctrl import native
 from flexctrl.errors import InputError
 from flexctrl.profiles import Impulse
-from flexctrl import native
 from flexctrl.sim.plant import PinocchioPlant
 
 
