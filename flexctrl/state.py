@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
+from . import native as _native
 from .errors import ModelError
 
 if TYPE_CHECKING:
@@ -30,18 +31,41 @@ class Workspace:
     state's terms it holds now (the one owner of that data: a state claims it when it
     is computed and releases it when a later query overwrites it).
 
+    Where flexctrl's C++ core is available (:mod:`flexctrl.native`), a state's
+    Pinocchio quantities come from one call of its ``StateKernel`` instead (the same
+    algorithms on its own data, packed into one vector), and ``data`` serves only the
+    occasional queries (:attr:`RobotState.joint_positions`).
+
     Attributes:
         model: the Pinocchio model.
         data: its ``pin.Data``.
         holder: the :class:`RobotState` whose terms ``data`` holds, or None.
     """
 
-    __slots__ = ("data", "holder", "model")
+    __slots__ = ("_kernel", "_layout", "data", "holder", "model")
 
     def __init__(self, model: pin.Model) -> None:
         self.model = model
         self.data = model.createData()
         self.holder: RobotState | None = None
+        self._kernel: object | None = False  # False: not looked for yet
+
+    def kernel(self, robot: FlexibleBaseRobot):
+        """The C++ state kernel of ``robot`` and its output's layout, or None."""
+        if self._kernel is False:
+            module = _native.load()
+            self._kernel = None if module is None else module.StateKernel(
+                self.model, robot.end_tip_frame_id, list(robot.base_joint_ids),
+                robot.total_mass, robot.arm_mass)
+            nv = self.model.nv
+            sizes = {"H": nv * nv, "c": nv, "J6": 6 * nv, "x": 3, "R": 9, "drift": 3,
+                     "angular_drift": 3, "com": 3, "Jcom": 3 * nv, "arm_com": 3}
+            layout, o = {}, 0
+            for name, size in sizes.items():
+                layout[name] = slice(o, o + size)
+                o += size
+            self._layout = layout
+        return self._kernel
 
 
 class RobotState:
@@ -107,36 +131,49 @@ class RobotState:
         self.q = q
         self.v = v
 
-        pin.computeAllTerms(model, data, q, v)
-        H = data.M.copy()
+        kernel = workspace.kernel(robot)
+        if kernel is not None:
+            # one C++ call: the same Pinocchio algorithms as below, packed in one vector
+            self._packed = packed = kernel.compute(q, v)
+            packed.flags.writeable = False
+            at = workspace._layout
+            nv = robot.nv
+            H = packed[at["H"]].reshape(nv, nv)
+            c = packed[at["c"]]
+            J6 = packed[at["J6"]].reshape(6, nv)
+            self.end_tip_position = packed[at["x"]]
+            self.end_tip_drift = packed[at["drift"]]
+        else:
+            self._packed = None
+            pin.computeAllTerms(model, data, q, v)
+            H = data.M.copy()
+            c = data.nle.copy()
+            workspace.holder = self  # data holds this state's terms until the next state
+            J6 = pin.getFrameJacobian(model, data, fid, _LWA)
+            # one frame placement (a copy): half the cost of reading data.oMf from Python
+            placement = pin.updateFramePlacement(model, data, fid)
+            self.end_tip_position = placement.translation
+            self.end_tip_rotation = placement.rotation
+            # computeAllTerms runs RNEA with zero joint acceleration, which leaves in
+            # data.a the bias accelerations (gravity is kept apart in data.a_gf). The
+            # classical (not spatial) frame acceleration is then exactly the drift
+            # J_dot q_dot (pinocchio issues 2141 and 2168); tests check it against
+            # finite differences.
+            drift = pin.getFrameClassicalAcceleration(model, data, fid, _LWA)
+            self.end_tip_drift = drift.linear
+            self.end_tip_angular_drift = drift.angular
         self.H = H
         self.H_b = H[:k, :k]
         self.H_bm = H[:k, k:]
         self.H_m = H[k:, k:]
-        c = data.nle.copy()
         self.c = c
         self.c_b = c[:k]
         self.c_m = c[k:]
-        workspace.holder = self  # data holds this state's terms until the next state
-
-        J6 = pin.getFrameJacobian(model, data, fid, _LWA)
         self.end_tip_frame_jacobian = J6
         J = J6[:3]
         self.end_tip_jacobian = J[:, k:]
         self.end_tip_base_jacobian = J[:, :k]
         self.end_tip_velocity = J @ v
-        # one frame placement (a copy): half the cost of reading data.oMf from Python
-        placement = pin.updateFramePlacement(model, data, fid)
-        self.end_tip_position = placement.translation
-        self.end_tip_rotation = placement.rotation
-        # computeAllTerms runs RNEA with zero joint acceleration, which leaves in
-        # data.a the bias accelerations (gravity is kept apart in data.a_gf). The
-        # classical (not spatial) frame acceleration is then exactly the drift
-        # J_dot q_dot (pinocchio issues 2141 and 2168); tests check it against
-        # finite differences.
-        drift = pin.getFrameClassicalAcceleration(model, data, fid, _LWA)
-        self.end_tip_drift = drift.linear
-        self.end_tip_angular_drift = drift.angular
 
         self.base_velocity = v[:k]
         self.arm_velocity = v[k:]
@@ -188,12 +225,27 @@ class RobotState:
         L = self.H_bm @ np.linalg.solve(self.H_m, self.H_bm.T)
         return float(np.abs(np.linalg.eigvals(np.linalg.solve(self.H_b - L, L))).max())
 
+    # Set in __init__ on the Python path; read from the C++ kernel's vector otherwise.
+    @cached_property
+    def end_tip_rotation(self) -> np.ndarray:
+        """The end-tip frame's orientation :math:`R_e` (3 x 3), world frame."""
+        return self._packed[self.robot.workspace._layout["R"]].reshape(3, 3)
+
+    @cached_property
+    def end_tip_angular_drift(self) -> np.ndarray:
+        """:math:`\\dot J_\\omega \\dot q` (3,), rad/s^2."""
+        return self._packed[self.robot.workspace._layout["angular_drift"]]
+
     @cached_property
     def _com_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Total centre of mass, arm centre of mass, total CoM Jacobian - read on
-        first use (controllers rarely need them), from robot.data if it still holds
-        this state, else recomputed by Pinocchio for this q."""
+        first use (controllers rarely need them): from the C++ kernel's vector, or from
+        robot.data if it still holds this state, else recomputed by Pinocchio for q."""
         robot = self.robot
+        if self._packed is not None:
+            at, nv = robot.workspace._layout, robot.nv
+            return (self._packed[at["com"]], self._packed[at["arm_com"]],
+                    self._packed[at["Jcom"]].reshape(3, nv))
         workspace = robot.workspace
         model, data = workspace.model, workspace.data
         if workspace.holder is not self:

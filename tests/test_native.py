@@ -1,4 +1,5 @@
-"""The plant's C++ RK4 step (flexctrl/native.py, flexctrl/cpp/rk4_plant.cpp).
+"""flexctrl's C++ core (flexctrl/native.py, flexctrl/cpp/rk4_plant.cpp): the plant's RK4 step
+and the state kernel.
 
 It must give the Python RK4's results (the same arithmetic around the same Pinocchio
 ABA: only the matrix-vector products' summation order may differ, so 1e-12 relative
@@ -155,3 +156,36 @@ def test_two_processes_build_once(built_library, fresh_native, monkeypatch):
         assert p.returncode == 0, err
     assert count.read_text().count("x") == 1
     assert len(list((cache / "native").glob("flexctrl_rk4_plant-*"))) == 1
+
+
+STATE_FIELDS = ("H", "c", "end_tip_frame_jacobian", "end_tip_position", "end_tip_rotation",
+                "end_tip_drift", "end_tip_angular_drift", "end_tip_velocity", "arm_com",
+                "arm_com_jacobian", "potential_energy")
+
+
+@pytest.mark.parametrize("make_robot", [fc.paper_robot, _panda_6dof], ids=["paper", "panda-6dof"])
+def test_the_cpp_state_kernel_gives_the_python_states_numbers(core, make_robot, rng):
+    """RobotState through the C++ kernel and through the Python calls of the same
+    Pinocchio algorithms: every field equal bit for bit (the same library functions,
+    the arm's centre of mass summed in the same order)."""
+    fast, slow = make_robot(), make_robot()
+    slow.workspace._kernel = None  # the Python path
+    assert fast.workspace.kernel(fast) is not None
+    for _ in range(20):
+        q = fast.q_rest + rng.normal(0, 0.5, fast.nq)
+        v = rng.normal(0, 1.0, fast.nv)
+        a, b = fast.state(q, v), slow.state(q, v)
+        assert a._packed is not None and b._packed is None
+        for name in STATE_FIELDS:
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+        np.testing.assert_array_equal(a.joint_positions, b.joint_positions)
+
+
+def test_a_kernel_state_is_its_own(core, rng):
+    robot = fc.paper_robot()
+    s1 = robot.state(robot.q_rest + 0.2, np.ones(robot.nv))
+    H1 = s1.H.copy()
+    robot.state(robot.q_rest - 0.4, -np.ones(robot.nv))
+    np.testing.assert_array_equal(s1.H, H1)
+    with pytest.raises(ValueError):
+        s1.H[0, 0] = 1.0  # read-only, like q and v

@@ -1,11 +1,14 @@
-// flexctrl's Pinocchio plant, the RK4 step in C++ (flexctrl/native.py builds it).
+// flexctrl's C++ core (flexctrl/native.py builds it): two hot paths without their
+// Python glue, each calling the same Pinocchio algorithms as the Python code does.
 //
-// The same arithmetic as PinocchioPlant._rk4_vector in flexctrl/sim/plant.py, with
-// Pinocchio's own ABA (the instantiation in libpinocchio_default that the Python
-// bindings call too): only the glue between the four ABA calls moves out of Python.
-//
+// Rk4Core: the Pinocchio plant's RK4 step, the same arithmetic as
+// PinocchioPlant._rk4_vector in flexctrl/sim/plant.py around Pinocchio's ABA.
 // State y = [q; v] (nq + nv), Euclidean configurations only (nq == nv).
 // Generalized input of a stage: u = [f_ext; tau] + K q_rest - KD y, KD = [K | D].
+//
+// StateKernel: what flexctrl.state.RobotState reads from Pinocchio at one (q, v),
+// packed into one vector (computeAllTerms, the end-tip frame's Jacobian, placement
+// and classical acceleration, the centres of mass).
 
 #if __has_include(<pinocchio/multibody.hpp>)
 #include <pinocchio/multibody.hpp>
@@ -14,11 +17,14 @@
 #include <pinocchio/multibody/model.hpp>
 #endif
 #include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/compute-all-terms.hpp>
+#include <pinocchio/algorithm/frames.hpp>
 
 #include <boost/python.hpp>
 #include <eigenpy/eigenpy.hpp>
 
 #include <stdexcept>
+#include <vector>
 
 namespace bp = boost::python;
 using pinocchio::Data;
@@ -98,6 +104,78 @@ private:
   Vector ua_, um_, ub_, u_, k1_, k2_, k3_, k4_, ys_;
 };
 
+// RobotState's Pinocchio quantities in one call. Layout of the returned vector (row-major
+// blocks): H (nv x nv, both triangles), c (nv), frame Jacobian LOCAL_WORLD_ALIGNED
+// (6 x nv), frame translation (3), rotation (3 x 3), classical acceleration linear (3)
+// and angular (3), total centre of mass (3), its Jacobian (3 x nv), arm centre of mass
+// (3): total mass times the total centre minus each base body's mass times its world
+// centre, over the arm's mass (the order of RobotState._com_terms).
+class StateKernel {
+public:
+  StateKernel(const Model &model, std::size_t frame, const bp::list &base_joints,
+              double total_mass, double arm_mass)
+      : model_(model), data_(model_), frame_(frame), total_mass_(total_mass),
+        arm_mass_(arm_mass), J6_(6, model.nv) {
+    if (frame >= static_cast<std::size_t>(model_.nframes))
+      throw std::invalid_argument("frame index out of range");
+    for (bp::ssize_t i = 0; i < bp::len(base_joints); ++i) {
+      const std::size_t j = bp::extract<std::size_t>(base_joints[i]);
+      if (j == 0 || j >= static_cast<std::size_t>(model_.njoints))
+        throw std::invalid_argument("base joint index out of range");
+      base_.push_back(j);
+    }
+    J6_.setZero();
+  }
+
+  static Eigen::Index size(Eigen::Index nv) {
+    return nv * nv + nv + 6 * nv + 12 + 6 + 3 + 3 * nv + 3;
+  }
+
+  Vector compute(const ConstRef &q, const ConstRef &v) {
+    const Eigen::Index nv = model_.nv;
+    if (q.size() != model_.nq || v.size() != nv)
+      throw std::invalid_argument("wrong sizes: q (nq), v (nv)");
+    pinocchio::computeAllTerms(model_, data_, q, v);
+    data_.M.triangularView<Eigen::StrictlyLower>() =
+        data_.M.transpose().triangularView<Eigen::StrictlyLower>();
+    Vector out(size(nv));
+    Eigen::Index o = 0;
+    auto put = [&out, &o](const auto &block) {  // row-major, as numpy reads it
+      Eigen::Map<Matrix>(out.data() + o, block.rows(), block.cols()) = block;
+      o += block.rows() * block.cols();
+    };
+    put(data_.M);
+    put(data_.nle);
+    J6_.setZero();
+    pinocchio::getFrameJacobian(model_, data_, frame_, pinocchio::LOCAL_WORLD_ALIGNED, J6_);
+    put(J6_);
+    const auto &placement = pinocchio::updateFramePlacement(model_, data_, frame_);
+    put(placement.translation());
+    put(placement.rotation());
+    const auto drift = pinocchio::getFrameClassicalAcceleration(model_, data_, frame_,
+                                                               pinocchio::LOCAL_WORLD_ALIGNED);
+    put(drift.linear());
+    put(drift.angular());
+    put(data_.com[0]);
+    put(data_.Jcom);
+    Eigen::Vector3d moment = total_mass_ * data_.com[0];
+    for (const std::size_t j : base_) {
+      const auto &body = model_.inertias[j];
+      moment -= body.mass() * data_.oMi[j].act(body.lever());
+    }
+    put(moment / arm_mass_);
+    return out;
+  }
+
+private:
+  Model model_;
+  Data data_;
+  std::size_t frame_;
+  std::vector<std::size_t> base_;
+  double total_mass_, arm_mass_;
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J6_;
+};
+
 BOOST_PYTHON_MODULE(flexctrl_rk4_plant) {
   eigenpy::enableEigenPy();
   eigenpy::enableEigenPySpecific<Matrix>();
@@ -106,4 +184,9 @@ BOOST_PYTHON_MODULE(flexctrl_rk4_plant) {
                      bp::args("self", "model", "KD", "Kq_rest")))
       .def("step", &Rk4Core::step, bp::args("self", "y", "h", "fa", "fm", "fb", "tau"))
       .def("acceleration", &Rk4Core::acceleration, bp::args("self", "y", "f", "tau"));
+  bp::class_<StateKernel, boost::noncopyable>(
+      "StateKernel",
+      bp::init<const Model &, std::size_t, const bp::list &, double, double>(
+          bp::args("self", "model", "frame", "base_joints", "total_mass", "arm_mass")))
+      .def("compute", &StateKernel::compute, bp::args("self", "q", "v"));
 }
