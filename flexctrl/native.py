@@ -1,19 +1,23 @@
-"""The C++ core of the Pinocchio plant: built once on this machine, then loaded.
+"""flexctrl's C++ core: two hot paths without their Python glue, built once per machine.
 
-:class:`~flexctrl.sim.plant.PinocchioPlant` spends most of a control period in the
-Python glue between its four ABA calls (about 20 us of 26 for the paper robot). The
-same RK4 step written in C++ (``cpp/rk4_plant.cpp``) calls the same Pinocchio ABA
-(the instantiation in the installed ``libpinocchio_default``) and takes a few
-microseconds.
+* ``Rk4Core``, the RK4 step of :class:`~flexctrl.sim.plant.PinocchioPlant`: in Python
+  most of a control period went to the glue between its four ABA calls (about 20 us
+  of 26 for the paper robot); in C++ the same arithmetic around the same Pinocchio ABA
+  takes a few microseconds.
+* ``StateKernel``, what :class:`~flexctrl.state.RobotState` reads from Pinocchio at one
+  state (``computeAllTerms``, the end-tip frame's Jacobian, placement and classical
+  acceleration, the centres of mass) in one call, packed into one vector: the same
+  library functions, so the same numbers bit for bit.
 
-It is compiled against the Pinocchio that is installed - the one whose ``pin.Model``
-objects it receives, so the two always agree - on first use, with the system's C++
-compiler, into a cache folder (``$FLEXCTRL_CACHE`` or ``~/.cache/flexctrl``), keyed by
-the source, the Python, NumPy and Pinocchio versions; later processes load it in
-milliseconds. Where it cannot be built (no compiler, headers missing) the plant keeps
-its Python RK4 and says so once (a :class:`NativeCoreWarning`); ``FLEXCTRL_NATIVE=0``
-turns it off. The build needs ``g++`` (or ``$CXX``) and the Eigen headers of the
-``cmeel-eigen`` package, a dependency of flexctrl.
+Both live in ``cpp/native.cpp``. It is compiled against the Pinocchio that is
+installed - the one whose ``pin.Model`` objects it receives, so the two always agree -
+on first use, with the system's C++ compiler, into a cache folder (``$FLEXCTRL_CACHE``
+or ``~/.cache/flexctrl``), keyed by the source and the Python, NumPy and Pinocchio
+versions; later processes load it in milliseconds. Where it cannot be built (no
+compiler, headers missing) the Python code runs instead and says so once (a
+:class:`NativeCoreWarning`); ``FLEXCTRL_NATIVE=0`` turns it off. The build needs
+``g++`` (or ``$CXX``) and the Eigen headers of the ``cmeel-eigen`` package, a
+dependency of flexctrl.
 """
 
 from __future__ import annotations
@@ -36,8 +40,8 @@ from types import ModuleType
 import numpy as np
 import pinocchio as pin
 
-MODULE_NAME = "flexctrl_rk4_plant"
-SOURCE = Path(__file__).with_name("cpp") / "rk4_plant.cpp"
+MODULE_NAME = "flexctrl_native"
+SOURCE = Path(__file__).with_name("cpp") / "native.cpp"
 #: compile definitions Pinocchio's CMake targets export to their users
 _PINOCCHIO_DEFINES = ("PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", "BOOST_MPL_LIMIT_LIST_SIZE=30",
                       "BOOST_MPL_LIMIT_VECTOR_SIZE=30", "BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
@@ -45,7 +49,7 @@ _PINOCCHIO_DEFINES = ("PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", "BOOST_MPL_LIMI
 
 
 class NativeCoreWarning(UserWarning):
-    """The C++ core could not be built or loaded; the Python RK4 runs instead."""
+    """The C++ core could not be built or loaded; the Python code runs instead."""
 
 
 class NativeBuildError(RuntimeError):
@@ -133,8 +137,8 @@ def build(folder: Path | None = None) -> Path:
         os.close(fd)
         try:
             command = compile_command(Path(tmp))
-            print("flexctrl: building the C++ core of the Pinocchio plant once for this "
-                  "machine (about a minute)...", file=sys.stderr, flush=True)
+            print("flexctrl: building its C++ core once for this machine (about a "
+                  "minute)...", file=sys.stderr, flush=True)
             done = subprocess.run(command, capture_output=True, text=True, timeout=900)
             if done.returncode != 0:
                 errors = [line for line in done.stderr.splitlines() if "error" in line]
@@ -167,7 +171,7 @@ def load() -> ModuleType | None:
         loader.exec_module(module)
     except (NativeBuildError, OSError, ImportError, subprocess.SubprocessError) as exc:
         _failure = f"{type(exc).__name__}: {exc}"
-        warnings.warn(f"flexctrl's C++ plant core is unavailable, the Python RK4 runs "
+        warnings.warn(f"flexctrl's C++ core is unavailable, the Python code runs "
                       f"instead (same results, slower): {_failure}", NativeCoreWarning,
                       stacklevel=3)
         return None

@@ -1,4 +1,4 @@
-"""flexctrl's C++ core (flexctrl/native.py, flexctrl/cpp/rk4_plant.cpp): the plant's RK4 step
+"""flexctrl's C++ core (flexctrl/native.py, flexctrl/cpp/native.cpp): the plant's RK4 step
 and the state kernel.
 
 It must give the Python RK4's results (the same arithmetic around the same Pinocchio
@@ -155,7 +155,7 @@ def test_two_processes_build_once(built_library, fresh_native, monkeypatch):
         _, err = p.communicate(timeout=120)
         assert p.returncode == 0, err
     assert count.read_text().count("x") == 1
-    assert len(list((cache / "native").glob("flexctrl_rk4_plant-*"))) == 1
+    assert len(list((cache / "native").glob("flexctrl_native-*"))) == 1
 
 
 STATE_FIELDS = ("H", "c", "end_tip_frame_jacobian", "end_tip_position", "end_tip_rotation",

@@ -176,7 +176,7 @@ private:
   Eigen::Matrix<double, 6, Eigen::Dynamic> J6_;
 };
 
-BOOST_PYTHON_MODULE(flexctrl_rk4_plant) {
+BOOST_PYTHON_MODULE(flexctrl_native) {
   eigenpy::enableEigenPy();
   eigenpy::enableEigenPySpecific<Matrix>();
   bp::class_<Rk4Core, boost::noncopyable>(
