@@ -179,6 +179,22 @@ def test_adjugate_closed_forms_and_svd(n, rng):
         assert determinant(A) == pytest.approx(np.linalg.det(A), abs=1e-12)
 
 
+def test_one_3x3_adjugate_serves_all_three_closed_forms(rng):
+    # determinant, det_adjugate and the solver's det_adj_apply3 share small.adjugate3:
+    # the same products and sums, so the same bits
+    from flexctrl.solvers import small
+
+    for _ in range(50):
+        A, r = rng.normal(size=(3, 3)), rng.normal(size=3)
+        det, adj = det_adjugate(A)
+        det_r, adj_r = small.det_adj_apply3(A.tolist(), r.tolist())
+        assert determinant(A) == det == det_r
+        r0, r1, r2 = r.tolist()
+        assert adj_r == [r0 * x + r1 * y + r2 * z for x, y, z in adj.tolist()]
+        (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = A.tolist()  # the formula written out
+        assert det == a0 * (b1 * c2 - b2 * c1) + a1 * (b2 * c0 - b0 * c2) + a2 * (b0 * c1 - b1 * c0)
+
+
 def test_signed_clamp():
     clamp = SignedClamp(beta_max=1e4)
     assert clamp(1e-3) == (pytest.approx(1e3), False)

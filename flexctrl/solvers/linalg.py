@@ -13,6 +13,8 @@ import math
 
 import numpy as np
 
+from . import small
+
 # --------------------------------------------------------------- square matrices
 
 
@@ -30,12 +32,7 @@ def det_adjugate(A: np.ndarray) -> tuple[float, np.ndarray]:
         (a, b), (c, d) = A.tolist()
         return a * d - b * c, np.array([[d, -b], [-c, a]])
     if n == 3:
-        (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = A.tolist()
-        # columns of adj(A): b x c, c x a, a x b
-        bc = (b1 * c2 - b2 * c1, b2 * c0 - b0 * c2, b0 * c1 - b1 * c0)
-        ca = (c1 * a2 - c2 * a1, c2 * a0 - c0 * a2, c0 * a1 - c1 * a0)
-        ab = (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)
-        det = a0 * bc[0] + a1 * bc[1] + a2 * bc[2]
+        det, bc, ca, ab = small.adjugate3(A.tolist())  # columns of adj(A)
         return det, np.array([bc, ca, ab]).T
     return det_adjugate_svd(A)
 
@@ -43,10 +40,10 @@ def det_adjugate(A: np.ndarray) -> tuple[float, np.ndarray]:
 def determinant(A: np.ndarray) -> float:
     """:math:`\\det A` of a square matrix (closed forms up to 3 x 3)."""
     n = A.shape[0]
-    if n == 3:
-        (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = A.tolist()
-        return (a0 * (b1 * c2 - b2 * c1) + a1 * (b2 * c0 - b0 * c2)
-                + a2 * (b0 * c1 - b1 * c0))
+    if n == 3:  # a . (b x c), as small.adjugate3 (one call fewer: the controller's path)
+        a, b, c = A.tolist()
+        x0, x1, x2 = small.cross3(b, c)
+        return a[0] * x0 + a[1] * x1 + a[2] * x2
     if n <= 2:
         return det_adjugate(A)[0]
     return float(np.linalg.det(A))

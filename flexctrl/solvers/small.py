@@ -52,13 +52,28 @@ def gram_det(rows: list[list[float]]) -> float:
     return dot(a, a) * dot(b, b) - ab * ab
 
 
+def cross3(u: list[float], v: list[float]) -> tuple[float, float, float]:
+    """:math:`u \\times v` for two 3-vectors: the one place the 3 x 3 cofactors are
+    written. :func:`adjugate3` (and through it :func:`det_adj_apply3` and
+    :func:`~flexctrl.solvers.linalg.det_adjugate`) and
+    :func:`~flexctrl.solvers.linalg.determinant` (:math:`a \\cdot (b \\times c)`) use it."""
+    u0, u1, u2 = u
+    v0, v1, v2 = v
+    return (u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0)
+
+
+def adjugate3(rows: list[list[float]]) -> tuple[float, tuple, tuple, tuple]:
+    """:math:`\\det A` and the columns of :math:`\\operatorname{adj}(A)`, b x c, c x a and
+    a x b, for a 3 x 3 A given by rows a, b, c (:math:`\\det A = a \\cdot (b \\times c)`)."""
+    a, b, c = rows
+    bc = cross3(b, c)
+    return dot(a, bc), bc, cross3(c, a), cross3(a, b)
+
+
 def det_adj_apply3(rows: list[list[float]], r: list[float]) -> tuple[float, list[float]]:
     """:math:`\\det A` and :math:`\\operatorname{adj}(A)\\, r` for a 3 x 3 A given by rows
-    a, b, c: the columns of :math:`\\operatorname{adj}(A)` are b x c, c x a, a x b."""
-    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = rows
-    bc = (b1 * c2 - b2 * c1, b2 * c0 - b0 * c2, b0 * c1 - b1 * c0)
-    ca = (c1 * a2 - c2 * a1, c2 * a0 - c0 * a2, c0 * a1 - c1 * a0)
-    ab = (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)
-    det = a0 * bc[0] + a1 * bc[1] + a2 * bc[2]
+    a, b, c (:func:`adjugate3`)."""
+    det, (x0, x1, x2), (y0, y1, y2), (z0, z1, z2) = adjugate3(rows)
     r0, r1, r2 = r
-    return det, [r0 * bc[i] + r1 * ca[i] + r2 * ab[i] for i in range(3)]
+    return det, [r0 * x0 + r1 * y0 + r2 * z0, r0 * x1 + r1 * y1 + r2 * z1,
+                 r0 * x2 + r1 * y2 + r2 * z2]
