@@ -146,9 +146,68 @@ def simulate(
             a torque of the wrong shape (named, with the time).
     """
     period = _checks.positive(control_period, "control_period")
-    duration = _checks.positive(duration, "duration")
     if integration_step is not None:
         integration_step = _checks.positive(integration_step, "integration_step")
+    t0, n_periods = _timing(duration, period, t0, max_samples)
+    if on_divergence not in ("stop", "raise"):
+        raise InputError(f"on_divergence must be 'stop' or 'raise', got {on_divergence!r}")
+    if bounds is None:
+        bounds = StateBounds()
+    elif not isinstance(bounds, StateBounds):
+        raise InputError(f"bounds must be a flexctrl.StateBounds (or None), got "
+                         f"{type(bounds).__name__} {bounds!r}")
+    if controller is not None and not callable(controller):
+        raise InputError(f"controller must be callable as controller(t, q, v, "
+                         f"base_acceleration) or None, got {controller!r}")
+    q0 = robot.q_rest.copy() if q0 is None else robot.check_configuration(q0)
+    v0 = np.zeros(robot.nv) if v0 is None else _checks.vector(v0, robot.nv,
+                                                              "v0 (initial velocity)")
+    force = as_profile(external_force, robot.k, "external_force")
+    limits = _torque_limits(robot, torque_limits)
+    grid, inner = _grid(t0, period, n_periods, force.breakpoints)
+    plant = as_plant(plant, robot, integration_step, period)
+    plant.reset(q0, v0)
+
+    record = _Record(robot, len(grid))
+    if controller is not None and hasattr(controller, "reset"):
+        controller.reset()
+    wall = time.perf_counter()
+    status, message, stop_time, rows, failure = _loop(
+        plant, controller, force, grid, inner, bounds, limits, record)
+    wall = time.perf_counter() - wall
+
+    meta = {
+        "robot": robot.name, "robot_source": robot.source, "k": robot.k, "n": robot.n,
+        "nq": robot.nq, "nv": robot.nv,
+        "base_joints": list(robot.base_joint_names), "arm_joints": list(robot.arm_joint_names),
+        "base_units": ["m" if robot.model.joints[j].shortname().startswith("JointModelP")
+                       else "rad" for j in robot.base_joint_ids],
+        "duration": n_periods * period, "control_period": period,
+        "integration_step": getattr(plant, "integration_step", integration_step),
+        "plant": plant.describe(),
+        "t0": t0, "q0": q0.tolist(), "v0": v0.tolist(),
+        "external_force": force.describe(),
+        "controller": (controller.describe() if hasattr(controller, "describe")
+                       else repr(controller)),
+        "bounds": asdict(bounds), "wall_time": wall,
+        "base_acceleration_measurement": "sampled just before each control instant",
+        "base_acceleration_used": getattr(controller, "base_acceleration", "measured"),
+        "robot_spec": robot.spec,
+        "torque_limits": None if limits is None else limits.tolist(),
+        "pinocchio": pin.__version__,
+    }
+    meta.update(metadata or {})
+    traj = record.trajectory(grid, rows, meta, status, message, stop_time)
+    if status != "completed" and on_divergence == "raise":
+        if failure is not None:
+            raise failure
+        raise DivergedError(message)
+    return traj
+
+
+def _timing(duration: float, period: float, t0: float, max_samples: int) -> tuple[float, int]:
+    """``t0`` as a float and the number of control periods, or an InputError."""
+    duration = _checks.positive(duration, "duration")
     t0 = float(t0)
     if not math.isfinite(t0):
         raise InputError(f"t0 must be finite, got {t0}")
@@ -168,97 +227,109 @@ def simulate(
         raise InputError(f"t0 = {t0:g} s (t0 + duration = {end:g} s) is too large to resolve "
                          f"control_period = {period:g} s in floating point (spacing "
                          f"{np.spacing(max(abs(t0), abs(end))):g} s); use a smaller t0")
-    if on_divergence not in ("stop", "raise"):
-        raise InputError(f"on_divergence must be 'stop' or 'raise', got {on_divergence!r}")
-    if bounds is None:
-        bounds = StateBounds()
-    elif not isinstance(bounds, StateBounds):
-        raise InputError(f"bounds must be a flexctrl.StateBounds (or None), got "
-                         f"{type(bounds).__name__} {bounds!r}")
-    if controller is not None and not callable(controller):
-        raise InputError(f"controller must be callable as controller(t, q, v, "
-                         f"base_acceleration) or None, got {controller!r}")
-    model = robot.model
-    nq, nv, k, n = robot.nq, robot.nv, robot.k, robot.n
-    q0 = robot.q_rest.copy() if q0 is None else robot.check_configuration(q0)
-    v0 = np.zeros(nv) if v0 is None else _checks.vector(v0, nv, "v0 (initial velocity)")
-    force = as_profile(external_force, k, "external_force")
+    return t0, n_periods
+
+
+def _torque_limits(robot: FlexibleBaseRobot, torque_limits) -> np.ndarray | None:
+    n = robot.n
     if torque_limits is None:
-        limits = None
-    elif isinstance(torque_limits, str):
+        return None
+    if isinstance(torque_limits, str):
         if torque_limits != "urdf":
             raise InputError(f"torque_limits must be 'urdf', an array of {n} limits (N m) or "
                              f"None, got {torque_limits!r}")
-        limits = robot.effort_limits.copy()
-    else:
-        limits = np.array(torque_limits, dtype=float)
-        if limits.ndim == 0:
-            limits = np.full(n, float(limits))
-        if limits.shape != (n,) or np.isnan(limits).any() or (limits <= 0).any():
-            raise InputError(f"torque_limits must be {n} positive limits (N m), got "
-                             f"{torque_limits!r}")
-    grid, inner = _grid(t0, period, n_periods, force.breakpoints)
-    plant = as_plant(plant, robot, integration_step, period)
-    plant.reset(q0, v0)
+        return robot.effort_limits.copy()
+    limits = np.array(torque_limits, dtype=float)
+    if limits.ndim == 0:
+        limits = np.full(n, float(limits))
+    if limits.shape != (n,) or np.isnan(limits).any() or (limits <= 0).any():
+        raise InputError(f"torque_limits must be {n} positive limits (N m), got "
+                         f"{torque_limits!r}")
+    return limits
 
+
+class _Record:
+    """The run's preallocated arrays: one row per control instant (a long run holds no
+    per-step Python objects), logged signals NaN where not logged."""
+
+    def __init__(self, robot: FlexibleBaseRobot, n_samples: int) -> None:
+        self.robot = robot
+        self.n_samples = n_samples
+        self.y = np.empty((n_samples, robot.nq + robot.nv))
+        self.tau = np.empty((n_samples, robot.n))
+        self.f = np.empty((n_samples, robot.k))
+        self.a = np.empty((n_samples, robot.k))
+        self.signals: dict[str, np.ndarray] = {}
+        self._shapes: dict[str, tuple] = {}
+
+    def log(self, i: int, log: dict) -> None:
+        signals, shapes = self.signals, self._shapes
+        for key, val in log.items():
+            series = signals.get(key)
+            if series is None:
+                series = signals[key] = _new_signal(key, val, self.n_samples)
+                shapes[key] = series.shape[1:]
+            kind = type(val)
+            if kind is float or (kind is np.ndarray and val.shape == shapes[key]):
+                series[i] = val  # the usual case, checked in two comparisons
+            else:
+                _log_value(series, key, val, i)
+
+    def trajectory(self, grid, rows: int, meta: dict, status: str, message: str,
+                   stop_time: float | None) -> Trajectory:
+        robot, nq, k = self.robot, self.robot.nq, self.robot.k
+        full = rows == self.n_samples
+        sig = {key: series if full else series[:rows].copy()
+               for key, series in self.signals.items()}
+        y = self.y[:rows]
+        return Trajectory(
+            t=grid[:rows].copy(), q=y[:, :nq].copy(), v=y[:, nq:].copy(),
+            tau=self.tau[:rows], f_ext=self.f[:rows], base_acceleration=self.a[:rows],
+            base_deflection=y[:, :k] - robot.base_rest,
+            signals=sig, metadata=meta, status=status, message=message, stop_time=stop_time)
+
+
+def _loop(plant: Plant, controller, force, grid: np.ndarray, inner: dict, bounds: StateBounds,
+          limits: np.ndarray | None, record: _Record):
+    """The sampled loop (rules 1-4 of :mod:`flexctrl.sim.plant`): returns the status,
+    message, stop time, number of rows recorded and the controller's exception."""
+    robot = plant.robot
+    nq, nv, k, n = robot.nq, robot.nv, robot.k, robot.n
     y_center = np.concatenate((robot.q_rest, np.zeros(nv)))
     y_bound = np.full(nq + nv, np.inf)
     y_bound[:k] = bounds.max_base_deflection
     y_bound[nq:] = bounds.max_speed
+    y_log, tau_log, f_log, a_log = record.y, record.tau, record.f, record.a
+    n_periods = len(grid) - 1
 
-    n_samples = n_periods + 1
-    t_log = grid
-    y_log = np.empty((n_samples, nq + nv))
-    tau_log = np.empty((n_samples, n))
-    f_log = np.empty((n_samples, k))
-    a_log = np.empty((n_samples, k))
-    signals: dict[str, np.ndarray] = {}  # name -> (n_samples, *shape), NaN where not logged
-
-    if controller is not None and hasattr(controller, "reset"):
-        controller.reset()
     tau = np.zeros(n)  # rule 2: zero torque before the first call
     q, v = plant.q, plant.v
     y = np.concatenate((q, v))
     a_meas = plant.acceleration(tau, force(grid[0], -1))[:k]  # rule 4 at t0
     a_meas.flags.writeable = False
-    status, message, stop_time, last = "completed", "", None, n_samples - 1
-    failure: BaseException | None = None
-    wall = time.perf_counter()
-    row_shapes: dict[str, tuple] = {}
     # a flexctrl Controller is called through its trusted entry: q, v and the measured
     # acceleration are finite float64 arrays of the right sizes by construction here
     step = controller.step if isinstance(controller, Controller) else controller
     integrate, acceleration = plant.integrate, plant.acceleration
-    for i in range(n_samples):
+    for i in range(n_periods + 1):
         t = grid[i]
         if controller is not None:
             try:
                 out = step(t, q, v, a_meas)  # read-only arrays: the plant's state is safe
             except Exception as exc:  # keep the run so far; say when and what
-                status, stop_time, last, failure = "failed", float(t), i - 1, exc
-                message = (f"the controller raised {type(exc).__name__}: {exc} at "
-                           f"t = {t:.6g} s")
-                break
+                return ("failed", f"the controller raised {type(exc).__name__}: {exc} at "
+                        f"t = {t:.6g} s", float(t), i, exc)
             if isinstance(out, ControlOutput):
                 tau_new, log = out.tau, out.log
             else:
                 tau_new, log = out, None
-            if tau_new is None or np.iscomplexobj(tau_new):
-                raise InputError(f"controller returned a torque {tau_new!r}, expected {n} "
-                                 f"real numbers (N m) at t = {t:.6g} s")
-            try:
-                tau_new = np.asarray(tau_new, dtype=float)
-            except (TypeError, ValueError):
-                raise InputError(f"controller returned a torque {tau_new!r}, expected {n} "
-                                 f"numbers (N m) at t = {t:.6g} s") from None
-            if tau_new.shape != (n,):
-                raise InputError(f"controller returned a torque of shape {tau_new.shape}, "
-                                 f"expected ({n},) at t = {t:.6g} s")
+            if type(tau_new) is not np.ndarray or tau_new.dtype != np.float64 \
+                    or tau_new.shape != (n,):
+                tau_new = _as_torque(tau_new, n, t)
             if not math.isfinite(tau_new @ tau_new) and not np.isfinite(tau_new).all():
-                status, stop_time, last = "diverged", float(t), i - 1
-                message = (f"the controller returned a non-finite torque {tau_new} at "
-                           f"t = {t:.6g} s (the run ends before that control step)")
-                break
+                return ("diverged", f"the controller returned a non-finite torque {tau_new} "
+                        f"at t = {t:.6g} s (the run ends before that control step)",
+                        float(t), i, None)
             if limits is not None:
                 clipped = np.clip(tau_new, -limits, limits)
                 log = {**(log or {}), "tau_command": tau_new,
@@ -266,16 +337,7 @@ def simulate(
                 tau_new = clipped
             tau = tau_new
             if log:
-                for key, val in log.items():
-                    series = signals.get(key)
-                    if series is None:
-                        series = signals[key] = _new_signal(key, val, n_samples)
-                        row_shapes[key] = series.shape[1:]
-                    kind = type(val)
-                    if kind is float or (kind is np.ndarray and val.shape == row_shapes[key]):
-                        series[i] = val  # the usual case, checked in two comparisons
-                    else:
-                        _log_value(series, key, val, i)
+                record.log(i, log)
         y_log[i] = y
         tau_log[i] = tau
         f_log[i] = force(t, 1)
@@ -291,46 +353,27 @@ def simulate(
         q, v = plant.q, plant.v
         y = np.concatenate((q, v))
         if not (np.abs(y - y_center) <= y_bound).all():
-            status, stop_time, last = "diverged", float(t_next), i
-            message = _divergence_cause(y, y_center, y_bound, robot, tau, t_next, bounds)
-            break
+            return ("diverged", _divergence_cause(y, y_center, y_bound, robot, tau, t_next,
+                                                  bounds), float(t_next), i + 1, None)
         a_meas = acceleration(tau, force(t_next, -1))[:k]  # rule 4
         a_meas.flags.writeable = False
-    wall = time.perf_counter() - wall
+    return "completed", "", None, n_periods + 1, None
 
-    rows = last + 1
-    sig = {key: series if rows == n_samples else series[:rows].copy()
-           for key, series in signals.items()}
-    meta = {
-        "robot": robot.name, "robot_source": robot.source, "k": k, "n": n, "nq": nq, "nv": nv,
-        "base_joints": list(robot.base_joint_names), "arm_joints": list(robot.arm_joint_names),
-        "base_units": ["m" if model.joints[j].shortname().startswith("JointModelP") else "rad"
-                       for j in robot.base_joint_ids],
-        "duration": n_periods * period, "control_period": period,
-        "integration_step": getattr(plant, "integration_step", integration_step),
-        "plant": plant.describe(),
-        "t0": t0, "q0": q0.tolist(), "v0": v0.tolist(),
-        "external_force": force.describe(),
-        "controller": (controller.describe() if hasattr(controller, "describe")
-                       else repr(controller)),
-        "bounds": asdict(bounds), "wall_time": wall,
-        "base_acceleration_measurement": "sampled just before each control instant",
-        "base_acceleration_used": getattr(controller, "base_acceleration", "measured"),
-        "robot_spec": robot.spec,
-        "torque_limits": None if limits is None else limits.tolist(),
-        "pinocchio": pin.__version__,
-    }
-    meta.update(metadata or {})
-    traj = Trajectory(
-        t=t_log[:rows].copy(), q=y_log[:rows, :nq].copy(), v=y_log[:rows, nq:].copy(),
-        tau=tau_log[:rows], f_ext=f_log[:rows], base_acceleration=a_log[:rows],
-        base_deflection=y_log[:rows, :k] - robot.base_rest,
-        signals=sig, metadata=meta, status=status, message=message, stop_time=stop_time)
-    if status != "completed" and on_divergence == "raise":
-        if failure is not None:
-            raise failure
-        raise DivergedError(message)
-    return traj
+
+def _as_torque(tau: object, n: int, t: float) -> np.ndarray:
+    """A controller's torque as a float64 (n,) array, or an InputError naming it."""
+    if tau is None or np.iscomplexobj(tau):
+        raise InputError(f"controller returned a torque {tau!r}, expected {n} "
+                         f"real numbers (N m) at t = {t:.6g} s")
+    try:
+        tau = np.asarray(tau, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"controller returned a torque {tau!r}, expected {n} "
+                         f"numbers (N m) at t = {t:.6g} s") from None
+    if tau.shape != (n,):
+        raise InputError(f"controller returned a torque of shape {tau.shape}, "
+                         f"expected ({n},) at t = {t:.6g} s")
+    return tau
 
 
 def _new_signal(key: str, value: object, n_samples: int) -> np.ndarray:
