@@ -73,6 +73,9 @@ class RobotState:
 
     Create with :meth:`FlexibleBaseRobot.state`. Units are SI: m, rad, kg, s.
     Block names follow the paper (k base coordinates first, then n arm joints).
+    ``q`` and ``v`` are copied, unless ``copy=False`` and both are read-only arrays
+    that their owner promises never to change (the simulator's are: each step makes
+    new ones); the state keeps them as they are then.
 
     Attributes:
         q: configuration (nq,), read-only.
@@ -118,15 +121,16 @@ class RobotState:
     """
 
     def __init__(self, robot: FlexibleBaseRobot, q: np.ndarray, v: np.ndarray,
-                 base_acceleration: np.ndarray | str) -> None:
+                 base_acceleration: np.ndarray | str, *, copy: bool = True) -> None:
         workspace = robot.workspace
         model, data = workspace.model, workspace.data
         k = robot.k
         fid = robot.end_tip_frame_id
-        q = q.copy()
-        v = v.copy()
-        q.flags.writeable = False
-        v.flags.writeable = False
+        if copy or q.flags.writeable or v.flags.writeable:
+            q = q.copy()
+            v = v.copy()
+            q.flags.writeable = False
+            v.flags.writeable = False
         self.robot = robot
         self.q = q
         self.v = v
