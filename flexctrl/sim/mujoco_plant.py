@@ -254,10 +254,21 @@ def _urdf_robot_spec(robot: FlexibleBaseRobot) -> mujoco.MjSpec:
         joint = joints[name]
         d = float(np.ravel(joint.damping)[0]) if base_damping is None else base_damping[i]
         no_extras(joint, damping=d, stiffness=stiffness[i], springref=rest[i])
-    for i, joint in enumerate(arm):
-        d = float(np.ravel(joint.damping)[0]) if arm_damping is None else arm_damping[i]
+    for joint in arm:
+        d = (float(np.ravel(joint.damping)[0]) if arm_damping is None
+             else arm_damping[_arm_index(robot, joint.name)])
         no_extras(joint, damping=d)
     return model
+
+
+def _arm_index(robot: FlexibleBaseRobot, name: str) -> int:
+    """Where the arm joint ``name`` is in flexctrl's arm coordinates (a spec's per-joint
+    damping is in that order, which MuJoCo's need not be)."""
+    try:
+        return robot.arm_joint_names.index(name)
+    except ValueError:
+        raise InputError(f"MuJoCo's model has the joint {name!r}, which is not an arm joint "
+                         f"of {robot.name!r} ({list(robot.arm_joint_names)})") from None
 
 
 def _mounted_robot_spec(robot: FlexibleBaseRobot) -> mujoco.MjSpec:
@@ -276,8 +287,8 @@ def _mounted_robot_spec(robot: FlexibleBaseRobot) -> mujoco.MjSpec:
         arm.delete(joint)
     arm_joints = list(arm.joints)
     damping = _diagonal(spec["joint_damping"], len(arm_joints), "joint_damping")
-    for joint, d in zip(arm_joints, damping, strict=True):
-        no_extras(joint, damping=d)
+    for joint in arm_joints:
+        no_extras(joint, damping=damping[_arm_index(robot, joint.name)])
 
     top = mujoco.MjSpec()
     exact_compiler(top.compiler)
