@@ -4,6 +4,7 @@ Reproduces and extends Hara, Sato and Kanamiya, "Path-Following Control of a
 Flexible-Base Manipulator Considering Dynamic Singularities and External Force".
 """
 
+from . import signals
 from .analysis import VSMetrics, metrics_table, vs_metrics
 from .controllers import (
     PFVS,
@@ -96,6 +97,7 @@ __all__ = [
     "plan_moment_shift",
     "rlm_area",
     "robot_from_spec",
+    "signals",
     "simulate",
     "vs_metrics",
     "write_urdf",

@@ -10,6 +10,7 @@ import numpy as np
 
 from .errors import InputError
 from .planning.singularity import det_A, det_A_grid, det_A_many  # noqa: F401 (re-exported)
+from .signals import DET_A, DET_B, END_TIP, END_TIP_ERROR, ORIENTATION_ERROR
 from .sim.trajectory import Trajectory
 
 
@@ -87,7 +88,8 @@ def push_start_of(traj: Trajectory) -> float:
 
 def vs_metrics(traj: Trajectory, name: str, push_start: float | None = None,
                band: float = 0.02) -> VSMetrics:
-    """The Sec. 5.1 metrics of ``traj`` (needs the logged ``end_tip_error``), for any
+    """The Sec. 5.1 metrics of ``traj`` (needs the logged ``end_tip_error``, and reads
+    ``orientation_error`` where logged: :data:`flexctrl.signals.READERS`), for any
     number of base coordinates and task directions.
 
     Args:
@@ -106,9 +108,9 @@ def vs_metrics(traj: Trajectory, name: str, push_start: float | None = None,
                   for j in range(deviation.shape[1]))
     settles = tuple(settling_time(t, deviation[:, j], start, band) if traj.completed else None
                     for j in range(deviation.shape[1]))
-    err = traj.signals["end_tip_error"][after]
+    err = traj.signals[END_TIP_ERROR][after]
     rms = tuple(float(np.sqrt(np.mean(err[:, j] ** 2))) for j in range(err.shape[1]))
-    orient = traj.signals.get("orientation_error")
+    orient = traj.signals.get(ORIENTATION_ERROR)
     rms_o = (() if orient is None else tuple(
         float(np.sqrt(np.mean(orient[after, j] ** 2))) for j in range(orient.shape[1])))
     axes = tuple(traj.metadata.get("base_joints") or [f"base {j}" for j in range(traj.k)])
@@ -171,9 +173,10 @@ class GrossMotionMetrics:
 def gross_motion_metrics(traj: Trajectory, name: str, goal: np.ndarray, area_initial,
                          area_switch=None, switch_time: float | None = None,
                          tolerance: float = 1e-3) -> GrossMotionMetrics:
-    """The Sec. 5.2 metrics of a gross-motion run (see :class:`GrossMotionMetrics`)."""
+    """The Sec. 5.2 metrics of a gross-motion run (see :class:`GrossMotionMetrics`;
+    needs the signals ``end_tip``, ``det_A`` and ``det_B``)."""
     t = traj.t
-    tip = traj.signals["end_tip"]
+    tip = traj.signals[END_TIP]
     phase1 = t < switch_time if switch_time is not None else np.ones(t.size, dtype=bool)
     start_x = tip[0, 0]
     direction = np.sign(goal[0] - start_x) or 1.0
@@ -192,8 +195,8 @@ def gross_motion_metrics(traj: Trajectory, name: str, goal: np.ndarray, area_ini
         goal_outside_initial_area=not area_initial.contains(goal),
         goal_inside_area_at_switch=(area_switch.contains(goal) if area_switch is not None
                                     else None),
-        max_abs_det_A_phase1=float(np.nanmax(np.abs(traj.signals["det_A"][phase1]))),
-        min_det_B_phase1=float(np.nanmin(traj.signals["det_B"][phase1])),
+        max_abs_det_A_phase1=float(np.nanmax(np.abs(traj.signals[DET_A][phase1]))),
+        min_det_B_phase1=float(np.nanmin(traj.signals[DET_B][phase1])),
         overshoot=overshoot, final_error=float(err[-1]), time_to_goal=reached,
         peak_deflection_phase2=(float(dx[~phase1].max()) if (~phase1).any() else None),
         peak_deflection=float(dx.max()))

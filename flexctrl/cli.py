@@ -25,6 +25,7 @@ from . import __version__
 from ._atomic import check_writable_folder
 from ._meshcat_server import DEFAULT_HOST
 from .errors import FlexctrlError, InputError
+from .signals import END_TIP_ERROR
 
 #: The paper's push acts from t = 1 s for 50 ms (Sec. 5.1 and 5.2, ``flexctrl simulate``).
 PUSH_START, PUSH_END = 1.0, 1.05
@@ -272,7 +273,7 @@ def cmd_run(args) -> int:
     print("  peak base deviation after the push: " + ", ".join(
         f"{a.removeprefix('flex_')} {1e3 * p:.3g} {'mrad' if u == 'rad' else 'mm'}"
         for a, p, u in zip(m.base_axes, m.peak_deviations, units, strict=True)))
-    err = traj.signals["end_tip_error"]
+    err = traj.signals[END_TIP_ERROR]
     print(f"  largest end-tip error {1e3 * float(np.abs(err).max()):.3g} mm; "
           f"peak abs(tau) {m.peak_torque:.3g} N m")
     print(f"wrote {out / name}.npz and .png (flexctrl view {out / name}.npz plays it)")

@@ -9,6 +9,19 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
+from .signals import (
+    ARM_COM,
+    BETA,
+    DET_A,
+    DET_B,
+    END_TIP,
+    END_TIP_ERROR,
+    F_M_DES,
+    LEVEL_INDEX,
+    LEVEL_SCALE,
+    ORIENTATION_ERROR,
+    PHASE,
+)
 from .sim.trajectory import Trajectory
 
 #: Colours of the three joints and of x / y, kept the same across figures.
@@ -84,12 +97,12 @@ def plot_base(ax, traj: Trajectory) -> None:
 def plot_end_tip_errors(ax, traj: Trajectory) -> None:
     """End-tip position errors :math:`x_e^{des} - x_e` per direction, in mm (and the
     orientation error in mrad, dashed, for a 6-D hand task)."""
-    err = traj.signals["end_tip_error"]
+    err = traj.signals[END_TIP_ERROR]
     names = "xyz" if err.shape[1] == 3 else "xy"
     for j in range(err.shape[1]):
         ax.plot(traj.t, 1e3 * err[:, j], color=("tab:blue", "tab:orange", "tab:green")[j % 3],
                 label=f"ET error {names[j] if j < len(names) else j} [mm]")
-    orient = traj.signals.get("orientation_error")
+    orient = traj.signals.get(ORIENTATION_ERROR)
     unit = "mm"
     if orient is not None:
         unit = "mm, mrad"
@@ -106,7 +119,7 @@ def plot_levels(ax_top, ax_bottom, traj: Trajectory) -> None:
     """For a hierarchical stack: the scale-free singularity index of each level below
     the first on top (a level with more rows than joints left has none), and below,
     the fraction of each level's residual that its correction removed."""
-    index, scale = traj.signals["level_index"], traj.signals["level_scale"]
+    index, scale = traj.signals[LEVEL_INDEX], traj.signals[LEVEL_SCALE]
     drawn = 0
     for j in range(1, index.shape[1]):
         if np.nanmax(index[:, j]) > 0.0:
@@ -135,21 +148,21 @@ def plot_determinants(ax_top, ax_bottom, traj: Trajectory) -> None:
     """det A on top; beta (PIVS, RLVS) or det B (PFVS) below; a hierarchical stack's
     singularity indices and applied fractions instead where it has them
     (:func:`plot_levels`)."""
-    if "level_index" in traj.signals:
+    if LEVEL_INDEX in traj.signals:
         plot_levels(ax_top, ax_bottom, traj)
         return
-    ax_top.plot(traj.t, traj.signals["det_A"], color="tab:purple", label=r"$\det A$")
+    ax_top.plot(traj.t, traj.signals[DET_A], color="tab:purple", label=r"$\det A$")
     ax_top.axhline(0.0, color="k", lw=0.5)
     ax_top.set_ylabel(r"$\det A$ [kg m$^3$]")
     ax_top.legend(loc="upper right", fontsize=8)
     ax_top.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
-    if "det_B" in traj.signals:
-        ax_bottom.plot(traj.t, traj.signals["det_B"], color="tab:green",
+    if DET_B in traj.signals:
+        ax_bottom.plot(traj.t, traj.signals[DET_B], color="tab:green",
                        label=r"$\det B = \sqrt{\det(B B^T)}$")
         ax_bottom.set_ylabel(r"$\det B$ [kg m$^2$]")
         ax_bottom.set_ylim(bottom=0.0)
     else:
-        ax_bottom.plot(traj.t, traj.signals["beta"], color="tab:red", lw=0.8, label=r"$\beta$")
+        ax_bottom.plot(traj.t, traj.signals[BETA], color="tab:red", lw=0.8, label=r"$\beta$")
         ax_bottom.set_ylabel(r"$\beta$ [1/(kg m$^3$)]")
     ax_bottom.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
     ax_bottom.legend(loc="upper right", fontsize=8)
@@ -161,7 +174,11 @@ def plot_determinants(ax_top, ax_bottom, traj: Trajectory) -> None:
 def vs_figure(traj: Trajectory, title: str) -> Figure:
     """A Sec. 5.1 figure (Figs. 4-6): (a) joint angles, (b) det A and beta or det B
     (a hierarchical stack's singularity indices and applied fractions), (c) base
-    disturbance and deflection (every base coordinate), (d) end-tip errors."""
+    disturbance and deflection (every base coordinate), (d) end-tip errors.
+
+    Reads the signals ``end_tip_error`` and either ``level_index`` and ``level_scale``
+    or ``det_A`` with ``det_B`` or ``beta`` (``orientation_error`` where logged;
+    :data:`flexctrl.signals.READERS`)."""
     fig = plt.figure(figsize=(11.0, 7.5), constrained_layout=True)
     grid = fig.add_gridspec(2, 2)
     ax_a = fig.add_subplot(grid[0, 0])
@@ -306,7 +323,7 @@ def push_map_figure(pushes, results: dict, duration: float) -> Figure:
 
 def _phase_marks(ax, traj: Trajectory) -> None:
     """Shade Phase II."""
-    phase = traj.signals.get("phase")
+    phase = traj.signals.get(PHASE)
     if phase is None:
         return
     second = np.flatnonzero(phase >= 1)
@@ -321,11 +338,12 @@ def gross_motion_figure(traj: Trajectory, title: str, goal, area_initial,
     the initial (o) and goal (*) end-tip positions; (b) end-tip and arm centre-of-mass
     paths; (c) joint angles; (d) det A and det B; (e) desired imposed force and end-tip
     x (relative to its initial value) with the goal line; (f) base disturbance and
-    deflection. Phase II is shaded."""
+    deflection. Phase II is shaded. Reads the signals ``end_tip``, ``arm_com``,
+    ``det_A``, ``det_B``, ``f_m_des`` and ``phase`` (where logged)."""
     fig = plt.figure(figsize=(12.0, 11.0), constrained_layout=True)
     grid = fig.add_gridspec(3, 2)
     ax = {key: fig.add_subplot(grid[i // 2, i % 2]) for i, key in enumerate("abcdef")}
-    tip = traj.signals["end_tip"]
+    tip = traj.signals[END_TIP]
     x0 = tip[0]
 
     a = ax["a"]
@@ -342,7 +360,7 @@ def gross_motion_figure(traj: Trajectory, title: str, goal, area_initial,
     a.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
 
     b = ax["b"]
-    com = traj.signals["arm_com"]
+    com = traj.signals[ARM_COM]
     b.plot(tip[:, 0], tip[:, 1], color="tab:red", label="end-tip")
     b.plot(com[:, 0], com[:, 1], color="tab:green", ls="--", label="arm centre of mass")
     for path in (tip, com):
@@ -357,11 +375,11 @@ def gross_motion_figure(traj: Trajectory, title: str, goal, area_initial,
     plot_joint_angles(ax["c"], traj)
 
     d = ax["d"]
-    d.plot(traj.t, traj.signals["det_A"], color="tab:purple", label=r"$\det A$ [kg m$^3$]")
+    d.plot(traj.t, traj.signals[DET_A], color="tab:purple", label=r"$\det A$ [kg m$^3$]")
     d.set_ylabel(r"$\det A$ [kg m$^3$]")
     d.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
     d2 = d.twinx()
-    d2.plot(traj.t, traj.signals["det_B"], color="tab:green",
+    d2.plot(traj.t, traj.signals[DET_B], color="tab:green",
             label=r"$\det B=\sqrt{\det(BB^T)}$ [kg m$^2$] (Phase I)")
     d2.set_ylabel(r"$\det B$ [kg m$^2$]")
     d2.set_ylim(bottom=0.0)
@@ -370,7 +388,7 @@ def gross_motion_figure(traj: Trajectory, title: str, goal, area_initial,
     d.set_xlabel("time [s]")
 
     e = ax["e"]
-    e.plot(traj.t, traj.signals["f_m_des"], color="tab:blue", label=r"$f_m^{des}$")
+    e.plot(traj.t, traj.signals[F_M_DES], color="tab:blue", label=r"$f_m^{des}$")
     e.set_ylabel(r"desired imposed force $f_m^{des}$ [N]")
     e.set_xlabel("time [s]")
     e2 = e.twinx()

@@ -36,9 +36,12 @@ from .errors import InputError
 from .loaders import paper_robot
 from .planning.rlm import rlm_area
 from .scenarios import SEC51_FIGURES, GrossMotionStudy, VSStudy
+from .signals import BETA, CLAMPED, DET_A, DET_B, END_TIP_ERROR, F_M_REF, QDD_REF
 from .sim.trajectory import Trajectory
 
-#: What a figure's ``.npz`` holds (besides the core trajectory arrays).
+#: What a figure's ``.npz`` holds: the core arrays and a Sec. 5.1 run's signals (Fig. 7's
+#: add ``phase`` and :func:`~flexctrl.scenarios.moment_monitor`'s; every signal:
+#: :data:`flexctrl.signals.SIGNALS`).
 NPZ_KEYS = {
     "t": "sample times, s",
     "q": "configuration (base deflection, q1, q2, q3), m and rad",
@@ -46,13 +49,13 @@ NPZ_KEYS = {
     "tau": "joint torque, N m",
     "f_ext": "base disturbance, N",
     "base_deflection": "base deflection from rest, m",
-    "end_tip_error": "x_e^des - x_e, columns x and y, m",
-    "det_A": "det [J_e; h_bm], kg m^3",
-    "beta": "Singularity-Consistent beta, 1/(kg m^3) (NaN for PFVS)",
-    "det_B": "PFVS only: sqrt(det(B B^T)), B = [J_ey; h_bm], kg m^2",
-    "f_m_ref": "reference imposed force, N",
-    "qdd_ref": "reference joint accelerations, rad/s^2",
-    "clamped": "1 where beta was clamped at +/- beta_max",
+    END_TIP_ERROR: "x_e^des - x_e, columns x and y, m",
+    DET_A: "det [J_e; h_bm], kg m^3",
+    BETA: "Singularity-Consistent beta, 1/(kg m^3) (NaN for PFVS)",
+    DET_B: "PFVS only: sqrt(det(B B^T)), B = [J_ey; h_bm], kg m^2",
+    F_M_REF: "reference imposed force, N",
+    QDD_REF: "reference joint accelerations, rad/s^2",
+    CLAMPED: "1 where beta was clamped at +/- beta_max",
     "metadata": "JSON: the run's parameters, status and message",
 }
 

@@ -24,6 +24,16 @@ from .planning.moment import MomentShiftPlan, plan_moment_shift, predict_rest
 from .planning.rlm import GoalMomentRange, goal_moment_range
 from .profiles import Impulse, PiecewiseConstant
 from .robot import FlexibleBaseRobot
+from .signals import (
+    ARM_COM,
+    ARM_MOMENT,
+    ARM_MOMENT_RATE,
+    DET_B,
+    END_TIP,
+    F_M_DES,
+    FINAL_RATE,
+    REST_MOMENT,
+)
 from .sim import StateBounds, Trajectory, simulate
 from .tasks import QuinticSegment
 
@@ -156,12 +166,12 @@ def moment_monitor(g_b: float, f_m_des):
 
     def monitor(t: float, state) -> dict:
         rest = predict_rest(None, t, state, g_b)
-        return {"arm_moment": float(state.arm_moment[0]),
-                "arm_moment_rate": float(state.arm_moment_rate[0]),
-                "rest_moment": rest.moment, "final_rate": rest.final_rate,
-                "f_m_des": float(f_m_des(t)[0]),
-                "end_tip": state.end_tip_position[:2].copy(),
-                "arm_com": state.arm_com[:2].copy()}
+        return {ARM_MOMENT: float(state.arm_moment[0]),
+                ARM_MOMENT_RATE: float(state.arm_moment_rate[0]),
+                REST_MOMENT: rest.moment, FINAL_RATE: rest.final_rate,
+                F_M_DES: float(f_m_des(t)[0]),
+                END_TIP: state.end_tip_position[:2].copy(),
+                ARM_COM: state.arm_com[:2].copy()}
 
     return monitor
 
@@ -321,18 +331,18 @@ class GrossMotionStudy:
 
 def _gross_report(study, traj, goal, goal_range, switch_time) -> str:
     if not traj.completed:
-        det_b = traj.signals.get("det_B")
+        det_b = traj.signals.get(DET_B)
         extra = ""
         if det_b is not None and np.isfinite(det_b).any():
             extra = (f"; det B fell from {det_b[0]:.2e} to {np.nanmin(det_b):.2e} kg m^2 and "
-                     f"the end-tip reached x = {traj.signals['end_tip'][-1, 0]:+.3f} m")
+                     f"the end-tip reached x = {traj.signals[END_TIP][-1, 0]:+.3f} m")
         return f"the run stopped: {traj.message}{extra}"
     if switch_time is None:
-        rest = traj.signals["rest_moment"]
+        rest = traj.signals[REST_MOMENT]
         return ("the automatic switch never fired: the predicted rest moment stayed in "
                 f"[{np.nanmin(rest):.4f}, {np.nanmax(rest):.4f}] kg m, the goal needs "
                 f"[{goal_range.minimum + study.margin:.4f}, "
                 f"{goal_range.maximum - study.margin:.4f}] kg m (with the margin), or the "
                 "arm never came near rest or out of the singular vicinity")
-    err = np.linalg.norm(traj.signals["end_tip"][-1] - goal[:2])
+    err = np.linalg.norm(traj.signals[END_TIP][-1] - goal[:2])
     return (f"Phase II from {switch_time:.3f} s; final end-tip error {1e3 * err:.3f} mm")

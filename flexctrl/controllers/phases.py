@@ -12,6 +12,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..robot import FlexibleBaseRobot
+from ..signals import PHASE
 from ..state import RobotState
 from .base import Controller, ControlOutput
 
@@ -110,7 +111,7 @@ class PhaseSequence(Controller):
             self._begin(t, state)
         out = self.active.compute(t, state)
         log = dict(out.log)
-        log["phase"] = float(self.index)
+        log[PHASE] = float(self.index)
         for monitor in self.monitors:
             log.update(monitor(t, state))
         return ControlOutput(out.tau, log)

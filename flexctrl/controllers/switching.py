@@ -16,6 +16,7 @@ import numpy as np
 
 from .. import _checks
 from ..errors import InputError
+from ..signals import SWITCH_MEASURE, VS_ACTIVE
 from ..solvers.linalg import singularity_measure
 from ..state import RobotState
 
@@ -99,8 +100,8 @@ class SwitchingMixin:
         d = self.measure(state)
         active = self.switch.update(t, d)
         out = super().compute(t, state)
-        out.log["vs_active"] = float(active)
-        out.log["switch_measure"] = d
+        out.log[VS_ACTIVE] = float(active)
+        out.log[SWITCH_MEASURE] = d
         return out
 
     def describe(self) -> dict:

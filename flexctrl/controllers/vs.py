@@ -17,13 +17,14 @@ are solved by :class:`~flexctrl.solvers.HierarchicalSolver`, with a posture leve
 below them where the arm is redundant, a scale-free Singularity-Consistent index, and
 the gravity load and base acceleration handled as the docstrings say.
 
-All log, at every control step: ``det_A`` (:math:`\\det [J_e; H_{bm}]` over the end-tip
-directions; :math:`\\sqrt{\\det(A A^T)}` for a wide stack; not logged for a stack with
-more rows than joints), ``beta`` (NaN for PFVS), ``clamped``, ``det_B`` (PFVS only:
-:math:`\\sqrt{\\det(B B^T)}`), ``end_tip_error`` (:math:`x_e^{des} - x_e` along the task
-directions, m), ``f_m_ref`` (N) and ``qdd_ref`` (rad/s^2); with the hierarchical
-solver also ``level_index`` (:math:`\\mu_i` per level) and ``level_scale``, and with an
-orientation task ``orientation_error`` (rad).
+All log, at every control step (names and shapes: :mod:`flexctrl.signals`): ``det_A``
+(:math:`\\det [J_e; H_{bm}]` over the end-tip directions; :math:`\\sqrt{\\det(A A^T)}` for
+a wide stack; not logged for a stack with more rows than joints), ``beta`` (NaN for
+PFVS), ``clamped``, ``det_B`` (PFVS only: :math:`\\sqrt{\\det(B B^T)}`),
+``end_tip_error`` (:math:`x_e^{des} - x_e` along the task directions, m), ``f_m_ref``
+(N) and ``qdd_ref`` (rad/s^2); with the hierarchical solver also ``level_index``
+(:math:`\\mu_i` per level) and ``level_scale``, and with an orientation task
+``orientation_error`` (rad).
 """
 
 from __future__ import annotations
@@ -36,6 +37,18 @@ from numpy.typing import ArrayLike
 from ..errors import InputError
 from ..profiles import TimeProfile
 from ..robot import FlexibleBaseRobot
+from ..signals import (
+    BETA,
+    CLAMPED,
+    DET_A,
+    DET_B,
+    END_TIP_ERROR,
+    F_M_REF,
+    LEVEL_INDEX,
+    LEVEL_SCALE,
+    ORIENTATION_ERROR,
+    QDD_REF,
+)
 from ..solvers import (
     DampedLevel,
     ExactLevel,
@@ -185,21 +198,21 @@ class VSController(Controller):
         done = self.task_rows
         end_tip = done.get(self.end_tip)
         error = end_tip.error if end_tip is not None else self.end_tip.error(state, t)
-        log = {"beta": result.beta, "clamped": float(result.clamped),
-               "end_tip_error": error, "qdd_ref": result.qdd}
+        log = {BETA: result.beta, CLAMPED: float(result.clamped),
+               END_TIP_ERROR: error, QDD_REF: result.qdd}
         if self.imposed_force is not None:
             force = done[self.imposed_force]
             if self._det_a_sign is not None:
-                log["det_A"] = self._det_a_sign * result.det_A
+                log[DET_A] = self._det_a_sign * result.det_A
             elif self._log_det_a:
                 rows_e = end_tip.rows if end_tip is not None else self.end_tip.rows(state)
-                log["det_A"] = singularity_measure(np.concatenate((rows_e, force.rows)))
-            log["f_m_ref"] = force.reference
+                log[DET_A] = singularity_measure(np.concatenate((rows_e, force.rows)))
+            log[F_M_REF] = force.reference
         if result.measures:
-            log["level_index"] = np.array(result.measures)
-            log["level_scale"] = np.array(result.scales)
+            log[LEVEL_INDEX] = np.array(result.measures)
+            log[LEVEL_SCALE] = np.array(result.scales)
         if self._orientation is not None:
-            log["orientation_error"] = done[self._orientation].error
+            log[ORIENTATION_ERROR] = done[self._orientation].error
         log.update(self.extra_log(state, result))
         return ControlOutput(tau, log)
 
@@ -496,7 +509,7 @@ class PFVS(VSController):
 
     def extra_log(self, state: RobotState, result) -> dict:
         if isinstance(self.solver, StackedPseudoinverse):
-            return {"det_B": result.gram_root}
+            return {DET_B: result.gram_root}
         rows = self.task_rows  # this step's, evaluated once
-        return {"det_B": gram_root(np.concatenate((rows[self._path].rows,
-                                                   rows[self._force].rows)))}
+        return {DET_B: gram_root(np.concatenate((rows[self._path].rows,
+                                                 rows[self._force].rows)))}

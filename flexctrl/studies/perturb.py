@@ -25,6 +25,7 @@ from .. import _checks
 from ..controllers.base import ControlOutput
 from ..errors import InputError
 from ..robot import FlexibleBaseRobot
+from ..signals import TAU_COMMAND
 
 
 def perturbed_robot(robot: FlexibleBaseRobot, *, mass_scale: float = 1.0,
@@ -165,7 +166,7 @@ class Perturbed:
         if math.isfinite(self.torque_limit):
             tau = np.clip(tau, -self.torque_limit, self.torque_limit)
         log = dict(out.log)
-        log["tau_command"] = command
+        log[TAU_COMMAND] = command
         return ControlOutput(tau, log)
 
     def describe(self) -> dict:

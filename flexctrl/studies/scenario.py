@@ -34,6 +34,7 @@ from ..scenarios import (
     paper_initial_configuration,
     study_push,
 )
+from ..signals import VS_ACTIVE
 from ..sim import StateBounds, Trajectory, simulate
 from .perturb import Perturbed, perturbed_robot
 
@@ -229,7 +230,7 @@ def outcome(traj: Trajectory, push_start: float = 1.0) -> dict:
     with warnings.catch_warnings():  # a run stopped before the push has no RMS: NaN
         warnings.simplefilter("ignore", RuntimeWarning)
         m = vs_metrics(traj, "run", push_start=push_start)
-    active = traj.signals.get("vs_active")
+    active = traj.signals.get(VS_ACTIVE)
     switches = int(np.count_nonzero(np.diff(np.concatenate(([1.0], active))))) \
         if active is not None else 0
     return {"status": traj.status, "bounded": int(m.bounded), "stop_time": m.stop_time,

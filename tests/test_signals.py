@@ -1,0 +1,178 @@
+"""The signal schema (flexctrl.signals): the README's table is the registry's, every
+signal a shipped controller, monitor or the simulator logs is in it with the declared
+shape, and check_signals finds what does not fit."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import flexctrl as fc
+from flexctrl import controllers, signals
+from flexctrl.controllers import PAPER_LAW, Controller
+from flexctrl.scenarios import moment_monitor, paper_impulse, paper_initial_configuration
+from flexctrl.signals import SIGNALS, check_signals
+from flexctrl.solvers import ExactLevel, HierarchicalSolver
+from flexctrl.studies.perturb import Perturbed
+from flexctrl.tasks import EndTipTask, PostureTask
+
+README = Path(__file__).resolve().parent.parent / "README.md"
+
+
+def readme_signals_table() -> str:
+    text = README.read_text()
+    section = text.split("\n## Signals\n", 1)[1].split("\n## ", 1)[0]
+    return "\n".join(line for line in section.splitlines() if line.startswith("|"))
+
+
+def test_the_readme_table_is_the_registry():
+    assert readme_signals_table() == signals.markdown_table()
+
+
+def test_every_constant_names_its_registry_entry():
+    constants = {value for name, value in vars(signals).items()
+                 if name.isupper() and not name.startswith("_") and isinstance(value, str)}
+    assert constants == set(SIGNALS)
+    for name, spec in SIGNALS.items():
+        assert spec.name == name
+        assert all(isinstance(d, int) or d in signals.DIMENSIONS for d in spec.shape)
+    for options in signals.READERS.values():
+        assert all(name in SIGNALS for option in options for name in option)
+
+
+# ------------------------------------------- what the shipped controllers log
+
+
+@pytest.fixture(scope="module")
+def paper():
+    robot = fc.paper_robot()
+    q0 = paper_initial_configuration(robot)
+    return robot, q0, robot.state(q0).end_tip_position
+
+
+def _runs(robot, q0, x0):
+    """(label, controller, simulate options) for a short run of every shipped
+    controller class, in the variants that log different signals."""
+    law = {"beta_max": 1e4, "g_b": 20.0, **PAPER_LAW}
+    end_tip = EndTipTask(x0, K_p=4e4, K_v=300.0, directions="xy", name="end_tip")
+    hand = controllers.VSController(
+        robot, [end_tip, PostureTask(robot.n, K_p=100.0, K_v=20.0)],
+        HierarchicalSolver((ExactLevel(), ExactLevel())), end_tip=end_tip,
+        imposed_force=None, name="hand")
+    phases = controllers.PhaseSequence(
+        robot, [controllers.Phase("I", fc.PFVS(robot, x0, g_b=20.0, **PAPER_LAW), 0.01),
+                controllers.Phase("II", fc.RLVS(robot, x0, **law))],
+        monitors=[moment_monitor(20.0, fc.Zero(1))])
+    return [
+        ("PIVS (paper)", fc.PIVS(robot, x0, **law), {}),
+        ("RLVS (paper)", fc.RLVS(robot, x0, **law), {}),
+        ("PFVS (paper)", fc.PFVS(robot, x0, g_b=20.0, **PAPER_LAW), {}),
+        ("PIVS (hierarchical)", fc.PIVS(robot, x0), {}),
+        ("PFVS (hierarchical)", fc.PFVS(robot, x0), {}),
+        ("NullSpaceVS", controllers.NullSpaceVS(robot, x0), {}),
+        ("RLMTracking", controllers.RLMTracking(robot, x0), {}),
+        ("VSSwitchOff", controllers.VSSwitchOff(robot, x0, threshold=1e-4), {}),
+        ("VSMomentumSwitch", controllers.VSMomentumSwitch(robot, x0, threshold=1e-4), {}),
+        ("VSController (no VS)", hand, {}),
+        ("PhaseSequence + moment_monitor", phases, {}),
+        ("JointPD", controllers.JointPD(robot, q0[robot.k:]), {}),
+        ("PIVS, torque limits", fc.PIVS(robot, x0, **law), {"torque_limits": [0.01] * 3}),
+        ("Perturbed PIVS", Perturbed(fc.PIVS(robot, x0, **law), delay=1, k=robot.k), {}),
+    ]
+
+
+def _classes(cls):
+    for sub in cls.__subclasses__():
+        yield sub
+        yield from _classes(sub)
+
+
+def test_every_controller_logs_only_schema_signals_of_the_declared_shape(paper):
+    robot, q0, x0 = paper
+    covered, logged = set(), set()
+    for label, controller, options in _runs(robot, q0, x0):
+        traj = fc.simulate(robot, controller, duration=0.03, q0=q0,
+                           external_force=paper_impulse(), **options)
+        assert traj.completed, (label, traj.message)
+        report = check_signals(traj, dimensions={"m": 2})
+        assert report.unknown == (), (label, report.unknown)
+        assert set(report.known) == set(traj.signals), label
+        logged.update(traj.signals)
+        inner = controller.controller if isinstance(controller, Perturbed) else controller
+        covered.add(type(inner))
+        if isinstance(inner, controllers.PhaseSequence):
+            covered.update(type(p.controller) for p in inner.phases)
+        if label == "PhaseSequence + moment_monitor":
+            check_signals(traj, require="gross_motion_figure")
+        if label.startswith(("PIVS", "RLVS", "PFVS")) and "Perturbed" not in label:
+            check_signals(traj, require="vs_figure")
+            check_signals(traj, require="vs_metrics")
+    shipped = {cls for cls in _classes(Controller)
+               if cls.__module__.startswith("flexctrl.") and not cls.__name__.startswith("_")}
+    assert shipped <= covered, f"controllers without a run here: {shipped - covered}"
+    # and the registry has no entry nothing writes (orientation_error: the next test)
+    assert logged | {signals.ORIENTATION_ERROR} == set(SIGNALS)
+
+
+def test_an_orientation_task_on_a_spatial_arm():
+    path, packages = fc.example_robot_urdf("ur_description/urdf/ur5_robot.urdf")
+    ur5 = fc.mount_on_compliant_base(path, axes=("x", "y"), base_mass=5.0,
+                                     base_stiffness=[2000.0, 3000.0], base_damping=5.0,
+                                     joint_damping=0.5, end_tip_frame="tool0",
+                                     package_dirs=[packages])
+    q0 = ur5.q_rest.copy()
+    q0[2:] = [0.3, -1.0, 1.2, -0.5, 1.0, 0.2]
+    runs = []
+    for controller in (fc.PIVS(ur5, orientation=True), fc.PFVS(ur5)):
+        traj = fc.simulate(ur5, controller, duration=0.02, q0=q0)
+        runs.append(traj)
+        report = check_signals(traj)
+        assert report.unknown == () and set(report.known) == set(traj.signals)
+        assert report.dimensions["k"] == 2 and report.dimensions["n"] == 6
+        assert report.dimensions["m"] == 3 and report.dimensions["k_vs"] == 2
+    assert report.dimensions["levels"] == 3  # PFVS: path, VS, posture
+    assert signals.ORIENTATION_ERROR in runs[0].signals
+
+
+# ------------------------------------------------------------ check_signals
+
+
+def test_check_signals_reports_unknown_names_and_refuses_wrong_shapes(paper):
+    robot, q0, x0 = paper
+    traj = fc.simulate(robot, fc.PIVS(robot, x0, beta_max=1e4, **PAPER_LAW), duration=0.01,
+                       q0=q0)
+    N = len(traj)
+    traj.signals["my_signal"] = np.zeros((N, 4))
+    report = check_signals(traj)
+    assert report.unknown == ("my_signal",)
+    assert report.dimensions == {"k": 1, "n": 3, "m": 2, "k_vs": 1}
+    with pytest.raises(fc.InputError, match=r"'det_A' has per-sample shape \(2,\)"):
+        check_signals({**traj.signals, signals.DET_A: np.zeros((N, 2))})
+    with pytest.raises(fc.InputError, match=r"'qdd_ref' has per-sample shape \(4,\).*n = 3"):
+        traj.signals[signals.QDD_REF] = np.zeros((N, 4))
+        check_signals(traj)
+    traj.signals[signals.QDD_REF] = np.zeros((N, 3))
+    with pytest.raises(fc.InputError, match="'my_signal' has 3 rows"):
+        check_signals({**traj.signals, "my_signal": np.zeros(3)})
+    with pytest.raises(fc.InputError, match="m = 3"):
+        check_signals(traj, dimensions={"m": 3})
+    with pytest.raises(fc.InputError, match="required but missing"):
+        check_signals(traj, require=[signals.DET_B])
+    with pytest.raises(fc.InputError, match="gross_motion_metrics needs"):
+        check_signals(traj, require="gross_motion_metrics")
+    with pytest.raises(fc.InputError, match="unknown reader"):
+        check_signals(traj, require="no_such_reader")
+    # a trajectory of another engine: the names are all the metrics and figure read
+    other = {signals.END_TIP_ERROR: np.zeros((N, 2)), signals.DET_A: np.zeros(N),
+             signals.BETA: np.zeros(N)}
+    assert check_signals(other, require="vs_figure").known == tuple(sorted(other))
+
+
+def test_the_table_lists_every_signal_once():
+    rows = readme_signals_table().splitlines()[2:]
+    names = [re.match(r"\| `(\w+)` \|", row).group(1) for row in rows]
+    assert names == list(SIGNALS)
+    assert all(row.count("|") == 7 for row in rows)  # no cell holds a "|"
