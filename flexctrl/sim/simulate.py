@@ -26,6 +26,7 @@ from ..controllers.base import Controller, ControlOutput
 from ..errors import DivergedError, InputError
 from ..profiles import TimeProfile, as_profile
 from ..robot import FlexibleBaseRobot
+from ..signals import TAU_COMMAND, TORQUE_SATURATED
 from .plant import Plant, as_plant
 from .trajectory import Trajectory
 
@@ -332,8 +333,8 @@ def _loop(plant: Plant, controller, force, grid: np.ndarray, inner: dict, bounds
                         float(t), i, None)
             if limits is not None:
                 clipped = np.clip(tau_new, -limits, limits)
-                log = {**(log or {}), "tau_command": tau_new,
-                       "torque_saturated": float(np.count_nonzero(clipped != tau_new))}
+                log = {**(log or {}), TAU_COMMAND: tau_new,
+                       TORQUE_SATURATED: float(np.count_nonzero(clipped != tau_new))}
                 tau_new = clipped
             tau = tau_new
             if log:
