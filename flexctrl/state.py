@@ -42,7 +42,7 @@ class Workspace:
         holder: the :class:`RobotState` whose terms ``data`` holds, or None.
     """
 
-    __slots__ = ("_kernel", "_layout", "data", "holder", "model")
+    __slots__ = ("_eager", "_kernel", "_layout", "data", "holder", "model")
 
     def __init__(self, model: pin.Model) -> None:
         self.model = model
@@ -58,13 +58,17 @@ class Workspace:
                 self.model, robot.end_tip_frame_id, list(robot.base_joint_ids),
                 robot.total_mass, robot.arm_mass)
             nv = self.model.nv
-            sizes = {"H": nv * nv, "c": nv, "J6": 6 * nv, "x": 3, "R": 9, "drift": 3,
+            sizes = {"H": nv * nv, "c": nv, "J6": 6 * nv, "x": 3, "R": 9, "velocity": 3,
+                     "drift": 3,
                      "angular_drift": 3, "com": 3, "Jcom": 3 * nv, "arm_com": 3}
             layout, o = {}, 0
             for name, size in sizes.items():
                 layout[name] = slice(o, o + size)
                 o += size
             self._layout = layout
+            J6 = layout["J6"]
+            self._eager = (layout["H"], layout["c"], slice(J6.start, J6.start + 3 * nv),
+                           layout["x"], layout["velocity"], layout["drift"])
         return self._kernel
 
 
@@ -135,18 +139,20 @@ class RobotState:
         self.q = q
         self.v = v
 
-        kernel = workspace.kernel(robot)
+        kernel = workspace._kernel
+        if kernel is False:
+            kernel = workspace.kernel(robot)
         if kernel is not None:
             # one C++ call: the same Pinocchio algorithms as below, packed in one vector
             self._packed = packed = kernel.compute(q, v)
-            packed.flags.writeable = False
-            at = workspace._layout
+            s_H, s_c, s_J, s_x, s_velocity, s_drift = workspace._eager
             nv = robot.nv
-            H = packed[at["H"]].reshape(nv, nv)
-            c = packed[at["c"]]
-            J6 = packed[at["J6"]].reshape(6, nv)
-            self.end_tip_position = packed[at["x"]]
-            self.end_tip_drift = packed[at["drift"]]
+            H = packed[s_H].reshape(nv, nv)
+            c = packed[s_c]
+            J = packed[s_J].reshape(3, nv)  # the linear rows of the frame Jacobian
+            self.end_tip_position = packed[s_x]
+            self.end_tip_velocity = packed[s_velocity]
+            self.end_tip_drift = packed[s_drift]
         else:
             self._packed = None
             pin.computeAllTerms(model, data, q, v)
@@ -154,6 +160,9 @@ class RobotState:
             c = data.nle.copy()
             workspace.holder = self  # data holds this state's terms until the next state
             J6 = pin.getFrameJacobian(model, data, fid, _LWA)
+            self.end_tip_frame_jacobian = J6
+            J = J6[:3]
+            self.end_tip_velocity = J @ v
             # one frame placement (a copy): half the cost of reading data.oMf from Python
             placement = pin.updateFramePlacement(model, data, fid)
             self.end_tip_position = placement.translation
@@ -167,17 +176,12 @@ class RobotState:
             self.end_tip_drift = drift.linear
             self.end_tip_angular_drift = drift.angular
         self.H = H
-        self.H_b = H[:k, :k]
         self.H_bm = H[:k, k:]
-        self.H_m = H[k:, k:]
         self.c = c
         self.c_b = c[:k]
         self.c_m = c[k:]
-        self.end_tip_frame_jacobian = J6
-        J = J6[:3]
         self.end_tip_jacobian = J[:, k:]
         self.end_tip_base_jacobian = J[:, :k]
-        self.end_tip_velocity = J @ v
 
         self.base_velocity = v[:k]
         self.arm_velocity = v[k:]
@@ -229,7 +233,25 @@ class RobotState:
         L = self.H_bm @ np.linalg.solve(self.H_m, self.H_bm.T)
         return float(np.abs(np.linalg.eigvals(np.linalg.solve(self.H_b - L, L))).max())
 
+    # Blocks most steps do not read: views made on first use.
+    @cached_property
+    def H_b(self) -> np.ndarray:
+        """Base inertia :math:`H_b` (k x k), kg or kg m^2."""
+        k = self.robot.k
+        return self.H[:k, :k]
+
+    @cached_property
+    def H_m(self) -> np.ndarray:
+        """Arm inertia :math:`H_m` (n x n), kg m^2."""
+        k = self.robot.k
+        return self.H[k:, k:]
+
     # Set in __init__ on the Python path; read from the C++ kernel's vector otherwise.
+    @cached_property
+    def end_tip_frame_jacobian(self) -> np.ndarray:
+        """The end-tip frame's full Jacobian (6 x nv), world-aligned."""
+        return self._packed[self.robot.workspace._layout["J6"]].reshape(6, self.robot.nv)
+
     @cached_property
     def end_tip_rotation(self) -> np.ndarray:
         """The end-tip frame's orientation :math:`R_e` (3 x 3), world frame."""

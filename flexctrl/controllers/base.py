@@ -67,6 +67,7 @@ class Controller(ABC):
                              f"{base_acceleration!r}")
         self.robot = robot
         self.base_acceleration = base_acceleration
+        self._predicted = base_acceleration == "predicted"
         self._checked_feedthrough = False
 
     def reset(self) -> None:
@@ -107,11 +108,12 @@ class Controller(ABC):
         ``q`` (nq,) and ``v`` (nv,) finite float64 arrays, ``base_acceleration`` a finite
         (k,) float64 array (or None with ``base_acceleration="predicted"``). The simulator
         calls this - its state is such arrays by construction and is checked for
-        finiteness every period - which saves the checks' microseconds per step."""
-        robot = self.robot
-        if self.base_acceleration == "predicted":
-            return self.compute(t, RobotState(robot, q, v, "predicted"))
-        state = RobotState(robot, q, v, base_acceleration)
+        finiteness every period - which saves the checks' microseconds per step. Read-only
+        ``q`` and ``v`` are kept by the step's :class:`RobotState` without a copy, so a
+        caller must not change them afterwards (the simulator's never change)."""
+        if self._predicted:
+            return self.compute(t, RobotState(self.robot, q, v, "predicted", copy=False))
+        state = RobotState(self.robot, q, v, base_acceleration, copy=False)
         if not self._checked_feedthrough:
             self._checked_feedthrough = True
             gain = state.base_acceleration_feedthrough

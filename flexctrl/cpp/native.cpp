@@ -106,7 +106,8 @@ private:
 
 // RobotState's Pinocchio quantities in one call. Layout of the returned vector (row-major
 // blocks): H (nv x nv, both triangles), c (nv), frame Jacobian LOCAL_WORLD_ALIGNED
-// (6 x nv), frame translation (3), rotation (3 x 3), classical acceleration linear (3)
+// (6 x nv), frame translation (3), rotation (3 x 3), linear velocity J_lin v (3),
+// classical acceleration linear (3)
 // and angular (3), total centre of mass (3), its Jacobian (3 x nv), arm centre of mass
 // (3): total mass times the total centre minus each base body's mass times its world
 // centre, over the arm's mass (the order of RobotState._com_terms).
@@ -128,7 +129,7 @@ public:
   }
 
   static Eigen::Index size(Eigen::Index nv) {
-    return nv * nv + nv + 6 * nv + 12 + 6 + 3 + 3 * nv + 3;
+    return nv * nv + nv + 6 * nv + 12 + 3 + 6 + 3 + 3 * nv + 3;
   }
 
   Vector compute(const ConstRef &q, const ConstRef &v) {
@@ -154,6 +155,10 @@ public:
     put(placement.rotation());
     const auto drift = pinocchio::getFrameClassicalAcceleration(model_, data_, frame_,
                                                                pinocchio::LOCAL_WORLD_ALIGNED);
+    Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  // J_lin v, summed in column order
+    for (Eigen::Index j = 0; j < nv; ++j)
+      velocity += J6_.col(j).head<3>() * v[j];
+    put(velocity);
     put(drift.linear());
     put(drift.angular());
     put(data_.com[0]);
