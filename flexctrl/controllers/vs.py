@@ -56,6 +56,7 @@ from ..solvers import (
     SingularityConsistentLevel,
     SingularityConsistentSolver,
     StackedPseudoinverse,
+    small,
     stack_level,
 )
 from ..solvers.linalg import gram_root, singularity_measure
@@ -140,10 +141,15 @@ class VSController(Controller):
         self.name = name
         if imposed_force is not None and not any(task is imposed_force for task in self.tasks):
             raise InputError("the imposed-force task must be part of the stack")
-        self.task_rows: dict = {}
+        self._done: list = []  # this step's TaskRows, in the order of self.tasks
         self._single = all(len(level) == 1 for level in self.levels)
         self._orientation = next((task for task in self.tasks
                                   if isinstance(task, EndTipOrientationTask)), None)
+        slot = {task: i for i, task in enumerate(self.tasks)}
+        self._end_tip_slot = slot.get(end_tip)
+        self._force_slot = slot.get(imposed_force)
+        self._orientation_slot = slot.get(self._orientation)
+        self._slot = slot
         self._check_sizes()
         # PIVS solves exactly A = [J_e; H_bm] and RLVS its row permutation
         # [H_bm; J_e], whose determinant differs by (-1)^(k m): reuse the solver's.
@@ -160,6 +166,14 @@ class VSController(Controller):
         # rows than joints it measures nothing the solver uses (level_index does)
         self._log_det_a = (imposed_force is not None
                            and imposed_force.dimension + end_tip.dimension <= robot.n)
+        # a 3 x 3 [J_e; H_bm] (the paper's planar arm): its determinant on floats
+        self._det_a_3 = (imposed_force is not None
+                         and imposed_force.dimension + end_tip.dimension == robot.n == 3)
+
+    @property
+    def task_rows(self) -> dict:
+        """This step's rows of each task of the stack (task -> TaskRows)."""
+        return dict(zip(self.tasks, self._done, strict=True))
 
     def _check_sizes(self) -> None:
         """Refuse a stack that cannot be solved as asked, naming its rows and joints."""
@@ -182,37 +196,40 @@ class VSController(Controller):
             task.reset()
 
     def _evaluate(self, state: RobotState, t: float):
-        """One TaskRows per level; each task is evaluated once, and its rows are kept in
-        ``self.task_rows`` (task -> TaskRows) for the step's logs."""
+        """One TaskRows per level; each task is evaluated once, and its rows are kept
+        (:attr:`task_rows`) for the step's logs."""
+        self._done = done = [task.evaluate(state, t) for task in self.tasks]
         if self._single:
-            rows = [level[0].evaluate(state, t) for level in self.levels]
-            self.task_rows = dict(zip(self.tasks, rows, strict=True))
-            return rows
-        self.task_rows = {task: task.evaluate(state, t) for task in self.tasks}
-        return [stack_level([self.task_rows[task] for task in level]) for level in self.levels]
+            return done
+        slot = self._slot
+        return [stack_level([done[slot[task]] for task in level]) for level in self.levels]
 
     def compute(self, t: float, state: RobotState) -> ControlOutput:
         rows = self._evaluate(state, t)
         result = self.solver.solve(rows)
         tau = computed_torque(state, result.qdd)
-        done = self.task_rows
-        end_tip = done.get(self.end_tip)
+        done = self._done
+        end_tip = None if self._end_tip_slot is None else done[self._end_tip_slot]
         error = end_tip.error if end_tip is not None else self.end_tip.error(state, t)
-        log = {BETA: result.beta, CLAMPED: float(result.clamped),
+        log = {BETA: result.beta, CLAMPED: 1.0 if result.clamped else 0.0,
                END_TIP_ERROR: error, QDD_REF: result.qdd}
-        if self.imposed_force is not None:
-            force = done[self.imposed_force]
+        if self._force_slot is not None:
+            force = done[self._force_slot]
             if self._det_a_sign is not None:
                 log[DET_A] = self._det_a_sign * result.det_A
             elif self._log_det_a:
                 rows_e = end_tip.rows if end_tip is not None else self.end_tip.rows(state)
-                log[DET_A] = singularity_measure(np.concatenate((rows_e, force.rows)))
+                if self._det_a_3:  # the same a . (b x c) as singularity_measure's
+                    a, b = rows_e.tolist()
+                    log[DET_A] = small.dot(a, small.cross3(b, force.rows[0].tolist()))
+                else:
+                    log[DET_A] = singularity_measure(np.concatenate((rows_e, force.rows)))
             log[F_M_REF] = force.reference
         if result.measures:
             log[LEVEL_INDEX] = np.array(result.measures)
             log[LEVEL_SCALE] = np.array(result.scales)
-        if self._orientation is not None:
-            log[ORIENTATION_ERROR] = done[self._orientation].error
+        if self._orientation_slot is not None:
+            log[ORIENTATION_ERROR] = done[self._orientation_slot].error
         log.update(self.extra_log(state, result))
         return ControlOutput(tau, log)
 
@@ -510,6 +527,6 @@ class PFVS(VSController):
     def extra_log(self, state: RobotState, result) -> dict:
         if isinstance(self.solver, StackedPseudoinverse):
             return {DET_B: result.gram_root}
-        rows = self.task_rows  # this step's, evaluated once
-        return {DET_B: gram_root(np.concatenate((rows[self._path].rows,
-                                                 rows[self._force].rows)))}
+        done, slot = self._done, self._slot  # this step's rows, evaluated once
+        return {DET_B: gram_root(np.concatenate((done[slot[self._path]].rows,
+                                                 done[slot[self._force]].rows)))}

@@ -312,8 +312,9 @@ def _loop(plant: Plant, controller, force, grid: np.ndarray, inner: dict, bounds
     # acceleration are finite float64 arrays of the right sizes by construction here
     step = controller.step if isinstance(controller, Controller) else controller
     integrate, acceleration = plant.integrate, plant.acceleration
+    times = grid.tolist()  # Python floats: cheaper arithmetic downstream than numpy scalars
     for i in range(n_periods + 1):
-        t = grid[i]
+        t = times[i]
         if controller is not None:
             try:
                 out = step(t, q, v, a_meas)  # read-only arrays: the plant's state is safe
@@ -345,7 +346,7 @@ def _loop(plant: Plant, controller, force, grid: np.ndarray, inner: dict, bounds
         a_log[i] = a_meas
         if i == n_periods:
             break
-        t_next = grid[i + 1]
+        t_next = times[i + 1]
         if i in inner:  # rule 3: pieces that end on the force's breakpoints
             for ea, eb in itertools.pairwise((t, *inner[i], t_next)):
                 integrate(ea, eb, tau, force)
