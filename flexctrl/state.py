@@ -56,11 +56,12 @@ class Workspace:
             module = _native.load()
             self._kernel = None if module is None else module.StateKernel(
                 self.model, robot.end_tip_frame_id, list(robot.base_joint_ids),
-                robot.total_mass, robot.arm_mass)
+                robot.total_mass, robot.arm_mass, robot.D_m)
             nv = self.model.nv
             sizes = {"H": nv * nv, "c": nv, "J6": 6 * nv, "x": 3, "R": 9, "velocity": 3,
                      "drift": 3,
-                     "angular_drift": 3, "com": 3, "Jcom": 3 * nv, "arm_com": 3}
+                     "angular_drift": 3, "com": 3, "Jcom": 3 * nv, "arm_com": 3,
+                     "tip_bias": 3, "arm_bias": robot.n}
             layout, o = {}, 0
             for name, size in sizes.items():
                 layout[name] = slice(o, o + size)
@@ -68,7 +69,8 @@ class Workspace:
             self._layout = layout
             J6 = layout["J6"]
             self._eager = (layout["H"], layout["c"], slice(J6.start, J6.start + 3 * nv),
-                           layout["x"], layout["velocity"], layout["drift"])
+                           layout["x"], layout["velocity"], layout["drift"],
+                           layout["tip_bias"], layout["arm_bias"])
         return self._kernel
 
 
@@ -144,8 +146,10 @@ class RobotState:
             kernel = workspace.kernel(robot)
         if kernel is not None:
             # one C++ call: the same Pinocchio algorithms as below, packed in one vector
-            self._packed = packed = kernel.compute(q, v)
-            s_H, s_c, s_J, s_x, s_velocity, s_drift = workspace._eager
+            measured = not isinstance(base_acceleration, str)
+            self._packed = packed = kernel.compute(
+                q, v, base_acceleration if measured else np.zeros(k))
+            s_H, s_c, s_J, s_x, s_velocity, s_drift, s_tip, s_arm = workspace._eager
             nv = robot.nv
             H = packed[s_H].reshape(nv, nv)
             c = packed[s_c]
@@ -153,6 +157,9 @@ class RobotState:
             self.end_tip_position = packed[s_x]
             self.end_tip_velocity = packed[s_velocity]
             self.end_tip_drift = packed[s_drift]
+            if measured:  # the two bias terms of the measured base acceleration
+                self.end_tip_bias_acceleration = packed[s_tip]
+                self.arm_bias_torque = packed[s_arm]
         else:
             self._packed = None
             pin.computeAllTerms(model, data, q, v)
@@ -177,6 +184,7 @@ class RobotState:
             self.end_tip_angular_drift = drift.angular
         self.H = H
         self.H_bm = H[:k, k:]
+        self.H_m = H[k:, k:]
         self.c = c
         self.c_b = c[:k]
         self.c_m = c[k:]
@@ -233,18 +241,29 @@ class RobotState:
         L = self.H_bm @ np.linalg.solve(self.H_m, self.H_bm.T)
         return float(np.abs(np.linalg.eigvals(np.linalg.solve(self.H_b - L, L))).max())
 
+    @cached_property
+    def end_tip_bias_acceleration(self) -> np.ndarray:
+        """:math:`\\dot J \\dot q + J_{eb} \\dot V_b` (3,), m/s^2: the end-tip's
+        acceleration when the arm joints do not accelerate, with the base accelerating at
+        :attr:`base_acceleration`."""
+        return self.end_tip_drift + self.end_tip_base_jacobian @ self.base_acceleration
+
+    @cached_property
+    def arm_bias_torque(self) -> np.ndarray:
+        """:math:`H_{bm}^T \\dot V_b + D_m \\dot q + c_m` (n,), N m: the torque of
+        Eq. (12) at zero arm acceleration, with the base accelerating at
+        :attr:`base_acceleration` (Eq. (12) is then
+        :math:`\\tau = H_m \\ddot q^{ref} +` this, for a measured base acceleration)."""
+        robot = self.robot
+        return (self.H_bm.T @ self.base_acceleration + robot.D_m @ self.arm_velocity
+                + self.c_m)
+
     # Blocks most steps do not read: views made on first use.
     @cached_property
     def H_b(self) -> np.ndarray:
         """Base inertia :math:`H_b` (k x k), kg or kg m^2."""
         k = self.robot.k
         return self.H[:k, :k]
-
-    @cached_property
-    def H_m(self) -> np.ndarray:
-        """Arm inertia :math:`H_m` (n x n), kg m^2."""
-        k = self.robot.k
-        return self.H[k:, k:]
 
     # Set in __init__ on the Python path; read from the C++ kernel's vector otherwise.
     @cached_property

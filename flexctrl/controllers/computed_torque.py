@@ -29,6 +29,8 @@ def computed_torque(state: RobotState, qdd_ref: np.ndarray) -> np.ndarray:
     Returns:
         Joint torque (n,), N m.
     """
+    if state.base_acceleration_gain is None:  # measured: H_m qdd + the bias at qdd = 0
+        return state.H_m @ qdd_ref + state.arm_bias_torque
     robot = state.robot
     d = robot.D_m_diagonal
     damping = d * state.arm_velocity if d is not None else robot.D_m @ state.arm_velocity

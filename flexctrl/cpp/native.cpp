@@ -110,13 +110,16 @@ private:
 // classical acceleration linear (3)
 // and angular (3), total centre of mass (3), its Jacobian (3 x nv), arm centre of mass
 // (3): total mass times the total centre minus each base body's mass times its world
-// centre, over the arm's mass (the order of RobotState._com_terms).
+// centre, over the arm's mass (the order of RobotState._com_terms); then, for the given
+// base acceleration a_b, the end-tip acceleration at zero arm acceleration
+// J_dot q_dot + J_eb a_b (3) and the arm torque at zero arm acceleration of Eq. (12),
+// H_bm^T a_b + D_m q_dot + c_m (n).
 class StateKernel {
 public:
   StateKernel(const Model &model, std::size_t frame, const bp::list &base_joints,
-              double total_mass, double arm_mass)
+              double total_mass, double arm_mass, const Matrix &D_m)
       : model_(model), data_(model_), frame_(frame), total_mass_(total_mass),
-        arm_mass_(arm_mass), J6_(6, model.nv) {
+        arm_mass_(arm_mass), D_m_(D_m), J6_(6, model.nv) {
     if (frame >= static_cast<std::size_t>(model_.nframes))
       throw std::invalid_argument("frame index out of range");
     for (bp::ssize_t i = 0; i < bp::len(base_joints); ++i) {
@@ -125,17 +128,21 @@ public:
         throw std::invalid_argument("base joint index out of range");
       base_.push_back(j);
     }
+    k_ = static_cast<Eigen::Index>(base_.size());
+    if (D_m.rows() != model.nv - k_ || D_m.cols() != model.nv - k_)
+      throw std::invalid_argument("D_m must be n x n (n = nv - k)");
     J6_.setZero();
   }
 
   static Eigen::Index size(Eigen::Index nv) {
-    return nv * nv + nv + 6 * nv + 12 + 3 + 6 + 3 + 3 * nv + 3;
+    return nv * nv + nv + 6 * nv + 12 + 3 + 6 + 3 + 3 * nv + 3 + 3 + nv;
   }
 
-  Vector compute(const ConstRef &q, const ConstRef &v) {
-    const Eigen::Index nv = model_.nv;
-    if (q.size() != model_.nq || v.size() != nv)
-      throw std::invalid_argument("wrong sizes: q (nq), v (nv)");
+  // a_b: the base acceleration (k,) the two bias terms at the end use.
+  Vector compute(const ConstRef &q, const ConstRef &v, const ConstRef &a_b) {
+    const Eigen::Index nv = model_.nv, k = k_, n = nv - k_;
+    if (q.size() != model_.nq || v.size() != nv || a_b.size() != k)
+      throw std::invalid_argument("wrong sizes: q (nq), v (nv), base acceleration (k)");
     pinocchio::computeAllTerms(model_, data_, q, v);
     data_.M.triangularView<Eigen::StrictlyLower>() =
         data_.M.transpose().triangularView<Eigen::StrictlyLower>();
@@ -169,6 +176,10 @@ public:
       moment -= body.mass() * data_.oMi[j].act(body.lever());
     }
     put(moment / arm_mass_);
+    // end-tip acceleration at zero arm acceleration: J_dot q_dot + J_eb V_b_dot
+    put(drift.linear() + J6_.topLeftCorner(3, k) * a_b);
+    // arm torque at zero arm acceleration, Eq. (12): H_bm^T V_b_dot + D_m q_dot + c_m
+    put(data_.M.topRightCorner(k, n).transpose() * a_b + D_m_ * v.tail(n) + data_.nle.tail(n));
     return out;
   }
 
@@ -178,6 +189,8 @@ private:
   std::size_t frame_;
   std::vector<std::size_t> base_;
   double total_mass_, arm_mass_;
+  Matrix D_m_;
+  Eigen::Index k_ = 0;
   Eigen::Matrix<double, 6, Eigen::Dynamic> J6_;
 };
 
@@ -191,7 +204,7 @@ BOOST_PYTHON_MODULE(flexctrl_native) {
       .def("acceleration", &Rk4Core::acceleration, bp::args("self", "y", "f", "tau"));
   bp::class_<StateKernel, boost::noncopyable>(
       "StateKernel",
-      bp::init<const Model &, std::size_t, const bp::list &, double, double>(
-          bp::args("self", "model", "frame", "base_joints", "total_mass", "arm_mass")))
-      .def("compute", &StateKernel::compute, bp::args("self", "q", "v"));
+      bp::init<const Model &, std::size_t, const bp::list &, double, double, const Matrix &>(
+          bp::args("self", "model", "frame", "base_joints", "total_mass", "arm_mass", "D_m")))
+      .def("compute", &StateKernel::compute, bp::args("self", "q", "v", "a_b"));
 }

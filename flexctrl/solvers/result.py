@@ -6,7 +6,6 @@ import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import KW_ONLY, dataclass, field
-from functools import cached_property
 
 import numpy as np
 
@@ -17,7 +16,7 @@ from .stack import stack
 NAN = float("nan")
 
 
-@dataclass
+@dataclass(slots=True)
 class SolverResult:
     """The solution of a task stack, like qpsolvers' ``Solution``.
 
@@ -112,14 +111,16 @@ class SolverResult:
             return self.det_A
         return self.gram_root
 
-    @cached_property
+    # properties, not cached: the result has slots (cheap to create, once per step), and
+    # these are read rarely
+    @property
     def stack(self) -> tuple[np.ndarray, np.ndarray]:
-        """The stacked matrix ``A`` and right-hand side ``r`` (built on first access)."""
+        """The stacked matrix ``A`` and right-hand side ``r`` (built on each access)."""
         return stack(self.tasks)
 
-    @cached_property
+    @property
     def rank(self) -> int:
-        """Numerical rank of the stacked matrix (computed on first access, by SVD)."""
+        """Numerical rank of the stacked matrix (computed on each access, by SVD)."""
         A = self.stack[0]
         return numerical_rank(A, self.rcond) if A.size else 0
 

@@ -89,8 +89,7 @@ class EndTipTask(Task):
         return self._select(state.end_tip_jacobian + state.end_tip_base_jacobian @ gain)
 
     def drift(self, state: RobotState) -> np.ndarray:
-        return self._select(state.end_tip_drift
-                            + state.end_tip_base_jacobian @ state.base_acceleration)
+        return self._select(state.end_tip_bias_acceleration)
 
     def error(self, state: RobotState, t: float) -> np.ndarray:
         """Position error :math:`S(x_e^{des} - x_e)` (m,), m."""
