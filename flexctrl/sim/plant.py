@@ -84,6 +84,12 @@ class Plant(ABC):
         """Advance the state from ``t_start`` to ``t_end`` (s) with ``tau`` (n,), N m,
         held and the base force ``force(t, side)``, smooth on the open interval."""
 
+    @property
+    def y(self) -> np.ndarray:
+        """The state ``[q; v]`` (nq + nv,) that the loop logs and bounds (it never writes
+        into it)."""
+        return np.concatenate((self.q, self.v))
+
     def describe(self) -> dict:
         """What the trajectory's metadata records about this plant."""
         return {"type": type(self).__name__}
@@ -114,6 +120,7 @@ class PinocchioPlant(Plant):
                  native: bool | None = None) -> None:
         self.robot = robot
         self.integration_step = _checks.positive(integration_step, "integration_step")
+        self._one_step = self.integration_step * (1.0 + 1e-9)  # a piece this short: one step
         model = robot.model
         nq, nv, k = robot.nq, robot.nv, robot.k
         self._model = model
@@ -151,9 +158,9 @@ class PinocchioPlant(Plant):
         return self._core is not None
 
     def _views(self) -> None:
-        q, v = self._y[:self._nq], self._y[self._nq:]
-        q.flags.writeable = v.flags.writeable = False
-        self._q, self._v = q, v
+        y = self._y
+        y.flags.writeable = False  # and so are its views
+        self._q, self._v = y[:self._nq], y[self._nq:]
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         r = self.robot
@@ -183,10 +190,16 @@ class PinocchioPlant(Plant):
 
     def integrate(self, t_start: float, t_end: float, tau: np.ndarray,
                   force: ForceProfile) -> None:
+        core = self._core
+        if core is not None and t_end - t_start <= self._one_step:  # the usual case
+            h = t_end - t_start
+            self._y = core.step(self._y, h, force(t_start, 1), force(t_start + 0.5 * h, 1),
+                                force(t_end, -1), tau)
+            self._views()
+            return
         Kq_rest, rk4 = self._Kq_rest, self._rk4
         y = self._y
         steps = max(1, math.ceil((t_end - t_start) / self.integration_step - 1e-9))
-        core = self._core
         if core is not None:  # the C++ step builds the stage inputs itself
             h = (t_end - t_start) / steps
             for s in range(steps):

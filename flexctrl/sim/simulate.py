@@ -304,8 +304,7 @@ def _loop(plant: Plant, controller, force, grid: np.ndarray, inner: dict, bounds
     n_periods = len(grid) - 1
 
     tau = np.zeros(n)  # rule 2: zero torque before the first call
-    q, v = plant.q, plant.v
-    y = np.concatenate((q, v))
+    q, v, y = plant.q, plant.v, plant.y
     a_meas = plant.acceleration(tau, force(grid[0], -1))[:k]  # rule 4 at t0
     a_meas.flags.writeable = False
     # a flexctrl Controller is called through its trusted entry: q, v and the measured
@@ -328,7 +327,9 @@ def _loop(plant: Plant, controller, force, grid: np.ndarray, inner: dict, bounds
             if type(tau_new) is not np.ndarray or tau_new.dtype != np.float64 \
                     or tau_new.shape != (n,):
                 tau_new = _as_torque(tau_new, n, t)
-            if not math.isfinite(tau_new @ tau_new) and not np.isfinite(tau_new).all():
+            # one float sum catches a NaN or an infinity (an overflow to inf of a finite
+            # torque is told apart by the second test)
+            if not math.isfinite(sum(tau_new.tolist())) and not np.isfinite(tau_new).all():
                 return ("diverged", f"the controller returned a non-finite torque {tau_new} "
                         f"at t = {t:.6g} s (the run ends before that control step)",
                         float(t), i, None)
@@ -352,8 +353,7 @@ def _loop(plant: Plant, controller, force, grid: np.ndarray, inner: dict, bounds
                 integrate(ea, eb, tau, force)
         else:
             integrate(t, t_next, tau, force)
-        q, v = plant.q, plant.v
-        y = np.concatenate((q, v))
+        q, v, y = plant.q, plant.v, plant.y
         if not (np.abs(y - y_center) <= y_bound).all():
             return ("diverged", _divergence_cause(y, y_center, y_bound, robot, tau, t_next,
                                                   bounds), float(t_next), i + 1, None)

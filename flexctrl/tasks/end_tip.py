@@ -95,7 +95,7 @@ class EndTipTask(Task):
         """Position error :math:`S(x_e^{des} - x_e)` (m,), m."""
         if self.target is None:
             self._latch_target(state)
-        x_des, _, _ = self.target(t)
+        x_des = self._hold if self._hold is not None else self.target(t)[0]
         return self._select(x_des - state.end_tip_position)
 
     def reference(self, state: RobotState, t: float) -> np.ndarray:
