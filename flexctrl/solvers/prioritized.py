@@ -120,7 +120,8 @@ class SingularityConsistentSolver:
             return None
         r = r_P + (secondary.reference - secondary.drift).tolist()
         det, adj_r = small.det_adj_apply3(P + secondary.rows.tolist(), r)
-        n0, n1, n2 = (a - det * x for a, x in zip(adj_r, x_P, strict=True))
+        (a0, a1, a2), (x0, x1, x2) = adj_r, x_P
+        n0, n1, n2 = a0 - det * x0, a1 - det * x1, a2 - det * x2
         beta, clamped = self.clamp(det)
         qdd = np.array([x_P[0] + beta * n0, x_P[1] + beta * n1, x_P[2] + beta * n2])
         null = (n0, n1, n2)

@@ -21,26 +21,33 @@ def pinv_apply(rows: list[list[float]], r: list[float],
     """:math:`P^+ r = P^T (P P^T)^{-1} r` for a P of one or two rows, or ``None``
     when the rows are (nearly) dependent: Hadamard ratio of :math:`P P^T` below
     ``rank_threshold``, or more than two rows."""
+    return pinv_apply_gram(rows, r, rank_threshold)[0]
+
+
+def pinv_apply_gram(rows: list[list[float]], r: list[float],
+                    rank_threshold: float) -> tuple[list[float] | None, float]:
+    """:func:`pinv_apply` and :math:`\\det(P P^T)` (:func:`gram_det`'s value, from the
+    same dot products; NaN for more than two rows)."""
     if len(rows) == 1:
         h = rows[0]
         hh = dot(h, h)
         if not hh > 0.0:
-            return None
+            return None, hh
         c = r[0] / hh
-        return [c * x for x in h]
+        return [c * x for x in h], hh
     if len(rows) != 2:
-        return None
+        return None, float("nan")
     a, b = rows
     aa, ab, bb = dot(a, a), dot(a, b), dot(b, b)
     diag = aa * bb
     det = diag - ab * ab
     if not diag > 0.0 or det < rank_threshold * diag:
-        return None
+        return None, det
     y0 = (bb * r[0] - ab * r[1]) / det
     y1 = (aa * r[1] - ab * r[0]) / det
     if len(a) == 3:
-        return [y0 * a[0] + y1 * b[0], y0 * a[1] + y1 * b[1], y0 * a[2] + y1 * b[2]]
-    return [y0 * x + y1 * z for x, z in zip(a, b, strict=True)]
+        return [y0 * a[0] + y1 * b[0], y0 * a[1] + y1 * b[1], y0 * a[2] + y1 * b[2]], det
+    return [y0 * x + y1 * z for x, z in zip(a, b, strict=True)], det
 
 
 def gram_det(rows: list[list[float]]) -> float:

@@ -51,9 +51,9 @@ class StackedPseudoinverse:
             rows = [row for t in tasks for row in t.rows.tolist()]
             if len(rows) <= 2:
                 r = [x for t in tasks for x in (t.reference - t.drift).tolist()]
-                qdd = small.pinv_apply(rows, r, self.rank_threshold)
+                qdd, gram = small.pinv_apply_gram(rows, r, self.rank_threshold)
                 if qdd is not None:
-                    gram = math.sqrt(max(small.gram_det(rows), 0.0))
+                    gram = math.sqrt(max(gram, 0.0))
                     det = NAN  # square only with one or two joints
                     if len(rows[0]) == len(rows):
                         det = rows[0][0] if len(rows) == 1 else \
