@@ -84,7 +84,7 @@ def main() -> None:
     for name in controllers:
         ours, naive = med[name], med[f"naive {name}"]
         print(f"{name} step: median {ours:6.2f} us (min {min(times[name]):6.2f})   "
-              f"[target <= 30 us];  naive numpy/pinv {naive:6.1f} us -> "
+              f"[target <= 20 us];  naive numpy/pinv {naive:6.1f} us -> "
               f"speed-up {naive / ours:.1f}x")
     print(f"of which RobotState: {med['RobotState alone']:.2f} us; PIVS through the public "
           f"call (checks q, v, a): {med['PIVS, public call with input checks']:.2f} us")
@@ -101,7 +101,7 @@ def main() -> None:
     duration = traj.metadata["duration"]
     print(f"Fig. 6 run (PFVS, {duration:g} s at 1 ms control): median wall "
           f"{np.median(walls):.3f} s -> real-time factor {duration / np.median(walls):.1f}x "
-          "[target >= 20x]")
+          "[target >= 25x]")
 
 
 if __name__ == "__main__":
