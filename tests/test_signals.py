@@ -176,3 +176,69 @@ def test_the_table_lists_every_signal_once():
     names = [re.match(r"\| `(\w+)` \|", row).group(1) for row in rows]
     assert names == list(SIGNALS)
     assert all(row.count("|") == 7 for row in rows)  # no cell holds a "|"
+
+
+def test_metrics_and_figures_take_a_run_of_another_loop():
+    """A closed loop written here on raw MuJoCo (mj_step at 0.1 ms; the controller called
+    every 1 ms on the state and on qacc, the base acceleration, read before the step),
+    not through flexctrl.simulate, put into a Trajectory with the core arrays and the
+    signals READERS lists: vs_metrics and vs_figure read it, and the metrics equal those
+    of simulate(plant="mujoco") (the same loop, so to 1e-9 relative: only the order of
+    floating-point operations differs)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    mujoco = pytest.importorskip("mujoco")
+    from flexctrl import plots
+    from flexctrl.analysis import vs_metrics
+    from flexctrl.scenarios import VSStudy, study_push
+    from flexctrl.signals import READERS
+    from flexctrl.sim import Trajectory
+    from flexctrl.sim.mujoco_plant import coordinate_map, mujoco_model
+
+    robot = fc.paper_robot()
+    study = VSStudy("PFVS", duration=2.0)
+    push = study_push(3.0)
+    q0 = paper_initial_configuration(robot)
+    model = mujoco_model(robot, timestep=1e-4)
+    data = mujoco.MjData(model)
+    qi, vi = coordinate_map(robot, model)
+    data.qpos[qi] = q0
+    controller = study.build_controller(robot)
+    n_samples, k = 2001, robot.k
+    rows = {key: [] for key in ("t", "q", "v", "tau", "f", "a")}
+    logs: dict[str, list] = {}
+    tau = np.zeros(robot.n)
+    for i in range(n_samples):
+        t = 1e-3 * i
+        data.qfrc_applied[:] = 0.0
+        data.qfrc_applied[vi] = np.concatenate((push(t, -1), tau))
+        mujoco.mj_forward(model, data)  # the accelerometer: qacc under the held torque
+        q, v, a = data.qpos[qi].copy(), data.qvel[vi].copy(), data.qacc[vi][:k].copy()
+        out = controller(t, q, v, a)
+        tau = out.tau
+        for key in READERS["vs_figure"][1]:  # end_tip_error, det_A, det_B
+            logs.setdefault(key, []).append(out.log[key])
+        for key, value in zip(("t", "q", "v", "tau", "f", "a"),
+                              (t, q, v, tau, push(t, 1), a), strict=True):
+            rows[key].append(value)
+        if i == n_samples - 1:
+            break
+        for s in range(10):  # the push's edges (1 s, 1.05 s) fall on control instants
+            data.qfrc_applied[vi] = np.concatenate((push(t + 1e-4 * s, 1), tau))
+            mujoco.mj_step(model, data)
+    q = np.array(rows["q"])
+    foreign = Trajectory(
+        t=np.array(rows["t"]), q=q, v=np.array(rows["v"]), tau=np.array(rows["tau"]),
+        f_ext=np.array(rows["f"]), base_acceleration=np.array(rows["a"]),
+        base_deflection=q[:, :k] - robot.base_rest,
+        signals={key: np.array(values) for key, values in logs.items()},
+        metadata={"duration": 2.0, "t0": 0.0})
+    check_signals(foreign, require=READERS["vs_metrics"][0])
+    ours = fc.simulate(robot, study.build_controller(robot), duration=2.0, q0=q0,
+                       external_force=push, plant="mujoco")
+    mine, theirs = vs_metrics(ours, "PFVS"), vs_metrics(foreign, "PFVS")
+    for field in ("peak_deflection", "rms_error", "peak_torque"):
+        np.testing.assert_allclose(getattr(theirs, field), getattr(mine, field), rtol=1e-9)
+    fig = plots.vs_figure(foreign, "PFVS on a loop of its own")
+    assert len(fig.axes) >= 4  # the four panels of Figs. 4-6
