@@ -110,3 +110,16 @@ def names(value: str | Sequence[str], name: str) -> tuple[str, ...]:
     if not all(isinstance(v, str) for v in out):
         raise InputError(f"{name} must be a name or a sequence of names, got {value!r}")
     return out
+
+
+def real_array(value, name: str, expected: str) -> np.ndarray:
+    """``value`` as a float array, or an :class:`InputError`: complex values, or values
+    that are not numbers (``expected`` says what was expected, e.g. "a numeric (N, 3)
+    array")."""
+    if np.iscomplexobj(value):
+        raise InputError(f"{name} must be real, got a complex array")
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name} must be {expected}: {exc}") from None
+

@@ -56,12 +56,7 @@ def arm_configurations(robot, arm_qs: ArrayLike, name: str = "arm configurations
     """``arm_qs`` as a finite float array (N, nq - k), or an :class:`InputError`
     naming the problem."""
     size = robot.nq - robot.k
-    if np.iscomplexobj(arm_qs):
-        raise InputError(f"{name} must be real, got a complex array")
-    try:
-        arr = np.asarray(arm_qs, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name} must be a numeric (N, {size}) array: {exc}") from None
+    arr = _checks.real_array(arm_qs, name, f"a numeric (N, {size}) array")
     if arr.ndim != 2 or arr.shape[1] != size:
         raise InputError(f"{name} must have shape (N, {size}) (one row of {size} arm joint "
                          f"positions per configuration), got shape {arr.shape}")
@@ -199,12 +194,7 @@ def grid_configurations(robot, arm_q: ArrayLike, sweep: tuple[int, int],
                          "joints") from None
     axes = []
     for which, v in zip(("values[0]", "values[1]"), (a, b), strict=True):
-        if np.iscomplexobj(v):
-            raise InputError(f"{which} must be real, got a complex array")
-        try:
-            arr = np.asarray(v, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise InputError(f"{which} must be a numeric sequence: {exc}") from None
+        arr = _checks.real_array(v, which, "a numeric sequence")
         if arr.ndim != 1:
             raise InputError(f"{which} must be one-dimensional, got shape {arr.shape}")
         if not np.isfinite(arr).all():

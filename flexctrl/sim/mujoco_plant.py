@@ -555,14 +555,6 @@ class MujocoPlant(Plant):
         q.flags.writeable = v.flags.writeable = False
         self._q, self._v = q, v
 
-    @property
-    def q(self) -> np.ndarray:
-        return self._q
-
-    @property
-    def v(self) -> np.ndarray:
-        return self._v
-
     # dynamics -----------------------------------------------------------------
 
     def acceleration(self, tau: np.ndarray, f_ext: np.ndarray) -> np.ndarray:

@@ -24,9 +24,10 @@ in :func:`flexctrl.simulate`, written once for every plant:
    period that ends there and the force's left limit ``force(t_i, -1)`` - what an
    accelerometer read at :math:`t_i` reports; at :math:`t_0` under zero torque.
 
-A plant needs only the four members below; the loop's tests run on
-:class:`PinocchioPlant` and on a minimal plant written in the tests themselves, and
-``flexctrl.sim.mujoco_plant.MujocoPlant`` is a second engine behind the same interface.
+A plant implements ``reset``, ``acceleration`` and ``integrate`` and keeps its state in
+``_q`` and ``_v`` (read by :attr:`Plant.q`, :attr:`Plant.v`); the loop's tests run on
+:class:`PinocchioPlant`, on ``flexctrl.sim.mujoco_plant.MujocoPlant`` (a second engine
+behind the same interface) and on minimal plants written in the tests themselves.
 """
 
 from __future__ import annotations
@@ -61,16 +62,20 @@ class Plant(ABC):
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         """Set the state: configuration ``q`` (nq,) and velocity ``v`` (nv,)."""
 
+    # A plant keeps its state in ``_q`` and ``_v`` (or overrides these two).
+    _q: np.ndarray
+    _v: np.ndarray
+
     @property
-    @abstractmethod
     def q(self) -> np.ndarray:
         """The configuration (nq,): a read-only array the plant does not change later
         (each integration makes a new one)."""
+        return self._q
 
     @property
-    @abstractmethod
     def v(self) -> np.ndarray:
         """The velocity (nv,), ``[V_b; q_dot]``, read-only like :attr:`q`."""
+        return self._v
 
     @abstractmethod
     def acceleration(self, tau: np.ndarray, f_ext: np.ndarray) -> np.ndarray:
@@ -167,14 +172,6 @@ class PinocchioPlant(Plant):
         self._y = np.concatenate((r.check_configuration(q),
                                   _checks.vector(v, r.nv, "v (velocity)")))
         self._views()
-
-    @property
-    def q(self) -> np.ndarray:
-        return self._q
-
-    @property
-    def v(self) -> np.ndarray:
-        return self._v
 
     @property
     def y(self) -> np.ndarray:
