@@ -23,12 +23,14 @@ dependency of flexctrl.
 from __future__ import annotations
 
 import contextlib
-import fcntl
+import ctypes
 import hashlib
 import importlib.machinery
 import importlib.util
 import os
 import shutil
+import signal
+import stat
 import subprocess
 import sys
 import sysconfig
@@ -118,32 +120,86 @@ def compile_command(output: Path) -> list[str]:
             f"-Wl,-rpath,{lib}"]
 
 
+def _private(path: Path) -> None:
+    """Refuse a cache folder or library that someone else could have written: it must
+    belong to this user and be writable by no one else (a library is code we run)."""
+    info = path.stat()
+    if info.st_uid != os.getuid() or info.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        raise NativeBuildError(
+            f"{path} is not private to this user (owner uid {info.st_uid}, mode "
+            f"{stat.filemode(info.st_mode)}): flexctrl loads only a core it built itself; "
+            f"set FLEXCTRL_CACHE to a folder of your own")
+
+
+def _die_with_parent() -> None:  # in the compiler's process, before exec (Linux)
+    with contextlib.suppress(Exception):
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+
+
+def _compile(command: list[str], timeout: float = 900.0) -> tuple[int, str]:
+    """Run the compiler in a process group of its own: on any exception here (Ctrl-C, a
+    SIGTERM turned into one, the timeout) the whole group is killed; if this process is
+    killed outright, the kernel kills the compiler driver (its sub-process, if any, ends
+    when the file it is on is done)."""
+    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True,
+                            preexec_fn=_die_with_parent if sys.platform == "linux" else None)
+    try:
+        _, stderr = proc.communicate(timeout=timeout)
+    except BaseException:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        raise
+    finally:
+        if proc.stderr is not None:
+            proc.stderr.close()
+    return proc.returncode, stderr
+
+
 def build(folder: Path | None = None) -> Path:
     """Compile the core into the cache (once; other processes wait on a lock) and
-    return the library's path. Raises :class:`NativeBuildError` with the reason."""
+    return the library's path. Raises :class:`NativeBuildError` with the reason.
+
+    The folder is created private (mode 0700) and must stay so; the compiler runs in a
+    child that is killed if this process dies, and writes to a temporary name renamed
+    into place, so neither a half-written library nor a compiler outlives a failed or
+    interrupted build (temporary files of an interrupted one are removed by the next)."""
+    try:
+        import fcntl
+    except ImportError:
+        raise NativeBuildError(f"building the core is not supported on {sys.platform}") \
+            from None
     folder = (cache_dir() if folder is None else Path(folder)) / "native"
     target = folder / f"{MODULE_NAME}-{build_key()}{sysconfig.get_config_var('EXT_SUFFIX')}"
-    if target.is_file():
-        return target
     try:
-        folder.mkdir(parents=True, exist_ok=True)
+        folder.mkdir(parents=True, exist_ok=True, mode=0o700)
     except OSError as exc:
         raise NativeBuildError(f"cannot create the cache folder {folder}: {exc}") from None
+    _private(folder)
+    if target.is_file():
+        _private(target)
+        return target
     with open(folder / ".lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # one process compiles, the others wait
         if target.is_file():
+            _private(target)
             return target
+        for stale in folder.glob(f".{MODULE_NAME}-*.tmp"):  # left by an interrupted build
+            with contextlib.suppress(OSError):
+                stale.unlink()
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
         os.close(fd)
         try:
             command = compile_command(Path(tmp))
             print("flexctrl: building its C++ core once for this machine (about a "
                   "minute)...", file=sys.stderr, flush=True)
-            done = subprocess.run(command, capture_output=True, text=True, timeout=900)
-            if done.returncode != 0:
-                errors = [line for line in done.stderr.splitlines() if "error" in line]
+            returncode, stderr = _compile(command)
+            if returncode != 0:
+                errors = [line for line in stderr.splitlines() if "error" in line]
                 raise NativeBuildError("the compiler failed: " + "\n".join(
-                    (errors or done.stderr.splitlines() or ["(no message)"])[:5]))
+                    (errors or stderr.splitlines() or ["(no message)"])[:5]))
+            os.chmod(tmp, 0o700)
             os.replace(tmp, target)  # atomic: never a half-written library
             for old in folder.glob(f"{MODULE_NAME}-*"):  # builds of other sources/versions
                 if old != target:

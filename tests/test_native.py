@@ -193,3 +193,58 @@ def test_a_kernel_state_is_its_own(core, rng):
     np.testing.assert_array_equal(s1.H, H1)
     with pytest.raises(ValueError):
         s1.q[0] = 1.0  # read-only, as the state's quantities depend on it
+
+
+def test_a_cache_others_can_write_is_refused(fresh_native, monkeypatch):
+    """The core is code flexctrl runs: a library in a folder another user could write
+    to is not loaded (the Python path runs, and says why)."""
+    shared = fresh_native / "cache" / "native"
+    shared.mkdir(parents=True)
+    shared.chmod(0o777)
+    monkeypatch.setenv("CXX", "/nonexistent/compiler")
+    with pytest.warns(native.NativeCoreWarning, match="not private to this user"):
+        assert native.load() is None
+
+
+def test_an_interrupted_build_leaves_nothing_running_or_half_written(built_library,
+                                                                     fresh_native):
+    """A process killed (SIGKILL) while its compiler runs: the compiler dies with it;
+    the temporary file it leaves is removed by the next build, which succeeds."""
+    import signal
+    import time
+
+    cache, pid_file = fresh_native / "cache", fresh_native / "compiler.pid"
+    slow = _fake_compiler(fresh_native, f"""\
+        echo $$ > {pid_file}
+        sleep 60
+        """)
+    env = {**os.environ, "FLEXCTRL_CACHE": str(cache), "CXX": slow, "FLEXCTRL_NATIVE": "1"}
+    code = "from flexctrl import native; native.load()"
+    parent = subprocess.Popen([sys.executable, "-c", code], env=env, stderr=subprocess.PIPE)
+    for _ in range(200):
+        if pid_file.exists() and pid_file.read_text().strip():
+            break
+        time.sleep(0.05)
+    compiler = int(pid_file.read_text())
+    parent.send_signal(signal.SIGKILL)
+    parent.wait(timeout=10)
+    for _ in range(100):
+        try:
+            os.kill(compiler, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.05)
+    else:
+        os.kill(compiler, signal.SIGKILL)
+        pytest.fail("the compiler outlived the process that started it")
+    folder = cache / "native"
+    assert list(folder.glob(".*.tmp")), "the killed build's temporary file is the evidence"
+    copy = _fake_compiler(fresh_native, f"""\
+        while [ "$#" -gt 0 ]; do if [ "$1" = "-o" ]; then out=$2; fi; shift; done
+        cp {built_library} "$out"
+        """)
+    env["CXX"] = copy
+    subprocess.run([sys.executable, "-c", code + "; assert native.failure() is None"],
+                   env=env, check=True, capture_output=True)
+    assert not list(folder.glob(".*.tmp"))
+    assert len(list(folder.glob("flexctrl_native-*"))) == 1
