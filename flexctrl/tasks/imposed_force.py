@@ -9,7 +9,7 @@ from numpy.typing import ArrayLike
 
 from .. import _checks
 from ..errors import InputError
-from ..profiles import TimeProfile, as_profile
+from ..profiles import TimeProfile, Zero, as_profile
 from ..state import RobotState
 from .task import Task, TaskRows
 
@@ -143,7 +143,8 @@ class ImposedForceTask(Task):
         v_b = state.base_velocity if self.axes is None else state.base_velocity[self.axes]
         dv = v_b if self._still else v_b - self.v_b_des
         damping = self._g * dv if self._g is not None else self.G_b @ dv
-        ref = self.f_m_des(t) + damping
+        # F_m^des = 0 (the VS runs): nothing to add
+        ref = damping if type(self.f_m_des) is Zero else self.f_m_des(t) + damping
         if self._static_given is None:
             return ref
         if self.static_load is None:  # "initial": latch it at the first state
