@@ -66,6 +66,8 @@ def main() -> None:
     q = q0 + rng.normal(0, 0.1, robot.nq)
     v = rng.normal(0, 1.0, robot.nv)
     a = np.array([0.3])
+    for x in (q, v, a):  # as simulate hands them over: read-only, never changed later
+        x.flags.writeable = False
     controllers = {name: VSStudy(name).build_controller(robot) for name in ("PIVS", "RLVS",
                                                                                "PFVS")}
     data = robot.model.createData()
@@ -76,7 +78,7 @@ def main() -> None:
     cases.update({f"naive {name}": (lambda n=name: naive_step(robot, data, n, x0[:2], 1.0,
                                                               q, v, a))
                   for name in controllers})
-    cases["RobotState alone"] = lambda: fc.RobotState(robot, q, v, a)
+    cases["RobotState alone"] = lambda: fc.RobotState(robot, q, v, a, copy=False)
     times = interleaved_times(cases, args.repeats, args.number)
     med = {name: float(np.median(ts)) for name, ts in times.items()}
     print(f"flexctrl {fc.__version__}, pinocchio {pin.__version__}; {args.repeats} interleaved "
