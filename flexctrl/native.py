@@ -23,9 +23,9 @@ dependency of flexctrl.
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import hashlib
 import importlib.machinery
+import importlib.metadata
 import importlib.util
 import os
 import shutil
@@ -35,6 +35,7 @@ import subprocess
 import sys
 import sysconfig
 import tempfile
+import threading
 import warnings
 from pathlib import Path
 from types import ModuleType
@@ -63,7 +64,8 @@ _failure: str | None = None
 
 
 def enabled() -> bool:
-    """Whether the C++ core may be used (``FLEXCTRL_NATIVE`` is not ``0``)."""
+    """Whether the C++ core may be used (``FLEXCTRL_NATIVE`` is not ``0``; ``rebuild``
+    retries a build that failed before)."""
     return os.environ.get("FLEXCTRL_NATIVE", "1").strip().lower() not in ("0", "false", "no",
                                                                            "off")
 
@@ -91,11 +93,24 @@ def _eigen_include(prefix: Path) -> Path:
     raise NativeBuildError("the Eigen headers are missing: pip install cmeel-eigen")
 
 
+#: compiler flags besides the paths (part of the build key)
+_FLAGS = ("-O2", "-std=c++17", "-shared", "-fPIC", "-fvisibility=hidden",
+          *(f"-D{d}" for d in _PINOCCHIO_DEFINES))
+
+
+def _version(distribution: str) -> str:
+    try:
+        return importlib.metadata.version(distribution)
+    except importlib.metadata.PackageNotFoundError:
+        return ""
+
+
 def build_key() -> str:
-    """What a built core depends on: its source, Python, NumPy and Pinocchio."""
+    """What a built core depends on: its source and flags, Python, NumPy, Pinocchio and
+    eigenpy (whose library has no version in its name), and where they are installed."""
     h = hashlib.sha256(SOURCE.read_bytes())
     for part in (sys.version, sysconfig.get_config_var("EXT_SUFFIX") or "", np.__version__,
-                 pin.__version__, str(_prefix())):
+                 pin.__version__, _version("eigenpy"), str(_prefix()), *_FLAGS):
         h.update(part.encode())
     return h.hexdigest()[:16]
 
@@ -111,103 +126,137 @@ def compile_command(output: Path) -> list[str]:
     cxx = os.environ.get("CXX") or shutil.which("g++") or shutil.which("c++")
     if not cxx:
         raise NativeBuildError("no C++ compiler (g++ or $CXX) on this machine")
-    return [cxx, "-O2", "-std=c++17", "-shared", "-fPIC", "-fvisibility=hidden",
-            *(f"-D{d}" for d in _PINOCCHIO_DEFINES),
-            f"-I{include}", f"-I{_eigen_include(prefix)}", f"-I{np.get_include()}",
+    return [cxx, *_FLAGS, f"-I{include}", f"-I{_eigen_include(prefix)}", f"-I{np.get_include()}",
             f"-I{sysconfig.get_paths()['include']}",
             str(SOURCE), "-o", str(output),
             f"-L{lib}", "-lpinocchio_default", f"-l{python_lib}", "-leigenpy",
             f"-Wl,-rpath,{lib}"]
 
 
-def _private(path: Path) -> None:
-    """Refuse a cache folder or library that someone else could have written: it must
-    belong to this user and be writable by no one else (a library is code we run)."""
-    info = path.stat()
-    if info.st_uid != os.getuid() or info.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
-        raise NativeBuildError(
-            f"{path} is not private to this user (owner uid {info.st_uid}, mode "
-            f"{stat.filemode(info.st_mode)}): flexctrl loads only a core it built itself; "
-            f"set FLEXCTRL_CACHE to a folder of your own")
+def _check_private(path: Path) -> None:
+    """Refuse a cache folder or library someone else could have written: it must be no
+    symbolic link, belong to this user and be writable by no one else (a library is
+    code we run); the folder above it must belong to this user or root and be writable
+    by no one else unless it is sticky (as /tmp)."""
+    for item, strict in ((path, True), (path.parent, False)):
+        info = item.lstat()
+        mode = info.st_mode
+        owner_ok = info.st_uid == os.getuid() or (not strict and info.st_uid == 0)
+        others_write = mode & (stat.S_IWGRP | stat.S_IWOTH)
+        if stat.S_ISLNK(mode) or not owner_ok or (
+                others_write and (strict or not mode & stat.S_ISVTX)):
+            raise NativeBuildError(
+                f"{item} is not private to this user (owner uid {info.st_uid}, mode "
+                f"{stat.filemode(mode)}): flexctrl loads only a core it built itself; "
+                f"set FLEXCTRL_CACHE to a folder of your own")
 
 
-def _die_with_parent() -> None:  # in the compiler's process, before exec (Linux)
-    with contextlib.suppress(Exception):
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-
-
-def _compile(command: list[str], timeout: float = 900.0) -> tuple[int, str]:
-    """Run the compiler in a process group of its own: on any exception here (Ctrl-C, a
-    SIGTERM turned into one, the timeout) the whole group is killed; if this process is
-    killed outright, the kernel kills the compiler driver (its sub-process, if any, ends
-    when the file it is on is done)."""
+def _compile(command: list[str], tmpdir: Path, timeout: float = 900.0) -> tuple[int, str]:
+    """Run the compiler in a process group of its own, its temporary files in ``tmpdir``.
+    On any exception here (Ctrl-C, the SIGTERM handler below, the timeout) the whole
+    group is stopped (SIGTERM, then SIGKILL after 2 s). A process killed outright
+    (SIGKILL) cannot stop it: the compiler then finishes its file and exits, and the next
+    build removes what it wrote."""
+    env = {**os.environ, "TMPDIR": str(tmpdir)}
     proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True,
-                            preexec_fn=_die_with_parent if sys.platform == "linux" else None)
+                            text=True, start_new_session=True, env=env)
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        # SIGTERM's default would end this process and leave the compiler running
+        previous = signal.signal(signal.SIGTERM, _raise_terminated)
     try:
         _, stderr = proc.communicate(timeout=timeout)
     except BaseException:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
+        _stop_group(proc)
         raise
     finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
         if proc.stderr is not None:
             proc.stderr.close()
     return proc.returncode, stderr
+
+
+def _raise_terminated(signum, frame):
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def _stop_group(proc: subprocess.Popen) -> None:
+    for sig, wait in ((signal.SIGTERM, 2.0), (signal.SIGKILL, None)):
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, sig)
+        try:
+            proc.wait(timeout=wait)
+            return
+        except subprocess.TimeoutExpired:
+            continue
 
 
 def build(folder: Path | None = None) -> Path:
     """Compile the core into the cache (once; other processes wait on a lock) and
     return the library's path. Raises :class:`NativeBuildError` with the reason.
 
-    The folder is created private (mode 0700) and must stay so; the compiler runs in a
-    child that is killed if this process dies, and writes to a temporary name renamed
-    into place, so neither a half-written library nor a compiler outlives a failed or
-    interrupted build (temporary files of an interrupted one are removed by the next)."""
+    The folder is created private (mode 0700) and must stay so. The compiler writes to
+    a temporary name renamed into place and keeps its own temporary files in the cache,
+    so a failed or interrupted build leaves no half-written library, and the next build
+    removes what an interrupted one left. A failed build is remembered (a ``.failed``
+    file with the compiler's message, for the same build key), so later processes fall
+    back at once; delete it, or set ``FLEXCTRL_NATIVE=rebuild``, to try again."""
     try:
         import fcntl
     except ImportError:
         raise NativeBuildError(f"building the core is not supported on {sys.platform}") \
             from None
     folder = (cache_dir() if folder is None else Path(folder)) / "native"
-    target = folder / f"{MODULE_NAME}-{build_key()}{sysconfig.get_config_var('EXT_SUFFIX')}"
+    key = build_key()
+    target = folder / f"{MODULE_NAME}-{key}{sysconfig.get_config_var('EXT_SUFFIX')}"
+    failed = folder / f".{MODULE_NAME}-{key}.failed"
     try:
         folder.mkdir(parents=True, exist_ok=True, mode=0o700)
     except OSError as exc:
         raise NativeBuildError(f"cannot create the cache folder {folder}: {exc}") from None
-    _private(folder)
-    if target.is_file():
-        _private(target)
-        return target
+    _check_private(folder)
+    rebuild = os.environ.get("FLEXCTRL_NATIVE", "").strip().lower() == "rebuild"
     with open(folder / ".lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # one process compiles, the others wait
         if target.is_file():
-            _private(target)
-            return target
-        for stale in folder.glob(f".{MODULE_NAME}-*.tmp"):  # left by an interrupted build
+            try:
+                _check_private(target)
+                return target
+            except NativeBuildError:  # e.g. built group-writable: rebuild it privately
+                target.unlink()
+        if failed.is_file() and not rebuild:
+            raise NativeBuildError(f"{failed.read_text().strip()} (an earlier build; "
+                                   f"FLEXCTRL_NATIVE=rebuild or deleting {failed} retries)")
+        for stale in (*folder.glob(f".{MODULE_NAME}-*.tmp"), *folder.glob(".build-*")):
+            with contextlib.suppress(OSError):  # left by an interrupted build
+                shutil.rmtree(stale) if stale.is_dir() else stale.unlink()
+        for legacy in folder.glob("flexctrl_rk4_plant-*"):  # the core's former name
             with contextlib.suppress(OSError):
-                stale.unlink()
+                legacy.unlink()
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
         os.close(fd)
+        tmpdir = Path(tempfile.mkdtemp(prefix=".build-", dir=folder))
         try:
             command = compile_command(Path(tmp))
-            print("flexctrl: building its C++ core once for this machine (about a "
-                  "minute)...", file=sys.stderr, flush=True)
-            returncode, stderr = _compile(command)
+            print("flexctrl: building its C++ core once for this machine (about 30 s)...",
+                  file=sys.stderr, flush=True)
+            returncode, stderr = _compile(command, tmpdir)
             if returncode != 0:
                 errors = [line for line in stderr.splitlines() if "error" in line]
-                raise NativeBuildError("the compiler failed: " + "\n".join(
-                    (errors or stderr.splitlines() or ["(no message)"])[:5]))
+                message = "the compiler failed: " + "\n".join(
+                    (errors or stderr.splitlines() or ["(no message)"])[:5])
+                with contextlib.suppress(OSError):
+                    failed.write_text(message + "\n")
+                raise NativeBuildError(message)
             os.chmod(tmp, 0o700)
             os.replace(tmp, target)  # atomic: never a half-written library
-            for old in folder.glob(f"{MODULE_NAME}-*"):  # builds of other sources/versions
-                if old != target:
-                    with contextlib.suppress(OSError):
-                        old.unlink()
+            with contextlib.suppress(FileNotFoundError):
+                failed.unlink()
         finally:
             with contextlib.suppress(FileNotFoundError):
                 os.unlink(tmp)
+            shutil.rmtree(tmpdir, ignore_errors=True)
     return target
 
 

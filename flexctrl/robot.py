@@ -252,7 +252,9 @@ class FlexibleBaseRobot:
 
     @property
     def data(self) -> pin.Data:
-        """The Pinocchio data of :attr:`workspace` (holding the last state computed)."""
+        """The Pinocchio data of :attr:`workspace`: the terms of the last state computed
+        by Pinocchio's Python calls (without the C++ core), or of the last occasional
+        query (:attr:`RobotState.joint_positions`); a state's own arrays are its copies."""
         return self.workspace.data
 
     # ------------------------------------------------------------------ states

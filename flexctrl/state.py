@@ -34,7 +34,10 @@ class Workspace:
     Where flexctrl's C++ core is available (:mod:`flexctrl.native`), a state's
     Pinocchio quantities come from one call of its ``StateKernel`` instead (the same
     algorithms on its own data, packed into one vector), and ``data`` serves only the
-    occasional queries (:attr:`RobotState.joint_positions`).
+    occasional queries (:attr:`RobotState.joint_positions`). The kernel copies the model
+    and the joint damping ``D_m`` when the first state is computed: after changing
+    ``robot.model`` or ``robot.D_m`` in place, call :meth:`reset` (or build a new robot).
+    A pickled or copied workspace leaves its kernel behind (a new one is made on use).
 
     Attributes:
         model: the Pinocchio model.
@@ -50,27 +53,44 @@ class Workspace:
         self.holder: RobotState | None = None
         self._kernel: object | None = False  # False: not looked for yet
 
+    def reset(self) -> None:
+        """Forget the kernel and the data's holder (after the model was changed)."""
+        self.data = self.model.createData()
+        self.holder = None
+        self._kernel = False
+
+    def __getstate__(self) -> dict:
+        return {"model": self.model}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(state["model"])
+
     def kernel(self, robot: FlexibleBaseRobot):
         """The C++ state kernel of ``robot`` and its output's layout, or None."""
         if self._kernel is False:
             module = _native.load()
-            self._kernel = None if module is None else module.StateKernel(
-                self.model, robot.end_tip_frame_id, list(robot.base_joint_ids),
+            kernel = None if module is None else module.StateKernel(
+                self.model, robot.end_tip_frame_id, list(robot.base_joint_ids), robot.k,
                 robot.total_mass, robot.arm_mass, robot.D_m)
             nv = self.model.nv
             sizes = {"H": nv * nv, "c": nv, "J6": 6 * nv, "x": 3, "R": 9, "velocity": 3,
-                     "drift": 3,
-                     "angular_drift": 3, "com": 3, "Jcom": 3 * nv, "arm_com": 3,
+                     "drift": 3, "angular_drift": 3, "com": 3, "Jcom": 3 * nv, "arm_com": 3,
                      "tip_bias": 3, "arm_bias": robot.n}
             layout, o = {}, 0
             for name, size in sizes.items():
                 layout[name] = slice(o, o + size)
                 o += size
+            if kernel is not None:  # the C++ layout must be this one
+                size = kernel.compute(robot.q_rest, np.zeros(nv), np.zeros(robot.k)).size
+                if size != o:
+                    raise ModelError(f"flexctrl's C++ state kernel packs {size} numbers, "
+                                     f"its Python reader expects {o}: rebuild the core")
             self._layout = layout
             J6 = layout["J6"]
             self._eager = (layout["H"], layout["c"], slice(J6.start, J6.start + 3 * nv),
                            layout["x"], layout["velocity"], layout["drift"],
                            layout["tip_bias"], layout["arm_bias"])
+            self._kernel = kernel
         return self._kernel
 
 
@@ -212,6 +232,9 @@ class RobotState:
             self.base_acceleration = -sol[:, 0]
             self.base_acceleration_gain = -sol[:, 1:]
         else:
+            if base_acceleration.flags.writeable:  # the caller's buffer may change later
+                base_acceleration = base_acceleration.copy()
+                base_acceleration.flags.writeable = False
             self.base_acceleration = base_acceleration
             self.base_acceleration_gain = None
 

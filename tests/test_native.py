@@ -14,6 +14,7 @@ import stat
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -125,8 +126,9 @@ def test_without_a_compiler_the_python_step_runs_and_says_why(fresh_native, monk
     assert not plant.native and plant.describe()["step"] == "Python"
     with pytest.raises(InputError, match=r"C\+\+ RK4 step is unavailable.*no compiler here"):
         PinocchioPlant(robot, native=True)
-    # a failed build leaves nothing behind but the lock
-    assert [p.name for p in (fresh_native / "cache" / "native").iterdir()] == [".lock"]
+    # a failed build leaves nothing behind but the lock and the note of its failure
+    assert sorted(p.name for p in (fresh_native / "cache" / "native").iterdir()) == [
+        f".{native.MODULE_NAME}-{native.build_key()}.failed", ".lock"]
 
 
 def test_flexctrl_native_0_turns_it_off(fresh_native, monkeypatch):
@@ -206,39 +208,43 @@ def test_a_cache_others_can_write_is_refused(fresh_native, monkeypatch):
         assert native.load() is None
 
 
-def test_an_interrupted_build_leaves_nothing_running_or_half_written(built_library,
-                                                                     fresh_native):
-    """A process killed (SIGKILL) while its compiler runs: the compiler dies with it;
-    the temporary file it leaves is removed by the next build, which succeeds."""
+def test_a_terminated_build_leaves_nothing_running_or_half_written(built_library,
+                                                                    fresh_native):
+    """SIGTERM to a process while its compiler (here a shell with a child of its own)
+    runs: the compiler's whole process group is stopped; the temporary files it leaves
+    are removed by the next build, which succeeds."""
     import signal
     import time
 
-    cache, pid_file = fresh_native / "cache", fresh_native / "compiler.pid"
+    cache, pids = fresh_native / "cache", fresh_native / "compiler.pids"
     slow = _fake_compiler(fresh_native, f"""\
-        echo $$ > {pid_file}
-        sleep 60
+        sleep 60 &
+        echo $$ $! > {pids}
+        wait
         """)
     env = {**os.environ, "FLEXCTRL_CACHE": str(cache), "CXX": slow, "FLEXCTRL_NATIVE": "1"}
     code = "from flexctrl import native; native.load()"
     parent = subprocess.Popen([sys.executable, "-c", code], env=env, stderr=subprocess.PIPE)
     for _ in range(200):
-        if pid_file.exists() and pid_file.read_text().strip():
+        if pids.exists() and len(pids.read_text().split()) == 2:
             break
         time.sleep(0.05)
-    compiler = int(pid_file.read_text())
-    parent.send_signal(signal.SIGKILL)
-    parent.wait(timeout=10)
-    for _ in range(100):
-        try:
-            os.kill(compiler, 0)
-        except ProcessLookupError:
-            break
-        time.sleep(0.05)
-    else:
-        os.kill(compiler, signal.SIGKILL)
-        pytest.fail("the compiler outlived the process that started it")
+    compiler = [int(p) for p in pids.read_text().split()]
+    parent.send_signal(signal.SIGTERM)
+    parent.wait(timeout=20)
+    alive = []
+    for pid in compiler:
+        for _ in range(100):
+            try:
+                os.kill(pid, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.05)
+        else:
+            alive.append(pid)
+            os.kill(pid, signal.SIGKILL)
+    assert not alive, f"compiler processes {alive} outlived the build"
     folder = cache / "native"
-    assert list(folder.glob(".*.tmp")), "the killed build's temporary file is the evidence"
     copy = _fake_compiler(fresh_native, f"""\
         while [ "$#" -gt 0 ]; do if [ "$1" = "-o" ]; then out=$2; fi; shift; done
         cp {built_library} "$out"
@@ -246,5 +252,105 @@ def test_an_interrupted_build_leaves_nothing_running_or_half_written(built_libra
     env["CXX"] = copy
     subprocess.run([sys.executable, "-c", code + "; assert native.failure() is None"],
                    env=env, check=True, capture_output=True)
-    assert not list(folder.glob(".*.tmp"))
+    assert not list(folder.glob(".*.tmp")) and not list(folder.glob(".build-*"))
     assert len(list(folder.glob("flexctrl_native-*"))) == 1
+
+
+def test_a_failed_build_is_remembered_until_asked_again(fresh_native):
+    """A compiler that fails runs once, not once per process; FLEXCTRL_NATIVE=rebuild
+    tries again."""
+    count = fresh_native / "count"
+    failing = _fake_compiler(fresh_native, f"echo x >> {count}\necho 'error: nope' >&2\n"
+                                           "exit 1\n")
+    env = {**os.environ, "FLEXCTRL_CACHE": str(fresh_native / "cache"), "CXX": failing,
+           "FLEXCTRL_NATIVE": "1"}
+    code = ("import warnings; warnings.simplefilter('ignore'); from flexctrl import native; "
+            "assert native.load() is None; print(native.failure())")
+    outs = [subprocess.run([sys.executable, "-c", code], env=env, check=True,
+                           capture_output=True, text=True).stdout for _ in range(2)]
+    assert count.read_text().count("x") == 1
+    assert "nope" in outs[1] and "an earlier build" in outs[1]
+    subprocess.run([sys.executable, "-c", code], env={**env, "FLEXCTRL_NATIVE": "rebuild"},
+                   check=True, capture_output=True)
+    assert count.read_text().count("x") == 2
+
+
+def _translation_base_robot():
+    """A base joint with three coordinates (pin.JointModelTranslation): k = 3 from one
+    joint, under a planar 3-link arm."""
+    import pinocchio as pin
+    m = pin.Model()
+    b = m.addJoint(0, pin.JointModelTranslation(), pin.SE3.Identity(), "base")
+    m.appendBodyToJoint(b, pin.Inertia(2.0, np.zeros(3), 0.1 * np.eye(3)), pin.SE3.Identity())
+    j = b
+    for i in range(3):
+        j = m.addJoint(j, pin.JointModelRZ(),
+                       pin.SE3(np.eye(3), np.array([0.3 if i else 0.0, 0, 0])), f"j{i}")
+        m.appendBodyToJoint(j, pin.Inertia(1.0, np.array([0.15, 0, 0]), 0.01 * np.eye(3)),
+                            pin.SE3.Identity())
+    m.addFrame(pin.Frame("tip", j, 0, pin.SE3(np.eye(3), np.array([0.3, 0, 0])),
+                         pin.FrameType.OP_FRAME))
+    return fc.FlexibleBaseRobot(m, base_joints=["base"], base_stiffness=[100.0] * 3,
+                                end_tip_frame="tip", joint_damping=0.1)
+
+
+@pytest.mark.parametrize("make_robot", [fc.paper_robot, _panda_6dof, _translation_base_robot],
+                         ids=["paper", "panda-6dof", "translation-joint"])
+def test_the_kernels_bias_terms_and_predicted_path_equal_the_pythons(core, make_robot, rng):
+    """With a measured base acceleration (random, not zero) the two bias terms, and with
+    the predicted one every term, from the kernel equal the Python path's (bias sums
+    ordered differently by Eigen and numpy: 1e-14 of their scale)."""
+    fast, slow = make_robot(), make_robot()
+    slow.workspace._kernel = None
+    for _ in range(10):
+        q = fast.q_rest + rng.normal(0, 0.4, fast.nq)
+        v = rng.normal(0, 1.0, fast.nv)
+        a = rng.normal(0, 2.0, fast.k)
+        for acc in (a, "predicted"):
+            x, y = fast.state(q, v, acc), slow.state(q, v, acc)
+            predicted = isinstance(acc, str)
+            for name in ("end_tip_bias_acceleration", "arm_bias_torque", "base_acceleration"):
+                ref = getattr(y, name)
+                np.testing.assert_allclose(getattr(x, name), ref, rtol=0,
+                                           atol=1e-14 * max(1.0, np.abs(ref).max()),
+                                           err_msg=f"{name}, predicted={predicted}")
+            if predicted:
+                np.testing.assert_array_equal(x.base_acceleration_gain, y.base_acceleration_gain)
+
+
+def test_robots_controllers_and_plants_pickle_after_use(core):
+    import copy
+    import pickle
+
+    from flexctrl.scenarios import VSStudy
+    robot = fc.paper_robot()
+    study = VSStudy("PFVS", duration=0.05)
+    controller = study.build_controller(robot)
+    fc.simulate(robot, controller, duration=0.05)
+    plant = PinocchioPlant(robot)
+    for thing in (robot, controller, plant):
+        clone = pickle.loads(pickle.dumps(thing))
+        copy.deepcopy(thing)
+        assert type(clone) is type(thing)
+    clone = pickle.loads(pickle.dumps(plant))
+    assert clone.native
+    clone.reset(robot.q_rest, np.ones(robot.nv))
+    plant.reset(robot.q_rest, np.ones(robot.nv))
+    for p in (plant, clone):
+        p.integrate(0.0, 1e-3, np.ones(robot.n), Impulse(1.0, 0.0, 1.0))
+    np.testing.assert_array_equal(clone.y, plant.y)
+    q = robot.q_rest + 0.1
+    np.testing.assert_array_equal(pickle.loads(pickle.dumps(robot)).state(q).H, robot.state(q).H)
+
+
+def test_the_python_path_passes_the_state_task_and_controller_tests():
+    """The fallback (no C++ core) is the reference the kernel is compared with: the
+    state, task and controller tests pass on it too (run with FLEXCTRL_NATIVE=0)."""
+    tests = Path(__file__).resolve().parent
+    done = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider",
+         str(tests / "test_state.py"), str(tests / "test_tasks.py"),
+         str(tests / "test_controllers.py"), str(tests / "test_sim.py")],
+        env={**os.environ, "FLEXCTRL_NATIVE": "0"}, capture_output=True, text=True,
+        timeout=600, cwd=tests.parent)
+    assert done.returncode == 0, done.stdout[-3000:]

@@ -166,14 +166,15 @@ class VSController(Controller):
         # rows than joints it measures nothing the solver uses (level_index does)
         self._log_det_a = (imposed_force is not None
                            and imposed_force.dimension + end_tip.dimension <= robot.n)
-        # a 3 x 3 [J_e; H_bm] (the paper's planar arm): its determinant on floats
-        self._det_a_3 = (imposed_force is not None
-                         and imposed_force.dimension + end_tip.dimension == robot.n == 3)
+        # [J_e (2 rows); H_bm (1 row)], 3 x 3 (the paper's arm): its determinant on floats
+        self._det_a_3 = (imposed_force is not None and robot.n == 3
+                         and end_tip.dimension == 2 and imposed_force.dimension == 1)
 
     @property
     def task_rows(self) -> dict:
-        """This step's rows of each task of the stack (task -> TaskRows)."""
-        return dict(zip(self.tasks, self._done, strict=True))
+        """This step's rows of each task of the stack (task -> TaskRows); empty before
+        the first step."""
+        return dict(zip(self.tasks, self._done, strict=True)) if self._done else {}
 
     def _check_sizes(self) -> None:
         """Refuse a stack that cannot be solved as asked, naming its rows and joints."""

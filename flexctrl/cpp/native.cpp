@@ -116,10 +116,11 @@ private:
 // H_bm^T a_b + D_m q_dot + c_m (n).
 class StateKernel {
 public:
+  // k: the number of base coordinates (the base joints' velocity dimensions summed)
   StateKernel(const Model &model, std::size_t frame, const bp::list &base_joints,
-              double total_mass, double arm_mass, const Matrix &D_m)
+              Eigen::Index k, double total_mass, double arm_mass, const Matrix &D_m)
       : model_(model), data_(model_), frame_(frame), total_mass_(total_mass),
-        arm_mass_(arm_mass), D_m_(D_m), J6_(6, model.nv) {
+        arm_mass_(arm_mass), D_m_(D_m), k_(k), J6_(6, model.nv) {
     if (frame >= static_cast<std::size_t>(model_.nframes))
       throw std::invalid_argument("frame index out of range");
     for (bp::ssize_t i = 0; i < bp::len(base_joints); ++i) {
@@ -128,14 +129,15 @@ public:
         throw std::invalid_argument("base joint index out of range");
       base_.push_back(j);
     }
-    k_ = static_cast<Eigen::Index>(base_.size());
+    if (k_ < 1 || k_ >= model_.nv)
+      throw std::invalid_argument("k must count the base coordinates (1 <= k < nv)");
     if (D_m.rows() != model.nv - k_ || D_m.cols() != model.nv - k_)
       throw std::invalid_argument("D_m must be n x n (n = nv - k)");
     J6_.setZero();
   }
 
   static Eigen::Index size(Eigen::Index nv) {
-    return nv * nv + nv + 6 * nv + 12 + 3 + 6 + 3 + 3 * nv + 3 + 3 + nv;
+    return nv * nv + nv + 6 * nv + 12 + 3 + 6 + 3 + 3 * nv + 3 + 3;  // + n (arm bias)
   }
 
   // a_b: the base acceleration (k,) the two bias terms at the end use.
@@ -146,7 +148,7 @@ public:
     pinocchio::computeAllTerms(model_, data_, q, v);
     data_.M.triangularView<Eigen::StrictlyLower>() =
         data_.M.transpose().triangularView<Eigen::StrictlyLower>();
-    Vector out(size(nv));
+    Vector out(size(nv) + n);
     Eigen::Index o = 0;
     auto put = [&out, &o](const auto &block) {  // row-major, as numpy reads it
       Eigen::Map<Matrix>(out.data() + o, block.rows(), block.cols()) = block;
@@ -190,7 +192,7 @@ private:
   std::vector<std::size_t> base_;
   double total_mass_, arm_mass_;
   Matrix D_m_;
-  Eigen::Index k_ = 0;
+  Eigen::Index k_;
   Eigen::Matrix<double, 6, Eigen::Dynamic> J6_;
 };
 
@@ -204,7 +206,8 @@ BOOST_PYTHON_MODULE(flexctrl_native) {
       .def("acceleration", &Rk4Core::acceleration, bp::args("self", "y", "f", "tau"));
   bp::class_<StateKernel, boost::noncopyable>(
       "StateKernel",
-      bp::init<const Model &, std::size_t, const bp::list &, double, double, const Matrix &>(
-          bp::args("self", "model", "frame", "base_joints", "total_mass", "arm_mass", "D_m")))
+      bp::init<const Model &, std::size_t, const bp::list &, Eigen::Index, double, double,
+               const Matrix &>(bp::args("self", "model", "frame", "base_joints", "k",
+                                        "total_mass", "arm_mass", "D_m")))
       .def("compute", &StateKernel::compute, bp::args("self", "q", "v", "a_b"));
 }

@@ -162,6 +162,18 @@ class PinocchioPlant(Plant):
         """Whether the RK4 step runs in C++."""
         return self._core is not None
 
+    def __getstate__(self) -> dict:  # the C++ step is rebuilt on unpickling
+        state = self.__dict__.copy()
+        state["_core"] = state["_core"] is not None
+        del state["_data"], state["_rk4"]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._data = self._model.createData()
+        self._rk4 = self._rk4_vector if self.robot.is_euclidean else self._rk4_lie
+        self._core = self._native_core(None) if state["_core"] else None
+
     def _views(self) -> None:
         y = self._y
         y.flags.writeable = False  # and so are its views
@@ -181,7 +193,10 @@ class PinocchioPlant(Plant):
     def acceleration(self, tau: np.ndarray, f_ext: np.ndarray) -> np.ndarray:
         y = self._y
         if self._core is not None:
-            return self._core.acceleration(y, f_ext, tau)
+            try:
+                return self._core.acceleration(y, f_ext, tau)
+            except Exception:
+                return self._core.acceleration(y, *_arrays(f_ext, tau))
         u = np.concatenate((f_ext, tau)) + self._Kq_rest
         return pin.aba(self._model, self._data, y[:self._nq], y[self._nq:], u - self._KD @ y)
 
@@ -190,8 +205,11 @@ class PinocchioPlant(Plant):
         core = self._core
         if core is not None and t_end - t_start <= self._one_step:  # the usual case
             h = t_end - t_start
-            self._y = core.step(self._y, h, force(t_start, 1), force(t_start + 0.5 * h, 1),
-                                force(t_end, -1), tau)
+            fa, fm, fb = force(t_start, 1), force(t_start + 0.5 * h, 1), force(t_end, -1)
+            try:
+                self._y = core.step(self._y, h, fa, fm, fb, tau)
+            except Exception:  # e.g. a profile that returns lists: as the Python step does
+                self._y = core.step(self._y, h, *_arrays(fa, fm, fb, tau))
             self._views()
             return
         Kq_rest, rk4 = self._Kq_rest, self._rk4
@@ -202,7 +220,8 @@ class PinocchioPlant(Plant):
             for s in range(steps):
                 ta = t_start + s * h
                 tb = t_end if s == steps - 1 else ta + h
-                y = core.step(y, h, force(ta, 1), force(ta + 0.5 * h, 1), force(tb, -1), tau)
+                y = core.step(y, h, *_arrays(force(ta, 1), force(ta + 0.5 * h, 1),
+                                             force(tb, -1), tau))
             self._y = y
             self._views()
             return
@@ -269,6 +288,11 @@ class PinocchioPlant(Plant):
         return {"type": "PinocchioPlant", "integrator": "RK4",
                 "integration_step": self.integration_step, "pinocchio": pin.__version__,
                 "step": "C++" if self._core is not None else "Python"}
+
+
+def _arrays(*values) -> tuple[np.ndarray, ...]:
+    """Float arrays for the C++ step (which takes nothing else)."""
+    return tuple(np.asarray(x, dtype=float) for x in values)
 
 
 def as_plant(plant: Plant | str, robot: FlexibleBaseRobot, integration_step: float | None,

@@ -135,8 +135,9 @@ def simulate(
             ``[mujoco]`` extra: MuJoCo's RK4) or a :class:`~flexctrl.sim.plant.Plant`
             of this robot.
 
-    The controller receives read-only copies of ``q`` and ``v`` (and of the base
-    acceleration): it cannot write into the plant's state.
+    The controller receives read-only views of the plant's ``q`` and ``v`` (and of the
+    base acceleration), which the plant never changes later: it cannot write into the
+    plant's state.
 
     Returns:
         The :class:`Trajectory` sampled at every control instant.
