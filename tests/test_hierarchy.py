@@ -43,14 +43,19 @@ def classical(levels, n):
     return qdd
 
 
+def fitting_levels(seed: int, n: int, data) -> list:
+    """One to four random levels of 1-3 rows each, n columns, at most n rows in all."""
+    rng = np.random.default_rng(seed)
+    sizes = data.draw(st.lists(st.integers(1, 3), min_size=1, max_size=4).filter(
+        lambda s: sum(s) <= n))
+    return [level(rng, m, n, f"l{i}") for i, m in enumerate(sizes)]
+
+
 @settings(max_examples=60, deadline=None)
 @given(seed=seeds, n=st.integers(4, 9), data=st.data())
 def test_exact_levels_are_classical_task_priority(seed, n, data):
-    rng = np.random.default_rng(seed)
     # stacks that fit (rows <= n in all): the textbook reference is well defined there
-    sizes = data.draw(st.lists(st.integers(1, 3), min_size=1, max_size=4).filter(
-        lambda s: sum(s) <= n))
-    levels = [level(rng, m, n, f"l{i}") for i, m in enumerate(sizes)]
+    levels = fitting_levels(seed, n, data)
     result = HierarchicalSolver(tuple(ExactLevel() for _ in levels)).solve(levels)
     np.testing.assert_allclose(result.qdd, classical(levels, n), atol=1e-8)
 
@@ -104,10 +109,7 @@ def test_measures_are_the_levels_indices_and_nothing_else(seed, n, data):
     # an orthonormal basis of the kernel of the rows above, computed here with numpy;
     # the square-stack measures of the other solvers are not computed (NaN); the
     # deprecated determinant is their product from level 2 on, as it was.
-    rng = np.random.default_rng(seed)
-    sizes = data.draw(st.lists(st.integers(1, 3), min_size=1, max_size=4).filter(
-        lambda s: sum(s) <= n))
-    levels = [level(rng, m, n, f"l{i}") for i, m in enumerate(sizes)]
+    levels = fitting_levels(seed, n, data)
     methods = tuple(data.draw(st.sampled_from([ExactLevel(), SingularityConsistentLevel(0.05)]))
                     for _ in levels)
     res = HierarchicalSolver(methods).solve(levels)

@@ -72,14 +72,21 @@ def test_closed_forms_equal_the_general_path(p, data):
                                atol=1e-9)
 
 
-@settings(max_examples=200, deadline=None)
-@given(st.integers(1, 3), st.data())
-def test_prioritized_meets_its_primary_task_exactly_for_any_beta(p, data):
+def prioritized_stack(p: int, data) -> tuple[np.ndarray, np.ndarray]:
+    """A random stack A (m x n, square or wide, m > p) and r, whose p primary rows are
+    well conditioned."""
     n = data.draw(st.integers(p + 1, 5))
     m = n if data.draw(st.booleans()) else data.draw(st.integers(p + 1, n))
     A = data.draw(matrix(m, n))
     r = data.draw(arrays(np.float64, m, elements=entries))
     assume(well_conditioned(A[:p]))
+    return A, r
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(1, 3), st.data())
+def test_prioritized_meets_its_primary_task_exactly_for_any_beta(p, data):
+    A, r = prioritized_stack(p, data)
     res = SingularityConsistentSolver(beta_max=data.draw(st.floats(1e-3, 1e8))).solve(
         rows_of(A, r, p))
     tol = 1e-9 * (1.0 + np.abs(res.qdd).max())
@@ -270,13 +277,10 @@ def test_stacked_measures_are_what_their_names_say(m, n, data):
 @settings(max_examples=200, deadline=None)
 @given(st.integers(1, 3), st.data())
 def test_prioritized_measures_are_what_their_names_say(p, data):
-    n = data.draw(st.integers(p + 1, 5))
-    m = n if data.draw(st.booleans()) else data.draw(st.integers(p + 1, n))
-    A = data.draw(matrix(m, n))
-    r = data.draw(arrays(np.float64, m, elements=entries))
-    assume(well_conditioned(A[:p]))
+    A, r = prioritized_stack(p, data)
     tasks = rows_of(A, r, p)
     solver = SingularityConsistentSolver(beta_max=data.draw(st.floats(1e-3, 1e8)))
+    m, n = A.shape
     for res in (solver.solve(tasks), solver.solve_general(tasks)):
         if m == n:
             assert_measure(res.det_A, np.linalg.det(A))
