@@ -43,6 +43,8 @@ from types import ModuleType
 import numpy as np
 import pinocchio as pin
 
+from ._atomic import write_text_atomically
+
 MODULE_NAME = "flexctrl_native"
 SOURCE = Path(__file__).with_name("cpp") / "native.cpp"
 #: compile definitions Pinocchio's CMake targets export to their users
@@ -247,7 +249,7 @@ def build(folder: Path | None = None) -> Path:
                 message = "the compiler failed: " + "\n".join(
                     (errors or stderr.splitlines() or ["(no message)"])[:5])
                 with contextlib.suppress(OSError):
-                    failed.write_text(message + "\n")
+                    write_text_atomically(failed, message + "\n")
                 raise NativeBuildError(message)
             os.chmod(tmp, 0o700)
             os.replace(tmp, target)  # atomic: never a half-written library
