@@ -113,7 +113,7 @@ def cmd_simulate(args) -> int:
         controller = JointPD(robot, q0[robot.k:], K_p=args.kp, K_d=args.kd)
     traj = simulate(robot, controller, duration=args.duration, q0=q0,
                     external_force=paper_impulse(args.impulse),
-                    control_period=args.control_period)
+                    control_period=args.control_period, plant=args.plant)
     name = f"simulate_{args.controller}"
     traj.save(out / f"{name}.npz")
     title = (f"{'free' if controller is None else 'PD-held'} response to a "
@@ -408,6 +408,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="PD damping, N m s/rad (default: %(default)s)")
     s.add_argument("--control-period", type=float, default=1e-3,
                    help="control (and logging) period, s (default: %(default)s)")
+    s.add_argument("--plant", choices=("pinocchio", "mujoco"), default="pinocchio",
+                   help="the engine that integrates the robot: flexctrl's RK4 on Pinocchio, "
+                        "or MuJoCo's RK4 at 0.1 ms (the [mujoco] extra; default: "
+                        "%(default)s)")
     s.add_argument("--out", default="results", help=_OUT_HELP)
     s.set_defaults(func=cmd_simulate)
 

@@ -36,6 +36,7 @@ import sys
 import sysconfig
 import tempfile
 import threading
+import time
 import warnings
 from pathlib import Path
 from types import ModuleType
@@ -125,9 +126,11 @@ def compile_command(output: Path) -> list[str]:
     python_lib = f"boost_python{sys.version_info.major}{sys.version_info.minor}"
     if not any(lib.glob(f"lib{python_lib}.so*")):
         raise NativeBuildError(f"lib{python_lib}.so is missing from {lib}")
-    cxx = os.environ.get("CXX") or shutil.which("g++") or shutil.which("c++")
+    given = os.environ.get("CXX")
+    cxx = shutil.which(given) if given else shutil.which("g++") or shutil.which("c++")
     if not cxx:
-        raise NativeBuildError("no C++ compiler (g++ or $CXX) on this machine")
+        raise NativeBuildError(f"CXX={given!r} is not a program on this machine" if given
+                               else "no C++ compiler (g++ or $CXX) on this machine")
     return [cxx, *_FLAGS, f"-I{include}", f"-I{_eigen_include(prefix)}", f"-I{np.get_include()}",
             f"-I{sysconfig.get_paths()['include']}",
             str(SOURCE), "-o", str(output),
@@ -243,6 +246,7 @@ def build(folder: Path | None = None) -> Path:
             command = compile_command(Path(tmp))
             print("flexctrl: building its C++ core once for this machine (about 30 s)...",
                   file=sys.stderr, flush=True)
+            started = time.perf_counter()
             returncode, stderr = _compile(command, tmpdir)
             if returncode != 0:
                 errors = [line for line in stderr.splitlines() if "error" in line]
@@ -253,6 +257,8 @@ def build(folder: Path | None = None) -> Path:
                 raise NativeBuildError(message)
             os.chmod(tmp, 0o700)
             os.replace(tmp, target)  # atomic: never a half-written library
+            print(f"flexctrl: C++ core built in {time.perf_counter() - started:.0f} s "
+                  f"({target})", file=sys.stderr, flush=True)
             with contextlib.suppress(FileNotFoundError):
                 failed.unlink()
         finally:
@@ -278,9 +284,11 @@ def load() -> ModuleType | None:
         loader.exec_module(module)
     except (NativeBuildError, OSError, ImportError, subprocess.SubprocessError) as exc:
         _failure = f"{type(exc).__name__}: {exc}"
-        warnings.warn(f"flexctrl's C++ core is unavailable, the Python code runs "
-                      f"instead (same results, slower): {_failure}", NativeCoreWarning,
-                      stacklevel=3)
+        # reported as flexctrl's, not as a line deep inside it
+        warnings.warn_explicit(
+            f"flexctrl's C++ core is unavailable, the Python code runs instead (same "
+            f"results, slower; FLEXCTRL_NATIVE=0 chooses it without this warning): {_failure}",
+            NativeCoreWarning, filename="flexctrl", lineno=0, module="flexctrl.native")
         return None
     _loaded = module
     return module

@@ -35,6 +35,20 @@ def test_simulate_pd_holds_the_arm(tmp_path):
     np.testing.assert_allclose(np.rad2deg(traj.arm_q()[-1]), [45, 45, 45], atol=0.2)
 
 
+def test_simulate_on_mujoco_gives_the_same_response(tmp_path):
+    """--plant mujoco: MuJoCo's RK4 at 0.1 ms against flexctrl's at 1 ms, the PD-held
+    response to the push: the base deflections agree to 1e-9 m (the 1 ms RK4's own
+    truncation error is about 1e-12 m, tests/test_mujoco_plant.py)."""
+    runs = {}
+    for plant in ("pinocchio", "mujoco"):
+        out = tmp_path / plant
+        assert main(["simulate", "--duration", "1.5", "--plant", plant, "--out", str(out)]) == 0
+        runs[plant] = fc.Trajectory.load(out / "simulate_pd.npz")
+    assert runs["mujoco"].metadata["plant"]["type"] == "MujocoPlant"
+    np.testing.assert_allclose(runs["mujoco"].base_deflection, runs["pinocchio"].base_deflection,
+                               rtol=0, atol=1e-9)
+
+
 def test_cli_reports_bad_input_without_a_traceback(tmp_path, capsys):
     assert main(["--urdf", str(tmp_path / "missing.urdf"), "info"]) == 2
     assert "does not exist" in capsys.readouterr().err

@@ -87,7 +87,7 @@ def test_every_vs_controller_logs_the_figure_signals(sec51):
         assert traj.signals["end_tip_error"].shape == (n, 2)
         assert traj.signals["f_m_ref"].shape == (n, 1)
         assert traj.signals["qdd_ref"].shape == (n, 3)
-        # at rest in the singular start: det A = 0 (3e-19), beta = +beta_max
+        # at rest in the singular start: det A = 0 (2e-19), beta = +beta_max
         assert abs(traj.signals["det_A"][0]) < 1e-12
         if name != "PFVS":
             assert traj.signals["beta"][0] == 1e4

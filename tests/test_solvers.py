@@ -153,7 +153,7 @@ def test_null_vector_stays_in_the_kernel_and_finite_at_exact_singularity(p, n, d
 
 
 def test_every_solver_is_finite_at_the_paper_singularity(robot):
-    # q0 = [45 45 45] deg at rest, with a pushed base: det A = 3e-19 (round-off zero).
+    # q0 = [45 45 45] deg at rest, with a pushed base: det A = 2e-19 (round-off zero).
     state = robot.state(paper_initial_configuration(robot), [0.13, 0.0, 0.0, 0.0],
                         base_acceleration=[-20.0])
     tip = EndTipTask(state.end_tip_position + np.array([0.001, 0.0, 0.0]), K_p=4e4, K_v=300.0)

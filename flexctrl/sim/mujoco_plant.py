@@ -451,7 +451,7 @@ def _check_coefficients(robot: FlexibleBaseRobot, model: mujoco.MjModel,
             "arm joint stiffness": np.zeros(robot.n)}
     for what, value in got.items():
         if not np.allclose(value, want[what], rtol=1e-12, atol=0.0):
-            raise InputError(f"the MuJoCo model built from {robot.name!r}'s description has "
+            raise InputError(f"the MuJoCo model built from the description of {robot.name!r} has "
                              f"{what} {value.tolist()}, the robot {want[what].tolist()}: the "
                              "robot was changed after it was built (MujocoPlant builds from "
                              "robot.spec and the URDF); build it again with the values wanted")
