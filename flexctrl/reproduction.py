@@ -10,13 +10,14 @@ sweep one parameter and draw one PNG each. Runs are independent, so sweeps use e
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import shutil
 import tempfile
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -173,7 +174,9 @@ def reproduce(names: Sequence[str] | None = None, out: str | Path = "results",
         spec = FIGURES[name]
         staging = Path(tempfile.mkdtemp(prefix=f"{STAGING_PREFIX}{name}-", dir=out))
         try:
-            metrics.extend(spec.make(staging, options))
+            made = spec.make(staging, options)
+            metrics.extend(made)
+            _write_metrics(staging / f"{name}{METRICS_SUFFIX}", made)
             if html:
                 for run in spec.runs:
                     write_animation(Trajectory.load(staging / f"{run}.npz"),
@@ -185,11 +188,37 @@ def reproduce(names: Sequence[str] | None = None, out: str | Path = "results",
             shutil.rmtree(staging, ignore_errors=True)
         done.append(name)
     _mark_incomplete(out, names, done)
-    text = tables(metrics)
+    # metrics.md covers every figure in ``out``: this run's and those of earlier runs
+    text = tables(_read_metrics(out))
     if text:
         write_text_atomically(out / "metrics.md", text + "\n")
     with contextlib.suppress(FileNotFoundError):
         (out / INCOMPLETE).unlink()
+    return metrics
+
+
+#: Each figure's metrics, written with its files (data: JSON), read into metrics.md.
+METRICS_SUFFIX = ".metrics.json"
+
+
+def _write_metrics(path: Path, metrics: Sequence[Metrics]) -> None:
+    rows = [{"kind": type(m).__name__, **asdict(m)} for m in metrics]
+    write_text_atomically(path, json.dumps(rows, indent=1) + "\n")
+
+
+def _read_metrics(out: Path) -> list[Metrics]:
+    """The metrics of every figure whose metrics file is in ``out``, in figure order
+    (a file that does not parse is skipped: metrics.md then lacks that figure)."""
+    kinds = {"VSMetrics": VSMetrics, "GrossMotionMetrics": GrossMotionMetrics}
+    metrics: list[Metrics] = []
+    for name in FIGURES:
+        path = out / f"{name}{METRICS_SUFFIX}"
+        try:
+            rows = json.loads(path.read_text())
+            made = [kinds[row.pop("kind")](**row) for row in rows]
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+        metrics.extend(made)
     return metrics
 
 

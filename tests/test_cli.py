@@ -72,6 +72,21 @@ def test_reproduce_writes_each_figure_with_its_data(tmp_path, capsys):
     assert "| controller |" in (tmp_path / "metrics.md").read_text()
 
 
+def test_reproducing_one_figure_keeps_the_others_in_metrics_md(tmp_path, capsys):
+    """metrics.md lists every figure whose files are in the folder: a later run of one
+    figure updates its rows and keeps the others' (each figure's metrics are stored
+    with its files, as JSON)."""
+    assert main(["reproduce", "fig5", "--out", str(tmp_path)]) == 0
+    assert main(["reproduce", "fig6", "--out", str(tmp_path)]) == 0
+    capsys.readouterr()
+    text = (tmp_path / "metrics.md").read_text()
+    assert "| RLVS |" in text and "| PFVS |" in text and "| PIVS |" not in text
+    assert main(["reproduce", "fig6", "--beta-max", "100", "--out", str(tmp_path)]) == 2
+    (tmp_path / "fig5.metrics.json").write_text("not json")  # a broken file: that figure
+    assert main(["reproduce", "fig6", "--out", str(tmp_path)]) == 0  # is left out, no crash
+    assert "| RLVS |" not in (tmp_path / "metrics.md").read_text()
+
+
 def test_reproduce_rejects_an_unknown_figure(tmp_path, capsys):
     assert main(["reproduce", "fig9", "--out", str(tmp_path)]) == 2
     assert "unknown figure(s) ['fig9']" in capsys.readouterr().err
