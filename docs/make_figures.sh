@@ -21,7 +21,7 @@ chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run \
     --disable-background-networking --disable-component-update --disable-sync \
     --user-data-dir="$(mktemp -d)" --window-size=900,650 --virtual-time-budget=6000 \
     --screenshot="$out/meshcat_panda_6dof.png" "file://$PWD/$out/panda_6dof.html" 2>/dev/null
-rm -f "$out"/*.npz "$out"/*.html   # data and animations stay out of git; flexctrl makes them
+rm -f "$out"/*.npz "$out"/*.html "$out"/*.metrics.json   # data stays out of git
 echo "wrote $(ls "$out")"
 # The comparison of all controllers (README "Studies"): one map per question.
 flexctrl compare --out "$out/compare" --no-progress >/dev/null

@@ -88,10 +88,28 @@ def plot_base(ax, traj: Trajectory) -> None:
                      ls="--" if rot else "-", lw=1.0,
                      label=f"{names[j]} [{'mrad' if rot else 'mm'}]")
         ax2.set_ylabel("base deviation from the start [mm, mrad]")
+    align_zeros(ax, ax2)
     lines = ax.get_lines() + ax2.get_lines()
     ax.legend(lines, [ln.get_label() for ln in lines], loc="upper right", fontsize=8,
               ncol=1 if traj.k == 1 else 2)
     mark_stop(ax, traj)
+
+
+def align_zeros(ax, ax2) -> None:
+    """Put the zero of two y-axes sharing a panel at the same height (each axis only
+    grows: no data is cut)."""
+    ranges = []
+    for a in (ax, ax2):
+        lo, hi = a.get_ylim()
+        ranges.append((min(lo, 0.0), max(hi, 0.0)))
+    shares = [-lo / (hi - lo) if hi > lo else 0.0 for lo, hi in ranges]
+    f = max(shares)  # the larger share below zero wins; the other axis extends down
+    if not 0.0 < f < 1.0:
+        return
+    for a, (lo, hi), share in zip((ax, ax2), ranges, shares, strict=True):
+        if share < f:
+            lo = -f * hi / (1.0 - f)
+        a.set_ylim(lo, hi)
 
 
 def plot_end_tip_errors(ax, traj: Trajectory) -> None:
@@ -154,7 +172,7 @@ def plot_determinants(ax_top, ax_bottom, traj: Trajectory) -> None:
     ax_top.plot(traj.t, traj.signals[DET_A], color="tab:purple", label=r"$\det A$")
     ax_top.axhline(0.0, color="k", lw=0.5)
     ax_top.set_ylabel(r"$\det A$ [kg m$^3$]")
-    ax_top.legend(loc="upper right", fontsize=8)
+    ax_top.legend(loc="best", fontsize=8)
     ax_top.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
     if DET_B in traj.signals:
         ax_bottom.plot(traj.t, traj.signals[DET_B], color="tab:green",
@@ -165,7 +183,7 @@ def plot_determinants(ax_top, ax_bottom, traj: Trajectory) -> None:
         ax_bottom.plot(traj.t, traj.signals[BETA], color="tab:red", lw=0.8, label=r"$\beta$")
         ax_bottom.set_ylabel(r"$\beta$ [1/(kg m$^3$)]")
     ax_bottom.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
-    ax_bottom.legend(loc="upper right", fontsize=8)
+    ax_bottom.legend(loc="best", fontsize=8)
     ax_bottom.set_xlabel("time [s]")
     for ax in (ax_top, ax_bottom):
         mark_stop(ax, traj)
