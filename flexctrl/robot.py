@@ -251,6 +251,11 @@ class FlexibleBaseRobot:
             E @ data.oMi[ids[-1]].translation - self.base_rest if translational else None)
 
     @property
+    def _q_name(self) -> str:
+        """How errors name a configuration: its parts, so that a shape says what it is."""
+        return f"q (configuration: {self.k} base + {self.nq - self.k} arm coordinates)"
+
+    @property
     def data(self) -> pin.Data:
         """The Pinocchio data of :attr:`workspace`: the terms of the last state computed
         by Pinocchio's Python calls (without the C++ core), or of the last occasional
@@ -273,7 +278,7 @@ class FlexibleBaseRobot:
         Returns:
             A :class:`flexctrl.state.RobotState`.
         """
-        q = _checks.vector(q, self.nq, "q (configuration)", copy=False)
+        q = _checks.vector(q, self.nq, self._q_name, copy=False)
         v = (np.zeros(self.nv) if v is None
              else _checks.vector(v, self.nv, "v (velocity)", copy=False))
         if isinstance(base_acceleration, str):
@@ -286,7 +291,7 @@ class FlexibleBaseRobot:
     def check_configuration(self, q: ArrayLike) -> np.ndarray:
         """``q`` as a finite (nq,) array (a copy), or an :class:`InputError` naming
         the problem."""
-        return _checks.vector(q, self.nq, "q (configuration)")
+        return _checks.vector(q, self.nq, self._q_name)
 
     def configuration(self, arm: ArrayLike, base: ArrayLike | None = None) -> np.ndarray:
         """A full configuration from arm joint positions and a base deflection.

@@ -214,7 +214,8 @@ def test_spring_damper_and_energy_terms(robot):
 @pytest.mark.parametrize(
     ("q", "v", "a", "message"),
     [
-        (np.zeros(3), None, None, r"q \(configuration\) must have shape \(4,\)"),
+        (np.zeros(3), None, None,
+         r"q \(configuration: 1 base \+ 3 arm coordinates\) must have shape \(4,\)"),
         ([0.0, np.nan, 0.0, 0.0], None, None, "must be finite"),
         (np.zeros(4), np.zeros(5), None, r"v \(velocity\) must have shape \(4,\)"),
         (np.zeros(4), [0, 0, np.inf, 0], None, "must be finite"),
