@@ -252,7 +252,8 @@ def test_trajectory_round_trips_through_npz(robot, tmp_path):
         ({"control_period": -1e-3}, "control_period must be finite and > 0"),
         ({"duration": 0.0}, "duration must be finite and > 0"),
         ({"integration_step": np.nan}, "integration_step"),
-        ({"q0": np.zeros(3)}, r"q \(configuration\) must have shape \(4,\)"),
+        ({"q0": np.zeros(3)}, r"q \(configuration: 1 base \+ 3 arm coordinates\) must have "
+                              r"shape \(4,\)"),
         ({"v0": [0.0, np.nan, 0.0, 0.0]}, "v0 .* must be finite"),
         ({"external_force": fc.Zero(2)}, "external_force has size 2, expected 1"),
         ({"on_divergence": "ignore"}, "on_divergence"),
