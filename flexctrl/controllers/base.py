@@ -67,7 +67,6 @@ class Controller(ABC):
                              f"{base_acceleration!r}")
         self.robot = robot
         self.base_acceleration = base_acceleration
-        self._predicted = base_acceleration == "predicted"
         self._checked_feedthrough = False
 
     def reset(self) -> None:
@@ -111,7 +110,7 @@ class Controller(ABC):
         finiteness every period - which saves the checks' microseconds per step. Read-only
         ``q`` and ``v`` are kept by the step's :class:`RobotState` without a copy, so a
         caller must not change them afterwards (the simulator's never change)."""
-        if self._predicted:
+        if self.base_acceleration == "predicted":
             return self.compute(t, RobotState(self.robot, q, v, "predicted", copy=False))
         state = RobotState(self.robot, q, v, base_acceleration, copy=False)
         if not self._checked_feedthrough:

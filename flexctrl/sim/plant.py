@@ -136,7 +136,6 @@ class PinocchioPlant(Plant):
         Kq[:k, :k] = robot.K_b
         self._KD = np.hstack([Kq, robot.damping_matrix])
         self._Kq_rest = Kq @ robot.q_rest
-        self._rk4 = self._rk4_vector if robot.is_euclidean else self._rk4_lie
         self._core = self._native_core(native)
         self._y = np.concatenate((robot.q_rest, np.zeros(nv)))
         self._views()
@@ -165,13 +164,12 @@ class PinocchioPlant(Plant):
     def __getstate__(self) -> dict:  # the C++ step is rebuilt on unpickling
         state = self.__dict__.copy()
         state["_core"] = state["_core"] is not None
-        del state["_data"], state["_rk4"]
+        del state["_data"]
         return state
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self._data = self._model.createData()
-        self._rk4 = self._rk4_vector if self.robot.is_euclidean else self._rk4_lie
         self._core = self._native_core(None) if state["_core"] else None
 
     def _views(self) -> None:
@@ -245,6 +243,11 @@ class PinocchioPlant(Plant):
                         np.concatenate((fb, tau)) + Kq_rest)
         self._y = y
         self._views()
+
+    @property
+    def _rk4(self):
+        """The Python RK4 step: on plain vectors, or along pin.integrate (Lie groups)."""
+        return self._rk4_vector if self.robot.is_euclidean else self._rk4_lie
 
     def _rk4_vector(self, y: np.ndarray, h: float, ua: np.ndarray, um: np.ndarray,
                     ub: np.ndarray) -> np.ndarray:
