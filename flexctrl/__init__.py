@@ -4,7 +4,7 @@ Reproduces and extends Hara, Sato and Kanamiya, "Path-Following Control of a
 Flexible-Base Manipulator Considering Dynamic Singularities and External Force".
 """
 
-from . import signals
+from . import analysis, signals
 from .analysis import VSMetrics, metrics_table, vs_metrics
 from .controllers import (
     PFVS,
@@ -12,11 +12,14 @@ from .controllers import (
     RLVS,
     Controller,
     ControlOutput,
+    HandPosture,
     JointPD,
     Phase,
     PhaseSequence,
+    RigidArm,
     VSController,
     computed_torque,
+    reference_for,
 )
 from .errors import DivergedError, FlexctrlError, InputError, ModelError
 from .loaders import (
@@ -59,6 +62,7 @@ __all__ = [
     "FlexctrlError",
     "FlexibleBaseRobot",
     "FromFunction",
+    "HandPosture",
     "HoldPosition",
     "ImposedForceTask",
     "Impulse",
@@ -74,6 +78,7 @@ __all__ = [
     "Plant",
     "QuinticSegment",
     "RLMArea",
+    "RigidArm",
     "RobotState",
     "SignedClamp",
     "SingularityConsistentSolver",
@@ -87,6 +92,7 @@ __all__ = [
     "VSController",
     "VSMetrics",
     "Zero",
+    "analysis",
     "computed_torque",
     "example_robot_urdf",
     "goal_moment_range",
@@ -95,6 +101,7 @@ __all__ = [
     "mount_on_compliant_base",
     "paper_robot",
     "plan_moment_shift",
+    "reference_for",
     "rlm_area",
     "robot_from_spec",
     "signals",

@@ -5,6 +5,7 @@ from .computed_torque import computed_torque
 from .nullspace_vs import ClassicalPrioritySolver, NullSpaceVS
 from .pd import JointPD
 from .phases import Phase, PhaseSequence
+from .reference import HandPosture, RigidArm, reference_for
 from .rlm_tracking import RLMTracking
 from .switching import Hysteresis
 from .vs import (
@@ -22,10 +23,28 @@ from .vs import (
 from .vs_momentum_switch import VSMomentumSwitch
 from .vs_switch_off import VSSwitchOff
 
-__all__ = ["DEFAULT_K_P", "DEFAULT_K_V", "DEFAULT_POSTURE_GAINS", "DEFAULT_VS_DAMPING",
-           "DEFAULT_VS_DAMPING_RATIO", "PAPER_LAW", "PFVS", "PIVS", "RLVS", "ControlOutput",
-           "Controller", "FeedthroughWarning",
-           "JointPD", "Phase", "PhaseSequence", "VSController", "computed_torque"]
+__all__ = [
+    "DEFAULT_K_P",
+    "DEFAULT_K_V",
+    "DEFAULT_POSTURE_GAINS",
+    "DEFAULT_VS_DAMPING",
+    "DEFAULT_VS_DAMPING_RATIO",
+    "PAPER_LAW",
+    "PFVS",
+    "PIVS",
+    "RLVS",
+    "ControlOutput",
+    "Controller",
+    "FeedthroughWarning",
+    "HandPosture",
+    "JointPD",
+    "Phase",
+    "PhaseSequence",
+    "RigidArm",
+    "VSController",
+    "computed_torque",
+    "reference_for",
+]
 # the predecessors' controllers, Refs. [5]-[8]
 __all__ += ["ClassicalPrioritySolver", "Hysteresis", "NullSpaceVS", "RLMTracking",
             "VSMomentumSwitch", "VSSwitchOff"]

@@ -1,0 +1,341 @@
+"""The closed loop's own modes: the sampled loop (plant + controller over one control
+period) linearized at an equilibrium, and the decay of a simulated run fitted.
+
+The simulator's loop (:mod:`flexctrl.sim.plant`) is a discrete map over one control
+period :math:`T`: at :math:`t_k` the controller turns :math:`(q_k, v_k)` and the
+measured base acceleration (the left limit under the torque held over the period
+that ends there) into :math:`\\tau_k`, which the plant holds over
+:math:`[t_k, t_k + T]`. With the state :math:`z_k = (\\delta q_k, v_k, \\tau_{k-1})`
+(:math:`\\delta q` in the tangent space, ``pin.difference``) the map
+:math:`z_{k+1} = \\Phi(z_k)` is linearized by central finite differences,
+:math:`\\Phi(z) \\approx z^* + A (z - z^*)`. Each eigenvalue :math:`\\lambda` of A is a
+mode of the sampled closed loop, with the continuous-time equivalent
+:math:`s = \\ln(\\lambda)/T`: natural frequency :math:`\\omega = |s|` (rad/s), damping
+ratio :math:`\\zeta = -\\mathrm{Re}(s)/|s|` and decay rate :math:`\\sigma = -\\mathrm{Re}(s)`
+(1/s). A controller that reads the predicted base acceleration ignores
+:math:`\\tau_{k-1}`, whose n eigenvalues are then 0 (no dynamics; dropped).
+
+This is exact to first order for the loop the simulator runs: the same plant (its RK4
+step), the same control period, the same sampled-acceleration rule - so a mode's
+damping ratio is what a run realizes, not what a gain was meant to give.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from .. import _checks
+from ..errors import InputError
+from ..robot import FlexibleBaseRobot
+from ..sim.plant import PinocchioPlant, Plant
+from ..sim.trajectory import Trajectory
+
+
+class _NoForce:
+    """The zero external force, as the plant's integrate() reads a profile."""
+
+    breakpoints = ()
+
+    def __init__(self, k: int) -> None:
+        self._zero = np.zeros(k)
+        self._zero.flags.writeable = False
+
+    def __call__(self, t: float, side: int = 1) -> np.ndarray:
+        return self._zero
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One mode of the sampled closed loop.
+
+    Attributes:
+        eigenvalue: :math:`\\lambda` of the one-period map (complex, dimensionless).
+        s: its continuous-time equivalent :math:`\\ln(\\lambda)/T`, 1/s.
+        frequency: natural frequency :math:`|s|`, rad/s.
+        damped_frequency: :math:`|\\mathrm{Im}(s)|`, rad/s (0 for a real mode).
+        damping_ratio: :math:`\\zeta = -\\mathrm{Re}(s)/|s|` (negative: unstable).
+        decay_rate: :math:`\\sigma = -\\mathrm{Re}(s)`, 1/s (an envelope
+            :math:`e^{-\\sigma t}`; negative: growing).
+        base_participation: how the mode's base spring energy
+            :math:`\\frac12 K_{b,jj} |\\phi_j|^2` splits over the base axes (k,), summing to
+            1 (zeros for a mode that does not move the base).
+        base_share: the share of the mode's kinetic energy (:math:`\\frac12 \\phi_v^H H
+            \\phi_v`) carried by the base velocity rows, :math:`\\phi_{v,b}^H H_b
+            \\phi_{v,b} / \\phi_v^H H \\phi_v` in [0, 1]: 1 for the base ringing on a
+            held arm, near 0 for the arm's own modes.
+        vector: the eigenvector over the linearized state (tangent of q, v,
+            held torque), unit norm.
+    """
+
+    eigenvalue: complex
+    s: complex
+    frequency: float
+    damped_frequency: float
+    damping_ratio: float
+    decay_rate: float
+    base_participation: tuple[float, ...]
+    base_share: float
+    vector: np.ndarray = field(repr=False, compare=False)
+
+    @property
+    def stable(self) -> bool:
+        """Whether the mode decays (:math:`|\\lambda| < 1`)."""
+        return abs(self.eigenvalue) < 1.0
+
+    @property
+    def dominant_axis(self) -> int:
+        """Index of the base axis with the largest participation."""
+        return int(np.argmax(self.base_participation))
+
+
+@dataclass(frozen=True)
+class ClosedLoopModes:
+    """The modes of a sampled closed loop (:func:`closed_loop_modes`).
+
+    Attributes:
+        modes: every mode, one per complex-conjugate pair (the one with
+            :math:`\\mathrm{Im}\\, s \\ge 0`) or real eigenvalue, slowest decay first;
+            eigenvalues at 0 (no dynamics) are dropped.
+        matrix: the one-period map's Jacobian A over (tangent of q, v, held torque).
+        control_period: T, s.
+        base_axes: names of the base coordinates.
+    """
+
+    modes: tuple[Mode, ...]
+    matrix: np.ndarray = field(repr=False)
+    control_period: float
+    base_axes: tuple[str, ...]
+
+    @property
+    def stable(self) -> bool:
+        """Whether every mode decays (spectral radius below 1)."""
+        return all(m.stable for m in self.modes)
+
+    @property
+    def spectral_radius(self) -> float:
+        """:math:`\\max |\\lambda|` of the one-period map."""
+        return float(max(abs(m.eigenvalue) for m in self.modes)) if self.modes else 0.0
+
+    def base_modes(self, min_share: float = 0.2) -> tuple[Mode, ...]:
+        """The modes whose base share of kinetic energy is at least ``min_share``
+        (dimensionless, default 0.2), slowest decay first."""
+        return tuple(m for m in self.modes if m.base_share >= min_share
+                     and m.damped_frequency > 0.0)
+
+    def slowest_base_mode(self, axis: int | str | None = None,
+                          min_share: float = 0.2) -> Mode:
+        """The least-decaying oscillating base mode (on ``axis``: the one whose largest
+        participation is that axis), among :meth:`base_modes`."""
+        candidates = self.base_modes(min_share)
+        if axis is not None:
+            j = self.base_axes.index(axis) if isinstance(axis, str) else int(axis)
+            candidates = tuple(m for m in candidates if m.dominant_axis == j)
+        if not candidates:
+            raise InputError(f"no oscillating base mode with a base share >= {min_share}"
+                             + ("" if axis is None else f" on axis {axis!r}"))
+        return candidates[0]
+
+    def table(self, min_share: float = 0.0) -> str:
+        """A Markdown table of the modes (frequency rad/s, damping ratio, decay 1/s,
+        base share and participation per axis)."""
+        head = ("| mode | frequency [rad/s] | damping ratio | decay [1/s] | base share | "
+                + " | ".join(self.base_axes) + " |")
+        rule = "|" + "---|" * (5 + len(self.base_axes))
+        lines = [head, rule]
+        for i, m in enumerate(self.modes):
+            if m.base_share < min_share:
+                continue
+            parts = " | ".join(f"{p:.2f}" for p in m.base_participation)
+            lines.append(f"| {i} | {m.frequency:.4g} | {m.damping_ratio:.3g} | "
+                         f"{m.decay_rate:.3g} | {m.base_share:.2f} | {parts} |")
+        return "\n".join(lines)
+
+
+def closed_loop_modes(robot: FlexibleBaseRobot, controller, q0: ArrayLike, *,
+                      control_period: float = 1e-3, integration_step: float | None = None,
+                      plant: Plant | None = None, perturbation: float = 1e-6) -> ClosedLoopModes:
+    """Linearize the sampled closed loop of ``robot`` under ``controller`` at the
+    equilibrium ``q0`` (zero velocity) and return its modes.
+
+    The controller is reset and called once at ``(q0, 0)`` first, so that whatever it
+    latches at its first state (targets, posture, static load, a gain chosen from the
+    state) is latched at the equilibrium, as in a run that starts there. A controller
+    with other memory (switching, hysteresis) is linearized on its state at that call.
+
+    Args:
+        robot: the plant's robot (and, for the default plant, the model integrated).
+        controller: a controller of the simulator's form ``controller(t, q, v, a)``.
+        q0: the equilibrium (nq,); :meth:`FlexibleBaseRobot.equilibrium` gives one
+            under gravity. The loop must hold it (no drift at zero velocity): a point
+            that is no equilibrium is refused, naming the drift.
+        control_period: T, s (the simulator's default 1 ms).
+        integration_step: the plant's RK4 step, s (the control period if omitted).
+        plant: a :class:`~flexctrl.sim.plant.Plant` to linearize instead of the
+            default :class:`~flexctrl.sim.plant.PinocchioPlant`.
+        perturbation: the central finite difference's step, relative to each state
+            component's scale (1 for q and v, the torque's magnitude at q0 for the held
+            torque); 1e-6 balances truncation (~1e-12) and round-off (~1e-10).
+
+    Returns:
+        The :class:`ClosedLoopModes`.
+    """
+    T = _checks.positive(control_period, "control_period")
+    eps = _checks.positive(perturbation, "perturbation")
+    q0 = robot.check_configuration(q0)
+    if plant is None:
+        plant = PinocchioPlant(robot, integration_step=integration_step or T)
+    elif not isinstance(plant, Plant):
+        raise InputError(f"plant must be a flexctrl Plant, got {type(plant).__name__}")
+    model, nv, k, n = robot.model, robot.nv, robot.k, robot.n
+    force = _NoForce(k)
+    zero_v = np.zeros(nv)
+
+    def control(q: np.ndarray, v: np.ndarray, tau_prev: np.ndarray) -> np.ndarray:
+        plant.reset(q, v)
+        a = np.array(plant.acceleration(tau_prev, force(0.0, -1))[:k])
+        out = controller(0.0, q, v, a)
+        return np.asarray(getattr(out, "tau", out), dtype=float)
+
+    # latch the controller's first-state quantities at the equilibrium
+    if hasattr(controller, "reset"):
+        controller.reset()
+    plant.reset(q0, zero_v)
+    tau_star = control(q0, zero_v, np.zeros(n))
+    tau_star = control(q0, zero_v, tau_star)  # the measured acceleration's fixed point
+
+    def step(z: np.ndarray) -> np.ndarray:
+        q = pin.integrate(model, q0, z[:nv])
+        v = z[nv:2 * nv]
+        tau = control(q, v, tau_star + z[2 * nv:])
+        plant.reset(q, v)
+        plant.integrate(0.0, T, tau, force)
+        return np.concatenate((pin.difference(model, q0, plant.q), plant.v, tau - tau_star))
+
+    size = 2 * nv + n
+    base = step(np.zeros(size))
+    drift = float(np.abs(base[:2 * nv]).max())
+    if drift > 1e-9:
+        raise InputError(
+            f"q0 is not an equilibrium of this closed loop: one control period from rest "
+            f"moves the state by {drift:.3g} (m, rad or per s); start from "
+            "robot.equilibrium(arm_q) with a controller that holds it")
+    scale = np.ones(size)
+    scale[2 * nv:] = max(1.0, float(np.abs(tau_star).max()))
+    A = np.empty((size, size))
+    for j in range(size):
+        dz = np.zeros(size)
+        dz[j] = eps * scale[j]
+        A[:, j] = (step(dz) - step(-dz)) / (2.0 * dz[j])
+    if hasattr(controller, "reset"):
+        controller.reset()
+    return _modes(robot, A, T, q0)
+
+
+def _modes(robot: FlexibleBaseRobot, A: np.ndarray, T: float, q0: np.ndarray) -> ClosedLoopModes:
+    nv, k = robot.nv, robot.k
+    H = robot.state(q0).H
+    K = np.diag(robot.K_b)
+    values, vectors = np.linalg.eig(A)
+    modes = []
+    for lam, vec in zip(values, vectors.T, strict=True):
+        if abs(lam) < 1e-9 or lam.imag < -1e-12:  # no dynamics, or the conjugate's twin
+            continue
+        s = complex(np.log(complex(lam))) / T
+        w = abs(s)
+        dq, dv = vec[:nv], vec[nv:2 * nv]
+        spring = K * np.abs(dq[:k]) ** 2
+        total = float(spring.sum())
+        part = tuple(float(p / total) for p in spring) if total > 0.0 else (0.0,) * k
+        kinetic = float(np.real(np.conj(dv) @ H @ dv))
+        base_kin = float(np.real(np.conj(dv[:k]) @ H[:k, :k] @ dv[:k]))
+        share = base_kin / kinetic if kinetic > 0.0 else 0.0
+        modes.append(Mode(eigenvalue=complex(lam), s=s, frequency=w,
+                          damped_frequency=abs(s.imag), damping_ratio=-s.real / w if w else 1.0,
+                          decay_rate=-s.real, base_participation=part,
+                          base_share=min(1.0, max(0.0, share)), vector=vec))
+    modes.sort(key=lambda m: m.decay_rate)
+    axes = tuple(name.removeprefix("flex_") for name in robot.base_joint_names)
+    return ClosedLoopModes(modes=tuple(modes), matrix=A, control_period=T, base_axes=axes)
+
+
+@dataclass(frozen=True)
+class DecayFit:
+    """A damped oscillation fitted to a signal: :math:`y(t) \\approx \\mathrm{Re}(c\\,
+    e^{s t})` for its dominant pole s.
+
+    Attributes:
+        frequency: natural frequency :math:`|s|`, rad/s.
+        damping_ratio: :math:`-\\mathrm{Re}(s)/|s|`.
+        decay_rate: :math:`-\\mathrm{Re}(s)`, 1/s.
+        amplitude: :math:`|c|` at the window's start (the signal's units).
+        residual: RMS of the fit's residual over the window relative to the signal's RMS.
+    """
+
+    frequency: float
+    damping_ratio: float
+    decay_rate: float
+    amplitude: float
+    residual: float
+
+
+def fit_decay(t: np.ndarray, y: np.ndarray, *, order: int = 8,
+              max_samples: int = 1500) -> DecayFit:
+    """Fit the dominant damped oscillation of ``y(t)`` (uniform samples) by the matrix
+    pencil method: the signal's poles from a Hankel matrix's shift invariance, their
+    amplitudes by least squares, and the pole of largest amplitude returned.
+
+    Args:
+        t: sample times (uniform), s.
+        y: the signal (the mean is not removed: fit deviations from equilibrium).
+        order: most poles fitted (8: the base mode, its neighbours, round-off).
+        max_samples: the signal is decimated to at most this many samples (the
+            pencil's SVD grows with the square of it).
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if t.shape != y.shape or t.ndim != 1 or t.size < 4 * order:
+        raise InputError(f"fit_decay needs matching 1-D t and y of at least {4 * order} "
+                         f"samples, got {t.shape} and {y.shape}")
+    step = max(1, math.ceil(t.size / max_samples))
+    t, y = t[::step], y[::step]
+    dt = float(t[1] - t[0])
+    N = y.size
+    L = N // 2
+    Y = np.array([y[i:i + L + 1] for i in range(N - L)])
+    _, sv, Vt = np.linalg.svd(Y, full_matrices=False)
+    r = int(min(order, np.count_nonzero(sv > sv[0] * 1e-9)))
+    V = Vt[:r].T
+    z = np.linalg.eigvals(np.linalg.pinv(V[:-1]) @ V[1:])
+    basis = np.power.outer(z, np.arange(N)).T  # N x r
+    c, *_ = np.linalg.lstsq(basis, y.astype(complex), rcond=None)
+    fitted = np.real(basis @ c)
+    share = np.abs(c) * np.sqrt(np.mean(np.abs(basis) ** 2, axis=0))
+    best = int(np.argmax(share))
+    s = np.log(z[best]) / dt
+    w = abs(s)
+    size = math.sqrt(float(np.mean(y**2))) or 1.0
+    return DecayFit(frequency=float(w), damping_ratio=float(-s.real / w) if w else 1.0,
+                    decay_rate=float(-s.real), amplitude=float(2 * abs(c[best])
+                                                               if abs(z[best].imag) > 0
+                                                               else abs(c[best])),
+                    residual=math.sqrt(float(np.mean((fitted - y) ** 2))) / size)
+
+
+def fit_base_decay(traj: Trajectory, axis: int | str = 0, start: float | None = None,
+                   end: float | None = None) -> DecayFit:
+    """:func:`fit_decay` of one base coordinate's deviation from the run's first sample
+    over [start, end] s (by default from 0.1 s after the push ends to the run's end)."""
+    names = [b.removeprefix("flex_") for b in traj.metadata.get("base_joints", [])]
+    j = names.index(axis) if isinstance(axis, str) else int(axis)
+    if start is None:
+        acting = np.flatnonzero(np.any(traj.f_ext != 0.0, axis=1))
+        start = float(traj.t[acting[-1]] + 0.1) if acting.size else float(traj.t[0])
+    end = float(traj.t[-1]) if end is None else end
+    window = (traj.t >= start) & (traj.t <= end)
+    dev = traj.base_deflection[window, j] - traj.base_deflection[0, j]
+    return fit_decay(traj.t[window], dev)

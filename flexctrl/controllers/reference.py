@@ -1,0 +1,151 @@
+"""The references a vibration-suppression run is compared with: doing nothing.
+
+Two ways of doing nothing about the base:
+
+* :class:`HandPosture` - the VS controller's own stack without its VS level: the hand
+  held, then the posture. It shows what VS adds to the same task. On a compliant
+  mount holding the hand fixed in the world is not neutral for the base: the arm moves
+  against the base's motion, and that coupling can add or remove damping (on the
+  Panda's x-y-z mount of the README it removes it: the base mode grows, damping
+  ratio -0.012 by :func:`~flexctrl.analysis.closed_loop_modes`).
+* :class:`RigidArm` - the arm held rigid at its first posture (a stiff joint loop):
+  the base rings with its own damping only. This is the baseline that never diverges
+  where the mount is stable.
+
+:func:`reference_for` builds the :class:`HandPosture` that matches a VS controller
+(the same hand directions, orientation, gains and posture).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import InputError
+from ..robot import FlexibleBaseRobot
+from ..solvers import ExactLevel, HierarchicalSolver
+from ..tasks import EndTipOrientationTask, EndTipTask, PathFollowingTask, PostureTask, Task
+from .vs import (
+    DEFAULT_K_P,
+    DEFAULT_K_V,
+    DEFAULT_POSTURE_GAINS,
+    VSController,
+    _is_planar,
+    _orientation_task,
+)
+
+
+class HandPosture(VSController):
+    """The hand (and, where the arm is redundant, the posture) without vibration
+    suppression: levels [hand], [posture], both exact.
+
+    Args:
+        robot: the controller's model.
+        target: the end-tip point to hold (3,), m; None holds the first state's.
+        K_p, K_v: end-tip gains, 1/s^2 and 1/s (the VS controllers' defaults).
+        directions: end-tip directions (``"xy"`` for a planar robot, ``"xyz"``
+            otherwise by default).
+        orientation: also hold the end-tip orientation (a rotation matrix, or True for
+            the first state's).
+        posture: ``"auto"`` (a posture level where the arm has joints beyond the hand's
+            rows), None, or a posture (n,) to hold.
+        posture_gains: the posture's (K_p 1/s^2, K_v 1/s).
+        base_acceleration: ``"predicted"`` (default) or ``"measured"``.
+    """
+
+    def __init__(self, robot: FlexibleBaseRobot, target: ArrayLike | None = None, *,
+                 K_p: ArrayLike = DEFAULT_K_P, K_v: ArrayLike = DEFAULT_K_V,
+                 directions: str | ArrayLike | None = None,
+                 orientation: ArrayLike | bool | None = None,
+                 posture: ArrayLike | str | None = "auto",
+                 posture_gains: tuple[ArrayLike, ArrayLike] = DEFAULT_POSTURE_GAINS,
+                 base_acceleration: str = "predicted", name: str = "no VS") -> None:
+        if directions is None:
+            directions = "xy" if _is_planar(robot) else "xyz"
+        hand_task = EndTipTask(target, K_p=K_p, K_v=K_v, directions=directions,
+                               name="end_tip")
+        hand: list[Task] = [hand_task]
+        if orientation is not None and orientation is not False:
+            hand.append(_orientation_task(robot, None if orientation is True else orientation,
+                                          K_p, K_v))
+        _init_hand_posture(self, robot, hand, hand_task, posture, posture_gains,
+                           base_acceleration, name)
+
+
+def _init_hand_posture(self: VSController, robot: FlexibleBaseRobot, hand: list[Task],
+                       measured: EndTipTask, posture, posture_gains, base_acceleration: str,
+                       name: str) -> None:
+    rows = sum(task.dimension for task in hand)
+    levels: list = [hand]
+    if posture is not None and posture is not False:
+        if isinstance(posture, str):
+            if posture != "auto":
+                raise InputError(f"posture must be 'auto', None or a posture, got {posture!r}")
+            nominal = None
+        else:
+            nominal = posture
+        if not isinstance(posture, str) or robot.n > rows:
+            levels.append([PostureTask(robot.n, *posture_gains, nominal=nominal)])
+    solver = HierarchicalSolver(tuple(ExactLevel() for _ in levels))
+    VSController.__init__(self, robot, levels, solver, end_tip=measured, imposed_force=None,
+                          name=name, base_acceleration=base_acceleration)
+
+
+class RigidArm(VSController):
+    """The arm held rigid at its first posture: computed torque (Eq. (12)) with a stiff
+    joint loop, :math:`\\ddot q^{ref} = K_p (q^0 \\ominus q) - K_v \\dot q`. The hand
+    rides on the base; the base rings with the mount's own damping (and the arm's
+    inertia): what a controller that ignores the base does.
+
+    Args:
+        robot: the controller's model.
+        K_p: joint stiffness per unit inertia, 1/s^2 (default 4e4: a 200 rad/s loop,
+            as the VS controllers' end-tip loop).
+        K_v: joint damping per unit inertia, 1/s (default 300: damping ratio 0.75).
+        posture: the posture to hold (n,), or None for the first state's.
+        directions: end-tip directions whose error is logged (measured only).
+        base_acceleration: ``"predicted"`` (default) or ``"measured"``.
+    """
+
+    def __init__(self, robot: FlexibleBaseRobot, *, K_p: ArrayLike = DEFAULT_K_P,
+                 K_v: ArrayLike = DEFAULT_K_V, posture: ArrayLike | None = None,
+                 directions: str | ArrayLike | None = None,
+                 base_acceleration: str = "predicted", name: str = "rigid arm") -> None:
+        if directions is None:
+            directions = "xy" if _is_planar(robot) else "xyz"
+        measured = EndTipTask(None, K_p=0.0, K_v=0.0, directions=directions, name="end_tip")
+        hold = PostureTask(robot.n, K_p=K_p, K_v=K_v, nominal=posture, name="rigid")
+        super().__init__(robot, [hold], HierarchicalSolver((ExactLevel(),)), end_tip=measured,
+                         imposed_force=None, name=name, base_acceleration=base_acceleration)
+
+
+def reference_for(controller: VSController, name: str = "no VS") -> HandPosture:
+    """The :class:`HandPosture` that matches ``controller``: its end-tip directions
+    (for PFVS the path's whole plane: without VS nothing else fixes the motion along
+    the path), the same end-tip gains, its orientation task and its posture level,
+    without the VS level.
+
+    Args:
+        controller: a :class:`VSController` with an imposed-force task.
+        name: the reference's name in figures and tables.
+    """
+    if not isinstance(controller, VSController) or controller.imposed_force is None:
+        raise InputError("reference_for needs a VS controller (a VSController with an "
+                         f"imposed-force task), got {type(controller).__name__}")
+    hand = next((t for t in controller.tasks if isinstance(t, EndTipTask)), None)
+    if hand is None:
+        raise InputError(f"{controller.name} has no end-tip task to keep without VS")
+    orientation = next((t for t in controller.tasks
+                        if isinstance(t, EndTipOrientationTask)), None)
+    posture = next((t for t in controller.tasks if isinstance(t, PostureTask)), None)
+    target = None if isinstance(hand, PathFollowingTask) or hand._latch else hand.target
+    return HandPosture(
+        controller.robot, target, K_p=float(np.diag(hand.K_p).max()),
+        K_v=float(np.diag(hand.K_v).max()), directions=controller.end_tip.selection,
+        orientation=(None if orientation is None else
+                     True if orientation._given is None else orientation._given),
+        posture=(None if posture is None else
+                 "auto" if posture._given is None else posture._given),
+        posture_gains=((posture.K_p.copy(), posture.K_v.copy())
+                       if posture is not None else DEFAULT_POSTURE_GAINS),
+        base_acceleration=controller.base_acceleration, name=name)
