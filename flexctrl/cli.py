@@ -252,30 +252,50 @@ def cmd_view(args) -> int:
 
 
 def cmd_run(args) -> int:
-    """``flexctrl run SCENARIO``: your robot on its mount, from a TOML scenario."""
+    """``flexctrl run SCENARIO``: your robot on its mount, from a TOML scenario, beside
+    doing nothing (the same task without VS, and the arm held rigid)."""
     from .analysis import vs_metrics
     from .plots import save, vs_figure
-    from .robot_scenario import read_scenario, run_scenario
+    from .robot_scenario import read_scenario, run_with_references, scenario_robot
 
     scenario = read_scenario(args.scenario)
     name = Path(scenario["source"]).stem
     out = _out_folder(args.out)
     start = time.perf_counter()
-    traj = run_scenario(scenario)
+    robot = scenario_robot(scenario)
+    runs = run_with_references(scenario, robot)
     wall = time.perf_counter() - start
+    traj = runs["VS"]
     traj.save(out / f"{name}.npz")
     title = f"{scenario['controller']['type']} on {traj.metadata['robot']}"
-    save(vs_figure(traj, title), out / f"{name}.png")
-    m = vs_metrics(traj, name)
+    refs = [runs["no VS"], runs["rigid arm"]]
+    save(vs_figure(traj, title, references=refs), out / f"{name}.png")
+    stiffness = np.diag(robot.K_b)
     units = traj.metadata["base_units"]
     print(f"{name}: {traj.status}{' (' + traj.message + ')' if traj.message else ''}; "
-          f"{traj.t[-1] - traj.t[0]:.2f} s simulated in {wall:.1f} s")
+          f"3 runs of {traj.t[-1] - traj.t[0]:.2f} s (VS, no VS, rigid arm) in {wall:.1f} s")
+    m = vs_metrics(traj, name)
     print("  peak base deviation after the push: " + ", ".join(
         f"{a.removeprefix('flex_')} {1e3 * p:.3g} {'mrad' if u == 'rad' else 'mm'}"
         for a, p, u in zip(m.base_axes, m.peak_deviations, units, strict=True)))
     err = traj.signals[END_TIP_ERROR]
     print(f"  largest end-tip error {1e3 * float(np.abs(err).max()):.3g} mm; "
           f"peak abs(tau) {m.peak_torque:.3g} N m")
+    for label, ref in (("no VS", runs["no VS"]), ("rigid arm", runs["rigid arm"])):
+        try:
+            c = vs_metrics(traj, m.name, reference=ref, stiffness=stiffness).comparison
+        except InputError as exc:  # no push in the run: nothing to compare after it
+            print(f"  beside {label}: {exc}")
+            break
+        assert c is not None
+        grow = " (the reference itself grows)" if c.reference_growing else ""
+        print(f"  beside {label} ({ref.status}{grow}), late window {c.window[0]:.2f}-"
+              f"{c.window[1]:.2f} s:")
+        print("    late RMS VS / reference: " + ", ".join(
+            f"{a.axis} {a.late_rms:.2g} / {a.late_rms_reference:.2g}"
+            f"{' WORSE' if a.worse and a.energy_share >= 0.05 else ''}" for a in c.axes))
+        print(f"    late spring energy VS / reference: {c.late_energy:.3g} / "
+              f"{c.late_energy_reference:.3g} J")
     print(f"wrote {out / name}.npz and .png (flexctrl view {out / name}.npz plays it)")
     return 0 if traj.completed else 1
 

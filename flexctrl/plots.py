@@ -62,10 +62,12 @@ def _base_labels(traj: Trajectory) -> tuple[list[str], list[str]]:
     return [n.removeprefix("flex_").removeprefix("base_") for n in names], units
 
 
-def plot_base(ax, traj: Trajectory) -> None:
+def plot_base(ax, traj: Trajectory, references: Sequence[Trajectory] = ()) -> None:
     """External force on the base (left axis) and base deflection (right axis): for a
     one-axis base as in the paper, for several axes each coordinate's deviation from
-    the start (translations in mm, rotations in mrad, dashed)."""
+    the start (translations in mm, rotations in mrad, dashed). Each run of
+    ``references`` (the same push without VS) is drawn per axis in the same colours,
+    thin and faint, dotted for the first and dash-dotted for the second."""
     ax.set_xlabel("time [s]")
     if traj.k == 1:
         ax.step(traj.t, traj.f_ext[:, 0], where="post", color="tab:gray", label="$f_{ext}$")
@@ -88,6 +90,17 @@ def plot_base(ax, traj: Trajectory) -> None:
                      ls="--" if rot else "-", lw=1.0,
                      label=f"{names[j]} [{'mrad' if rot else 'mm'}]")
         ax2.set_ylabel("base deviation from the start [mm, mrad]")
+    for i, ref in enumerate(references):
+        names = _base_labels(ref)[0]
+        deviation = ref.base_deflection - ref.base_deflection[0]
+        style = (":", "-.")[i % 2]
+        label = (ref.metadata.get("controller") or {}).get("name", "reference") \
+            if isinstance(ref.metadata.get("controller"), dict) else "reference"
+        for j in range(ref.k):
+            ax2.plot(ref.t, 1e3 * deviation[:, j], color=BASE_COLOURS[j % 6], ls=style,
+                     lw=0.8, alpha=0.6, label="_nolegend_")
+        ax2.plot([], [], color="tab:gray", ls=style, lw=0.8,
+                 label=f"{label} ({', '.join(names)})")
     align_zeros(ax, ax2)
     lines = ax.get_lines() + ax2.get_lines()
     ax.legend(lines, [ln.get_label() for ln in lines], loc="upper right", fontsize=8,
@@ -189,14 +202,17 @@ def plot_determinants(ax_top, ax_bottom, traj: Trajectory) -> None:
         mark_stop(ax, traj)
 
 
-def vs_figure(traj: Trajectory, title: str) -> Figure:
+def vs_figure(traj: Trajectory, title: str,
+              references: Sequence[Trajectory] = ()) -> Figure:
     """A Sec. 5.1 figure (Figs. 4-6): (a) joint angles, (b) det A and beta or det B
     (a hierarchical stack's singularity indices and applied fractions), (c) base
     disturbance and deflection (every base coordinate), (d) end-tip errors.
 
     Reads the signals ``end_tip_error`` and either ``level_index`` and ``level_scale``
     or ``det_A`` with ``det_B`` or ``beta`` (``orientation_error`` where logged;
-    :data:`flexctrl.signals.READERS`)."""
+    :data:`flexctrl.signals.READERS`). ``references``: runs of the same push without
+    VS (:class:`~flexctrl.RigidArm`, :func:`~flexctrl.reference_for`), drawn faint in
+    (c) beside the VS run."""
     fig = plt.figure(figsize=(11.0, 7.5), constrained_layout=True)
     grid = fig.add_gridspec(2, 2)
     ax_a = fig.add_subplot(grid[0, 0])
@@ -208,7 +224,7 @@ def vs_figure(traj: Trajectory, title: str) -> Figure:
     ax_d = fig.add_subplot(grid[1, 1])
     plot_joint_angles(ax_a, traj)
     plot_determinants(ax_b1, ax_b2, traj)
-    plot_base(ax_c, traj)
+    plot_base(ax_c, traj, references)
     plot_end_tip_errors(ax_d, traj)
     for ax, name in ((ax_a, "(a)"), (ax_b1, "(b)"), (ax_c, "(c)"), (ax_d, "(d)")):
         letter(ax, name)

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .controllers import PFVS, PIVS, RLVS
+from .controllers import PFVS, PIVS, RLVS, RigidArm, reference_for
 from .errors import InputError
 from .loaders import load_robot, mount_on_compliant_base
 from .profiles import Impulse
@@ -122,8 +122,10 @@ def scenario_robot(scenario: Mapping) -> FlexibleBaseRobot:
     return mount_on_compliant_base(args.pop("arm"), **args)
 
 
-def run_scenario(scenario: Mapping, robot: FlexibleBaseRobot | None = None) -> Trajectory:
-    """Simulate a scenario (read by :func:`read_scenario`)."""
+def run_scenario(scenario: Mapping, robot: FlexibleBaseRobot | None = None, *,
+                 controller=None) -> Trajectory:
+    """Simulate a scenario (read by :func:`read_scenario`); ``controller`` replaces the
+    scenario's (the references of :func:`run_with_references`)."""
     robot = scenario_robot(scenario) if robot is None else robot
     start = scenario.get("start", {})
     arm_q = start.get("arm_q", robot.q_rest[robot.k:])
@@ -139,8 +141,8 @@ def run_scenario(scenario: Mapping, robot: FlexibleBaseRobot | None = None) -> T
                              f"coordinates {list(robot.base_joint_names)}")
         force = Impulse(float(push["magnitude"]), float(push.get("start", 0.0)),
                         float(push["duration"]), direction=direction)
-    options = {k: v for k, v in scenario["controller"].items() if k != "type"}
-    controller = CONTROLLERS[scenario["controller"]["type"]](robot, **options)
+    if controller is None:
+        controller = scenario_controller(scenario, robot)
     run = scenario["run"]
     return simulate(robot, controller, duration=float(run["duration"]), q0=q0,
                     external_force=force,
@@ -148,3 +150,22 @@ def run_scenario(scenario: Mapping, robot: FlexibleBaseRobot | None = None) -> T
                     torque_limits=run.get("torque_limits"),
                     metadata={"scenario": {k: v for k, v in scenario.items()
                                            if k in TABLES}})
+
+
+def scenario_controller(scenario: Mapping, robot: FlexibleBaseRobot):
+    """The scenario's ``[controller]`` on ``robot``."""
+    options = {k: v for k, v in scenario["controller"].items() if k != "type"}
+    return CONTROLLERS[scenario["controller"]["type"]](robot, **options)
+
+
+def run_with_references(scenario: Mapping, robot: FlexibleBaseRobot | None = None
+                        ) -> dict[str, Trajectory]:
+    """The scenario's run and, on the same robot, start and push, its two references
+    (doing nothing about the base): ``"VS"``, ``"no VS"`` (the controller's own task
+    without VS, :func:`~flexctrl.reference_for`) and ``"rigid arm"``
+    (:class:`~flexctrl.RigidArm`)."""
+    robot = scenario_robot(scenario) if robot is None else robot
+    controller = scenario_controller(scenario, robot)
+    return {"VS": run_scenario(scenario, robot, controller=controller),
+            "no VS": run_scenario(scenario, robot, controller=reference_for(controller)),
+            "rigid arm": run_scenario(scenario, robot, controller=RigidArm(robot))}

@@ -79,6 +79,8 @@ def _runs(robot, q0, x0):
         ("VSController (no VS)", hand, {}),
         ("PhaseSequence + moment_monitor", phases, {}),
         ("JointPD", controllers.JointPD(robot, q0[robot.k:]), {}),
+        ("RigidArm", controllers.RigidArm(robot), {}),
+        ("HandPosture", controllers.HandPosture(robot), {}),
         ("PIVS, torque limits", fc.PIVS(robot, x0, **law), {"torque_limits": [0.01] * 3}),
         ("Perturbed PIVS", Perturbed(fc.PIVS(robot, x0, **law), delay=1, k=robot.k), {}),
     ]

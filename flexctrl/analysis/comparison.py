@@ -11,11 +11,27 @@ import numpy as np
 
 from ..errors import InputError
 from ..sim.trajectory import Trajectory
-from .metrics import settling_time
 
 #: The default late window, s after the push ends: [2.0, 3.5] s after a push ending at
 #: 0.55 s is the issue's [2.5, 4] s.
 LATE_WINDOW = (1.95, 3.45)
+
+
+def settling_time(t: np.ndarray, y: np.ndarray, start: float, band: float) -> float | None:
+    """Time after ``start`` from which ``|y|`` stays within ``band * max|y|`` (the
+    peak taken from ``start`` on) until the end; None if it is outside at the end."""
+    after = t >= start
+    ya = np.abs(y[after])
+    if ya.size == 0:
+        return None
+    limit = band * ya.max()
+    outside = np.flatnonzero(ya > limit)
+    if outside.size == 0:
+        return 0.0
+    last = outside[-1]
+    if last == ya.size - 1:
+        return None
+    return float(t[after][last + 1] - start)
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ from ..errors import InputError
 from ..planning.singularity import det_A, det_A_grid, det_A_many  # noqa: F401 (re-exported)
 from ..signals import DET_A, DET_B, END_TIP, END_TIP_ERROR, ORIENTATION_ERROR
 from ..sim.trajectory import Trajectory
+from .comparison import VSComparison, compare_runs, settling_time
 
 
 @dataclass(frozen=True)
@@ -37,6 +38,9 @@ class VSMetrics:
         settling_times: ``settling_time`` for every base coordinate (None: not settled).
         rms_orientation_error: RMS end-tip orientation error per axis, rad (empty
             without an orientation task).
+        comparison: the run beside its reference (doing nothing: the same task without
+            VS, or the arm held rigid), per axis (:func:`~flexctrl.analysis.compare_runs`),
+            when :func:`vs_metrics` was given one.
     """
 
     name: str
@@ -50,23 +54,7 @@ class VSMetrics:
     peak_deviations: tuple[float, ...] = ()
     settling_times: tuple[float | None, ...] = ()
     rms_orientation_error: tuple[float, ...] = ()
-
-
-def settling_time(t: np.ndarray, y: np.ndarray, start: float, band: float) -> float | None:
-    """Time after ``start`` from which ``|y|`` stays within ``band * max|y|`` (the
-    peak taken from ``start`` on) until the end; None if it is outside at the end."""
-    after = t >= start
-    ya = np.abs(y[after])
-    if ya.size == 0:
-        return None
-    limit = band * ya.max()
-    outside = np.flatnonzero(ya > limit)
-    if outside.size == 0:
-        return 0.0
-    last = outside[-1]
-    if last == ya.size - 1:
-        return None
-    return float(t[after][last + 1] - start)
+    comparison: VSComparison | None = None
 
 
 def rms_deviation(traj: Trajectory, start: float, end: float) -> np.ndarray:
@@ -87,7 +75,8 @@ def push_start_of(traj: Trajectory) -> float:
 
 
 def vs_metrics(traj: Trajectory, name: str, push_start: float | None = None,
-               band: float = 0.02) -> VSMetrics:
+               band: float = 0.02, reference: Trajectory | None = None,
+               stiffness: np.ndarray | None = None) -> VSMetrics:
     """The Sec. 5.1 metrics of ``traj`` (needs the logged ``end_tip_error``, and reads
     ``orientation_error`` where logged: :data:`flexctrl.signals.READERS`), for any
     number of base coordinates and task directions.
@@ -99,6 +88,11 @@ def vs_metrics(traj: Trajectory, name: str, push_start: float | None = None,
             with a non-zero external force: 1 s in the paper's runs).
         band: settling band as a fraction of the peak deflection (2 %: 5 % sits on
             the first undershoot of the well-damped PFVS response and jumps).
+        reference: the same robot, start and push without VS
+            (:class:`~flexctrl.RigidArm`, :func:`~flexctrl.reference_for`): the result's
+            ``comparison`` then holds both, per axis.
+        stiffness: base stiffness per axis (k,), N/m or N m/rad, for the comparison's
+            spring energies (``np.diag(robot.K_b)``; None weighs every axis by 1).
     """
     t = traj.t
     start = push_start_of(traj) if push_start is None else push_start
@@ -118,7 +112,9 @@ def vs_metrics(traj: Trajectory, name: str, push_start: float | None = None,
                      peak_deflection=peaks[0], settling_time=settles[0], rms_error=rms,
                      peak_torque=float(np.abs(traj.tau).max()), base_axes=axes,
                      peak_deviations=peaks, settling_times=settles,
-                     rms_orientation_error=rms_o)
+                     rms_orientation_error=rms_o,
+                     comparison=None if reference is None else compare_runs(
+                         traj, reference, name=name, stiffness=stiffness, band=band))
 
 
 def metrics_table(rows: Sequence[VSMetrics]) -> str:

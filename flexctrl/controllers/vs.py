@@ -29,11 +29,13 @@ PFVS), ``clamped``, ``det_B`` (PFVS only: :math:`\\sqrt{\\det(B B^T)}`),
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import _checks
 from ..errors import InputError
 from ..profiles import TimeProfile
 from ..robot import FlexibleBaseRobot
@@ -53,9 +55,11 @@ from ..solvers import (
     DampedLevel,
     ExactLevel,
     HierarchicalSolver,
+    ReachDirection,
     SingularityConsistentLevel,
     SingularityConsistentSolver,
     StackedPseudoinverse,
+    level_reach,
     small,
     stack_level,
 )
@@ -96,20 +100,31 @@ DEFAULT_VS_DAMPING_RATIO = 1.0
 #: damped spring on every joint, slow against the end-tip loop.
 DEFAULT_POSTURE_GAINS = (100.0, 20.0)
 #: Default damping of the VS level (:class:`~flexctrl.solvers.DampedLevel`,
-#: dimensionless: rows are normalized so that the longest has unit length, which bounds
-#: the normalized singular values by sqrt(m); measured 0.58 and 0.76 on the Panda's
-#: x-y-z and 6-DOF mounts). The VS level competes with the posture level for the arm's
-#: self-motion; with lambda = 1 above those singular values the posture keeps at least
-#: half of its authority along every self-motion direction, which keeps that motion
-#: from drifting. On the Panda's 6-DOF mount lambda = 0.1 diverges, 0.2 completes
-#: with little VS, 0.3-1 work best (README, "Your robot").
-DEFAULT_VS_DAMPING = 1.0
+#: dimensionless: rows normalized so that the longest has unit length). Chosen with
+#: :func:`flexctrl.analysis.closed_loop_modes` on the Panda (x-y-z and 6-DOF mounts)
+#: and the UR10 (x-y-z) of the README, scanning 1, 0.5, 0.3, 0.2, 0.1: 0.3 damps every
+#: base mode at least as well as 1.0 did (the Panda's 6-DOF modes at 23-24 rad/s: 0.76-0.81
+#: against 0.20-0.23), while 0.1 and below take the self-motion's authority from the
+#: posture level (a 2.7 rad/s mode grows on the Panda's 6-DOF mount; on the x-y-z mount
+#: a 0.2 rad/s mode grows from 0.01). A direction the arm can hardly reach is met by
+#: sigma^2/(sigma^2 + lambda^2) whatever lambda: that is physics (see
+#: ``DEFAULT_REACH_THRESHOLD``), not tuning.
+DEFAULT_VS_DAMPING = 0.3
+#: Below this reach index (:mod:`flexctrl.solvers.reach`) of a base direction, the
+#: controller warns that VS can hardly act on it with the tasks above held
+#: (:class:`VSReachWarning`): along it, at most 5 % of the base force per unit joint
+#: acceleration that the arm could exert with those tasks free.
+DEFAULT_REACH_THRESHOLD = 0.05
 
 Level = Task | Sequence[Task]
 
 
 def _level_tasks(level: Level) -> tuple[Task, ...]:
     return (level,) if isinstance(level, Task) else tuple(level)
+
+
+class VSReachWarning(RuntimeWarning):
+    """Vibration suppression can hardly act on a base direction at this state."""
 
 
 class VSController(Controller):
@@ -127,12 +142,22 @@ class VSController(Controller):
             reference VS is compared with), which logs neither.
         name: short name for figures (``"PIVS"``, ...).
         base_acceleration: ``"measured"`` or ``"predicted"`` (see :class:`Controller`).
+        reach_threshold: at the first state, every direction of the VS task whose reach
+            index (:func:`~flexctrl.solvers.level_reach`, with the levels above held) is
+            below this (dimensionless, in [0, 1]) raises a :class:`VSReachWarning` naming
+            the base axes and the index; the directions are kept in :attr:`vs_reach`.
+            0 turns the check off. Only for a :class:`HierarchicalSolver` stack: the
+            paper's laws meet dynamic singularities by design and log det A.
     """
 
     def __init__(self, robot: FlexibleBaseRobot, tasks: Sequence[Level], solver, *,
                  end_tip: EndTipTask, imposed_force: ImposedForceTask | None, name: str,
-                 base_acceleration: str = "measured") -> None:
+                 base_acceleration: str = "measured",
+                 reach_threshold: float = DEFAULT_REACH_THRESHOLD) -> None:
         super().__init__(robot, base_acceleration=base_acceleration)
+        self.reach_threshold = _checks.nonnegative(reach_threshold, "reach_threshold")
+        #: the VS task's reach at the first state (weakest first), once a step has run
+        self.vs_reach: tuple[ReachDirection, ...] = ()
         self.levels = tuple(_level_tasks(level) for level in tasks)
         self.tasks = tuple(task for level in self.levels for task in level)
         self.solver = solver
@@ -151,6 +176,9 @@ class VSController(Controller):
         self._orientation_slot = slot.get(self._orientation)
         self._slot = slot
         self._check_sizes()
+        # the paper's laws meet singularities by design (the Singularity-Consistent
+        # method, det A logged); the generic stacks say where VS cannot act
+        self._checks_reach = imposed_force is not None and isinstance(solver, HierarchicalSolver)
         # PIVS solves exactly A = [J_e; H_bm] and RLVS its row permutation
         # [H_bm; J_e], whose determinant differs by (-1)^(k m): reuse the solver's.
         square = (imposed_force is not None
@@ -195,6 +223,38 @@ class VSController(Controller):
         super().reset()
         for task in {*self.tasks, self.end_tip}:
             task.reset()
+        self.vs_reach = ()
+        self._reach_pending = self.imposed_force is not None
+
+    _reach_pending = True
+
+    def _check_reach(self) -> None:
+        """The VS task's reach with the levels above it held, at this step's rows;
+        warns for directions below ``reach_threshold``."""
+        self._reach_pending = False
+        done, slot = self._done, self._slot
+        level = next(i for i, lv in enumerate(self.levels) if self.imposed_force in lv)
+        above = [done[slot[t]].rows for lv in self.levels[:level] for t in lv]
+        force = done[self._force_slot]
+        self.vs_reach = level_reach(force.rows, np.concatenate(above) if above else None,
+                                    force.metric)
+        axes = [self.robot.base_joint_names[i].removeprefix("flex_") for i in
+                (range(self.robot.k) if self.imposed_force.axes is None
+                 else self.imposed_force.axes)]
+        weak = [r for r in self.vs_reach if r.index < self.reach_threshold]
+        if weak:
+            text = "; ".join(
+                " ".join(f"{c:+.2f} {a}" for c, a in zip(r.direction, axes, strict=True)
+                         if abs(c) >= 0.05) + f" (mostly {axes[r.dominant]}): reach index "
+                f"{r.index:.3g}" for r in weak)
+            held = "+".join(t.name for lv in self.levels[:level] for t in lv) or "nothing"
+            warnings.warn(
+                f"{self.name} on {self.robot.name!r}: with {held} held, vibration "
+                f"suppression can hardly act on base direction(s) {text}, below "
+                f"reach_threshold = {self.reach_threshold:g}. Along it the arm cannot push "
+                "the base without moving what is held: that base mode keeps about the "
+                "mount's own damping. Choose another posture, fewer held directions, or "
+                "vs_axes without it.", VSReachWarning, stacklevel=3)
 
     def _evaluate(self, state: RobotState, t: float):
         """One TaskRows per level; each task is evaluated once, and its rows are kept
@@ -207,6 +267,8 @@ class VSController(Controller):
 
     def compute(self, t: float, state: RobotState) -> ControlOutput:
         rows = self._evaluate(state, t)
+        if self._reach_pending and self.reach_threshold and self._checks_reach:
+            self._check_reach()
         result = self.solver.solve(rows)
         tau = computed_torque(state, result.qdd)
         done = self._done
@@ -334,7 +396,8 @@ class _PrioritizedVS(VSController):
                  posture_gains: tuple[ArrayLike, ArrayLike] = DEFAULT_POSTURE_GAINS,
                  static_load: ArrayLike | str | None = "initial",
                  vs_damping_ratio: float = DEFAULT_VS_DAMPING_RATIO,
-                 base_acceleration: str = "predicted") -> None:
+                 base_acceleration: str = "predicted",
+                 reach_threshold: float = DEFAULT_REACH_THRESHOLD) -> None:
         if directions is None:
             directions = "xy" if _is_planar(robot) else "xyz"
         end_tip = _end_tip_task(target, K_p, K_v, directions)
@@ -365,7 +428,8 @@ class _PrioritizedVS(VSController):
             methods = [ExactLevel(), method, *[ExactLevel()] * len(posture_level)]
             stack, solver = levels, HierarchicalSolver(tuple(methods))
         super().__init__(robot, stack, solver, end_tip=end_tip, imposed_force=force,
-                         name=self.label, base_acceleration=base_acceleration)
+                         name=self.label, base_acceleration=base_acceleration,
+                         reach_threshold=reach_threshold)
 
 
 def _orientation_task(robot, rotation, K_p, K_v) -> EndTipOrientationTask:
@@ -392,7 +456,7 @@ _COMMON_ARGS = """
         vs_axes: base coordinates the VS task acts on (names such as ``"x"``, ``"rz"``
             or base joint names, or indices); all by default.
         vs_method: how the VS level is solved: ``DampedLevel(damping)`` (default,
-            damping 1.0: damped least squares in the VS task's metric, which also
+            damping 0.3: damped least squares in the VS task's metric, which also
             allows more VS rows than joints left; see ``DEFAULT_VS_DAMPING``) or
             ``SingularityConsistentLevel(mu_min)`` (the Singularity-Consistent method
             on the scale-free index of :mod:`flexctrl.solvers.hierarchy`).
@@ -406,7 +470,10 @@ _COMMON_ARGS = """
         vs_damping_ratio: the base mode's damping ratio that sets the default g_b.
         base_acceleration: ``"predicted"`` (default: stable whatever the robot, exact
             with an exact model) or ``"measured"`` (the paper's; see
-            :class:`~flexctrl.controllers.Controller`)."""
+            :class:`~flexctrl.controllers.Controller`).
+        reach_threshold: warn (:class:`VSReachWarning`) at the first state for base
+            directions whose reach index is below this (default 0.05; see
+            :class:`VSController`)."""
 
 
 class PIVS(_PrioritizedVS):
@@ -474,7 +541,7 @@ class PFVS(VSController):
         K_p: normal position gain :math:`k_p`, 1/s^2 (default 4e4, as for PIVS).
         K_v: normal velocity gain :math:`k_v`, 1/s (default 300).
         g_b, f_m_des, v_b_des, vs_axes, vs_method, posture, posture_gains, static_load,
-            vs_damping_ratio, base_acceleration: as for :class:`PIVS`.
+            vs_damping_ratio, base_acceleration, reach_threshold: as for :class:`PIVS`.
         plane: the directions the end-tip task spans: ``"xy"`` for a planar robot
             (its end-tip never leaves the x-y plane), ``"xyz"`` otherwise (default:
             chosen so).
@@ -495,7 +562,8 @@ class PFVS(VSController):
                  static_load: ArrayLike | str | None = "initial",
                  vs_damping_ratio: float = DEFAULT_VS_DAMPING_RATIO,
                  vs_method: SingularityConsistentLevel | DampedLevel | None = None,
-                 base_acceleration: str = "predicted") -> None:
+                 base_acceleration: str = "predicted",
+                 reach_threshold: float = DEFAULT_REACH_THRESHOLD) -> None:
         if plane is None:
             plane = "xy" if _is_planar(robot) else "xyz"
         path = PathFollowingTask(path_point, path_tangent, K_p=K_p, K_v=K_v, plane=plane)
@@ -522,7 +590,8 @@ class PFVS(VSController):
             solver = HierarchicalSolver((ExactLevel(), method,
                                          *[ExactLevel()] * len(posture_level)))
         super().__init__(robot, stack, solver, end_tip=plane_task, imposed_force=force,
-                         name="PFVS", base_acceleration=base_acceleration)
+                         name="PFVS", base_acceleration=base_acceleration,
+                         reach_threshold=reach_threshold)
         self._path, self._force = path, force
 
     def extra_log(self, state: RobotState, result) -> dict:

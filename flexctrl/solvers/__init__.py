@@ -11,6 +11,7 @@ from .hierarchy import (
 )
 from .linalg import det_adjugate, singularity_measure
 from .prioritized import SingularityConsistentSolver
+from .reach import ReachDirection, level_reach
 from .result import SolverResult
 from .stack import stack
 from .stacked import StackedPseudoinverse
@@ -19,12 +20,14 @@ __all__ = [
     "DampedLevel",
     "ExactLevel",
     "HierarchicalSolver",
+    "ReachDirection",
     "SignedClamp",
     "SingularityConsistentLevel",
     "SingularityConsistentSolver",
     "SolverResult",
     "StackedPseudoinverse",
     "det_adjugate",
+    "level_reach",
     "singularity_index",
     "singularity_measure",
     "stack",

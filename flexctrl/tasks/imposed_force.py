@@ -63,10 +63,10 @@ class ImposedForceTask(Task):
             ``"initial"`` for the static load at the first state evaluated after
             :meth:`reset` (:meth:`FlexibleBaseRobot.static_base_load`: start a run at
             :meth:`FlexibleBaseRobot.equilibrium` and it is the equilibrium's).
-        damping_ratio: with ``G_b=None``, the damping ratio :math:`\\zeta` that the base
-            mode of each VS axis gets at the first state (a diagonal
-            :math:`G_{b,i} = \\max(0, 2\\zeta\\sqrt{K_{b,ii} H_{b,ii}} - D_{b,ii})`, the
-            closed loop of Eq. (5) read axis by axis).
+        damping_ratio: with ``G_b=None``, the damping ratio :math:`\\zeta` that every
+            base mode of the VS axes gets at the first state, with the base's coupled
+            inertia (:func:`critical_damping_gain`; on uncoupled axes the diagonal
+            :math:`G_{b,i} = 2\\zeta\\sqrt{K_{b,ii} H_{b,ii}} - D_{b,ii}`).
         name: name used in logs.
     """
 
@@ -122,13 +122,9 @@ class ImposedForceTask(Task):
     _gain_pending = True
 
     def _choose_gain(self, state: RobotState) -> None:
-        robot = state.robot
-        idx = np.arange(self.k) if self.axes is None else self.axes
-        K = np.diag(robot.K_b)[idx]
-        H = np.diag(state.H_b)[idx]
-        D = np.diag(robot.D_b)[idx]
-        self.G_b = np.diag(np.maximum(0.0, 2.0 * self.damping_ratio * np.sqrt(K * H) - D))
-        self._g = np.diag(self.G_b).copy()
+        self.G_b = critical_damping_gain(state.H_b, state.robot.K_b, state.robot.D_b,
+                                         self.damping_ratio, self.axes)
+        self._g = _checks.diagonal_or_none(self.G_b)
         self._gain_pending = False
 
     def rows(self, state: RobotState) -> np.ndarray:
@@ -187,3 +183,52 @@ class ImposedForceTask(Task):
                                 and self.static_load is None else None
                                 if self.static_load is None
                                 else np.asarray(self.static_load).tolist())}
+
+
+def critical_damping_gain(H_b: np.ndarray, K_b: np.ndarray, D_b: np.ndarray,
+                          damping_ratio: float, axes: np.ndarray | None = None) -> np.ndarray:
+    """The inertial damping :math:`G_b` that gives every mode of Eq. (5)'s closed loop
+    :math:`H \\dot V + (D + G) V + K \\Delta X = 0` the damping ratio :math:`\\zeta`,
+    with the base's coupled inertia:
+
+    .. math::
+
+        G = 2\\zeta\\, H^{1/2} \\left(H^{-1/2} K H^{-1/2}\\right)^{1/2} H^{1/2} - D,
+
+    (the damping matrix proportional to the modes' own frequencies: in the mass-normalized
+    modal coordinates of (H, K) it is :math:`2\\zeta\\omega_i` on each mode), made
+    symmetric positive semi-definite (negative eigenvalues, where the mount's own D
+    already gives more, are cut to 0). On uncoupled axes (diagonal H and K) it is the
+    diagonal :math:`2\\zeta\\sqrt{K_{ii} H_{ii}} - D_{ii}`. With ``axes`` only those base
+    coordinates are damped: H, K and D are restricted to them (the others are left to
+    the mount).
+
+    Args:
+        H_b: the base block of the joint-space inertia (k x k), kg or kg m^2.
+        K_b: base stiffness (k x k), N/m or N m/rad.
+        D_b: base damping (k x k), N s/m or N m s/rad.
+        damping_ratio: :math:`\\zeta` (> 0).
+        axes: the VS axes (indices), or None for all.
+
+    Returns:
+        :math:`G_b` (m x m), m the number of VS axes.
+    """
+    idx = np.arange(H_b.shape[0]) if axes is None else np.asarray(axes)
+    H = np.asarray(H_b)[np.ix_(idx, idx)]
+    K = np.asarray(K_b)[np.ix_(idx, idx)]
+    D = np.asarray(D_b)[np.ix_(idx, idx)]
+    w, V = np.linalg.eigh(0.5 * (H + H.T))
+    root = (V * np.sqrt(w)) @ V.T
+    inv_root = (V / np.sqrt(w)) @ V.T
+    kw, kV = np.linalg.eigh(inv_root @ K @ inv_root)
+    omega = (kV * np.sqrt(np.maximum(kw, 0.0))) @ kV.T
+    G = 2.0 * damping_ratio * root @ omega @ root - D
+    G = 0.5 * (G + G.T)
+    gw, gV = np.linalg.eigh(G)
+    G = (gV * np.maximum(gw, 0.0)) @ gV.T
+    if not (H - np.diag(np.diag(H))).any() and not (K - np.diag(np.diag(K))).any() \
+            and not (D - np.diag(np.diag(D))).any():
+        # uncoupled: the exact diagonal, without the eigendecompositions' round-off
+        G = np.diag(np.maximum(0.0, 2.0 * damping_ratio * np.sqrt(np.diag(K) * np.diag(H))
+                               - np.diag(D)))
+    return G

@@ -1,0 +1,99 @@
+"""The closed loop's modes (flexctrl.analysis.modes): the sampled loop linearized over one
+control period, checked against closed forms and against the decay fitted to simulated
+runs; the matrix-pencil fit checked on a signal of known poles."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+import flexctrl as fc
+from flexctrl.analysis import closed_loop_modes, fit_base_decay, fit_decay
+from flexctrl.controllers.vs import VSReachWarning
+from flexctrl.errors import InputError
+from flexctrl.scenarios import paper_initial_configuration
+
+from .test_your_robot import ARM, panda, push
+
+
+def test_fit_decay_recovers_known_poles():
+    # two damped oscillations and noise-free samples: the dominant pole to 1e-6 relative
+    t = np.arange(0.0, 2.0, 1e-3)
+    w1, z1, w2, z2 = 40.0, 0.02, 150.0, 0.3
+    y = (np.exp(-z1 * w1 * t) * np.cos(w1 * math.sqrt(1 - z1**2) * t)
+         + 0.1 * np.exp(-z2 * w2 * t) * np.cos(w2 * math.sqrt(1 - z2**2) * t + 0.3))
+    f = fit_decay(t, y)
+    assert f.frequency == pytest.approx(w1, rel=1e-6)
+    assert f.damping_ratio == pytest.approx(z1, rel=1e-5)
+    assert f.amplitude == pytest.approx(1.0, rel=1e-3)
+    assert f.residual < 1e-6
+
+
+def test_fit_decay_refuses_too_few_samples():
+    with pytest.raises(InputError, match="at least"):
+        fit_decay(np.arange(5.0), np.ones(5))
+
+
+def test_rigid_arm_on_the_paper_robot_rings_at_the_mount_closed_form(robot):
+    # The arm held rigid: the base is a mass-spring-damper of the whole robot's mass,
+    # omega = sqrt(K / H_b), zeta = D / (2 sqrt(K H_b)). The joint loop (200 rad/s) is
+    # stiff but not rigid, so 1 % is allowed on both (measured: 0.04 % and 0.3 %).
+    q0 = paper_initial_configuration(robot)
+    modes = closed_loop_modes(robot, fc.RigidArm(robot), q0)
+    base = modes.slowest_base_mode()
+    H = robot.state(q0).H_b[0, 0]
+    K, D = robot.K_b[0, 0], robot.D_b[0, 0]
+    assert base.frequency == pytest.approx(math.sqrt(K / H), rel=0.01)
+    assert base.damping_ratio == pytest.approx(D / (2 * math.sqrt(K * H)), rel=0.01)
+    assert modes.stable
+    assert base.base_participation == pytest.approx((1.0,))
+
+
+@pytest.fixture(scope="module")
+def panda_xyz():
+    return panda(("x", "y", "z"))
+
+
+@pytest.mark.parametrize("which", ["PIVS", "PFVS", "rigid", "no VS"])
+def test_modes_predict_the_simulated_decay_of_the_slowest_base_mode(panda_xyz, which):
+    # The issue's bar: the slowest base mode's damping ratio and frequency within 20 %
+    # of the decay fitted to a simulated run (the same loop, linearized: measured
+    # within 1 %, the fit reads the run's late base motion, where that mode dominates).
+    robot = panda_xyz
+    q0 = robot.equilibrium(ARM)
+    make = {"PIVS": lambda: fc.PIVS(robot, directions="xyz"), "PFVS": lambda: fc.PFVS(robot),
+            "rigid": lambda: fc.RigidArm(robot),
+            "no VS": lambda: fc.reference_for(fc.PIVS(robot, directions="xyz"))}[which]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", VSReachWarning)  # tested in test_reference.py
+        modes = closed_loop_modes(robot, make(), q0)
+        traj = fc.simulate(robot, make(), duration=4.0, q0=q0, external_force=push(robot))
+    slow = modes.slowest_base_mode()
+    fit = fit_base_decay(traj, slow.dominant_axis, start=1.5)
+    assert fit.frequency == pytest.approx(slow.frequency, rel=0.2)
+    assert fit.damping_ratio == pytest.approx(slow.damping_ratio, rel=0.2)
+
+
+def test_a_point_that_is_no_equilibrium_is_refused(panda_xyz):
+    # the arm's neutral without the springs' sag: gravity pulls the base at once
+    q = panda_xyz.configuration(ARM)
+    with pytest.raises(InputError, match="not an equilibrium"):
+        closed_loop_modes(panda_xyz, fc.RigidArm(panda_xyz), q)
+
+
+def test_the_hand_held_without_vs_destabilizes_the_panda_xyz_mount(panda_xyz):
+    # What the issue's prototype saw ("the reference itself is unstable"), by the
+    # modes: holding the hand in the world couples the arm into the base so that one
+    # base mode grows; the rigid arm leaves every base mode at the mount's damping.
+    q0 = panda_xyz.equilibrium(ARM)
+    free = closed_loop_modes(panda_xyz, fc.reference_for(fc.PIVS(panda_xyz,
+                                                                  directions="xyz")), q0)
+    rigid = closed_loop_modes(panda_xyz, fc.RigidArm(panda_xyz), q0)
+    assert not free.stable and free.slowest_base_mode().damping_ratio < 0
+    assert rigid.stable
+    zeta = [m.damping_ratio for m in rigid.base_modes(0.5)]
+    assert len(zeta) == 3
+    assert np.allclose(zeta, zeta[0], rtol=0.05)
