@@ -102,7 +102,8 @@ def plot_base(ax, traj: Trajectory, references: Sequence[Trajectory] = ()) -> No
         ax2.plot([], [], color="tab:gray", ls=style, lw=0.8,
                  label=f"{label} ({', '.join(names)})")
     align_zeros(ax, ax2)
-    lines = ax.get_lines() + ax2.get_lines()
+    lines = [ln for ln in ax.get_lines() + ax2.get_lines()
+             if not ln.get_label().startswith("_")]
     ax.legend(lines, [ln.get_label() for ln in lines], loc="upper right", fontsize=8,
               ncol=1 if traj.k == 1 else 2)
     mark_stop(ax, traj)
