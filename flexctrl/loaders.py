@@ -25,15 +25,35 @@ from .robot import FlexibleBaseRobot
 #: Name of the paper robot's URDF, shipped with flexctrl.
 PAPER_URDF_NAME = "flexible_base_3link.urdf"
 
-#: Robots of example-robot-data by short name: URDF path under its ``robots/`` folder.
+#: Fixed-base arms of example-robot-data (6.x) by short name: URDF path under its
+#: ``robots/`` folder. ``"kinova"`` is the Kinova Jaco2 (``j2s6s200``: 6 DOF,
+#: spherical wrist, two fixed fingers), also ``"jaco2"``; ``"so100"`` / ``"so101"`` are
+#: the 5-DOF SO-ARM100 / SO-101 arms with their gripper joint (n = 6). The Panda's
+#: second finger mimics the first: lock the fingers to mount it.
 EXAMPLE_ROBOTS = {
     "panda": "panda_description/urdf/panda.urdf",
-    "ur5": "ur_description/urdf/ur5_robot.urdf",
     "ur3": "ur_description/urdf/ur3_robot.urdf",
+    "ur5": "ur_description/urdf/ur5_robot.urdf",
     "ur10": "ur_description/urdf/ur10_robot.urdf",
     "kinova": "kinova_description/robots/kinova.urdf",
-    "iiwa": "iiwa_description/urdf/iiwa.urdf",
+    "jaco2": "kinova_description/robots/kinova.urdf",
+    "xarm7": "xarm_description/urdf/xarm7.urdf",
+    "z1": "z1_description/urdf/z1.urdf",
+    "so100": "so_arm_description/urdf/so100.urdf",
+    "so101": "so_arm_description/urdf/so101.urdf",
 }
+
+#: The end-tip frame :func:`mount_on_compliant_base` chooses for a short name when
+#: none is given, where the arm's last body frame (the default for any arm) is not
+#: its tool: the Jaco2's last body frame is the tip of its second finger.
+EXAMPLE_END_TIP_FRAMES = {
+    "kinova": "j2s6s200_end_effector",
+    "jaco2": "j2s6s200_end_effector",
+}
+
+#: Default ``inertia_tolerance`` of the loaders: a link's negative principal inertia
+#: down to this fraction of the robot's largest principal link inertia is round-off.
+INERTIA_TOLERANCE = 1e-6
 
 
 def urdf_directory() -> Path:
@@ -119,15 +139,10 @@ def _parse(urdf: str | ET.Element, source: str) -> ET.Element:
         raise ModelError(f"{source} does not parse as XML: {exc}") from None
 
 
-def check_urdf_bodies(urdf: str | ET.Element, source: str = "URDF") -> None:
-    """Refuse what Pinocchio would load without complaint but flexctrl cannot simulate:
-    a link whose mass is negative or not finite, or whose rotational inertia is not a
-    finite positive semi-definite matrix.
-
-    Raises:
-        ModelError: naming the link.
-    """
-    for link in _parse(urdf, source).iter("link"):
+def _link_inertias(root: ET.Element, source: str):
+    """Each link's name, ``<inertia>`` element and 3 x 3 rotational inertia (kg m^2), and
+    the mass check, for :func:`check_urdf_bodies`."""
+    for link in root.iter("link"):
         inertial = link.find("inertial")
         if inertial is None:
             continue
@@ -152,16 +167,72 @@ def check_urdf_bodies(urdf: str | ET.Element, source: str = "URDF") -> None:
         inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
         if not np.all(np.isfinite(inertia)):
             raise ModelError(f"{source}: link {name!r} has a non-finite <inertia>")
-        smallest = float(np.linalg.eigvalsh(inertia)[0])
-        if smallest < -1e-12 * max(1.0, float(np.abs(inertia).max())):
-            raise ModelError(f"{source}: link {name!r} has an <inertia> that is not positive "
-                             f"semi-definite (smallest eigenvalue {smallest:g} kg m^2)")
+        yield name, inertia_el, inertia
+
+
+def check_urdf_bodies(urdf: str | ET.Element, source: str = "URDF", *,
+                      inertia_tolerance: float = INERTIA_TOLERANCE) -> bool:
+    """Refuse what Pinocchio would load without complaint but flexctrl cannot simulate:
+    a link whose mass is negative or not finite, or whose rotational inertia is not a
+    finite positive semi-definite matrix beyond round-off.
+
+    A negative principal inertia no larger in size than ``inertia_tolerance`` times the
+    robot's inertia scale (the largest principal inertia of any of its links) is
+    round-off in the file (a CAD export's 1 mg antenna with a -3.5e-8 kg m^2 eigenvalue,
+    say): that link's inertia is clipped to positive semi-definite (its negative
+    eigenvalues set to 0) in ``urdf`` when it is a parsed root element, with a warning
+    naming the link and the eigenvalue.
+
+    Args:
+        urdf: the URDF's text, or its parsed root element (edited in place when a link
+            is clipped).
+        source: how messages name the file.
+        inertia_tolerance: the largest negative principal inertia accepted (and clipped),
+            as a fraction of the robot's inertia scale (>= 0; 0 refuses any).
+
+    Returns:
+        Whether a link's inertia was clipped (the root element was then edited).
+
+    Raises:
+        ModelError: naming the link (and, for an inertia, its eigenvalue and
+            ``inertia_tolerance``).
+    """
+    tolerance = _checks.nonnegative(inertia_tolerance, "inertia_tolerance")
+    root = _parse(urdf, source)
+    links = list(_link_inertias(root, source))
+    scale = max([float(np.abs(np.linalg.eigvalsh(i)).max()) for _, _, i in links] or [0.0])
+    clipped = False
+    for name, element, inertia in links:
+        eig, vectors = np.linalg.eigh(inertia)
+        smallest = float(eig[0])
+        if smallest >= -1e-12 * max(1.0, float(np.abs(inertia).max())):
+            continue
+        if -smallest > tolerance * scale:
+            raise ModelError(
+                f"{source}: link {name!r} has an <inertia> that is not positive "
+                f"semi-definite (smallest eigenvalue {smallest:g} kg m^2, "
+                f"{-smallest / scale if scale else np.inf:.3g} of the robot's largest "
+                f"principal link inertia {scale:g} kg m^2, beyond inertia_tolerance = "
+                f"{tolerance:g}); fix the link's inertia, or pass a larger "
+                "inertia_tolerance to clip it to positive semi-definite")
+        fixed = vectors @ np.diag(np.maximum(eig, 0.0)) @ vectors.T
+        warnings.warn(f"{source}: link {name!r} has an <inertia> with a negative eigenvalue "
+                      f"{smallest:g} kg m^2 (round-off: within inertia_tolerance = "
+                      f"{tolerance:g} of the robot's largest principal link inertia "
+                      f"{scale:g} kg m^2); clipped to positive semi-definite", stacklevel=3)
+        if isinstance(urdf, ET.Element):
+            for key, (r, c) in zip(_INERTIA_KEYS, ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2),
+                                                   (2, 2)), strict=True):
+                element.set(key, repr(float(fixed[r, c])))
+            clipped = True
+    return clipped
 
 
 def check_mimic_joints(urdf: str | ET.Element, source: str = "URDF",
                        locked_joints: Sequence[str] = ()) -> None:
     """Refuse a ``<mimic>`` joint (Pinocchio ignores the tag, so the joint would move on
-    its own) unless it is in ``locked_joints``.
+    its own) unless it is in ``locked_joints``; a ``<mimic>`` on a fixed joint means
+    nothing and is accepted.
 
     Raises:
         ModelError: naming the joint and the joint it mimics.
@@ -169,6 +240,8 @@ def check_mimic_joints(urdf: str | ET.Element, source: str = "URDF",
     locked = set(locked_joints)
     for joint in _parse(urdf, source).iter("joint"):
         mimic = joint.find("mimic")
+        if joint.get("type") == "fixed":
+            continue  # a fixed joint's <mimic> means nothing: it does not move
         if mimic is not None and joint.get("name") not in locked:
             raise ModelError(
                 f"{source}: joint {joint.get('name')!r} mimics joint {mimic.get('joint')!r} "
@@ -177,21 +250,30 @@ def check_mimic_joints(urdf: str | ET.Element, source: str = "URDF",
                 "<mimic> tag to make it a joint of its own")
 
 
-def _build_pinocchio_models(path: Path, package_dirs, root_joint=None):
+def _build_pinocchio_models(path: Path, package_dirs, root_joint=None, xml: str | None = None):
     """Pinocchio model + collision + visual geometry from a URDF whose XML the caller
-    has parsed (and so checked), with a clear error."""
+    has parsed (and so checked), with a clear error; from ``xml`` (the file's text as
+    the checks edited it) when given, its meshes looked for beside ``path`` too."""
     dirs = [str(path.parent)] + [str(d) for d in (package_dirs or [])]
+    extra = () if root_joint is None else (root_joint,)
+
+    def kinematics():
+        return (pin.buildModelFromUrdf(str(path), *extra) if xml is None
+                else pin.buildModelFromXML(xml, *extra))
+
     try:
-        if root_joint is None:
-            model, collision, visual = pin.buildModelsFromUrdf(str(path), package_dirs=dirs)
-        else:
+        if xml is None:
             model, collision, visual = pin.buildModelsFromUrdf(
-                str(path), package_dirs=dirs, root_joint=root_joint)
+                str(path), *extra, package_dirs=dirs)
+        else:
+            model = kinematics()
+            collision, visual = (pin.buildGeomFromUrdfString(model, xml, kind, package_dirs=dirs)
+                                 for kind in (pin.GeometryType.COLLISION,
+                                              pin.GeometryType.VISUAL))
     except (ValueError, RuntimeError, OSError) as exc:
         # Geometry may fail (missing meshes) where kinematics would not: keep the model.
         try:
-            model = (pin.buildModelFromUrdf(str(path)) if root_joint is None
-                     else pin.buildModelFromUrdf(str(path), root_joint))
+            model = kinematics()
         except (ValueError, RuntimeError, OSError) as exc2:
             raise ModelError(f"URDF file {str(path)!r} could not be loaded by Pinocchio: "
                              f"{exc2}") from None
@@ -220,6 +302,7 @@ def load_robot(
     end_tip_frame: str | None = None,
     package_dirs: Sequence[str | Path] | None = None,
     gravity: ArrayLike | None = None,
+    inertia_tolerance: float = INERTIA_TOLERANCE,
 ) -> FlexibleBaseRobot:
     """Load a flexible-base robot from a URDF whose base joints are in the file.
 
@@ -239,26 +322,32 @@ def load_robot(
         package_dirs: extra folders in which to look for meshes.
         gravity: gravity vector in the world frame, m/s^2 (Pinocchio's default
             ``[0, 0, -9.81]`` if omitted).
+        inertia_tolerance: the largest negative principal inertia of a link accepted as
+            round-off (clipped to 0, with a warning), as a fraction of the robot's
+            largest principal link inertia (see :func:`check_urdf_bodies`).
 
     Raises:
         ModelError: the file is missing or does not parse, a named joint or frame is
-            not in it, or the base is not at the root of the tree.
+            not in it, the base is not at the root of the tree, or a link's inertia is
+            not positive semi-definite beyond ``inertia_tolerance``.
     """
+    inertia_tolerance = _checks.nonnegative(inertia_tolerance, "inertia_tolerance")
     spec = {"kind": "urdf", "urdf": str(Path(urdf_path).resolve()),
             "base_joints": None if base_joints is None else list(_checks.names(
                 base_joints, "base_joints")),
             "base_stiffness": _as_list(base_stiffness), "base_damping": _as_list(base_damping),
             "joint_damping": _as_list(joint_damping), "base_rest": _as_list(base_rest),
             "end_tip_frame": end_tip_frame,
-            "package_dirs": [str(d) for d in package_dirs or []],
-            "gravity": _as_list(gravity)}
+            "package_dirs": [str(Path(d).resolve()) for d in package_dirs or []],
+            "gravity": _as_list(gravity), "inertia_tolerance": float(inertia_tolerance)}
     path, text = _read_urdf(urdf_path)
     source = f"URDF file {str(path)!r}"
     root = _parse(text, source)
     block = read_flexctrl_block(root, source)
-    check_urdf_bodies(root, source)
+    clipped = check_urdf_bodies(root, source, inertia_tolerance=inertia_tolerance)
     check_mimic_joints(root, source)
-    model, collision, visual = _build_pinocchio_models(path, package_dirs)
+    model, collision, visual = _build_pinocchio_models(
+        path, package_dirs, xml=ET.tostring(root, encoding="unicode") if clipped else None)
 
     if base_joints is None:
         if not block.compliant_joints:
@@ -343,14 +432,49 @@ MOUNT_JOINT_NAMES = {axis: name for axis, (_, name) in _AXES.items()}
 MOUNT_BODY_NAME = "flexible_base"
 
 
+#: What a link's body frame is called while Pinocchio rebuilds a tree (see
+#: :func:`_distinct_frame_names`).
+_LINK_SUFFIX = "@flexctrl_link"
+
+
+def _distinct_frame_names(model: pin.Model) -> list[int]:
+    """Rename in place the body frames (links) whose name another frame of ``model`` also
+    has (a link and a joint of the same name, common in CAD exports: URDF keeps links and
+    joints apart, Pinocchio's frames carry a type), so that Pinocchio's model surgery,
+    which looks frames up by name alone, finds one; returns their ids. Undo it with
+    :func:`_restore_frame_names`."""
+    counts: dict[str, int] = {}
+    for f in model.frames:
+        counts[f.name] = counts.get(f.name, 0) + 1
+    renamed = []
+    for i, f in enumerate(model.frames):
+        if counts[f.name] > 1 and f.type == pin.FrameType.BODY:
+            model.frames[i].name = f.name + _LINK_SUFFIX
+            renamed.append(i)
+    return renamed
+
+
+def _restore_frame_names(*models: pin.Model) -> None:
+    """The names :func:`_distinct_frame_names` changed, back to the URDF's."""
+    for model in models:
+        for f in model.frames:
+            if f.name.endswith(_LINK_SUFFIX):
+                f.name = f.name[:-len(_LINK_SUFFIX)]
+
+
 def _lock_joints(model: pin.Model, geometries: list, locked: Mapping[str, float] | Sequence[str]):
     """The arm with ``locked`` joints welded at the given positions (Pinocchio's
-    ``buildReducedModel``), and its geometry models re-attached to the reduced tree."""
+    ``buildReducedModel``), and its geometry models re-attached to the reduced tree.
+
+    Raises:
+        ModelError: a joint that is not in the arm, or a position outside the joint's
+            limits (naming the joint, the value and the limits).
+    """
     positions = dict(locked) if isinstance(locked, Mapping) else dict.fromkeys(locked)
     q_ref = pin.neutral(model)
     ids = []
     for name, value in positions.items():
-        if not model.existJointName(name):
+        if not isinstance(name, str) or not model.existJointName(name):
             raise ModelError(f"locked joint {name!r} is not in the arm; its joints are "
                              f"{list(model.names)[1:]}")
         jid = model.getJointId(name)
@@ -359,20 +483,62 @@ def _lock_joints(model: pin.Model, geometries: list, locked: Mapping[str, float]
             if joint.nq != 1:
                 raise ModelError(f"locked joint {name!r} has nq = {joint.nq}: give no "
                                  "position for it (it is locked at Pinocchio's neutral)")
-            q_ref[joint.idx_q] = _checks.vector(value, 1, f"position of locked joint {name!r}")[0]
+            x = _checks.vector(value, 1, f"position of locked joint {name!r}")[0]
+            lo = float(model.lowerPositionLimit[joint.idx_q])
+            hi = float(model.upperPositionLimit[joint.idx_q])
+            if not lo <= x <= hi:
+                raise ModelError(f"locked joint {name!r} at {x:g} is outside its limits "
+                                 f"[{lo:g}, {hi:g}] (rad or m)")
+            q_ref[joint.idx_q] = x
         ids.append(jid)
     present = [g for g in geometries if g is not None]
-    if present:
-        reduced, reduced_geoms = pin.buildReducedModel(model, present, ids, q_ref)
-        it = iter(reduced_geoms)
-        geoms = [next(it) if g is not None else None for g in geometries]
-    else:
-        reduced, geoms = pin.buildReducedModel(model, ids, q_ref), list(geometries)
+    renamed = _distinct_frame_names(model)
+    try:
+        if present:
+            reduced, reduced_geoms = pin.buildReducedModel(model, present, ids, q_ref)
+            it = iter(reduced_geoms)
+            geoms = [next(it) if g is not None else None for g in geometries]
+        else:
+            reduced, geoms = pin.buildReducedModel(model, ids, q_ref), list(geometries)
+    finally:
+        if renamed:
+            _restore_frame_names(model)
+    _restore_frame_names(reduced)
     reduced.name = model.name
     # every locked joint is recorded (those with nq != 1 at Pinocchio's neutral: None)
     return reduced, geoms, {n: (float(q_ref[model.joints[model.getJointId(n)].idx_q])
                                 if model.joints[model.getJointId(n)].nq == 1 else None)
                             for n in positions}
+
+
+def _unused(name: str, taken: set[str]) -> str:
+    """``name``, or ``name_2``, ``name_3``, ... : the first that ``taken`` lacks."""
+    candidate, i = name, 1
+    while candidate in taken:
+        i += 1
+        candidate = f"{name}_{i}"
+    return candidate
+
+
+def default_end_tip_frame(model: pin.Model, arm_joints: Sequence[int] | None = None) -> str:
+    """The end-tip frame chosen when none is given: the arm's last body frame (the tip of
+    its kinematic chain as the URDF lists it) that an arm joint moves.
+
+    Args:
+        model: the model.
+        arm_joints: ids of the joints that count as the arm's (every joint but the
+            universe if omitted).
+
+    Raises:
+        ModelError: no body frame is moved by an arm joint.
+    """
+    arm = set(range(1, model.njoints) if arm_joints is None else arm_joints)
+    bodies = [f.name for f in model.frames
+              if f.type == pin.FrameType.BODY and f.parentJoint in arm]
+    if not bodies:
+        raise ModelError("no body frame of the model is moved by an arm joint: pass "
+                         "end_tip_frame")
+    return bodies[-1]
 
 
 def _base_inertia(value: ArrayLike) -> np.ndarray:
@@ -396,7 +562,7 @@ def mount_on_compliant_base(
     axes: Sequence[str] = ("x",),
     base_mass: float,
     base_stiffness: ArrayLike,
-    end_tip_frame: str,
+    end_tip_frame: str | None = None,
     base_damping: ArrayLike = 0.0,
     joint_damping: ArrayLike | None = None,
     base_inertia: ArrayLike | None = None,
@@ -406,6 +572,7 @@ def mount_on_compliant_base(
     collision_model: pin.GeometryModel | None = None,
     package_dirs: Sequence[str | Path] | None = None,
     gravity: ArrayLike | None = None,
+    inertia_tolerance: float = INERTIA_TOLERANCE,
 ) -> FlexibleBaseRobot:
     """Put any fixed-base arm (a URDF, an example-robot-data name, or a Pinocchio
     model) on a compliant base.
@@ -422,13 +589,28 @@ def mount_on_compliant_base(
     come first. Links welded to the arm's root (its fixed base) ride on the compliant
     base and add to its mass.
 
+    The base's joints are called ``flex_x``, ..., ``flex_rz`` and its body
+    ``flexible_base`` (:data:`MOUNT_JOINT_NAMES`, :data:`MOUNT_BODY_NAME`), with a
+    suffix ``_2``, ``_3``, ... where the arm already uses the name. A link and a joint
+    of the arm may share a name (URDF keeps them apart; Pinocchio's frames carry a
+    type): the end-tip frame is then the link's body frame.
+
     Args:
         arm: URDF path, a short name of :data:`EXAMPLE_ROBOTS` (``"panda"``), or a
-            Pinocchio model of a fixed-base arm.
+            Pinocchio model of a fixed-base arm. A robot mounted from a model has no
+            :attr:`~flexctrl.robot.FlexibleBaseRobot.spec` (a model cannot be
+            written down): pass the robot itself to the viewers of its runs.
         axes: base directions, root first; k = len(axes).
         base_mass: mass of the base body, kg (> 0).
         base_stiffness: ``K_b`` (scalar, k-vector or k x k), N/m or N m/rad.
-        end_tip_frame: frame of the arm that the end-tip tasks control.
+        end_tip_frame: frame of the arm that the end-tip tasks control; it must be
+            moved by an arm joint (not ``"universe"``, a base frame or a link welded to
+            the arm's root). Default: :data:`EXAMPLE_END_TIP_FRAMES` for a short name
+            listed there, else the arm's last body frame (:func:`default_end_tip_frame`:
+            ``panda_hand_tcp`` with the Panda's fingers locked, ``tool0`` for the URs,
+            ``link_eef`` for the xArm7, ``gripperMover`` for the Z1, ``jaw`` for the
+            SO-100, ``gripper_frame_link`` for the SO-101); the robot's
+            ``end_tip_frame`` says which.
         base_damping: ``D_b``, N s/m or N m s/rad.
         joint_damping: ``D_m``; defaults to the arm's ``<dynamics damping>``.
         base_inertia: rotational inertia of the base body about its centre, 3 x 3,
@@ -436,12 +618,21 @@ def mount_on_compliant_base(
             5 cm by default).
         mount: placement of the arm's root in the base frame (identity by default).
         locked_joints: arm joints to weld, by name (at Pinocchio's neutral) or as a
-            mapping name -> position (rad or m), e.g. the Panda's fingers
-            ``{"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02}``.
+            mapping name -> position (rad or m, within the joint's limits), e.g. the
+            Panda's fingers ``{"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02}``.
         visual_model, collision_model: the arm's geometry when ``arm`` is a model.
         package_dirs: extra folders in which to look for meshes.
         gravity: gravity vector, m/s^2 (Pinocchio's default ``[0, 0, -9.81]`` if
             omitted).
+        inertia_tolerance: the largest negative principal inertia of a link accepted as
+            round-off (clipped to 0, with a warning), as a fraction of the arm's largest
+            principal link inertia (see :func:`check_urdf_bodies`; URDF arms only).
+
+    Raises:
+        ModelError: an unknown axis, a file that cannot be loaded, a locked joint that
+            is not there or is locked outside its limits, an unusable end-tip frame, a
+            link inertia that is not positive semi-definite beyond
+            ``inertia_tolerance``, or a ``<mimic>`` joint left free.
     """
     axes = tuple(axes)
     bad = [a for a in axes if a not in _AXES]
@@ -450,8 +641,11 @@ def mount_on_compliant_base(
     if len(set(axes)) != len(axes):
         raise ModelError(f"base axes repeat: {axes}")
     base_mass = _checks.positive(base_mass, "base_mass")
+    inertia_tolerance = _checks.nonnegative(inertia_tolerance, "inertia_tolerance")
     inertia = (np.eye(3) * 0.4 * base_mass * 0.05**2 if base_inertia is None
                else _base_inertia(base_inertia))
+    if end_tip_frame is not None and not isinstance(end_tip_frame, str):
+        raise ModelError(f"end_tip_frame must be a frame name, got {end_tip_frame!r}")
     source = None
     example = None
     if isinstance(arm, pin.Model):
@@ -459,12 +653,17 @@ def mount_on_compliant_base(
     else:
         if isinstance(arm, str) and arm in EXAMPLE_ROBOTS:
             example = arm
+            if end_tip_frame is None:
+                end_tip_frame = EXAMPLE_END_TIP_FRAMES.get(arm)
             arm, package = example_robot_urdf(arm)
             package_dirs = [*(package_dirs or []), package]
         path, text = _read_urdf(arm)
+        path = path.resolve()
         root = _parse(text, f"URDF file {str(path)!r}")
-        check_urdf_bodies(root, f"URDF file {str(path)!r}")
-        arm_model, arm_collision, arm_visual = _build_pinocchio_models(path, package_dirs)
+        clipped = check_urdf_bodies(root, f"URDF file {str(path)!r}",
+                                    inertia_tolerance=inertia_tolerance)
+        arm_model, arm_collision, arm_visual = _build_pinocchio_models(
+            path, package_dirs, xml=ET.tostring(root, encoding="unicode") if clipped else None)
         source = str(path)
     locked = {}
     if locked_joints:
@@ -472,17 +671,36 @@ def mount_on_compliant_base(
             arm_model, [arm_collision, arm_visual], locked_joints)
     if source is not None:  # after the locked joints' names were checked
         check_mimic_joints(root, f"URDF file {source!r}", list(locked))
+    arm_frames = [f.name for f in arm_model.frames
+                  if f.type == pin.FrameType.BODY and f.parentJoint > 0]
+    if end_tip_frame is None:
+        end_tip_frame = default_end_tip_frame(arm_model)
+    elif end_tip_frame not in arm_frames and not any(
+            f.name == end_tip_frame and f.parentJoint > 0 for f in arm_model.frames):
+        where = ("is the world frame" if end_tip_frame == "universe"
+                 else "is a frame of the compliant base"
+                 if end_tip_frame in (MOUNT_BODY_NAME, *MOUNT_JOINT_NAMES.values())
+                 else "is a frame of the arm's fixed root, which the arm cannot move"
+                 if arm_model.existFrame(end_tip_frame) else "is not a frame of the arm")
+        raise ModelError(f"end-tip frame {end_tip_frame!r} {where}; choose a frame that an "
+                         f"arm joint moves: {arm_frames}")
+    taken = {f.name for f in arm_model.frames} | set(arm_model.names)
+    joint_names = []
+    for a in axes:
+        joint_names.append(_unused(_AXES[a][1], taken))
+        taken.add(joint_names[-1])
+    body_name = _unused(MOUNT_BODY_NAME, taken)
     base = pin.Model()
     base.name = f"{arm_model.name}_on_{''.join(axes)}_base"
     parent = 0
-    for a in axes:
-        joint_type, jname = _AXES[a]
-        parent = base.addJoint(parent, joint_type(), pin.SE3.Identity(), jname)
+    for a, jname in zip(axes, joint_names, strict=True):
+        parent = base.addJoint(parent, _AXES[a][0](), pin.SE3.Identity(), jname)
         base.addJointFrame(parent)
     base.appendBodyToJoint(parent, pin.Inertia(base_mass, np.zeros(3), inertia), pin.SE3.Identity())
-    body_frame = base.addBodyFrame(MOUNT_BODY_NAME, parent, pin.SE3.Identity(),
-                                   base.getFrameId(base.names[parent]))
+    body_frame = base.addBodyFrame(body_name, parent, pin.SE3.Identity(),
+                                   base.getFrameId(base.names[parent], pin.FrameType.JOINT))
     mount = pin.SE3.Identity() if mount is None else mount
+    renamed = _distinct_frame_names(arm_model)
     try:
         model = pin.appendModel(base, arm_model, body_frame, mount)
         # Geometry objects name their parent joint by index: re-attach each model's
@@ -493,7 +711,11 @@ def mount_on_compliant_base(
             for g in (arm_visual, arm_collision))
     except ValueError as exc:
         raise ModelError(f"cannot mount the arm on the base: {exc} (the base uses the names "
-                         f"{[_AXES[a][1] for a in axes]} and {MOUNT_BODY_NAME!r})") from None
+                         f"{joint_names} and {body_name!r})") from None
+    finally:
+        if renamed:
+            _restore_frame_names(arm_model)
+    _restore_frame_names(model)
     model.name = base.name
     if gravity is not None:
         model.gravity.linear = _checks.vector(gravity, 3, "gravity")
@@ -508,10 +730,12 @@ def mount_on_compliant_base(
                 "joint_damping": _as_list(joint_damping), "base_inertia": inertia.tolist(),
                 "mount": np.asarray(mount.homogeneous).tolist(), "locked_joints": locked,
                 "end_tip_frame": end_tip_frame,
-                "package_dirs": [str(d) for d in package_dirs or []] if example is None else [],
-                "gravity": model.gravity.linear.tolist()}
+                "package_dirs": ([str(Path(d).resolve()) for d in package_dirs or []]
+                                 if example is None else []),
+                "gravity": model.gravity.linear.tolist(),
+                "inertia_tolerance": inertia_tolerance}
     return FlexibleBaseRobot(
-        model, base_joints=[_AXES[a][1] for a in axes], base_stiffness=base_stiffness,
+        model, base_joints=joint_names, base_stiffness=base_stiffness,
         base_damping=base_damping, joint_damping=joint_damping, end_tip_frame=end_tip_frame,
         visual_model=visual, collision_model=collision, name=model.name, source=source,
         spec=spec)
