@@ -22,13 +22,14 @@ a URDF (and mounting a fixed-base arm on a compliant base) is :mod:`flexctrl.loa
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from . import _checks
-from .errors import ModelError
+from .errors import InputError, ModelError
 from .state import RobotState, Workspace
 
 
@@ -42,6 +43,34 @@ def _body_name(model: pin.Model, joint_id: int) -> str:
     links = _links_of(model, joint_id)
     return (f"joint {model.names[joint_id]!r}"
             + (f" (link{'s' if len(links) > 1 else ''} {', '.join(links)})" if links else ""))
+
+
+#: Frame types in the order :func:`frame_id` prefers them when several frames share a
+#: name (a link and a joint of the same name: the link's body frame).
+_FRAME_PREFERENCE = (pin.FrameType.BODY, pin.FrameType.OP_FRAME, pin.FrameType.FIXED_JOINT,
+                     pin.FrameType.JOINT, pin.FrameType.SENSOR)
+
+#: Largest |lambda| h for which RK4 is stable: 2.785 on the negative real axis, 2.828
+#: on the imaginary axis; :meth:`FlexibleBaseRobot.fastest_mode` uses the smaller.
+RK4_STABILITY_LIMIT = 2.78
+
+#: Safety factor of the integration step :meth:`FlexibleBaseRobot.fastest_mode`
+#: recommends: ``RK4_STABILITY_LIMIT / (RK4_SAFETY_FACTOR * rate)``.
+RK4_SAFETY_FACTOR = 2.0
+
+
+def frame_id(model: pin.Model, name: str) -> int:
+    """The id of the frame ``name``; where several frames share it (URDF keeps links and
+    joints apart, so a link and a joint may have one name), the link's body frame.
+
+    Raises:
+        ModelError: no frame has that name (listing the frames).
+    """
+    for kind in _FRAME_PREFERENCE:
+        if model.existFrame(name, kind):
+            return model.getFrameId(name, kind)
+    raise ModelError(f"frame {name!r} is not in the model; its frames are "
+                     f"{[f.name for f in model.frames]}")
 
 
 def check_body_inertias(model: pin.Model) -> None:
@@ -88,6 +117,47 @@ def check_joint_space_inertia(model: pin.Model, M: np.ndarray, where: str) -> No
         f"{eig[0]:.3g}): moving {', '.join(_body_name(model, j) for j in joints)} moves no "
         "mass, so the dynamics is singular; give the bodies that joint moves a mass and an "
         "inertia (or make it a fixed joint)")
+
+
+def _max_sag(value: float) -> float:
+    """``max_sag`` as a float > 0 (``inf`` allowed), or an InputError."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"max_sag must be a length in m (or inf), got {value!r}") from None
+    if not x > 0.0:
+        raise InputError(f"max_sag must be > 0 m (or inf), got {value!r}")
+    return x
+
+
+@dataclass(frozen=True)
+class FastestMode:
+    """The fastest mode of a robot's free dynamics linearized at rest
+    (:meth:`FlexibleBaseRobot.fastest_mode`).
+
+    Attributes:
+        rate: the largest eigenvalue magnitude :math:`|\\lambda|` of the linearized free
+            dynamics, rad/s (1/s for a damping rate).
+        eigenvalue: that eigenvalue, 1/s (complex: an oscillation; real: a decay).
+        undamped_rate: the largest :math:`\\sqrt{|\\mathrm{eig}(H^{-1} K)|}`, rad/s: the
+            fastest oscillation of springs and gravity alone.
+        damping_rate: the largest :math:`|\\mathrm{eig}(H^{-1} D)|`, 1/s: the fastest decay
+            of the dampers alone.
+        joint: the joint (base or arm) that mode moves most.
+        recommended_step: the RK4 step recommended for it, s:
+            ``RK4_STABILITY_LIMIT / (RK4_SAFETY_FACTOR * rate)`` (``inf`` for no motion).
+    """
+
+    rate: float
+    eigenvalue: complex
+    undamped_rate: float
+    damping_rate: float
+    joint: str
+    recommended_step: float
+
+    def stable_step(self, step: float) -> bool:
+        """Whether RK4 with this step, s, is within its stability limit for the mode."""
+        return self.rate * step <= RK4_STABILITY_LIMIT
 
 
 class FlexibleBaseRobot:
@@ -191,12 +261,22 @@ class FlexibleBaseRobot:
         self.nv: int = model.nv
         self.is_euclidean: bool = model.nq == model.nv
 
-        if not model.existFrame(end_tip_frame):
+        if not isinstance(end_tip_frame, str) or not model.existFrame(end_tip_frame):
             frames = [f.name for f in model.frames]
             raise ModelError(f"end-tip frame {end_tip_frame!r} is not in the model; "
                              f"its frames are {frames}")
         self.end_tip_frame: str = end_tip_frame
-        self.end_tip_frame_id: int = model.getFrameId(end_tip_frame)
+        self.end_tip_frame_id: int = frame_id(model, end_tip_frame)
+        if model.frames[self.end_tip_frame_id].parentJoint not in self.arm_joint_ids:
+            arm_frames = [f.name for f in model.frames if f.type == pin.FrameType.BODY
+                          and f.parentJoint in self.arm_joint_ids]
+            raise ModelError(f"end-tip frame {end_tip_frame!r} is not moved by an arm joint "
+                             "(it is the world, or a frame of the base or of a link fixed to "
+                             f"it); choose a frame of the arm: {arm_frames}")
+        #: arm joints stored by Pinocchio as (cos, sin) (continuous joints: nq = 2, nv = 1)
+        self.continuous_joint_names: tuple[str, ...] = tuple(
+            model.names[j] for j in self.arm_joint_ids
+            if model.joints[j].nq == 2 and model.joints[j].nv == 1)
 
         k, n = self.k, self.n
         self.K_b = _checks.positive_semidefinite(base_stiffness, k, "base stiffness K_b")
@@ -293,15 +373,78 @@ class FlexibleBaseRobot:
         the problem."""
         return _checks.vector(q, self.nq, self._q_name)
 
+    def arm_configuration(self, arm: ArrayLike) -> np.ndarray:
+        """The arm's Pinocchio coordinates (nq - k,) from its joint positions.
+
+        Pinocchio stores a continuous (unbounded revolute) joint as ``(cos, sin)`` of its
+        angle (nq = 2, nv = 1), so an arm with continuous joints has more coordinates
+        (nq - k) than joints (n). Both forms are accepted:
+
+        * one value per joint, length n: rad or m, a continuous joint's angle in rad
+          (converted to ``(cos, sin)``);
+        * Pinocchio's coordinates, length nq - k (a ``(cos, sin)`` pair must be on the
+          unit circle).
+
+        Args:
+            arm: the arm joint positions, shape (n,) or (nq - k,).
+
+        Returns:
+            A new (nq - k,) array.
+
+        Raises:
+            InputError: another length (naming the continuous joints and both accepted
+                lengths), a non-finite value, or a ``(cos, sin)`` pair off the unit circle.
+        """
+        nq_arm, n = self.nq - self.k, self.n
+        model = self.model
+        size = np.size(arm) if not isinstance(arm, str) else -1
+        if not self.continuous_joint_names or nq_arm == n or size not in (n, nq_arm):
+            if self.continuous_joint_names and nq_arm != n:
+                shape = np.shape(arm) if not isinstance(arm, str) else repr(arm)
+                raise InputError(
+                    f"arm configuration must have n = {n} values (one per joint, rad or m; "
+                    f"the arm has continuous joints {list(self.continuous_joint_names)}, each "
+                    f"given as its angle in rad) or nq - k = {nq_arm} coordinates (Pinocchio's "
+                    f"form: (cos, sin) for each continuous joint), got shape {shape}")
+            return _checks.vector(arm, nq_arm, "arm configuration")
+        values = _checks.vector(arm, size, "arm configuration")
+        if size == nq_arm:
+            for name in self.continuous_joint_names:
+                i = model.joints[model.getJointId(name)].idx_q - self.k
+                norm = float(np.hypot(values[i], values[i + 1]))
+                if abs(norm - 1.0) > 1e-6:
+                    raise InputError(
+                        f"continuous joint {name!r} is given as (cos, sin) = "
+                        f"{values[i:i + 2].tolist()}, which is not on the unit circle (norm "
+                        f"{norm:.6g}); give its angle instead (n = {n} values, one per joint)")
+            return values
+        if any(model.joints[j].nq != model.joints[j].nv and model.joints[j].nq != 2
+               for j in self.arm_joint_ids):
+            raise InputError(f"arm configuration: the arm has joints that are not given by "
+                             f"one value each; give its nq - k = {nq_arm} coordinates")
+        out = np.empty(nq_arm)
+        for j in self.arm_joint_ids:
+            joint = model.joints[j]
+            if joint.nv == 0:
+                continue
+            iq, iv = joint.idx_q - self.k, joint.idx_v - self.k
+            if joint.nq == 2 and joint.nv == 1:
+                out[iq:iq + 2] = np.cos(values[iv]), np.sin(values[iv])
+            else:
+                out[iq:iq + joint.nq] = values[iv:iv + joint.nv]
+        return out
+
     def configuration(self, arm: ArrayLike, base: ArrayLike | None = None) -> np.ndarray:
         """A full configuration from arm joint positions and a base deflection.
 
         Args:
-            arm: arm joint coordinates, shape (nq - k,), rad or m.
+            arm: arm joint positions, rad or m: one per joint, shape (n,) (a continuous
+                joint's angle), or Pinocchio's coordinates, shape (nq - k,) (see
+                :meth:`arm_configuration`).
             base: base deflection from its rest position, shape (k,), m or rad; zero
                 if omitted.
         """
-        arm = _checks.vector(arm, self.nq - self.k, "arm configuration")
+        arm = self.arm_configuration(arm)
         base = np.zeros(self.k) if base is None else _checks.vector(base, self.k, "base deflection")
         return np.concatenate([self.base_rest + base, arm])
 
@@ -313,8 +456,29 @@ class FlexibleBaseRobot:
         q = self.check_configuration(q)
         return pin.computeGeneralizedGravity(self.model, self._aux_data, q)[: self.k].copy()
 
+    def _base_unit(self, i: int, per: str = "m") -> str:
+        """The unit of base coordinate ``i``'s stiffness (``per="m"``) or position."""
+        prismatic = self.model.joints[self.base_joint_ids[i]].shortname().startswith(
+            "JointModelP")
+        if per == "m":
+            return "N/m" if prismatic else "N m/rad"
+        return "m" if prismatic else "rad"
+
+    def size(self, q: ArrayLike | None = None) -> float:
+        """The robot's size at ``q`` (its rest if omitted), m: the largest distance from
+        the base body to the origin of any frame of the arm."""
+        q = self.q_rest if q is None else self.check_configuration(q)
+        data = self._aux_data
+        pin.framesForwardKinematics(self.model, data, q)
+        origin = data.oMi[self.base_joint_ids[-1]].translation
+        arm = set(self.arm_joint_ids)
+        return float(max([np.linalg.norm(data.oMf[i].translation - origin)
+                          for i, f in enumerate(self.model.frames) if f.parentJoint in arm]
+                         or [0.0]))
+
     def equilibrium(self, arm_q: ArrayLike, *, tolerance: float = 1e-12,
-                    max_iterations: int = 50) -> np.ndarray:
+                    max_iterations: int = 50, allow_unstable: bool = False,
+                    max_sag: float | None = None) -> np.ndarray:
         """The configuration at static equilibrium under gravity for an arm posture.
 
         Solves :math:`K_b (X_b - X_b^{rest}) + C_b(q, 0) = 0` for the base
@@ -323,19 +487,31 @@ class FlexibleBaseRobot:
         stiffness of a rotational mount). Without gravity along the base this is the
         spring's rest.
 
+        The equilibrium must be one the springs can hold: the base stiffness there,
+        :math:`K_b + \\partial C_b / \\partial X_b`, must be positive semi-definite (a
+        soft rotational spring under a heavy arm has an equilibrium, but gravity tips
+        the base over from it), and no translational deflection may exceed ``max_sag``.
+
         Args:
-            arm_q: arm joint coordinates (nq - k,), rad or m.
+            arm_q: arm joint positions (n,) or Pinocchio coordinates (nq - k,), rad or m
+                (see :meth:`arm_configuration`).
             tolerance: stop when the residual force is below this times the largest
                 static load met (or times 1 N, whichever is larger).
             max_iterations: Newton iterations before giving up.
+            allow_unstable: return an unstable equilibrium (a negative base stiffness)
+                instead of refusing it.
+            max_sag: the largest translational base deflection accepted, m; the
+                robot's size at the posture (:meth:`size`) if omitted, ``inf`` for any.
 
         Returns:
             The full configuration (nq,), base first.
 
         Raises:
             ModelError: the spring cannot carry the load (singular stiffness along a
-                loaded axis), Newton does not converge, or the equilibrium lies
-                outside the base joints' position limits.
+                loaded axis), Newton does not converge, the equilibrium lies outside the
+                base joints' position limits, it is unstable (naming the negative
+                stiffness, N/m or N m/rad, and the base axis it is mostly on), or it sags
+                more than ``max_sag`` (naming the sag).
         """
         q = self.configuration(arm_q)
         _checks.positive(tolerance, "tolerance")
@@ -375,7 +551,79 @@ class FlexibleBaseRobot:
                 f"the static equilibrium of the base, {q[:k].tolist()} (m, rad), is outside "
                 f"the base joints' limits [{lo.tolist()}, {hi.tolist()}]: the spring is too "
                 "soft for the robot's weight")
+        if not allow_unstable:
+            stiffness = self.K_b + pin.computeGeneralizedGravityDerivatives(
+                model, data, q)[:k, :k]
+            eig, vectors = np.linalg.eigh(0.5 * (stiffness + stiffness.T))
+            if eig[0] < -1e-9 * max(1.0, float(np.abs(self.K_b).max())):
+                i = int(np.argmax(np.abs(vectors[:, 0])))
+                raise ModelError(
+                    f"the static equilibrium {q[:k].tolist()} (m, rad) of the base is "
+                    f"unstable: its stiffness K_b + dC_b/dX_b has the negative eigenvalue "
+                    f"{eig[0]:.4g} {self._base_unit(i)}, mostly on "
+                    f"{self.base_joint_names[i]!r} ({abs(vectors[i, 0]):.2f} of the mode): "
+                    "gravity tips the base over faster than the springs pull it back; "
+                    "stiffen the springs, or pass allow_unstable=True to get it anyway")
+        limit = self.size(q) if max_sag is None else _max_sag(max_sag)
+        for i in range(k):
+            sag = float(q[i] - self.base_rest[i])
+            if self._base_unit(i, per="") == "m" and abs(sag) > limit:
+                raise ModelError(
+                    f"the static equilibrium deflects {self.base_joint_names[i]!r} by "
+                    f"{sag:.4g} m, more than max_sag = {limit:.4g} m"
+                    + (" (the robot's size)" if max_sag is None else "")
+                    + f": the spring (K_b = {np.diag(self.K_b).tolist()}) is too soft for "
+                    "the robot's weight; stiffen it, or pass a larger max_sag to accept it")
         return q
+
+    # ------------------------------------------------------------ integration
+    def fastest_mode(self, q: ArrayLike | None = None) -> FastestMode:
+        """The fastest mode of the free dynamics linearized at rest at ``q`` (the
+        springs' rest with the arm at Pinocchio's neutral if omitted), and the largest
+        fixed RK4 step that integrates it stably, with a safety factor.
+
+        The free dynamics (no torque, no external force) linearized about ``(q, v = 0)``
+        is :math:`\\dot x = A x` with
+
+        .. math::
+
+            A = \\begin{bmatrix} 0 & I \\\\ -H^{-1} K & -H^{-1} D \\end{bmatrix},
+            \\quad K = K_{springs} + \\partial G / \\partial q,
+
+        ``K`` the base springs plus the gravity stiffness, ``D`` the base and joint
+        damping. Its largest eigenvalue magnitude is the rate an explicit integrator
+        must resolve: RK4 is stable for :math:`|\\lambda| h` below about 2.785 on the
+        negative real axis (a damping rate) and 2.828 on the imaginary axis (an
+        oscillation); the recommended step is
+        :data:`RK4_STABILITY_LIMIT` / (:data:`RK4_SAFETY_FACTOR` :math:`|\\lambda|`), a
+        factor of 2 inside the limit. A controller adds its own gains to ``K`` and
+        ``D``, so a closed loop may need a smaller step.
+
+        Returns:
+            A :class:`FastestMode`.
+        """
+        q = self.q_rest if q is None else self.check_configuration(q)
+        model, data, nv = self.model, self._aux_data, self.nv
+        H = pin.crba(model, data, q)
+        H = np.triu(H) + np.triu(H, 1).T
+        K = self.stiffness_matrix + pin.computeGeneralizedGravityDerivatives(model, data, q)
+        D = self.damping_matrix
+        HK, HD = np.linalg.solve(H, K), np.linalg.solve(H, D)
+        A = np.block([[np.zeros((nv, nv)), np.eye(nv)], [-HK, -HD]])
+        eig, vectors = np.linalg.eig(A)
+        i = int(np.argmax(np.abs(eig)))
+        rate = float(np.abs(eig[i]))
+        mode = np.abs(vectors[:nv, i]) + np.abs(vectors[nv:, i])
+        names = list(self.base_joint_names) + [
+            self.model.names[j] for j in self.arm_joint_ids
+            for _ in range(self.model.joints[j].nv)]
+        return FastestMode(
+            rate=rate, eigenvalue=complex(eig[i]),
+            undamped_rate=float(np.sqrt(np.abs(np.linalg.eigvals(HK)).max())),
+            damping_rate=float(np.abs(np.linalg.eigvals(HD)).max()),
+            joint=names[int(np.argmax(mode))],
+            recommended_step=(RK4_STABILITY_LIMIT / (RK4_SAFETY_FACTOR * rate)
+                              if rate > 0.0 else np.inf))
 
     # ---------------------------------------------------------------- reports
     def describe(self) -> str:
