@@ -6,10 +6,11 @@ importing flexctrl does not import mujoco.
 """
 
 from .plant import PinocchioPlant, Plant
-from .simulate import StateBounds, simulate
+from .simulate import RK4StepWarning, StateBounds, simulate
 from .trajectory import CORE_KEYS, Trajectory
 
-__all__ = ["CORE_KEYS", "PinocchioPlant", "Plant", "StateBounds", "Trajectory", "simulate"]
+__all__ = ["CORE_KEYS", "PinocchioPlant", "Plant", "RK4StepWarning", "StateBounds", "Trajectory",
+           "simulate"]
 
 
 def __getattr__(name: str):

@@ -13,6 +13,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Literal
@@ -25,9 +26,9 @@ from .. import _checks
 from ..controllers.base import Controller, ControlOutput
 from ..errors import DivergedError, InputError
 from ..profiles import TimeProfile, as_profile
-from ..robot import FlexibleBaseRobot
+from ..robot import RK4_STABILITY_LIMIT, FastestMode, FlexibleBaseRobot
 from ..signals import TAU_COMMAND, TORQUE_SATURATED
-from .plant import Plant, as_plant
+from .plant import PinocchioPlant, Plant, as_plant
 from .trajectory import Trajectory
 
 ControllerLike = Callable[[float, np.ndarray, np.ndarray, np.ndarray], "ControlOutput | ArrayLike"]
@@ -139,6 +140,11 @@ def simulate(
     base acceleration), which the plant never changes later: it cannot write into the
     plant's state.
 
+    Before the run, the Pinocchio plant's RK4 step is checked against the robot's
+    fastest free mode at ``q0`` (:meth:`FlexibleBaseRobot.fastest_mode`): a step beyond
+    RK4's stability limit warns (:class:`RK4StepWarning`, naming the step to use), and
+    if the run then diverges its message says so.
+
     Returns:
         The :class:`Trajectory` sampled at every control instant.
 
@@ -169,6 +175,9 @@ def simulate(
     grid, inner = _grid(t0, period, n_periods, force.breakpoints)
     plant = as_plant(plant, robot, integration_step, period)
     plant.reset(q0, v0)
+    stiff = _rk4_instability(plant, q0, period)
+    if stiff is not None:
+        warnings.warn(f"simulate: {stiff}", RK4StepWarning, stacklevel=2)
 
     record = _Record(robot, len(grid))
     if controller is not None and hasattr(controller, "reset"):
@@ -177,6 +186,8 @@ def simulate(
     status, message, stop_time, rows, failure = _loop(
         plant, controller, force, grid, inner, bounds, limits, record)
     wall = time.perf_counter() - wall
+    if status == "diverged" and stiff is not None:
+        message = f"{message}; {stiff}"
 
     meta = {
         "robot": robot.name, "robot_source": robot.source, "k": robot.k, "n": robot.n,
@@ -205,6 +216,39 @@ def simulate(
             raise failure
         raise DivergedError(message)
     return traj
+
+
+class RK4StepWarning(UserWarning):
+    """The Pinocchio plant's RK4 step is beyond its stability limit for the robot's
+    fastest free mode at ``q0``: the integration will likely diverge."""
+
+
+def _rk4_step(plant: Plant, period: float) -> float | None:
+    """The RK4 step the Pinocchio plant takes over a control period, s (None for
+    another plant)."""
+    if not isinstance(plant, PinocchioPlant):
+        return None
+    return period / max(1, math.ceil(period / plant.integration_step - 1e-9))
+
+
+def _rk4_instability(plant: Plant, q0: np.ndarray, period: float) -> str | None:
+    """Why the plant's RK4 step is unstable for the robot's fastest free mode at ``q0``
+    (:meth:`FlexibleBaseRobot.fastest_mode`, computed once), or None when it is stable
+    (or the plant is not the Pinocchio plant)."""
+    h = _rk4_step(plant, period)
+    if h is None:
+        return None
+    try:
+        mode: FastestMode = plant.robot.fastest_mode(q0)
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    if mode.stable_step(h):
+        return None
+    return (f"the RK4 step {h:.3g} s times the model's fastest rate {mode.rate:.4g} rad/s at "
+            f"q0 (mostly joint {mode.joint!r}: eigenvalue {mode.eigenvalue:.4g} 1/s) is "
+            f"{h * mode.rate:.3g}, beyond RK4's stability limit of about "
+            f"{RK4_STABILITY_LIMIT}: the integration diverges whatever the controller; use "
+            f"integration_step={mode.recommended_step:.2g} (s) or smaller")
 
 
 def _timing(duration: float, period: float, t0: float, max_samples: int) -> tuple[float, int]:
