@@ -12,14 +12,20 @@ The tables and their keys:
   ``base_mass`` kg, ``base_stiffness``, ``base_damping``, ``base_inertia`` - a
   3-vector is a diagonal -, ``joint_damping``, ``end_tip_frame``, ``locked_joints``,
   ``package_dirs``, ``gravity``).
-* ``[start]``: ``arm_q`` (rad or m; the arm's neutral if omitted) and ``equilibrium``
-  (true: the base at its static equilibrium under gravity; false: at the springs' rest).
+  A relative ``arm``, ``urdf`` or ``package_dirs`` path is relative to the TOML file's
+  folder (read as an absolute path, so a saved run reloads from anywhere).
+* ``[start]``: ``arm_q`` (rad or m, one value per joint - a continuous joint's angle -
+  or Pinocchio's coordinates; the arm's neutral if omitted, see
+  :meth:`~flexctrl.FlexibleBaseRobot.arm_configuration`) and ``equilibrium`` (true: the
+  base at its static equilibrium under gravity; false: at the springs' rest).
 * ``[push]`` (optional): ``magnitude`` N, ``start`` s, ``duration`` s and
   ``direction`` (k values, along the base coordinates).
 * ``[controller]``: ``type`` (``PIVS``, ``RLVS``, ``PFVS``) and that controller's keyword
   arguments (``directions``, ``g_b``, ``orientation``, ``vs_axes``,
   ``base_acceleration``, ...).
-* ``[run]``: ``duration`` s, ``control_period`` s, ``torque_limits`` (``"urdf"`` or N m).
+* ``[run]``: ``duration`` s, ``control_period`` s, ``torque_limits`` (``"urdf"`` or N m),
+  ``integration_step`` s (the RK4 step; the control period if omitted: a robot with a
+  light wrist may need less, see :meth:`~flexctrl.FlexibleBaseRobot.fastest_mode`).
 """
 
 from __future__ import annotations
@@ -34,7 +40,7 @@ import numpy as np
 
 from .controllers import PFVS, PIVS, RLVS
 from .errors import InputError
-from .loaders import load_robot, mount_on_compliant_base
+from .loaders import EXAMPLE_ROBOTS, load_robot, mount_on_compliant_base
 from .profiles import Impulse
 from .robot import FlexibleBaseRobot
 from .sim import Trajectory, simulate
@@ -47,12 +53,13 @@ else:  # pragma: no cover - Python 3.10
 CONTROLLERS = {"PIVS": PIVS, "RLVS": RLVS, "PFVS": PFVS}
 TABLES = {"robot", "start", "push", "controller", "run"}
 _MOUNT_KEYS = {"arm", "axes", "base_mass", "base_stiffness", "base_damping", "joint_damping",
-               "base_inertia", "end_tip_frame", "locked_joints", "package_dirs", "gravity"}
+               "base_inertia", "end_tip_frame", "locked_joints", "package_dirs", "gravity",
+               "inertia_tolerance"}
 _URDF_KEYS = {"urdf", "base_joints", "base_stiffness", "base_damping", "joint_damping",
-              "base_rest", "end_tip_frame", "package_dirs", "gravity"}
+              "base_rest", "end_tip_frame", "package_dirs", "gravity", "inertia_tolerance"}
 _KEYS = {"start": {"arm_q", "equilibrium"},
          "push": {"magnitude", "start", "duration", "direction"},
-         "run": {"duration", "control_period", "torque_limits"}}
+         "run": {"duration", "control_period", "torque_limits", "integration_step"}}
 
 
 def shipped_scenarios() -> dict[str, Path]:
@@ -87,6 +94,7 @@ def read_scenario(source: str | Path) -> dict:
         raise InputError(f"scenario {str(path)!r}: [robot] needs 'urdf' (a flexible-base URDF) "
                          "or 'arm' (a fixed-base arm to mount)")
     _check_keys(path, "robot", robot, allowed)
+    _resolve_paths(path, robot)
     for table, keys in _KEYS.items():
         _check_keys(path, table, data.get(table, {}), keys)
     kind = data["controller"].get("type")
@@ -102,6 +110,28 @@ def read_scenario(source: str | Path) -> dict:
             raise InputError(f"scenario {str(path)!r}: [push] needs {missing} (N, s)")
     data["source"] = str(path)
     return data
+
+
+def _resolve_paths(path: Path, robot: dict) -> None:
+    """The ``[robot]`` table's relative paths (``urdf``, ``arm`` unless it is an
+    example-robot-data name, ``package_dirs``) made absolute against the TOML file's
+    folder, in place."""
+    folder = path.resolve().parent
+
+    def absolute(key: str, value: object) -> str:
+        if not isinstance(value, str):
+            raise InputError(f"scenario {str(path)!r}: [robot] {key} must be a path (a "
+                             f"string), got {value!r}")
+        return str(folder / Path(value).expanduser())  # an absolute value stays as it is
+
+    if "urdf" in robot:
+        robot["urdf"] = absolute("urdf", robot["urdf"])
+    elif robot["arm"] not in EXAMPLE_ROBOTS:
+        robot["arm"] = absolute("arm", robot["arm"])
+    if "package_dirs" in robot:
+        dirs = robot["package_dirs"]
+        robot["package_dirs"] = [absolute("package_dirs", d)
+                                 for d in ([dirs] if isinstance(dirs, str) else dirs)]
 
 
 def _check_keys(path: Path, table: str, values: Mapping, allowed: set[str]) -> None:
@@ -142,9 +172,11 @@ def run_scenario(scenario: Mapping, robot: FlexibleBaseRobot | None = None) -> T
     options = {k: v for k, v in scenario["controller"].items() if k != "type"}
     controller = CONTROLLERS[scenario["controller"]["type"]](robot, **options)
     run = scenario["run"]
+    step = run.get("integration_step")
     return simulate(robot, controller, duration=float(run["duration"]), q0=q0,
                     external_force=force,
                     control_period=float(run.get("control_period", 1e-3)),
+                    integration_step=step,
                     torque_limits=run.get("torque_limits"),
                     metadata={"scenario": {k: v for k, v in scenario.items()
                                            if k in TABLES}})
