@@ -63,10 +63,24 @@ def load_trajectory(source: Trajectory | str | Path) -> Trajectory:
 def robot_for(traj: Trajectory) -> FlexibleBaseRobot:
     """The robot a saved trajectory was simulated with, rebuilt from the spec in its
     metadata (``robot_spec``: URDF, locked joints, mount parameters); runs saved
-    before specs existed fall back to their URDF, or to the paper robot."""
-    spec = traj.metadata.get("robot_spec")
+    before specs existed fall back to their URDF, or to the paper robot.
+
+    Raises:
+        ModelError: the run's robot has no spec (``robot_spec`` is recorded as empty: it
+            was built from a ``pin.Model`` or by the :class:`FlexibleBaseRobot`
+            constructor, which flexctrl cannot write down): pass the robot itself.
+    """
+    meta = traj.metadata
+    spec = meta.get("robot_spec")
     if spec:
         return robot_from_spec(spec)
+    if "robot_spec" in meta:  # recorded, and empty: not a run saved before specs existed
+        raise ModelError(
+            f"this run's robot {meta.get('robot', '?')!r} has no spec: it was built from a "
+            "pin.Model (or by the FlexibleBaseRobot constructor), which cannot be rebuilt "
+            "from the run; pass the robot: MeshcatView(robot).animate(traj), "
+            "export_html(traj, path, robot=robot), or build it from a URDF "
+            "(mount_on_compliant_base(path, ...)) so its runs carry a spec")
     source = traj.metadata.get("robot_source")
     if source and Path(source).is_file():
         return load_robot(source)
