@@ -500,6 +500,9 @@ def _lock_joints(model: pin.Model, geometries: list, locked: Mapping[str, float]
             geoms = [next(it) if g is not None else None for g in geometries]
         else:
             reduced, geoms = pin.buildReducedModel(model, ids, q_ref), list(geometries)
+    except ValueError as exc:
+        raise ModelError(f"cannot lock the joints {list(positions)}: Pinocchio's "
+                         f"buildReducedModel refused them: {exc}") from None
     finally:
         if renamed:
             _restore_frame_names(model)
