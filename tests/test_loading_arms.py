@@ -17,6 +17,7 @@ import pinocchio as pin
 import pytest
 
 import flexctrl as fc
+from flexctrl.cli import main
 from flexctrl.errors import InputError, ModelError
 from flexctrl.loaders import EXAMPLE_ROBOTS, example_robot_urdf
 from flexctrl.robot import RK4_SAFETY_FACTOR, RK4_STABILITY_LIMIT
@@ -329,7 +330,7 @@ def test_a_relative_urdf_path_is_the_toml_file_s(tmp_path, monkeypatch):
 
 
 # ------------------------------------------------ 7. robots without a spec
-def test_viewing_a_run_of_a_robot_built_from_a_model_is_refused(tmp_path):
+def test_viewing_a_run_of_a_robot_built_from_a_model_is_refused(tmp_path, capsys):
     model = pin.buildModelFromUrdf(str(cad_arm(tmp_path)))
     robot = mount(model, end_tip_frame="tip")
     assert robot.spec is None
@@ -338,6 +339,10 @@ def test_viewing_a_run_of_a_robot_built_from_a_model_is_refused(tmp_path):
     with pytest.raises(ModelError, match=r"has no spec: it was built from a pin.Model.*pass "
                                          "the robot"):
         robot_for(traj)
+    # and `flexctrl view` says so in one line, before starting any viewer
+    assert main(["view", str(saved), "--no-wait"]) == 2
+    out, err = capsys.readouterr()
+    assert "has no spec" in err and "Meshcat" not in out
     # a run of a robot from a file is rebuilt as it was
     filed = mount(cad_arm(tmp_path), end_tip_frame="tip")
     again = robot_for(fc.simulate(filed, None, duration=0.01))
