@@ -152,3 +152,14 @@ def test_pivs_warns_where_the_hand_leaves_vs_no_reach_naming_the_axis(panda_xyz)
         warnings.simplefilter("error", VSReachWarning)
         quiet(0.0, q0, v0, None)
     assert quiet.vs_reach == ()
+
+
+def test_too_many_vs_axes_for_the_arm_points_to_vs_axes():
+    # a UR5 with its last wrist joint locked has 5 joints; a 6-DOF mount gives 6 VS rows
+    arm = fc.mount_on_compliant_base("ur5", axes=("x", "y", "z", "rx", "ry", "rz"),
+                                     base_mass=5.0, base_stiffness=1e4, base_inertia=np.eye(3),
+                                     locked_joints=["wrist_3_joint"])
+    assert arm.n == 5
+    with pytest.raises(InputError, match=r"pass vs_axes with at most 5 of them"):
+        fc.PIVS(arm, directions="xyz")
+    fc.PIVS(arm, directions="xyz", vs_axes=("x", "y", "ry"))  # accepted

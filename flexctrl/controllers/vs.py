@@ -210,7 +210,17 @@ class VSController(Controller):
         rows = [sum(task.dimension for task in level) for level in self.levels]
         names = ["+".join(task.name for task in level) for level in self.levels]
         if isinstance(self.solver, HierarchicalSolver):
-            self.solver.check_sizes(rows, n, names)
+            try:
+                self.solver.check_sizes(rows, n, names)
+            except InputError as exc:
+                if self.imposed_force is None or self.imposed_force.dimension <= n:
+                    raise
+                axes = [b.removeprefix("flex_") for b in self.robot.base_joint_names]
+                raise InputError(
+                    f"{self.name}: {exc}. The VS task has one row per base axis "
+                    f"({self.imposed_force.dimension}: {axes}) and this arm has {n} joints: "
+                    f"pass vs_axes with at most {n} of them (e.g. vs_axes={tuple(axes[:n])!r})"
+                ) from None
         elif isinstance(self.solver, SingularityConsistentSolver | StackedPseudoinverse):
             if sum(rows) > n:
                 detail = ", ".join(f"{name}: {m}" for name, m in zip(names, rows, strict=True))
