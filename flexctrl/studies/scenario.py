@@ -119,10 +119,17 @@ OUTCOME_UNITS = {"stop_time": "s", "peak_deflection": "m", "settling_time": "s",
 def coerce(name: str, value) -> float | int | str:
     """``value`` as the type of parameter ``name``, or an :class:`InputError` naming
     the parameter and the problem."""
-    if name not in PARAMETERS:
+    return coerce_in(PARAMETERS, name, value)
+
+
+def coerce_in(parameters: dict[str, Parameter], name: str, value) -> float | int | str:
+    """``value`` as the type of parameter ``name`` of the table ``parameters`` (a
+    scenario's :data:`PARAMETERS`), or an :class:`InputError` naming the parameter and
+    the problem."""
+    if name not in parameters:
         raise InputError(f"unknown parameter {name!r}; the parameters are "
-                         f"{', '.join(PARAMETERS)}")
-    p = PARAMETERS[name]
+                         f"{', '.join(parameters)}")
+    p = parameters[name]
     if p.kind is str:
         if not isinstance(value, str):
             raise InputError(f"parameter {name!r} must be a string, got {value!r}")
