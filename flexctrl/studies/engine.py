@@ -7,6 +7,8 @@ a Dask cluster, with a progress bar, restartable.
 * When every run is done the file is rewritten in spec order, so the finished
   file is the same whichever executor ran it and in whatever order runs finished.
 * Values are written losslessly (floats as their shortest round-trip repr).
+* The columns are the spec's scenario kind's (:mod:`~flexctrl.studies.kinds`): the
+  paper robot's (:data:`COLUMNS`) or the robot study's.
 """
 
 from __future__ import annotations
@@ -23,11 +25,11 @@ from pathlib import Path
 
 from .._atomic import atomic_path
 from ..errors import InputError
-from .scenario import OUTCOME_COLUMNS, PARAMETERS, row_key, run_row
+from .kinds import KINDS, PAPER, ScenarioKind
 from .spec import SweepSpec, load_spec
 
-#: The CSV header.
-COLUMNS = ("key", *PARAMETERS, *OUTCOME_COLUMNS)
+#: The CSV header of a paper-robot sweep (a robot study's: ``kinds.ROBOT.columns``).
+COLUMNS = PAPER.columns
 RESULTS_NAME = "results.csv"
 
 
@@ -40,23 +42,24 @@ def format_value(value) -> str:
     return str(value)
 
 
-def parse_value(column: str, text: str):
-    """A CSV cell back as the parameter's or outcome's type."""
+def parse_value(column: str, text: str, scenario: ScenarioKind = PAPER):
+    """A CSV cell back as the parameter's or outcome's type (of ``scenario``'s columns)."""
     if text == "":
         return None
-    if column in PARAMETERS:
-        kind = PARAMETERS[column].kind
+    if column in scenario.parameters:
+        kind = scenario.parameters[column].kind
         return text if kind is str else kind(float(text)) if kind is int else float(text)
-    if column in ("status", "message", "key"):
+    if column in scenario.str_outcomes or column == "key":
         return text
-    if column in ("bounded", "switches"):
+    if column in scenario.int_outcomes:
         return int(text)
     return float(text)
 
 
-def read_rows(path: Path) -> list[dict]:
+def read_rows(path: Path, scenario: ScenarioKind | None = None) -> list[dict]:
     """The complete rows of a results file (typed); a torn or malformed row (an
-    interrupted write) is left out."""
+    interrupted write) is left out. ``scenario``: the kind whose columns the file must
+    have (None: whichever kind's header it has)."""
     if not path.exists():
         return []
     with open(path, newline="") as f:
@@ -66,29 +69,36 @@ def read_rows(path: Path) -> list[dict]:
     header = next(reader, None)
     if header is None:
         return []
-    if tuple(header) != COLUMNS:
-        raise InputError(f"{path} has other columns than this version of flexctrl writes; "
+    kinds = [scenario] if scenario is not None else list(KINDS.values())
+    scenario = next((k for k in kinds if tuple(header) == k.columns), None)
+    if scenario is None:
+        raise InputError(f"{path} has other columns than this version of flexctrl writes"
+                         f"{' for ' + kinds[0].name + ' sweeps' if len(kinds) == 1 else ''}; "
                          "move it away or choose another --out")
+    columns = scenario.columns
     complete_text = text.endswith("\n")
     lines = list(reader)
     for i, cells in enumerate(lines):
-        if len(cells) != len(COLUMNS) or (i == len(lines) - 1 and not complete_text):
+        if len(cells) != len(columns) or (i == len(lines) - 1 and not complete_text):
             continue
         try:
-            rows.append({c: parse_value(c, v) for c, v in zip(COLUMNS, cells, strict=True)})
+            rows.append({c: parse_value(c, v, scenario)
+                         for c, v in zip(columns, cells, strict=True)})
         except ValueError:
             continue
     return rows
 
 
-def write_rows(path: Path, rows: Iterable[dict]) -> None:
-    """Write a complete results file atomically (header and rows): a temporary file of
-    its own in the same folder, flushed, then renamed into place."""
+def write_rows(path: Path, rows: Iterable[dict], scenario: ScenarioKind = PAPER) -> None:
+    """Write a complete results file atomically (header and rows, ``scenario``'s
+    columns): a temporary file of its own in the same folder, flushed, then renamed
+    into place."""
+    columns = scenario.columns
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
         w = csv.writer(f, lineterminator="\n")
-        w.writerow(COLUMNS)
+        w.writerow(columns)
         for row in rows:
-            w.writerow([format_value(row[c]) for c in COLUMNS])
+            w.writerow([format_value(row[c]) for c in columns])
 
 
 # ------------------------------------------------------------------ executors
@@ -181,7 +191,7 @@ def run_sweep(spec: SweepSpec | str | Path, out: str | Path, *, workers: int | N
               scheduler: str | None = None, progress: bool = True,
               limit: int | None = None,
               on_row: Callable[[dict], None] | None = None,
-              func: Callable[[dict], dict] = run_row) -> SweepResult:
+              func: Callable[[dict], dict] | None = None) -> SweepResult:
     """Run the runs of ``spec`` that ``out/results.csv`` does not hold yet.
 
     Args:
@@ -195,7 +205,8 @@ def run_sweep(spec: SweepSpec | str | Path, out: str | Path, *, workers: int | N
         limit: stop after this many new rows (None: all) - for budgets and tests;
             the rest runs on the next call.
         on_row: called with each new row once it is written.
-        func: what runs one parameter set (a picklable top-level function).
+        func: what runs one parameter set (a picklable top-level function; None:
+            the spec's scenario's ``run_row``).
 
     Returns:
         A :class:`SweepResult`.
@@ -208,13 +219,16 @@ def run_sweep(spec: SweepSpec | str | Path, out: str | Path, *, workers: int | N
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / RESULTS_NAME
+    kind = spec.kind
+    func = kind.run_row if func is None else func
+    columns = kind.columns
     runs = spec.runs()
-    keys = [row_key(p) for p in runs]
+    keys = [kind.row_key(p) for p in runs]
     if len(set(keys)) != len(keys):
         dup = len(keys) - len(set(keys))
         raise InputError(f"spec {spec.name!r} lists {dup} run(s) twice (identical parameters)")
-    existing = {r["key"]: r for r in read_rows(path)}
-    write_rows(path, existing.values())  # drops a torn last line before appending
+    existing = {r["key"]: r for r in read_rows(path, kind)}
+    write_rows(path, existing.values(), kind)  # drops a torn last line before appending
     todo = [p for p, k in zip(runs, keys, strict=True) if k not in existing]
     skipped = len(runs) - len(todo)
     if limit is not None:
@@ -235,7 +249,7 @@ def run_sweep(spec: SweepSpec | str | Path, out: str | Path, *, workers: int | N
             with open(path, "a", newline="") as f:
                 w = csv.writer(f, lineterminator="\n")
                 for row in results:
-                    w.writerow([format_value(row[c]) for c in COLUMNS])
+                    w.writerow([format_value(row[c]) for c in columns])
                     f.flush()
                     existing[row["key"]] = row
                     ran += 1
@@ -250,7 +264,7 @@ def run_sweep(spec: SweepSpec | str | Path, out: str | Path, *, workers: int | N
     complete = len(rows) == len(runs)
     if complete:
         others = [r for k, r in existing.items() if k not in set(keys)]
-        write_rows(path, rows + others)
+        write_rows(path, rows + others, kind)
     return SweepResult(spec, path, rows, ran, skipped, complete)
 
 
