@@ -5,7 +5,8 @@
   (:mod:`~flexctrl.studies.arms`).
 
 A spec is a robot study when its ``[sweep]`` says ``scenario = "robot"`` or when it
-sets ``arm`` anywhere; otherwise a paper study.
+sets a parameter only robot studies have (``arm``, ``mount``, ``posture``, ...)
+anywhere; otherwise a paper study.
 """
 
 from __future__ import annotations

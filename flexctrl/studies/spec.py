@@ -37,7 +37,8 @@ Format (every table but ``[sweep]`` optional)::
 Runs are the product cases x grid x samples, in that order, each completed with the
 defaults of the scenario's parameters: :data:`~flexctrl.studies.scenario.PARAMETERS`
 (the paper robot) or :data:`~flexctrl.studies.arms.PARAMETERS` (any arm on a mount:
-``scenario = "robot"``, or a spec that sets ``arm``; :mod:`~flexctrl.studies.kinds`).
+``scenario = "robot"``, or a spec that sets ``arm``, ``mount``, ...;
+:mod:`~flexctrl.studies.kinds`).
 A random sample's noise ``seed`` is its index unless ``seed`` is fixed or swept.
 Unknown tables, keys or parameters, and values of the wrong type, raise
 :class:`~flexctrl.errors.InputError` naming the file and the problem.
@@ -276,7 +277,7 @@ def parse_spec(data: dict, source: str = "") -> SweepSpec:
 
 def _scenario_kind(data: dict, sweep: dict, source: str) -> ScenarioKind:
     """The spec's scenario kind: ``[sweep] scenario``, else ``robot`` where any table
-    sets ``arm``, else ``paper``."""
+    sets a parameter only robot studies have (``arm``, ``mount``, ...), else ``paper``."""
     if "scenario" in sweep:
         try:
             return kind_of(sweep["scenario"])
@@ -286,7 +287,8 @@ def _scenario_kind(data: dict, sweep: dict, source: str) -> ScenarioKind:
               *(data.get("cases", []) if isinstance(data.get("cases"), list) else []),
               data.get("random", {}).get("ranges", {}) if isinstance(data.get("random"),
                                                                      dict) else {}]
-    return kind_of("robot" if any(isinstance(t, dict) and "arm" in t for t in tables)
+    robot_only = set(kind_of("robot").parameters) - set(PAPER.parameters)
+    return kind_of("robot" if any(isinstance(t, dict) and robot_only & set(t) for t in tables)
                    else "paper")
 
 
