@@ -518,7 +518,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "on a 1-DOF base; parameters in "
                                    "flexctrl.studies.PARAMETERS), then OUT/<spec name>.png is "
                                    "drawn; or any arm on a compliant mount ([sweep] scenario = "
-                                   "\"robot\", or a spec that sets arm; parameters in "
+                                   "\"robot\", or a spec that sets arm, mount, ...; parameters in "
                                    "flexctrl.studies.arms.PARAMETERS: arm, mount, posture, "
                                    "push_axis, controller, ...), where each row runs the VS "
                                    "controller, its no-VS reference and the rigid arm, and "

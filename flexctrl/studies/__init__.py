@@ -1,7 +1,10 @@
 """Studies at scale: sweeps over the paper's scenario and what a real robot adds.
 
-* :mod:`~flexctrl.studies.scenario` - the parameters a sweep may vary and the run
-  that turns one parameter set into one row;
+* :mod:`~flexctrl.studies.scenario` - the paper robot's parameters a sweep may vary
+  and the run that turns one parameter set into one row;
+* :mod:`~flexctrl.studies.arms` - the same for any arm on a compliant mount (the VS
+  run beside its no-VS reference and the rigid arm), and its summary table;
+* :mod:`~flexctrl.studies.kinds` - the two scenario kinds a spec can describe;
 * :mod:`~flexctrl.studies.perturb` - model error, sensor noise and bias, control
   delay, torque limits;
 * :mod:`~flexctrl.studies.spec` - the TOML spec format, and the shipped specs in
