@@ -22,7 +22,7 @@ matplotlib.use("Agg")  # the command line never opens windows
 import numpy as np
 
 from . import __version__
-from ._atomic import check_writable_folder
+from ._atomic import check_writable_folder, resolve_target
 from ._meshcat_server import DEFAULT_HOST
 from .errors import FlexctrlError, InputError
 from .signals import END_TIP_ERROR
@@ -198,6 +198,8 @@ def cmd_view(args) -> int:
     from .sim import Trajectory
     from .viz import MeshcatView, robot_for
 
+    if args.html:  # refused before any work: a device, a FIFO, a folder
+        resolve_target(args.html, "--html file")
     path = Path(args.run)
     if path.suffix != ".npz":
         runs = {run: name for name, spec in FIGURES.items() for run in spec.runs}

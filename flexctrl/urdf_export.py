@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._atomic import write_atomically
+from ._atomic import resolve_target, write_atomically
 from .errors import ModelError
 
 if TYPE_CHECKING:
@@ -95,6 +95,7 @@ def write_urdf(robot: FlexibleBaseRobot, path: str | Path) -> Path:
         OSError: the file cannot be written (the previous file, if any, is intact).
     """
     path = Path(path)
+    resolve_target(path, "URDF file")  # a device, a FIFO: refused before any work
     spec = robot.spec
     if spec is None:
         raise ModelError(
