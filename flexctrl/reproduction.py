@@ -262,10 +262,13 @@ def _run_study(study: VSStudy) -> VSMetrics:
 
 def run_many(studies: Sequence[VSStudy], workers: int | None = None) -> list[VSMetrics]:
     """Run studies in parallel processes (``workers``: default all cores)."""
-    workers = workers or os.cpu_count() or 1
+    from .studies.engine import _die_with_parent, check_workers
+
+    workers = check_workers(workers) or os.cpu_count() or 1
     if workers == 1 or len(studies) == 1:
         return [_run_study(s) for s in studies]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with ProcessPoolExecutor(max_workers=workers, initializer=_die_with_parent,
+                             initargs=(os.getpid(),)) as pool:
         return list(pool.map(_run_study, studies))
 
 
