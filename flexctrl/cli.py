@@ -9,10 +9,13 @@ first run (one ``flexctrl: error: ...`` line on stderr, status 2).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import signal
 import sys
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -192,14 +195,51 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+#: Signals that stop a command (SIGHUP: its terminal went away), handled like Ctrl-C.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+#: The stop signals this process received (a library may swallow the KeyboardInterrupt
+#: one raises - trimesh's optional imports catch BaseException -, the note stays).
+_caught: list[int] = []
+
+
+def _on_stop_signal(signum: int, frame: object) -> None:
+    """SIGINT, SIGTERM and SIGHUP: note it, then unwind like Ctrl-C."""
+    _caught.append(signum)
+    raise KeyboardInterrupt
+
+
+def check_signals() -> None:
+    """Raise KeyboardInterrupt if a stop signal arrived whose KeyboardInterrupt was
+    swallowed on its way (called at the steps of a command)."""
+    if _caught:
+        raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def signals_deferred() -> Iterator[None]:
+    """Hold back the stop signals during the block (imports that catch BaseException),
+    then deliver any that arrived; in the main thread, where Python handles signals."""
+    if (threading.current_thread() is not threading.main_thread()
+            or not hasattr(signal, "pthread_sigmask")):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)  # pending ones arrive here
+        check_signals()
+
+
 def cmd_view(args) -> int:
     """``flexctrl view``: play a saved run in Meshcat."""
-    from .reproduction import FIGURES, decorations, reproduce
-    from .sim import Trajectory
-    from .viz import MeshcatView, robot_for
-
     if args.html:  # refused before any work: a device, a FIFO, a folder
         resolve_target(args.html, "--html file")
+    with signals_deferred():  # pinocchio.visualize imports trimesh, which eats Ctrl-C
+        from .reproduction import FIGURES, decorations, reproduce
+        from .sim import Trajectory
+        from .viz import MeshcatView, robot_for
+
     path = Path(args.run)
     if path.suffix != ".npz":
         runs = {run: name for name, spec in FIGURES.items() for run in spec.runs}
@@ -211,23 +251,17 @@ def cmd_view(args) -> int:
             print(f"{path} is missing: running {runs[args.run]} first")
             reproduce([runs[args.run]], args.results)
     traj = Trajectory.load(path)
+    if len(traj) == 0:
+        raise InputError(f"trajectory file {str(path)!r} holds no samples: nothing to play")
     robot = robot_for(traj)  # the robot the run was simulated with, from its metadata
-    import signal
-    import threading
-
-    caught: list[int] = []
-
-    def stop(signum: int, frame: object) -> None:  # SIGTERM unwinds like Ctrl-C
-        caught.append(signum)
-        raise KeyboardInterrupt
-
-    main_thread = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, stop) if main_thread else None
+    check_signals()
     serving = False
     try:
         # the view owns its server: leaving the block (or any signal) stops it
         with MeshcatView(robot, host=args.host) as view:
+            check_signals()
             view.animate(traj, exaggeration=args.exaggeration, **decorations(traj, robot))
+            check_signals()
             if args.html:
                 print(f"wrote {view.save_html(args.html)} (plays in a browser: "
                       "Controls > Animations)")
@@ -241,16 +275,16 @@ def cmd_view(args) -> int:
             serving = True  # before saying so: a signal right after the line stops serving
             print("serving; press Ctrl-C to stop", flush=True)
             while True:
-                time.sleep(1.0)
+                check_signals()
+                time.sleep(0.2)
     except KeyboardInterrupt:
+        signum = _caught[0] if _caught else signal.SIGINT
+        _caught.clear()
         if serving:  # the way to stop serving
             print("stopped the Meshcat server")
             return 0
         print("flexctrl: interrupted; the Meshcat server is stopped", file=sys.stderr)
-        return 128 + (caught[0] if caught else signal.SIGINT)
-    finally:
-        if main_thread:
-            signal.signal(signal.SIGTERM, previous)
+        return 128 + signum
 
 
 def cmd_run(args) -> int:
@@ -514,16 +548,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "urdf", None) is not None and args.command not in URDF_COMMANDS:
         parser.error(f"--urdf applies to {' and '.join(URDF_COMMANDS)} only, not to "
                      f"{args.command!r} (which uses its own robots)")
-    import signal
-    import threading
-
-    def terminate(signum: int, frame: object) -> None:  # SIGTERM unwinds like Ctrl-C
-        raise KeyboardInterrupt
-
     main_thread = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, terminate) if main_thread else None
+    _caught.clear()
+    previous = {sig: signal.signal(sig, _on_stop_signal) for sig in STOP_SIGNALS} \
+        if main_thread else {}
     try:
-        return args.func(args)
+        status = args.func(args)
+        check_signals()  # a signal whose KeyboardInterrupt a library swallowed
+        return status
     except KeyboardInterrupt:
         out = getattr(args, "out", None)
         marker = Path(out) / "INCOMPLETE" if out else None
@@ -539,8 +571,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MemoryError:
         message = "out of memory (ask for a shorter run, fewer runs or fewer workers)"
     finally:
-        if main_thread:
-            signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        _caught.clear()
     print(f"flexctrl: error: {' '.join(message.split())}", file=sys.stderr)
     return 2
 
