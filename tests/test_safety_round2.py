@@ -143,3 +143,208 @@ def test_a_temporary_file_a_killed_save_left_is_removed_by_the_next_save(tmp_pat
     write_text_atomically(target, "whole")
     assert sorted(p.name for p in tmp_path.iterdir()) == [".other.npz.1.abcdefgh.part",
                                                           "run.npz"]
+
+
+# ------------------------------------------------------- 2. one sweep per folder
+SMALL_SPEC = """\
+[sweep]
+name = "small"
+[fixed]
+duration = {duration}
+[grid]
+controller = ["PIVS", "RLVS"]
+push = [1.0, 2.0]
+"""
+
+
+def _small_spec(tmp_path: Path, duration: float = 1.2) -> Path:
+    path = tmp_path / "small.toml"
+    path.write_text(SMALL_SPEC.format(duration=duration))
+    return path
+
+
+def fake_row(params: dict) -> dict:
+    """A run's row without simulating (a top-level function, for the pool)."""
+    from flexctrl.studies.scenario import OUTCOME_COLUMNS, complete, row_key
+
+    p = complete(params)
+    return {"key": row_key(p), **p, **dict.fromkeys(OUTCOME_COLUMNS, 0),
+            "status": "completed", "message": ""}
+
+
+def test_a_second_sweep_on_a_held_folder_is_refused_naming_it_and_the_pid(tmp_path, capsys):
+    from flexctrl.cli import main
+    from flexctrl.studies import run_sweep
+
+    out = tmp_path / "out"
+    out.mkdir()
+    code = ("import sys, time; from pathlib import Path\n"
+            "from flexctrl.studies.engine import folder_lock\n"
+            f"with folder_lock(Path({str(out)!r})):\n"
+            "    print('held', flush=True); time.sleep(60)\n")
+    holder = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, stdout=subprocess.PIPE,
+                              text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(InputError, match=rf"{out}.*in use by another sweep "
+                                             rf"\(PID {holder.pid}\)"):
+            run_sweep(_small_spec(tmp_path), out, workers=1, progress=False, func=fake_row)
+        assert main(["sweep", str(_small_spec(tmp_path)), "--out", str(out), "--workers", "1",
+                     "--no-progress"]) == 2
+        err = capsys.readouterr().err
+        assert str(out) in err and f"PID {holder.pid}" in err
+        assert not (out / "results.csv").exists()  # refused before any work
+    finally:
+        holder.kill()
+        holder.communicate(timeout=DEADLINE)
+    # the kernel dropped the dead holder's lock: the folder is free again
+    res = run_sweep(_small_spec(tmp_path), out, workers=1, progress=False, func=fake_row)
+    assert res.complete and len(res.rows) == 4
+
+
+# ------------------------------------------- 3. no signal lost during view start-up
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory) -> Path:
+    from flexctrl.scenarios import paper_initial_configuration
+
+    robot = fc.paper_robot()
+    traj = fc.simulate(robot, None, duration=0.1, q0=paper_initial_configuration(robot))
+    return traj.save(tmp_path_factory.mktemp("view") / "run.npz")
+
+
+def servers_of(pid: int) -> list[int]:
+    """Meshcat server processes started by process ``pid`` (marked by --parent-pid)."""
+    mark = f"--parent-pid\0{pid}\0".encode()
+    out = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/cmdline", "rb") as f:
+                    if mark in f.read():
+                        out.append(int(entry))
+            except OSError:
+                continue
+    return out
+
+
+#: When to send SIGINT: after a delay (s), or when the child's -X importtime output
+#: (stderr) or its stdout shows a line with this text: inside trimesh's imports
+#: (which catch BaseException), after them, and while serving.
+MOMENTS = [0.3, 1.5, "trimesh.util", "trimesh.voxel", "viser_visualizer", "serving"]
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs Linux /proc")
+@pytest.mark.parametrize("moment", MOMENTS, ids=str)
+def test_sigint_at_any_moment_of_view_start_up_stops_it_and_leaves_nothing(short_run, moment):
+    import threading
+
+    proc = subprocess.Popen(
+        [sys.executable, "-X", "importtime", "-m", "flexctrl.cli", "view", str(short_run)],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True)
+    seen = threading.Event()
+    servers: set[int] = set()
+
+    def watch(stream) -> None:
+        for line in stream:
+            if isinstance(moment, str) and moment in line:
+                seen.set()
+
+    readers = [threading.Thread(target=watch, args=(s,), daemon=True)
+               for s in (proc.stdout, proc.stderr)]
+    for r in readers:
+        r.start()
+    try:
+        if isinstance(moment, str):
+            assert seen.wait(DEADLINE), f"the view never printed {moment!r}"
+        else:
+            time.sleep(moment)
+        servers.update(servers_of(proc.pid))
+        proc.send_signal(signal.SIGINT)
+        start = time.monotonic()
+        try:
+            status = proc.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"SIGINT at {moment!r} was lost: the view still runs after 10 s")
+        assert time.monotonic() - start < 10.0
+        assert status in (0, 130, -signal.SIGINT), status
+        wait_until(lambda: not any(alive(p) for p in servers | set(servers_of(proc.pid))),
+                   "the Meshcat server to exit", timeout=10.0)
+    finally:
+        kill_group(proc) if proc.poll() is None else None
+        for p in servers:
+            if alive(p):
+                os.kill(p, signal.SIGKILL)
+        for r in readers:
+            r.join(timeout=5)
+
+
+# ------------------------------------------------- 4. workers die with the sweep
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+@pytest.mark.parametrize("sig", ["SIGKILL", "SIGHUP"])
+def test_a_killed_sweep_leaves_no_worker_behind(tmp_path, sig):
+    spec = _small_spec(tmp_path, duration=6.0)
+    proc = cli("sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "2",
+               "--no-progress")
+    workers: list[int] = []
+    try:
+        workers = wait_until(lambda: (lambda c: c if len(c) >= 2 else None)(
+            children_of(proc.pid)), "two pool workers")
+        os.kill(proc.pid, getattr(signal, sig))
+        proc.wait(timeout=DEADLINE)
+        wait_until(lambda: not any(alive(w) for w in workers), f"workers {workers} to die",
+                   timeout=5.0)
+        if sig == "SIGHUP":
+            assert proc.returncode == 130
+    finally:
+        for w in workers:
+            if alive(w):
+                os.kill(w, signal.SIGKILL)
+        kill_group(proc)
+
+
+# ---------------------------------------------------- 7. what --scheduler may be
+@pytest.mark.parametrize("address", ["bogus", "LOCAL", "", " local", "http://127.0.0.1:8787",
+                                     "tcp://127.0.0.1", "tcp://127.0.0.1:99999"])
+def test_a_scheduler_that_is_no_address_is_refused_naming_it(tmp_path, address):
+    from flexctrl.studies import run_sweep
+
+    with pytest.raises(InputError, match=r"--scheduler " + repr(address).replace("\\", "\\\\")
+                       .replace(".", r"\.").replace("(", r"\(")):
+        run_sweep(_small_spec(tmp_path), tmp_path / "out", scheduler=address, progress=False,
+                  func=fake_row)
+    assert not (tmp_path / "out").exists()  # refused before any work
+
+
+def test_a_web_server_or_nothing_at_the_scheduler_address_is_named_within_seconds(tmp_path,
+                                                                                capsys):
+    import http.server
+    import socket
+    import threading
+
+    from flexctrl.cli import main
+
+    server = http.server.HTTPServer(("127.0.0.1", 0), http.server.SimpleHTTPRequestHandler)
+    server.timeout = 1.0
+    thread = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.1},
+                              daemon=True)
+    thread.start()
+    try:
+        address = f"tcp://127.0.0.1:{server.server_address[1]}"
+        start = time.monotonic()
+        assert main(["sweep", str(_small_spec(tmp_path)), "--out", str(tmp_path / "a"),
+                     "--scheduler", address, "--no-progress"]) == 2
+        assert time.monotonic() - start < 20.0
+        err = capsys.readouterr().err
+        assert address in err and "not a Dask scheduler" in err and "memory" not in err
+    finally:
+        server.shutdown()
+        server.server_close()
+        thread.join(timeout=5)
+    with socket.socket() as s:  # a port nothing listens on
+        s.bind(("127.0.0.1", 0))
+        free = s.getsockname()[1]
+    assert main(["sweep", str(_small_spec(tmp_path)), "--out", str(tmp_path / "b"),
+                 "--scheduler", f"127.0.0.1:{free}", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert f"127.0.0.1:{free}" in err and "cannot connect" in err
