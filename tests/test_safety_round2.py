@@ -1,0 +1,350 @@
+"""Issue 19: what replaces a file, who may write a sweep folder, signals at start-up,
+workers that die with their parent, a cache that verifies what it loads, specs checked
+whole before the first run, Dask addresses, booleans, structure of input files, files a
+run file may open, and the wording of pushes the run does not see.
+
+Tests that start processes bound every wait and kill what they started.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import stat
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import flexctrl as fc
+from flexctrl._atomic import write_text_atomically
+from flexctrl.errors import InputError
+
+ROOT = Path(__file__).resolve().parents[1]
+#: Longest wait for a subprocess of a test, s.
+DEADLINE = 60.0
+
+
+def wait_until(condition, what: str, timeout: float = DEADLINE, poll: float = 0.05):
+    """Poll ``condition`` until it is truthy (its value) or fail after ``timeout`` s."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        value = condition()
+        if value:
+            return value
+        time.sleep(poll)
+    pytest.fail(f"timed out after {timeout:g} s waiting for {what}")
+
+
+def alive(pid: int) -> bool:
+    """Whether ``pid`` is a live process (a zombie counts as gone)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def children_of(pid: int) -> list[int]:
+    """Direct children of ``pid``, from /proc."""
+    out = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as f:
+                ppid = int(f.read().rsplit(")", 1)[1].split()[1])
+        except (OSError, ValueError, IndexError):
+            continue
+        if ppid == pid:
+            out.append(int(entry))
+    return out
+
+
+def cli(*argv: str, **kwargs) -> subprocess.Popen:
+    """``python -m flexctrl.cli ARGV`` of this worktree, in a session of its own."""
+    return subprocess.Popen([sys.executable, "-m", "flexctrl.cli", *argv], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, **kwargs)
+
+
+def kill_group(proc: subprocess.Popen) -> None:
+    """SIGKILL to a :func:`cli` process's group, then reap it."""
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    proc.communicate(timeout=DEADLINE)
+
+
+# ------------------------------------------------------- 1. what a write replaces
+@pytest.mark.skipif(os.geteuid() != 0, reason="mknod of a character device needs root")
+def test_a_write_onto_a_device_or_fifo_is_refused_and_the_node_stays(tmp_path):
+    null = tmp_path / "mynull"
+    os.mknod(null, 0o600 | stat.S_IFCHR, os.makedev(1, 3))
+    fifo = tmp_path / "myfifo"
+    os.mkfifo(fifo)
+    robot = fc.paper_robot()
+    for node, kind, check in ((null, "character device", stat.S_ISCHR),
+                              (fifo, "FIFO", stat.S_ISFIFO)):
+        with pytest.raises(InputError, match=rf"{node}.*is a {kind}"):
+            fc.write_urdf(robot, node)
+        with pytest.raises(InputError, match=rf"{node}.*is a {kind}"):
+            write_text_atomically(node, "x")
+        assert check(os.lstat(node).st_mode), f"{node} was replaced"
+    link = tmp_path / "to-null.html"
+    link.symlink_to(null)
+    with pytest.raises(InputError, match=r"to-null.html.*through the link.*mynull"):
+        write_text_atomically(link, "x")
+    assert stat.S_ISCHR(os.lstat(null).st_mode) and link.is_symlink()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["myfifo", "mynull", "to-null.html"]
+
+
+def test_a_write_through_a_symlink_keeps_the_link_and_writes_its_target(tmp_path):
+    target = tmp_path / "data" / "robot.urdf"
+    target.parent.mkdir()
+    target.write_text("old")
+    link = tmp_path / "link.urdf"
+    link.symlink_to(target)
+    fc.write_urdf(fc.paper_robot(), link)
+    assert link.is_symlink() and os.readlink(link) == str(target)
+    assert "<robot" in target.read_text()
+    assert not [p for p in target.parent.iterdir() if p.name.endswith(".part")]
+
+
+def test_cli_view_refuses_an_html_fifo_before_any_work(tmp_path, capsys):
+    from flexctrl.cli import main
+
+    fifo = tmp_path / "page.html"
+    os.mkfifo(fifo)
+    assert main(["view", str(tmp_path / "missing.npz"), "--html", str(fifo)]) == 2
+    err = capsys.readouterr().err
+    assert "--html file" in err and str(fifo) in err and "FIFO" in err
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+
+
+# ------------------------------------------- 11b. temporaries a kill -9 left behind
+def test_a_temporary_file_a_killed_save_left_is_removed_by_the_next_save(tmp_path):
+    target = tmp_path / "run.npz"
+    code = ("import os, sys; from flexctrl._atomic import atomic_path\n"
+            f"with atomic_path({str(target)!r}) as tmp:\n"
+            "    open(tmp, 'wb').write(b'half'); os.kill(os.getpid(), 9)\n")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, timeout=DEADLINE)
+    assert proc.returncode == -signal.SIGKILL
+    left = [p.name for p in tmp_path.iterdir()]
+    assert len(left) == 1 and left[0].startswith(".run.npz.") and left[0].endswith(".part")
+    other = tmp_path / ".other.npz.1.abcdefgh.part"  # another target's: not ours to remove
+    other.write_text("x")
+    old = time.time() - 10
+    os.utime(tmp_path / left[0], (old, old))
+    os.utime(other, (old, old))
+    write_text_atomically(target, "whole")
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".other.npz.1.abcdefgh.part",
+                                                          "run.npz"]
+
+
+# ------------------------------------------------------- 2. one sweep per folder
+SMALL_SPEC = """\
+[sweep]
+name = "small"
+[fixed]
+duration = {duration}
+[grid]
+controller = ["PIVS", "RLVS"]
+push = [1.0, 2.0]
+"""
+
+
+def _small_spec(tmp_path: Path, duration: float = 1.2) -> Path:
+    path = tmp_path / "small.toml"
+    path.write_text(SMALL_SPEC.format(duration=duration))
+    return path
+
+
+def fake_row(params: dict) -> dict:
+    """A run's row without simulating (a top-level function, for the pool)."""
+    from flexctrl.studies.scenario import OUTCOME_COLUMNS, complete, row_key
+
+    p = complete(params)
+    return {"key": row_key(p), **p, **dict.fromkeys(OUTCOME_COLUMNS, 0),
+            "status": "completed", "message": ""}
+
+
+def test_a_second_sweep_on_a_held_folder_is_refused_naming_it_and_the_pid(tmp_path, capsys):
+    from flexctrl.cli import main
+    from flexctrl.studies import run_sweep
+
+    out = tmp_path / "out"
+    out.mkdir()
+    code = ("import sys, time; from pathlib import Path\n"
+            "from flexctrl.studies.engine import folder_lock\n"
+            f"with folder_lock(Path({str(out)!r})):\n"
+            "    print('held', flush=True); time.sleep(60)\n")
+    holder = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, stdout=subprocess.PIPE,
+                              text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(InputError, match=rf"{out}.*in use by another sweep "
+                                             rf"\(PID {holder.pid}\)"):
+            run_sweep(_small_spec(tmp_path), out, workers=1, progress=False, func=fake_row)
+        assert main(["sweep", str(_small_spec(tmp_path)), "--out", str(out), "--workers", "1",
+                     "--no-progress"]) == 2
+        err = capsys.readouterr().err
+        assert str(out) in err and f"PID {holder.pid}" in err
+        assert not (out / "results.csv").exists()  # refused before any work
+    finally:
+        holder.kill()
+        holder.communicate(timeout=DEADLINE)
+    # the kernel dropped the dead holder's lock: the folder is free again
+    res = run_sweep(_small_spec(tmp_path), out, workers=1, progress=False, func=fake_row)
+    assert res.complete and len(res.rows) == 4
+
+
+# ------------------------------------------- 3. no signal lost during view start-up
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory) -> Path:
+    from flexctrl.scenarios import paper_initial_configuration
+
+    robot = fc.paper_robot()
+    traj = fc.simulate(robot, None, duration=0.1, q0=paper_initial_configuration(robot))
+    return traj.save(tmp_path_factory.mktemp("view") / "run.npz")
+
+
+def servers_of(pid: int) -> list[int]:
+    """Meshcat server processes started by process ``pid`` (marked by --parent-pid)."""
+    mark = f"--parent-pid\0{pid}\0".encode()
+    out = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/cmdline", "rb") as f:
+                    if mark in f.read():
+                        out.append(int(entry))
+            except OSError:
+                continue
+    return out
+
+
+#: When to send SIGINT: after a delay (s), or when the child's -X importtime output
+#: (stderr) or its stdout shows a line with this text: inside trimesh's imports
+#: (which catch BaseException), after them, and while serving.
+MOMENTS = [0.3, 1.5, "trimesh.util", "trimesh.voxel", "viser_visualizer", "serving"]
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs Linux /proc")
+@pytest.mark.parametrize("moment", MOMENTS, ids=str)
+def test_sigint_at_any_moment_of_view_start_up_stops_it_and_leaves_nothing(short_run, moment):
+    import threading
+
+    proc = subprocess.Popen(
+        [sys.executable, "-X", "importtime", "-m", "flexctrl.cli", "view", str(short_run)],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True)
+    seen = threading.Event()
+    servers: set[int] = set()
+
+    def watch(stream) -> None:
+        for line in stream:
+            if isinstance(moment, str) and moment in line:
+                seen.set()
+
+    readers = [threading.Thread(target=watch, args=(s,), daemon=True)
+               for s in (proc.stdout, proc.stderr)]
+    for r in readers:
+        r.start()
+    try:
+        if isinstance(moment, str):
+            assert seen.wait(DEADLINE), f"the view never printed {moment!r}"
+        else:
+            time.sleep(moment)
+        servers.update(servers_of(proc.pid))
+        proc.send_signal(signal.SIGINT)
+        start = time.monotonic()
+        try:
+            status = proc.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"SIGINT at {moment!r} was lost: the view still runs after 10 s")
+        assert time.monotonic() - start < 10.0
+        assert status in (0, 130, -signal.SIGINT), status
+        wait_until(lambda: not any(alive(p) for p in servers | set(servers_of(proc.pid))),
+                   "the Meshcat server to exit", timeout=10.0)
+    finally:
+        kill_group(proc) if proc.poll() is None else None
+        for p in servers:
+            if alive(p):
+                os.kill(p, signal.SIGKILL)
+        for r in readers:
+            r.join(timeout=5)
+
+
+# ------------------------------------------------- 4. workers die with the sweep
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+@pytest.mark.parametrize("sig", ["SIGKILL", "SIGHUP"])
+def test_a_killed_sweep_leaves_no_worker_behind(tmp_path, sig):
+    spec = _small_spec(tmp_path, duration=6.0)
+    proc = cli("sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "2",
+               "--no-progress")
+    workers: list[int] = []
+    try:
+        workers = wait_until(lambda: (lambda c: c if len(c) >= 2 else None)(
+            children_of(proc.pid)), "two pool workers")
+        os.kill(proc.pid, getattr(signal, sig))
+        proc.wait(timeout=DEADLINE)
+        wait_until(lambda: not any(alive(w) for w in workers), f"workers {workers} to die",
+                   timeout=5.0)
+        if sig == "SIGHUP":
+            assert proc.returncode == 130
+    finally:
+        for w in workers:
+            if alive(w):
+                os.kill(w, signal.SIGKILL)
+        kill_group(proc)
+
+
+# ---------------------------------------------------- 7. what --scheduler may be
+@pytest.mark.parametrize("address", ["bogus", "LOCAL", "", " local", "http://127.0.0.1:8787",
+                                     "tcp://127.0.0.1", "tcp://127.0.0.1:99999"])
+def test_a_scheduler_that_is_no_address_is_refused_naming_it(tmp_path, address):
+    from flexctrl.studies import run_sweep
+
+    with pytest.raises(InputError, match=r"--scheduler " + repr(address).replace("\\", "\\\\")
+                       .replace(".", r"\.").replace("(", r"\(")):
+        run_sweep(_small_spec(tmp_path), tmp_path / "out", scheduler=address, progress=False,
+                  func=fake_row)
+    assert not (tmp_path / "out").exists()  # refused before any work
+
+
+def test_a_web_server_or_nothing_at_the_scheduler_address_is_named_within_seconds(tmp_path,
+                                                                                capsys):
+    import http.server
+    import socket
+    import threading
+
+    from flexctrl.cli import main
+
+    server = http.server.HTTPServer(("127.0.0.1", 0), http.server.SimpleHTTPRequestHandler)
+    server.timeout = 1.0
+    thread = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.1},
+                              daemon=True)
+    thread.start()
+    try:
+        address = f"tcp://127.0.0.1:{server.server_address[1]}"
+        start = time.monotonic()
+        assert main(["sweep", str(_small_spec(tmp_path)), "--out", str(tmp_path / "a"),
+                     "--scheduler", address, "--no-progress"]) == 2
+        assert time.monotonic() - start < 20.0
+        err = capsys.readouterr().err
+        assert address in err and "not a Dask scheduler" in err and "memory" not in err
+    finally:
+        server.shutdown()
+        server.server_close()
+        thread.join(timeout=5)
+    with socket.socket() as s:  # a port nothing listens on
+        s.bind(("127.0.0.1", 0))
+        free = s.getsockname()[1]
+    assert main(["sweep", str(_small_spec(tmp_path)), "--out", str(tmp_path / "b"),
+                 "--scheduler", f"127.0.0.1:{free}", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert f"127.0.0.1:{free}" in err and "cannot connect" in err
