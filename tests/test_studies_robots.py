@@ -214,19 +214,22 @@ def test_cli_refuses_a_bad_robot_spec_before_any_run_and_prints_the_table(tmp_pa
 
 def test_the_table_reports_medians_and_worst_cases():
     # per arm, mount and controller: completed count, worst hand error in mm, median
-    # ratios per axis, growing references, worst energy fractions
+    # ratios per axis over the completed cases that move it, growing references,
+    # worst energy fractions
     def row(vs, ref, rigid, err, frac, status="completed", growing=0):
         r = dict.fromkeys(ROBOT.columns)
         r.update(arm="ur10", mount="xyz-heavy", controller="PFVS", status=status,
                  status_reference="completed", status_rigid="completed", max_hand_error=err,
                  energy_fraction=frac, energy_fraction_rigid=0.5, growing_reference=growing)
-        for a in "xyz":
+        for a, share in zip("xyz", (0.9, 0.01, 0.09), strict=True):
             r.update({f"late_rms_{a}": vs, f"late_rms_reference_{a}": ref,
-                      f"late_rms_rigid_{a}": rigid})
+                      f"late_rms_rigid_{a}": rigid, f"energy_share_{a}": share})
         return r
 
     rows = [row(1.0, 2.0, 3.0, 1e-3, 0.1), row(1.0, 4.0, 9.0, 2e-3, 0.3, growing=1),
             row(1.0, 6.0, 6.0, 5e-3, 0.2), row(1.0, 100.0, 100.0, 9e-3, 0.9, "diverged")]
     table = arms_table(rows)
-    assert table.splitlines()[2] == ("| UR10 | xyz-heavy | PFVS | 3/4 | 9 | 4, 6 | 4, 6 | 4, 6 "
+    # y carries 1 % of the rigid run's late energy: not compared ("-")
+    assert table.splitlines()[2] == ("| UR10 | xyz-heavy | PFVS | 3/4 | 9 | 4, 6 | - | 4, 6 "
                                      "| 1 | 0.9 (0.5) |")
+    assert "| 4, 6 | 4, 6 | 4, 6 |" in arms_table(rows, min_share=0.0)

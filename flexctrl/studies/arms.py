@@ -206,9 +206,10 @@ _RUNS = ("", "_reference", "_rigid")
 #: energy). ``late_energy`` is the mean total spring energy over the late window (J),
 #: ``energy_fraction`` the largest spring energy at t >= push end + energy_after over
 #: its peak after the push began, ``max_hand_error`` the largest norm of the logged
-#: ``end_tip_error`` (m; along the controller's hand directions: for PFVS normal to its
-#: path), ``growing`` 1 where the run's late envelope grows (second half of the window
-#: above the first).
+#: ``end_tip_error`` (m; along the controller's hand directions; PFVS measures it from
+#: its path point and lets the hand move along its path), ``growing_reference`` /
+#: ``growing_rigid`` 1 where that reference's late envelope grows (RMS over the window's
+#: second half above its first half's).
 OUTCOME_COLUMNS = (
     *(f"status{r}" for r in _RUNS), "max_hand_error", "max_hand_error_reference",
     *(f"late_energy{r}" for r in _RUNS), *(f"energy_fraction{r}" for r in _RUNS),
@@ -472,12 +473,15 @@ def _ratio(num, den) -> float | None:
     return num / den if den > 0 else math.inf
 
 
-def arms_table(rows: list[dict]) -> str:
+def arms_table(rows: list[dict], min_share: float = 0.05) -> str:
     """One Markdown table of a robot sweep's rows: per arm, mount and controller the
     cases whose three runs completed, the worst hand error (mm), per base axis the
     median late-RMS ratios no-VS / VS and rigid / VS (> 1: VS leaves less late
-    vibration), the cases whose no-VS reference grows late, and the worst
-    spring-energy fraction of the VS and rigid runs."""
+    vibration) over the completed cases where that axis carries at least
+    ``min_share`` of the rigid run's late spring energy (an axis the push hardly
+    moves would compare noise: "-" where no case qualifies), the cases whose no-VS
+    reference grows late, and the worst spring-energy fraction of the VS and rigid
+    runs."""
     groups: dict[tuple, list[dict]] = defaultdict(list)
     for r in rows:
         groups[(r["arm"], r["mount"], r["controller"])].append(r)
@@ -500,10 +504,14 @@ def arms_table(rows: list[dict]) -> str:
             if all(r.get(f"late_rms_{a}") is None for r in rs):
                 cells.append("-")
                 continue
+            moved = [r for r in done if (r[f"energy_share_{a}"] or 0.0) >= min_share]
+            if not moved:
+                cells.append("-")
+                continue
             no_vs = _median([_ratio(r[f"late_rms_reference_{a}"], r[f"late_rms_{a}"])
-                             for r in done])
+                             for r in moved])
             rigid = _median([_ratio(r[f"late_rms_rigid_{a}"], r[f"late_rms_{a}"])
-                             for r in done])
+                             for r in moved])
             cells.append(f"{fmt(no_vs)}, {fmt(rigid)}")
         cells.append(str(sum(1 for r in rs if r["growing_reference"] == 1)))
         vs_f = [r["energy_fraction"] for r in rs if r["energy_fraction"] is not None]
