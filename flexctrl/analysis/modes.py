@@ -274,6 +274,8 @@ class DecayFit:
         decay_rate: :math:`-\\mathrm{Re}(s)`, 1/s.
         amplitude: :math:`|c|` at the window's start (the signal's units).
         residual: RMS of the fit's residual over the window relative to the signal's RMS.
+        poles: every fitted pole s (1/s), with ``shares``: each pole's RMS contribution
+            over the window relative to the largest.
     """
 
     frequency: float
@@ -281,13 +283,19 @@ class DecayFit:
     decay_rate: float
     amplitude: float
     residual: float
+    poles: tuple[complex, ...] = ()
+    shares: tuple[float, ...] = ()
 
 
 def fit_decay(t: np.ndarray, y: np.ndarray, *, order: int = 8,
-              max_samples: int = 1500) -> DecayFit:
+              max_samples: int = 1500, near: complex | None = None,
+              min_share: float = 0.01) -> DecayFit:
     """Fit the dominant damped oscillation of ``y(t)`` (uniform samples) by the matrix
     pencil method: the signal's poles from a Hankel matrix's shift invariance, their
-    amplitudes by least squares, and the pole of largest amplitude returned.
+    amplitudes by least squares, and the pole of largest amplitude returned (with
+    ``near``: the pole nearest to that s, 1/s, among those that carry at least
+    ``min_share`` of the largest contribution - to read one predicted mode out of a
+    run that several modes shape).
 
     Args:
         t: sample times (uniform), s.
@@ -315,21 +323,31 @@ def fit_decay(t: np.ndarray, y: np.ndarray, *, order: int = 8,
     c, *_ = np.linalg.lstsq(basis, y.astype(complex), rcond=None)
     fitted = np.real(basis @ c)
     share = np.abs(c) * np.sqrt(np.mean(np.abs(basis) ** 2, axis=0))
+    share = share / share.max()
+    poles = np.log(z.astype(complex)) / dt
     best = int(np.argmax(share))
-    s = np.log(z[best]) / dt
+    if near is not None:
+        target = complex(near)
+        candidates = [i for i in range(z.size) if share[i] >= min_share]
+        best = min(candidates, key=lambda i: abs(complex(poles[i].real, abs(poles[i].imag))
+                                                 - complex(target.real, abs(target.imag))))
+    s = poles[best]
     w = abs(s)
     size = math.sqrt(float(np.mean(y**2))) or 1.0
     return DecayFit(frequency=float(w), damping_ratio=float(-s.real / w) if w else 1.0,
                     decay_rate=float(-s.real), amplitude=float(2 * abs(c[best])
                                                                if abs(z[best].imag) > 0
                                                                else abs(c[best])),
-                    residual=math.sqrt(float(np.mean((fitted - y) ** 2))) / size)
+                    residual=math.sqrt(float(np.mean((fitted - y) ** 2))) / size,
+                    poles=tuple(complex(p) for p in poles),
+                    shares=tuple(float(x) for x in share))
 
 
 def fit_base_decay(traj: Trajectory, axis: int | str = 0, start: float | None = None,
-                   end: float | None = None) -> DecayFit:
+                   end: float | None = None, near: complex | None = None) -> DecayFit:
     """:func:`fit_decay` of one base coordinate's deviation from the run's first sample
-    over [start, end] s (by default from 0.1 s after the push ends to the run's end)."""
+    over [start, end] s (by default from 0.1 s after the push ends to the run's end);
+    ``near``: the fitted pole nearest to this s (e.g. a :class:`Mode`'s ``s``)."""
     names = [b.removeprefix("flex_") for b in traj.metadata.get("base_joints", [])]
     j = names.index(axis) if isinstance(axis, str) else int(axis)
     if start is None:
@@ -338,4 +356,4 @@ def fit_base_decay(traj: Trajectory, axis: int | str = 0, start: float | None = 
     end = float(traj.t[-1]) if end is None else end
     window = (traj.t >= start) & (traj.t <= end)
     dev = traj.base_deflection[window, j] - traj.base_deflection[0, j]
-    return fit_decay(traj.t[window], dev)
+    return fit_decay(traj.t[window], dev, near=near)

@@ -1,0 +1,93 @@
+"""The closed loop's modes against simulated runs, on every x-y-z case of the arms study.
+
+Run:  python benchmarks/bench_modes.py [--arms panda ur10 xarm7 kinova] [--duration 4]
+
+For each arm of ``flexctrl.studies.arms.ARMS`` on its x-y-z mount (heavy or light, as
+the shipped spec ``arms`` has it), each posture of the spec (the documented one and
+the seeded perturbations 1 and 2 of up to 0.3 rad) and each of PIVS and PFVS with their
+defaults, it computes the slowest oscillating base mode by
+``flexctrl.analysis.closed_loop_modes`` and fits the decay of a simulated run
+(``fit_base_decay``, matrix pencil, from 1.5 s after the push to the end) on that
+mode's dominant axis, pushed along that axis, and reads the fitted pole nearest to the
+predicted one (a run's late motion can be shaped by several modes; the run's dominant
+late pole is printed too) (50 N, or 12.5 N on the light mount, for
+50 ms at 0.5 s). It prints one Markdown row per case with both frequencies and damping
+ratios and their relative differences, the slowest base mode of the arm held rigid
+(``RigidArm``) beside it, and the largest difference over all cases; the issue's bar is
+20 %.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import warnings
+
+import flexctrl as fc
+from flexctrl.analysis import closed_loop_modes, fit_base_decay
+from flexctrl.controllers.vs import VSReachWarning
+from flexctrl.studies import arms
+
+#: The mount each arm uses in the shipped spec (the Kinova Jaco2 is the light arm).
+MOUNT = {"panda": "xyz-heavy", "ur10": "xyz-heavy", "xarm7": "xyz-heavy",
+         "kinova": "xyz-light"}
+
+
+def case(arm: str, seed: int, controller: str, duration: float) -> dict:
+    mount = MOUNT[arm]
+    p = arms.complete({"arm": arm, "mount": mount, "posture_seed": seed,
+                       "controller": controller})
+    robot = arms.build_robot(p)
+    q0 = robot.equilibrium(arms.arm_configuration(robot, arms.posture_angles(robot, p)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", VSReachWarning)
+        modes = closed_loop_modes(robot, arms.vs_controller(robot, controller), q0)
+        slow = modes.slowest_base_mode()
+        axis = arms.MOUNTS[mount].axes[slow.dominant_axis]
+        p = arms.complete({**p, "push_axis": axis,
+                           "push": 12.5 if mount.endswith("light") else 50.0})
+        traj = fc.simulate(robot, arms.vs_controller(robot, controller), duration=duration,
+                           q0=q0, external_force=arms.push_profile(robot, p))
+    fit = fit_base_decay(traj, slow.dominant_axis, start=p["push_start"]
+                         + p["push_duration"] + 1.5, near=slow.s)
+    dominant = fit_base_decay(traj, slow.dominant_axis, start=p["push_start"]
+                              + p["push_duration"] + 1.5)
+    rigid = closed_loop_modes(robot, fc.RigidArm(robot), q0).slowest_base_mode()
+    return {"arm": arm, "seed": seed, "controller": controller, "axis": axis,
+            "completed": traj.completed, "w_modes": slow.frequency, "w_fit": fit.frequency,
+            "z_modes": slow.damping_ratio, "z_fit": fit.damping_ratio,
+            "z_rigid": rigid.damping_ratio, "dominant": dominant.frequency,
+            "dw": abs(fit.frequency - slow.frequency) / slow.frequency,
+            "dz": abs(fit.damping_ratio - slow.damping_ratio) / abs(slow.damping_ratio)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--arms", nargs="+", default=list(MOUNT), choices=list(MOUNT))
+    parser.add_argument("--duration", type=float, default=4.0, help="run length, s")
+    args = parser.parse_args()
+    start = time.perf_counter()
+    print("| arm | posture | controller | axis | frequency modes / fit [rad/s] | damping "
+          "ratio modes / fit | rigid arm's | differences (frequency, damping) | the run's "
+          "dominant late pole [rad/s] |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    rows = []
+    for arm in args.arms:
+        for seed in (0, 1, 2):
+            for controller in ("PIVS", "PFVS"):
+                r = case(arm, seed, controller, args.duration)
+                rows.append(r)
+                print(f"| {arms.ARMS[arm].label} | {'documented' if seed == 0 else seed} | "
+                      f"{controller} | {r['axis']} | {r['w_modes']:.4g} / {r['w_fit']:.4g} | "
+                      f"{r['z_modes']:.3g} / {r['z_fit']:.3g} | {r['z_rigid']:.3g} | "
+                      f"{100 * r['dw']:.2g} %, {100 * r['dz']:.2g} % | {r['dominant']:.4g} |",
+                      flush=True)
+    worst_w = max(r["dw"] for r in rows)
+    worst_z = max(r["dz"] for r in rows)
+    print(f"\n{len(rows)} cases in {time.perf_counter() - start:.0f} s; largest difference "
+          f"modes vs fit: frequency {100 * worst_w:.2g} %, damping ratio {100 * worst_z:.2g} % "
+          f"(bar 20 %); every run completed: {all(r['completed'] for r in rows)}")
+
+
+if __name__ == "__main__":
+    main()
