@@ -42,7 +42,9 @@ def case(arm: str, seed: int, controller: str, duration: float) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", VSReachWarning)
         modes = closed_loop_modes(robot, arms.vs_controller(robot, controller), q0)
-        slow = modes.slowest_base_mode()
+        oscillating = bool(modes.base_modes())  # else every base mode is overdamped
+        slow = modes.slowest_base_mode(oscillating=oscillating,
+                                       min_share=0.2 if oscillating else 0.01)
         axis = arms.MOUNTS[mount].axes[slow.dominant_axis]
         p = arms.complete({**p, "push_axis": axis,
                            "push": 12.5 if mount.endswith("light") else 50.0})
@@ -58,7 +60,8 @@ def case(arm: str, seed: int, controller: str, duration: float) -> dict:
             "z_modes": slow.damping_ratio, "z_fit": fit.damping_ratio,
             "z_rigid": rigid.damping_ratio, "dominant": dominant.frequency,
             "dw": abs(fit.frequency - slow.frequency) / slow.frequency,
-            "dz": abs(fit.damping_ratio - slow.damping_ratio) / abs(slow.damping_ratio)}
+            "dz": abs(fit.damping_ratio - slow.damping_ratio) / abs(slow.damping_ratio),
+            "overdamped": not oscillating}
 
 
 def main() -> None:
@@ -78,7 +81,8 @@ def main() -> None:
                 r = case(arm, seed, controller, args.duration)
                 rows.append(r)
                 print(f"| {arms.ARMS[arm].label} | {'documented' if seed == 0 else seed} | "
-                      f"{controller} | {r['axis']} | {r['w_modes']:.4g} / {r['w_fit']:.4g} | "
+                      f"{controller}{' (overdamped)' if r['overdamped'] else ''} | "
+                      f"{r['axis']} | {r['w_modes']:.4g} / {r['w_fit']:.4g} | "
                       f"{r['z_modes']:.3g} / {r['z_fit']:.3g} | {r['z_rigid']:.3g} | "
                       f"{100 * r['dw']:.2g} %, {100 * r['dz']:.2g} % | {r['dominant']:.4g} |",
                       flush=True)

@@ -121,22 +121,25 @@ class ClosedLoopModes:
         """:math:`\\max |\\lambda|` of the one-period map."""
         return float(max(abs(m.eigenvalue) for m in self.modes)) if self.modes else 0.0
 
-    def base_modes(self, min_share: float = 0.2) -> tuple[Mode, ...]:
+    def base_modes(self, min_share: float = 0.2, oscillating: bool = True) -> tuple[Mode, ...]:
         """The modes whose base share of kinetic energy is at least ``min_share``
-        (dimensionless, default 0.2), slowest decay first."""
+        (dimensionless, default 0.2), slowest decay first; only oscillating ones
+        (complex eigenvalues) unless ``oscillating=False``."""
         return tuple(m for m in self.modes if m.base_share >= min_share
-                     and m.damped_frequency > 0.0)
+                     and (m.damped_frequency > 0.0 or not oscillating))
 
     def slowest_base_mode(self, axis: int | str | None = None,
-                          min_share: float = 0.2) -> Mode:
-        """The least-decaying oscillating base mode (on ``axis``: the one whose largest
-        participation is that axis), among :meth:`base_modes`."""
-        candidates = self.base_modes(min_share)
+                          min_share: float = 0.2, oscillating: bool = True) -> Mode:
+        """The least-decaying base mode (oscillating unless ``oscillating=False``; on
+        ``axis``: the one whose largest participation is that axis), among
+        :meth:`base_modes`."""
+        candidates = self.base_modes(min_share, oscillating)
         if axis is not None:
             j = self.base_axes.index(axis) if isinstance(axis, str) else int(axis)
             candidates = tuple(m for m in candidates if m.dominant_axis == j)
         if not candidates:
-            raise InputError(f"no oscillating base mode with a base share >= {min_share}"
+            raise InputError(f"no {'oscillating ' if oscillating else ''}base mode with a "
+                             f"base share >= {min_share}"
                              + ("" if axis is None else f" on axis {axis!r}"))
         return candidates[0]
 

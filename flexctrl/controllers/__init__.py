@@ -13,12 +13,15 @@ from .vs import (
     DEFAULT_K_V,
     DEFAULT_POSTURE_GAINS,
     DEFAULT_VS_DAMPING,
+    DEFAULT_VS_DAMPING_LEAST_SQUARES,
     DEFAULT_VS_DAMPING_RATIO,
     PAPER_LAW,
     PFVS,
     PIVS,
     RLVS,
     VSController,
+    VSReachWarning,
+    default_vs_method,
 )
 from .vs_momentum_switch import VSMomentumSwitch
 from .vs_switch_off import VSSwitchOff
@@ -28,6 +31,7 @@ __all__ = [
     "DEFAULT_K_V",
     "DEFAULT_POSTURE_GAINS",
     "DEFAULT_VS_DAMPING",
+    "DEFAULT_VS_DAMPING_LEAST_SQUARES",
     "DEFAULT_VS_DAMPING_RATIO",
     "PAPER_LAW",
     "PFVS",
@@ -42,7 +46,9 @@ __all__ = [
     "PhaseSequence",
     "RigidArm",
     "VSController",
+    "VSReachWarning",
     "computed_torque",
+    "default_vs_method",
     "reference_for",
 ]
 # the predecessors' controllers, Refs. [5]-[8]

@@ -100,16 +100,30 @@ DEFAULT_VS_DAMPING_RATIO = 1.0
 #: damped spring on every joint, slow against the end-tip loop.
 DEFAULT_POSTURE_GAINS = (100.0, 20.0)
 #: Default damping of the VS level (:class:`~flexctrl.solvers.DampedLevel`,
-#: dimensionless: rows normalized so that the longest has unit length). Chosen with
-#: :func:`flexctrl.analysis.closed_loop_modes` on the Panda (x-y-z and 6-DOF mounts)
-#: and the UR10 (x-y-z) of the README, scanning 1, 0.5, 0.3, 0.2, 0.1: 0.3 damps every
-#: base mode at least as well as 1.0 did (the Panda's 6-DOF modes at 23-24 rad/s: 0.76-0.81
-#: against 0.20-0.23), while 0.1 and below take the self-motion's authority from the
-#: posture level (a 2.7 rad/s mode grows on the Panda's 6-DOF mount; on the x-y-z mount
-#: a 0.2 rad/s mode grows from 0.01). A direction the arm can hardly reach is met by
-#: sigma^2/(sigma^2 + lambda^2) whatever lambda: that is physics (see
-#: ``DEFAULT_REACH_THRESHOLD``), not tuning.
+#: dimensionless: rows normalized so that the longest has unit length) where the VS
+#: rows can be met exactly (no more rows than the joints the levels above leave).
+#: Chosen with :func:`flexctrl.analysis.closed_loop_modes` (scanning 1, 0.5, 0.3, 0.2,
+#: 0.1 on the Panda and the UR10) and the shipped ``arms`` sweep: on every x-y-z mount
+#: there 0.3 damps every base mode at least as well as 1.0 (the Panda's x-y-z modes at
+#: 34 rad/s: zeta 0.24 -> overdamped), while 0.1 and below take the self-motion's
+#: authority from the posture level (a slow self-motion mode grows). A direction the arm
+#: can hardly reach is met by sigma^2/(sigma^2 + lambda^2) whatever lambda: that is
+#: physics (see ``DEFAULT_REACH_THRESHOLD``), not tuning.
 DEFAULT_VS_DAMPING = 0.3
+#: ... and where they cannot (more VS rows than joints left: least squares, as on a
+#: 6-DOF mount). Then the VS level takes every self-motion direction, and the posture
+#: level keeps only lambda^2/(sigma^2 + lambda^2) of each: with 0.3 the arms sweep saw
+#: late growth on 6-DOF mounts (the UR10 with PIVS, the xArm7 and the Kinova Jaco2 with
+#: PFVS); with 1.0 none.
+DEFAULT_VS_DAMPING_LEAST_SQUARES = 1.0
+
+
+def default_vs_method(robot: FlexibleBaseRobot, rows_above: int, vs_rows: int) -> DampedLevel:
+    """The VS level's default method: :data:`DEFAULT_VS_DAMPING` if its ``vs_rows`` can
+    be met in the ``robot.n - rows_above`` joints the levels above leave,
+    :data:`DEFAULT_VS_DAMPING_LEAST_SQUARES` otherwise."""
+    exact = vs_rows <= robot.n - rows_above
+    return DampedLevel(DEFAULT_VS_DAMPING if exact else DEFAULT_VS_DAMPING_LEAST_SQUARES)
 #: Below this reach index (:mod:`flexctrl.solvers.reach`) of a base direction, the
 #: controller warns that VS can hardly act on it with the tasks above held
 #: (:class:`VSReachWarning`): along it, at most 5 % of the base force per unit joint
@@ -433,7 +447,9 @@ class _PrioritizedVS(VSController):
                     "beta_max (in units of 1/det A) applies to the paper's two-level stack "
                     "only; this stack has an orientation task, a posture level or a vs_method: "
                     "give vs_method=SingularityConsistentLevel(mu_min=...) instead")
-            method = vs_method if vs_method is not None else DampedLevel(DEFAULT_VS_DAMPING)
+            method = vs_method if vs_method is not None else default_vs_method(
+                robot, sum(t.dimension for t in first) if self.end_tip_first else 0,
+                force.dimension)
             levels = [first, second, *posture_level]
             methods = [ExactLevel(), method, *[ExactLevel()] * len(posture_level)]
             stack, solver = levels, HierarchicalSolver(tuple(methods))
@@ -465,9 +481,10 @@ _COMMON_ARGS = """
             matrix, or (``True``) at the orientation of the first state: a 6-D hand task.
         vs_axes: base coordinates the VS task acts on (names such as ``"x"``, ``"rz"``
             or base joint names, or indices); all by default.
-        vs_method: how the VS level is solved: ``DampedLevel(damping)`` (default,
-            damping 0.3: damped least squares in the VS task's metric, which also
-            allows more VS rows than joints left; see ``DEFAULT_VS_DAMPING``) or
+        vs_method: how the VS level is solved: ``DampedLevel(damping)`` (default:
+            damping 0.3 where the VS rows fit in the joints the hand leaves, 1.0 where
+            they do not, :func:`default_vs_method`: damped least squares in the VS
+            task's metric, which also allows more VS rows than joints left) or
             ``SingularityConsistentLevel(mu_min)`` (the Singularity-Consistent method
             on the scale-free index of :mod:`flexctrl.solvers.hierarchy`).
         posture: the lowest level, a posture task on every joint: ``"auto"`` (default)
@@ -595,7 +612,8 @@ class PFVS(VSController):
                 raise InputError("PFVS: damping of B^+ applies to the paper's equal-priority "
                                  "stack only (posture=None, no vs_method); give vs_method="
                                  "DampedLevel(...) instead")
-            method = vs_method if vs_method is not None else DampedLevel(DEFAULT_VS_DAMPING)
+            method = vs_method if vs_method is not None else default_vs_method(
+                robot, path.dimension, force.dimension)
             stack = [path, force, *posture_level]
             solver = HierarchicalSolver((ExactLevel(), method,
                                          *[ExactLevel()] * len(posture_level)))
