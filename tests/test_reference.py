@@ -163,3 +163,13 @@ def test_too_many_vs_axes_for_the_arm_points_to_vs_axes():
     with pytest.raises(InputError, match=r"pass vs_axes with at most 5 of them"):
         fc.PIVS(arm, directions="xyz")
     fc.PIVS(arm, directions="xyz", vs_axes=("x", "y", "ry"))  # accepted
+
+
+def test_the_vs_levels_default_damping_follows_the_stacks_shape(panda_xyz):
+    # x-y-z: 3 VS rows in the 4 joints the hand leaves -> 0.3; a 6-DOF mount: 6 rows in 4
+    # (least squares) -> 1.0, where 0.3 let the self-motion grow in the arms sweep
+    six = panda(("x", "y", "z", "rx", "ry", "rz"))
+    assert fc.PIVS(panda_xyz, directions="xyz").solver.methods[1].damping == 0.3
+    assert fc.PFVS(panda_xyz).solver.methods[1].damping == 0.3
+    assert fc.PIVS(six, directions="xyz").solver.methods[1].damping == 1.0
+    assert fc.PIVS(six, directions="xyz", vs_axes=("x", "ry")).solver.methods[1].damping == 0.3
