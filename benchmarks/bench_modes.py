@@ -7,7 +7,8 @@ the shipped spec ``arms`` has it), each posture of the spec (the documented one 
 the seeded perturbations 1 and 2 of up to 0.3 rad) and each of PIVS and PFVS with their
 defaults, it computes the slowest oscillating base mode by
 ``flexctrl.analysis.closed_loop_modes`` and fits the decay of a simulated run
-(``fit_base_decay``, matrix pencil, from 1.5 s after the push to the end) on that
+(``fit_base_decay``, matrix pencil, from 1.5 s after the push to the end - from the
+push's end for a mode that decays by e^-5 within 1.5 s) on that
 mode's dominant axis, pushed along that axis, and reads the fitted pole nearest to the
 predicted one (a run's late motion can be shaped by several modes; the run's dominant
 late pole is printed too) (50 N, or 12.5 N on the light mount, for
@@ -42,16 +43,20 @@ def case(arm: str, seed: int, controller: str, duration: float) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", VSReachWarning)
         modes = closed_loop_modes(robot, arms.vs_controller(robot, controller), q0)
-        oscillating = bool(modes.base_modes())  # else every base mode is overdamped
-        slow = modes.slowest_base_mode(oscillating=oscillating,
-                                       min_share=0.2 if oscillating else 0.01)
+        # the oscillating base modes; where VS damps them so well that their base share
+        # falls below 0.2, those above 0.02
+        share = 0.2 if modes.base_modes(0.2) else 0.02
+        slow = modes.slowest_base_mode(min_share=share)
         axis = arms.MOUNTS[mount].axes[slow.dominant_axis]
         p = arms.complete({**p, "push_axis": axis,
                            "push": 12.5 if mount.endswith("light") else 50.0})
         traj = fc.simulate(robot, arms.vs_controller(robot, controller), duration=duration,
                            q0=q0, external_force=arms.push_profile(robot, p))
+    # fit from 1.5 s after the push, or right after it for a mode that has decayed by
+    # e^-5 within those 1.5 s (nothing of it is left to fit then)
+    after = 1.5 if slow.decay_rate * 1.5 < 5.0 else 0.05
     fit = fit_base_decay(traj, slow.dominant_axis, start=p["push_start"]
-                         + p["push_duration"] + 1.5, near=slow.s)
+                         + p["push_duration"] + after, near=slow.s)
     dominant = fit_base_decay(traj, slow.dominant_axis, start=p["push_start"]
                               + p["push_duration"] + 1.5)
     rigid = closed_loop_modes(robot, fc.RigidArm(robot), q0).slowest_base_mode()
@@ -61,7 +66,7 @@ def case(arm: str, seed: int, controller: str, duration: float) -> dict:
             "z_rigid": rigid.damping_ratio, "dominant": dominant.frequency,
             "dw": abs(fit.frequency - slow.frequency) / slow.frequency,
             "dz": abs(fit.damping_ratio - slow.damping_ratio) / abs(slow.damping_ratio),
-            "overdamped": not oscillating}
+            "weak share": share < 0.2, "after": after}
 
 
 def main() -> None:
@@ -81,7 +86,7 @@ def main() -> None:
                 r = case(arm, seed, controller, args.duration)
                 rows.append(r)
                 print(f"| {arms.ARMS[arm].label} | {'documented' if seed == 0 else seed} | "
-                      f"{controller}{' (overdamped)' if r['overdamped'] else ''} | "
+                      f"{controller}{' (base share < 0.2)' if r['weak share'] else ''} | "
                       f"{r['axis']} | {r['w_modes']:.4g} / {r['w_fit']:.4g} | "
                       f"{r['z_modes']:.3g} / {r['z_fit']:.3g} | {r['z_rigid']:.3g} | "
                       f"{100 * r['dw']:.2g} %, {100 * r['dz']:.2g} % | {r['dominant']:.4g} |",
