@@ -197,6 +197,43 @@ def _stop_group(proc: subprocess.Popen) -> None:
             continue
 
 
+def _digest(path: Path) -> str:
+    """``"<sha256> <size>"`` of a file (what a build records beside its library)."""
+    h = hashlib.sha256()
+    size = 0
+    with open(path, "rb") as f:
+        while chunk := f.read(1 << 20):
+            h.update(chunk)
+            size += len(chunk)
+    return f"{h.hexdigest()} {size}"
+
+
+def _check_library(path: Path) -> str | None:
+    """Why the file a compiler wrote is not a shared library (None if it looks like
+    one): missing, empty, or without the ELF header."""
+    try:
+        size = path.stat().st_size
+        with open(path, "rb") as f:
+            head = f.read(4)
+    except OSError as exc:
+        return f"it cannot be read ({exc.strerror or exc})"
+    if size == 0:
+        return "it is empty"
+    if sys.platform.startswith("linux") and head != b"\x7fELF":
+        return f"it is not a shared library (starts with {head!r}, not an ELF header)"
+    return None
+
+
+def _trusted(target: Path, record: Path) -> bool:
+    """Whether ``target`` is the library a build recorded in ``record`` (same SHA-256
+    and size): a truncated or altered library is never loaded (loading a truncated one
+    kills the process with a bus error)."""
+    try:
+        return record.read_text().strip() == _digest(target)
+    except OSError:
+        return False
+
+
 def build(folder: Path | None = None) -> Path:
     """Compile the core into the cache (once; other processes wait on a lock) and
     return the library's path. Raises :class:`NativeBuildError` with the reason.
@@ -216,6 +253,7 @@ def build(folder: Path | None = None) -> Path:
     key = build_key()
     target = folder / f"{MODULE_NAME}-{key}{sysconfig.get_config_var('EXT_SUFFIX')}"
     failed = folder / f".{MODULE_NAME}-{key}.failed"
+    record = folder / f".{target.name}.sha256"
     try:
         folder.mkdir(parents=True, exist_ok=True, mode=0o700)
     except OSError as exc:
@@ -224,12 +262,21 @@ def build(folder: Path | None = None) -> Path:
     rebuild = os.environ.get("FLEXCTRL_NATIVE", "").strip().lower() == "rebuild"
     with open(folder / ".lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # one process compiles, the others wait
-        if target.is_file():
+        if rebuild:  # asked for: whatever the cache holds
+            for stale in (target, record, failed):
+                with contextlib.suppress(FileNotFoundError):
+                    stale.unlink()
+        if target.is_file() or target.is_symlink():
             try:
                 _check_private(target)
-                return target
+                if _trusted(target, record):
+                    return target
+                print(f"flexctrl: the cached C++ core {target} is not the library that was "
+                      f"built (truncated, altered or unrecorded): building it again",
+                      file=sys.stderr, flush=True)
             except NativeBuildError:  # e.g. built group-writable: rebuild it privately
-                target.unlink()
+                pass
+            target.unlink()
         if failed.is_file() and not rebuild:
             raise NativeBuildError(f"{failed.read_text().strip()} (an earlier build; "
                                    f"FLEXCTRL_NATIVE=rebuild or deleting {failed} retries)")
@@ -255,8 +302,17 @@ def build(folder: Path | None = None) -> Path:
                 with contextlib.suppress(OSError):
                     write_text_atomically(failed, message + "\n")
                 raise NativeBuildError(message)
+            bad = _check_library(Path(tmp))
+            if bad is not None:
+                message = (f"the compiler {command[0]} exited with status 0 but did not write "
+                           f"the library: {bad}")
+                with contextlib.suppress(OSError):
+                    write_text_atomically(failed, message + "\n")
+                raise NativeBuildError(message)
             os.chmod(tmp, 0o700)
+            digest = _digest(Path(tmp))
             os.replace(tmp, target)  # atomic: never a half-written library
+            write_text_atomically(record, digest + "\n")
             print(f"flexctrl: C++ core built in {time.perf_counter() - started:.0f} s "
                   f"({target})", file=sys.stderr, flush=True)
             with contextlib.suppress(FileNotFoundError):
