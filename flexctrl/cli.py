@@ -337,13 +337,13 @@ def cmd_sweep(args) -> int:
     from .studies import load_spec, run_sweep
     from .studies.plot import save_map
 
-    spec = load_spec(args.spec)
+    spec = load_spec(args.spec, max_runs=args.max_runs)
     out = _out_folder(Path(args.out) if args.out else Path("results") / spec.name)
     start = time.perf_counter()
     res = run_sweep(spec, out, workers=args.workers, scheduler=args.scheduler,
                     progress=not args.no_progress, limit=args.limit)
     bounded = sum(r["bounded"] for r in res.rows)
-    print(f"{spec.name}: {len(res.rows)} of {len(spec.runs())} runs in {res.path} "
+    print(f"{spec.name}: {len(res.rows)} of {spec.count} runs in {res.path} "
           f"({res.ran} run now, {res.skipped} already there; {bounded} bounded; "
           f"{time.perf_counter() - start:.1f} s)")
     if res.complete:
@@ -525,6 +525,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--limit", type=positive_int, default=None,
                    help="stop after this many new runs, >= 1 (default: no limit; rerun to "
                         "resume)")
+    s.add_argument("--max-runs", type=positive_int, default=None,
+                   help="allow a spec of up to this many runs (default: the spec's [sweep] "
+                        "max_runs, else 10000); the count is checked before any run")
     _execution_options(s)
     s.set_defaults(func=cmd_sweep)
 

@@ -406,3 +406,53 @@ def test_a_compiler_that_writes_nothing_is_a_failed_build(tmp_path):
         assert "/bin/true exited with status 0 but did not write the library: it is empty" \
             in proc.stdout
     assert not list((tmp_path / "cache" / "native").glob("flexctrl_native-*"))
+
+
+# ------------------------------------- 6. specs checked whole, counted, before any run
+BAD_SPECS = {
+    "a million grid values": ("[grid]\npush = { linspace = [0, 1, 1000000] }",
+                              r"1000000 runs, more than the limit of 10000.*--max-runs"),
+    "a hundred million samples": ("[random]\nsamples = 100000000",
+                                  r"random.samples = 100000000 gives 100000000 runs"),
+    "a negative push duration": ("[grid]\npush_duration = [0.05, -0.05]",
+                                 r"grid.push_duration.*'push_duration' must be finite and > 0, "
+                                 r"got -0.05"),
+    "an infinite push": ("[grid]\npush = [1.0, inf]", r"grid.push.*'push' must be finite"),
+    "a negative seed": ("[fixed]\nseed = -1", r"fixed.seed.*'seed' must be.*>= 0.*got -1"),
+    "an overflowing logspace": ("[grid]\nK_p = { logspace = [1, 400, 3] }",
+                                r"grid.K_p \(logspace\).*got inf"),
+    "a run of 1e9 control periods": ("[fixed]\nduration = 1e4\ncontrol_period = 1e-5",
+                                     r"1e\+09 control periods, more than 10000000"),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(BAD_SPECS))
+def test_a_spec_out_of_range_or_too_big_is_refused_before_any_run(tmp_path, kind, monkeypatch):
+    from flexctrl.studies import engine, run_sweep
+
+    body, says = BAD_SPECS[kind]
+    spec = tmp_path / "bad.toml"
+    spec.write_text(f'[sweep]\nname = "bad"\n{body}\n')
+    ran = []
+    monkeypatch.setattr(engine, "read_rows", lambda path: ran.append(path) or [])
+    start = time.monotonic()
+    with pytest.raises(InputError, match=says) as info:
+        run_sweep(spec, tmp_path / "out", workers=1, progress=False, func=fake_row)
+    assert str(spec) in str(info.value)
+    assert time.monotonic() - start < 5.0 and not ran
+
+
+def test_a_big_spec_runs_with_an_explicit_limit_and_workers_are_capped(tmp_path, capsys):
+    from flexctrl.studies import load_spec, run_sweep
+
+    spec = tmp_path / "big.toml"
+    spec.write_text('[sweep]\nname = "big"\n[grid]\npush = { linspace = [0, 1, 12000] }\n')
+    with pytest.raises(InputError, match="12000 runs"):
+        load_spec(spec)
+    assert load_spec(spec, max_runs=12000).count == 12000
+    res = run_sweep(_small_spec(tmp_path), tmp_path / "out", workers=os.cpu_count() + 1000,
+                    progress=False, func=fake_row)
+    assert res.complete
+    err = capsys.readouterr().err
+    assert f"workers = {os.cpu_count() + 1000} is more than" in err
+    assert f"using {os.cpu_count()}" in err

@@ -312,7 +312,7 @@ class SweepResult:
 
 def run_sweep(spec: SweepSpec | str | Path, out: str | Path, *, workers: int | None = None,
               scheduler: str | None = None, progress: bool = True,
-              limit: int | None = None,
+              limit: int | None = None, max_runs: int | None = None,
               on_row: Callable[[dict], None] | None = None,
               func: Callable[[dict], dict] = run_row) -> SweepResult:
     """Run the runs of ``spec`` that ``out/results.csv`` does not hold yet.
@@ -327,13 +327,15 @@ def run_sweep(spec: SweepSpec | str | Path, out: str | Path, *, workers: int | N
         progress: show a tqdm progress bar on stderr.
         limit: stop after this many new rows (None: all) - for budgets and tests;
             the rest runs on the next call.
+        max_runs: the most runs a spec given by name or path may have (default: its
+            ``[sweep] max_runs``, else :data:`~flexctrl.studies.spec.MAX_RUNS`).
         on_row: called with each new row once it is written.
         func: what runs one parameter set (a picklable top-level function).
 
     Returns:
         A :class:`SweepResult`.
     """
-    spec = spec if isinstance(spec, SweepSpec) else load_spec(spec)
+    spec = spec if isinstance(spec, SweepSpec) else load_spec(spec, max_runs=max_runs)
     workers = check_workers(workers)
     check_scheduler(scheduler)
     if limit is not None and (isinstance(limit, bool) or not isinstance(limit, int)

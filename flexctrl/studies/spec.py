@@ -43,6 +43,7 @@ naming the file and the problem.
 from __future__ import annotations
 
 import itertools
+import math
 import re
 import sys
 from dataclasses import dataclass, field
@@ -66,8 +67,58 @@ else:  # pragma: no cover - Python 3.10
 SPEC_DIR = Path(__file__).resolve().parent / "specs"
 
 _TABLES = {"sweep", "fixed", "grid", "cases", "random", "plot"}
-_SWEEP_KEYS = {"name", "title", "description"}
+_SWEEP_KEYS = {"name", "title", "description", "max_runs"}
 _PLOT_KEYS = {"x", "y", "x_log", "y_log"}
+
+#: Most runs a spec may have unless it (``[sweep] max_runs``) or the caller
+#: (``max_runs=``, ``flexctrl sweep --max-runs``) allows more; counted before any run.
+MAX_RUNS = 10_000
+
+
+@dataclass(frozen=True)
+class Range:
+    """The values a numeric parameter may take: ``low`` (excluded if ``strict``) up to
+    ``high``, finite unless ``inf_ok`` (+inf allowed: "no limit")."""
+
+    low: float = -math.inf
+    strict: bool = False
+    high: float = math.inf
+    inf_ok: bool = False
+
+    def describe(self) -> str:
+        low = ("" if self.low == -math.inf
+               else f"{'>' if self.strict else '>='} {self.low:.15g}")
+        high = "" if self.high == math.inf else f"<= {self.high:.15g}"
+        parts = [p for p in (low, high) if p]
+        return (" and ".join(["finite", *parts]) if not self.inf_ok
+                else " and ".join(parts) + " (inf: none)")
+
+    def admits(self, value: float) -> bool:
+        if math.isnan(value) or (math.isinf(value) and not (self.inf_ok and value > 0)):
+            return False
+        return (value > self.low if self.strict else value >= self.low) and value <= self.high
+
+
+_POSITIVE, _NONNEGATIVE, _FINITE = Range(0.0, True), Range(0.0), Range()
+#: The range of every numeric parameter of
+#: :data:`~flexctrl.studies.scenario.PARAMETERS` (a new one is at least finite).
+RANGES: dict[str, Range] = {
+    "K_p": _NONNEGATIVE, "K_v": _NONNEGATIVE, "g_b": _NONNEGATIVE, "beta_max": _POSITIVE,
+    "threshold": _NONNEGATIVE, "hysteresis": Range(1.0), "min_singular_value": _NONNEGATIVE,
+    "push": _FINITE, "push_duration": _POSITIVE, "push_start": _NONNEGATIVE,
+    "duration": Range(0.0, True, 1e5), "control_period": Range(0.0, True, 1.0),
+    "mass_scale": _POSITIVE, "inertia_scale": _POSITIVE, "stiffness_scale": _POSITIVE,
+    "damping_scale": _NONNEGATIVE, "joint_damping_scale": _NONNEGATIVE,
+    "accel_noise": _NONNEGATIVE, "accel_bias": _FINITE, "velocity_noise": _NONNEGATIVE,
+    "velocity_bias": _FINITE, "delay": Range(0.0, False, 1e6), "torque_limit": Range(
+        0.0, True, inf_ok=True), "seed": Range(0.0, False, 2.0**32 - 1),
+    "max_speed": Range(0.0, True, inf_ok=True), "max_base_deflection": Range(0.0, True,
+                                                                             inf_ok=True),
+}
+#: Largest spec file read, bytes.
+MAX_SPEC_BYTES = 1024**2
+#: Most control periods one run may have (duration / control_period).
+MAX_STEPS = 10_000_000
 
 
 @dataclass(frozen=True)
@@ -109,6 +160,12 @@ class SweepSpec:
         return out
 
     @property
+    def count(self) -> int:
+        """How many runs: cases x grid points x samples, counted without making them."""
+        return (max(len(self.cases), 1) * math.prod(len(v) for v in self.grid.values())
+                * max(len(self.samples), 1))
+
+    @property
     def varied(self) -> list[str]:
         """Parameters that take more than one value over the runs."""
         runs = self.runs()
@@ -130,7 +187,9 @@ def _values(name: str, raw, source: str) -> list:
                 raise InputError(f"grid.{name}: {kind} takes [start, stop, count] with a "
                                  f"whole count >= 1, got {args!r}{_where(source)}")
             fn = np.logspace if kind == "logspace" else np.linspace
-            return [coerce(name, float(v)) for v in fn(args[0], args[1], int(args[2]))]
+            with np.errstate(over="ignore"):
+                values = fn(args[0], args[1], int(args[2]))
+            return [_coerce(name, float(v), source, f"grid.{name} ({kind})") for v in values]
         raise InputError(f"grid.{name}: expected a list of values or "
                          f"{{ logspace = [a, b, n] }} / {{ linspace = [a, b, n] }}, got "
                          f"{raw!r}{_where(source)}")
@@ -141,10 +200,36 @@ def _values(name: str, raw, source: str) -> list:
 
 
 def _coerce(name: str, value, source: str, where: str):
+    """``value`` as parameter ``name``'s type and in its :data:`RANGES`."""
     try:
-        return coerce(name, value)
+        value = coerce(name, value)
     except InputError as exc:
         raise InputError(f"{where}: {exc}{_where(source)}") from None
+    r = RANGES.get(name, _FINITE) if PARAMETERS[name].kind is not str else None
+    if r is not None and not r.admits(float(value)):
+        raise InputError(f"{where}: parameter {name!r} must be {r.describe()}, got "
+                         f"{value!r}{_where(source)}")
+    return value
+
+
+def _count(raw) -> int:
+    """How many values a grid entry gives, without making them (0: not a valid entry,
+    left to :func:`_values` to explain)."""
+    if isinstance(raw, list):
+        return len(raw)
+    if isinstance(raw, dict) and len(raw) == 1 and next(iter(raw)) in ("linspace", "logspace"):
+        args = next(iter(raw.values()))
+        if isinstance(args, list) and len(args) == 3 and isinstance(args[2], int) \
+                and not isinstance(args[2], bool):
+            return max(args[2], 0)
+    return 0
+
+
+def _check_count(count: int, max_runs: int, source: str, what: str) -> None:
+    if count > max_runs:
+        raise InputError(f"{what} gives {count} runs, more than the limit of {max_runs}: "
+                         f"raise it explicitly with [sweep] max_runs = {count} or "
+                         f"--max-runs {count}{_where(source)}")
 
 
 def _params(table, source: str, where: str) -> dict:
@@ -154,9 +239,9 @@ def _params(table, source: str, where: str) -> dict:
     return {k: _coerce(k, v, source, f"{where}.{k}") for k, v in table.items()}
 
 
-def _random_samples(table, source: str) -> tuple:
+def _random_samples(table, source: str, max_runs: int) -> tuple:
     if not isinstance(table, dict):
-        raise InputError(f"[random] must be a table{_where(source)}")
+        raise InputError(f"[random] must be a table, got {table!r}{_where(source)}")
     unknown = set(table) - {"samples", "seed", "ranges"}
     if unknown:
         raise InputError(f"[random]: unknown key(s) {sorted(unknown)}; expected samples, "
@@ -165,10 +250,14 @@ def _random_samples(table, source: str) -> tuple:
     if not isinstance(n, int) or isinstance(n, bool) or n < 1:
         raise InputError(f"random.samples must be a whole number >= 1, got {n!r}"
                          f"{_where(source)}")
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+    _check_count(n, max_runs, source, f"random.samples = {n}")
+    if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**63:
         raise InputError(f"random.seed must be a whole number >= 0, got {seed!r}"
                          f"{_where(source)}")
     ranges = table.get("ranges", {})
+    if not isinstance(ranges, dict):
+        raise InputError(f"random.ranges must be a table of parameter = [low, high], got "
+                         f"{ranges!r}{_where(source)}")
     bounds = {}
     for name, r in sorted(ranges.items()):
         if name not in PARAMETERS or PARAMETERS[name].kind is not float:
@@ -178,15 +267,18 @@ def _random_samples(table, source: str) -> tuple:
         if isinstance(r, list) and len(r) == 2:
             low, high, log = r[0], r[1], False
         elif isinstance(r, dict) and set(r) <= {"low", "high", "log"} and {"low", "high"} <= set(r):
-            low, high, log = r["low"], r["high"], bool(r.get("log", False))
+            low, high, log = r["low"], r["high"], r.get("log", False)
+            if not isinstance(log, bool):
+                raise InputError(f"random.ranges.{name}.log must be true or false, got "
+                                 f"{log!r}{_where(source)}")
         else:
             raise InputError(f"random.ranges.{name}: expected [low, high] or "
                              f"{{ low = ..., high = ..., log = true }}, got {r!r}"
                              f"{_where(source)}")
         low = _coerce(name, low, source, f"random.ranges.{name}")
         high = _coerce(name, high, source, f"random.ranges.{name}")
-        if not low <= high or (log and low <= 0):
-            raise InputError(f"random.ranges.{name}: need low <= high (and low > 0 for "
+        if not low <= high or (log and low <= 0) or not math.isfinite(high - low):
+            raise InputError(f"random.ranges.{name}: need finite low <= high (and low > 0 for "
                              f"log), got [{low}, {high}]{_where(source)}")
         bounds[name] = (low, high, log)
     samples = []
@@ -202,8 +294,57 @@ def _random_samples(table, source: str) -> tuple:
     return tuple(samples)
 
 
-def parse_spec(data: dict, source: str = "") -> SweepSpec:
-    """A :class:`SweepSpec` from the parsed TOML ``data``."""
+def _text(table: dict, key: str, source: str, where: str) -> str:
+    value = table.get(key, "")
+    if not isinstance(value, str):
+        raise InputError(f"{where}.{key} must be a string, got {value!r}{_where(source)}")
+    return value
+
+
+def _plot(table, source: str) -> dict:
+    """``[plot]`` checked: ``x`` a parameter, ``y`` one or a list of them, the ``*_log``
+    keys true or false."""
+    if not isinstance(table, dict):
+        raise InputError(f"[plot] must be a table, got {table!r}{_where(source)}")
+    plot = dict(table)
+    bad = set(plot) - _PLOT_KEYS
+    if bad:
+        raise InputError(f"[plot]: unknown key(s) {sorted(bad)}; expected "
+                         f"{', '.join(sorted(_PLOT_KEYS))}{_where(source)}")
+    if isinstance(plot.get("y"), str):
+        plot["y"] = [plot["y"]]
+    for axis in ("x", "y"):
+        if axis not in plot:
+            continue
+        names = [plot[axis]] if axis == "x" else plot[axis]
+        if not isinstance(names, list) or not all(isinstance(p, str) for p in names):
+            raise InputError(f"plot.{axis} must be a parameter's name"
+                             f"{' or a list of names' if axis == 'y' else ''}, got "
+                             f"{plot[axis]!r}{_where(source)}")
+        for p in names:
+            if p not in PARAMETERS:
+                raise InputError(f"plot.{axis}: unknown parameter {p!r}{_where(source)}")
+    for key in ("x_log", "y_log"):
+        if key in plot and not isinstance(plot[key], bool):
+            raise InputError(f"plot.{key} must be true or false, got {plot[key]!r}"
+                             f"{_where(source)}")
+    return plot
+
+
+def _max_runs(value, where: str, source: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise InputError(f"{where} must be a whole number >= 1, got {value!r}"
+                         f"{_where(source)}")
+    return value
+
+
+def parse_spec(data: dict, source: str = "", *, max_runs: int | None = None) -> SweepSpec:
+    """A :class:`SweepSpec` from the parsed TOML ``data``, checked whole before any run:
+    every table and key and the type of every value, every parameter value in its
+    :data:`RANGES`, and the number of runs (counted, not made) at most ``max_runs``
+    (default: the spec's ``[sweep] max_runs``, else :data:`MAX_RUNS`)."""
+    if not isinstance(data, dict):
+        raise InputError(f"a spec is a TOML table, got {type(data).__name__}{_where(source)}")
     unknown = set(data) - _TABLES
     if unknown:
         raise InputError(f"unknown table(s) {sorted(unknown)}; a spec has "
@@ -219,43 +360,55 @@ def parse_spec(data: dict, source: str = "") -> SweepSpec:
     if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_-]+", name):
         raise InputError(f"sweep.name must be letters, digits, '-' or '_', got {name!r}"
                          f"{_where(source)}")
+    title = _text(sweep, "title", source, "sweep")
+    description = _text(sweep, "description", source, "sweep")
+    if max_runs is None:
+        max_runs = _max_runs(sweep.get("max_runs", MAX_RUNS), "sweep.max_runs", source)
+    else:
+        max_runs = _max_runs(max_runs, "max_runs", source)
     fixed = _params(data.get("fixed", {}), source, "fixed")
     grid_table = data.get("grid", {})
     if not isinstance(grid_table, dict):
-        raise InputError(f"[grid] must be a table{_where(source)}")
+        raise InputError(f"[grid] must be a table, got {grid_table!r}{_where(source)}")
+    cases = data.get("cases", [])
+    if not isinstance(cases, list):
+        raise InputError(f"cases must be an array of tables ([[cases]]){_where(source)}")
+    # the number of runs, counted from the sizes before any value is made
+    count = max(len(cases), 1)
+    for key, raw in grid_table.items():
+        count *= max(_count(raw), 1)
+        _check_count(count, max_runs, source, f"[grid] (up to grid.{key})")
+    if isinstance(data.get("random"), dict):
+        samples_n = data["random"].get("samples")
+        if isinstance(samples_n, int) and not isinstance(samples_n, bool) and samples_n > 0:
+            _check_count(count * samples_n, max_runs, source,
+                         f"[grid] x [[cases]] x random.samples = {samples_n}")
     grid = {}
     for key, raw in grid_table.items():
         if key not in PARAMETERS:
             _coerce(key, None, source, f"grid.{key}")  # raises: unknown parameter
         grid[key] = _values(key, raw, source)
-    cases = data.get("cases", [])
-    if not isinstance(cases, list):
-        raise InputError(f"cases must be an array of tables ([[cases]]){_where(source)}")
     cases = tuple(_params(c, source, f"cases[{i}]") for i, c in enumerate(cases))
-    samples = _random_samples(data["random"], source) if "random" in data else ()
+    samples = _random_samples(data["random"], source, max_runs) if "random" in data else ()
     if samples and ("seed" in fixed or "seed" in grid):
         samples = tuple({k: v for k, v in s.items() if k != "seed"} for s in samples)
-    plot = dict(data.get("plot", {}))
-    bad = set(plot) - _PLOT_KEYS
-    if bad:
-        raise InputError(f"[plot]: unknown key(s) {sorted(bad)}; expected "
-                         f"{', '.join(sorted(_PLOT_KEYS))}{_where(source)}")
-    if isinstance(plot.get("y"), str):
-        plot["y"] = [plot["y"]]
-    for axis in ("x", "y"):
-        for p in ([plot[axis]] if axis == "x" and axis in plot else plot.get(axis, [])):
-            if p not in PARAMETERS:
-                raise InputError(f"plot.{axis}: unknown parameter {p!r}{_where(source)}")
-    spec = SweepSpec(name=name, title=str(sweep.get("title", "")),
-                     description=str(sweep.get("description", "")), fixed=fixed, grid=grid,
+    plot = _plot(data.get("plot", {}), source)
+    spec = SweepSpec(name=name, title=title, description=description, fixed=fixed, grid=grid,
                      cases=cases, samples=samples, plot=plot, source=source)
-    spec.runs()  # checks every combination (e.g. types after merging)
+    _check_count(spec.count, max_runs, source, f"spec {name!r}")
+    runs = spec.runs()  # checks every combination (e.g. types after merging)
+    for i, run in enumerate(runs):
+        steps = run["duration"] / run["control_period"]
+        if steps > MAX_STEPS:
+            raise InputError(f"run {i} of spec {name!r}: duration {run['duration']:g} s at "
+                             f"control_period {run['control_period']:g} s is {steps:.3g} "
+                             f"control periods, more than {MAX_STEPS}{_where(source)}")
     return spec
 
 
-def load_spec(path_or_name: str | Path) -> SweepSpec:
+def load_spec(path_or_name: str | Path, *, max_runs: int | None = None) -> SweepSpec:
     """A spec from a TOML file, or a shipped one by name (``"push"``, ``"beta-max"``,
-    see :func:`shipped_specs`)."""
+    see :func:`shipped_specs`), checked whole by :func:`parse_spec`."""
     path = Path(path_or_name)
     if not path.suffix and not path.exists():
         shipped = SPEC_DIR / f"{path_or_name}.toml"
@@ -265,11 +418,20 @@ def load_spec(path_or_name: str | Path) -> SweepSpec:
         path = shipped
     if not path.is_file():
         raise InputError(f"spec file {str(path)!r} does not exist")
+    if path.stat().st_size > MAX_SPEC_BYTES:
+        raise InputError(f"spec file {str(path)!r} is {path.stat().st_size} bytes, more than "
+                         f"a spec's {MAX_SPEC_BYTES}")
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise InputError(f"spec file {str(path)!r} is not UTF-8 text (a binary file?): "
+                         f"{exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: not valid TOML: {exc}") from None
-    return parse_spec(data, str(path))
+    except RecursionError:
+        raise InputError(f"spec file {str(path)!r} nests arrays or tables too deeply") \
+            from None
+    return parse_spec(data, str(path), max_runs=max_runs)
 
 
 def shipped_specs() -> list[str]:
