@@ -11,6 +11,23 @@ from numpy.typing import ArrayLike
 from .errors import InputError
 
 
+def _is_bool(value) -> bool:
+    """Whether ``value`` is a bool or holds one (a bool array, a list with a bool): a
+    bool where a number is expected is a mistake (``True`` would read as 1)."""
+    if isinstance(value, (bool, np.bool_)):
+        return True
+    if isinstance(value, np.ndarray):
+        return value.dtype == np.bool_
+    if isinstance(value, (list, tuple)):
+        return any(_is_bool(v) for v in value)
+    return False
+
+
+def _refuse_bool(value, name: str) -> None:
+    if _is_bool(value):
+        raise InputError(f"{name} must be a number, not a boolean: got {value!r}")
+
+
 def vector(value: ArrayLike, size: int, name: str, copy: bool = True) -> np.ndarray:
     """Return ``value`` as a finite float vector of length ``size``.
 
@@ -22,6 +39,7 @@ def vector(value: ArrayLike, size: int, name: str, copy: bool = True) -> np.ndar
         if math.isfinite(value @ value) or np.isfinite(value).all():
             return value.copy() if copy else value
         raise InputError(f"{name} must be finite, got {value}")
+    _refuse_bool(value, name)
     if np.iscomplexobj(value):
         raise InputError(f"{name} must be real, got a complex value {value!r}")
     try:
@@ -43,6 +61,7 @@ def square_matrix(value: ArrayLike, size: int, name: str) -> np.ndarray:
     A scalar means that scalar times the identity and a vector a diagonal matrix,
     so ``191.0``, ``[191.0]`` and ``[[191.0]]`` all mean the same 1 x 1 stiffness.
     """
+    _refuse_bool(value, name)
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -82,6 +101,7 @@ def diagonal_or_none(matrix: np.ndarray) -> np.ndarray | None:
 
 def positive(value: float, name: str) -> float:
     """A finite, strictly positive scalar."""
+    _refuse_bool(value, name)
     try:
         x = float(value)
     except (TypeError, ValueError):
@@ -93,6 +113,7 @@ def positive(value: float, name: str) -> float:
 
 def nonnegative(value: float, name: str) -> float:
     """A finite scalar >= 0."""
+    _refuse_bool(value, name)
     try:
         x = float(value)
     except (TypeError, ValueError):
@@ -116,6 +137,7 @@ def real_array(value, name: str, expected: str) -> np.ndarray:
     """``value`` as a float array, or an :class:`InputError`: complex values, or values
     that are not numbers (``expected`` says what was expected, e.g. "a numeric (N, 3)
     array")."""
+    _refuse_bool(value, name)
     if np.iscomplexobj(value):
         raise InputError(f"{name} must be real, got a complex array")
     try:

@@ -111,6 +111,9 @@ class Impulse(TimeProfile):
 
     def __init__(self, magnitude: float = 3.0, start: float = 1.0, duration: float = 0.05,
                  direction: ArrayLike = (1.0,)) -> None:
+        if isinstance(magnitude, (bool, np.bool_)) or isinstance(start, (bool, np.bool_)):
+            raise InputError(f"impulse magnitude and start must be numbers, not booleans: got "
+                             f"{magnitude!r}, {start!r}")
         try:
             self.magnitude = float(magnitude)
             self.start = float(start)
@@ -119,8 +122,15 @@ class Impulse(TimeProfile):
         if not (np.isfinite(self.magnitude) and np.isfinite(self.start)):
             raise InputError("impulse magnitude and start must be finite")
         self.duration = _checks.positive(duration, "impulse duration")
-        d = np.array(direction, dtype=float).reshape(-1)
+        _checks._refuse_bool(direction, "impulse direction")
+        try:
+            d = np.array(direction, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise InputError(f"impulse direction must be numbers, got {direction!r}") from None
         self.direction = _checks.vector(d, d.size, "impulse direction")
+        if not self.direction.any():
+            raise InputError(f"impulse direction {direction!r} is zero: the push would push "
+                             f"nothing (give a non-zero direction, or no push)")
         self.size = d.size
         self.end = self.start + self.duration
         if not np.isfinite(self.end):

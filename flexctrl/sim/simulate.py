@@ -236,6 +236,7 @@ def _torque_limits(robot: FlexibleBaseRobot, torque_limits) -> np.ndarray | None
     n = robot.n
     if torque_limits is None:
         return None
+    _checks._refuse_bool(torque_limits, "torque_limits")  # True would saturate at 1 N m
     if isinstance(torque_limits, str):
         if torque_limits != "urdf":
             raise InputError(f"torque_limits must be 'urdf', an array of {n} limits (N m) or "
