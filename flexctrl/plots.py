@@ -196,7 +196,10 @@ def vs_figure(traj: Trajectory, title: str) -> Figure:
 
     Reads the signals ``end_tip_error`` and either ``level_index`` and ``level_scale``
     or ``det_A`` with ``det_B`` or ``beta`` (``orientation_error`` where logged;
-    :data:`flexctrl.signals.READERS`)."""
+    :data:`flexctrl.signals.READERS`); a run without samples (its controller failed at
+    the start) gives a figure that says so."""
+    if len(traj) == 0:
+        return _empty_figure(traj, title)
     fig = plt.figure(figsize=(11.0, 7.5), constrained_layout=True)
     grid = fig.add_gridspec(2, 2)
     ax_a = fig.add_subplot(grid[0, 0])
@@ -206,15 +209,36 @@ def vs_figure(traj: Trajectory, title: str) -> Figure:
     ax_b1.tick_params(labelbottom=False)
     ax_c = fig.add_subplot(grid[1, 0])
     ax_d = fig.add_subplot(grid[1, 1])
-    plot_joint_angles(ax_a, traj)
-    plot_determinants(ax_b1, ax_b2, traj)
-    plot_base(ax_c, traj)
-    plot_end_tip_errors(ax_d, traj)
+    for draw, axes in ((plot_joint_angles, (ax_a,)), (plot_determinants, (ax_b1, ax_b2)),
+                       (plot_base, (ax_c,)), (plot_end_tip_errors, (ax_d,))):
+        try:
+            draw(*axes, traj)
+        except KeyError as exc:  # a run that failed before its controller logged anything
+            _not_logged(axes, traj, exc.args[0] if exc.args else "a signal")
     for ax, name in ((ax_a, "(a)"), (ax_b1, "(b)"), (ax_c, "(c)"), (ax_d, "(d)")):
         letter(ax, name)
     full_time_axis(fig, traj)
     fig.suptitle(title if traj.completed else f"{title}\nstopped: {traj.message}")
     return fig
+
+
+def _empty_figure(traj: Trajectory, title: str) -> Figure:
+    """A figure for a run that has no samples, saying why."""
+    fig = plt.figure(figsize=(11.0, 3.0), constrained_layout=True)
+    fig.text(0.5, 0.5, f"the run has no samples: {traj.status}"
+             f"{' (' + traj.message + ')' if traj.message else ''}", ha="center", va="center",
+             wrap=True, fontsize=10)
+    fig.suptitle(title)
+    return fig
+
+
+def _not_logged(axes, traj: Trajectory, signal: str) -> None:
+    """Panels whose signal the run never logged: cleared, with a note saying so."""
+    for ax in axes:
+        ax.cla()
+    why = f"stopped at t = {traj.t[-1]:g} s" if len(traj) else "has no samples"
+    axes[0].text(0.5, 0.5, f"{signal} was not logged: the run {why}", ha="center",
+                 va="center", transform=axes[0].transAxes, fontsize=9, wrap=True)
 
 
 def full_time_axis(fig: Figure, traj: Trajectory) -> None:
@@ -230,6 +254,8 @@ def full_time_axis(fig: Figure, traj: Trajectory) -> None:
 
 def response_figure(traj: Trajectory, title: str | None = None) -> Figure:
     """Base disturbance and deflection (a) and joint angles (b) of a run."""
+    if len(traj) == 0:
+        return _empty_figure(traj, title or "")
     fig, (ax_a, ax_b) = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True,
                                      constrained_layout=True)
     plot_base(ax_a, traj)

@@ -55,6 +55,95 @@ _KEYS = {"start": {"arm_q", "equilibrium"},
          "run": {"duration", "control_period", "torque_limits"}}
 
 
+# ------------------------------------------------------------ what each key may hold
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _vector(v) -> bool:
+    return isinstance(v, list) and bool(v) and all(_number(x) for x in v)
+
+
+def _numeric(v) -> bool:
+    """A number, a vector or a matrix (a list of equal-length vectors)."""
+    return _number(v) or _vector(v) or (
+        isinstance(v, list) and bool(v) and all(_vector(r) for r in v)
+        and len({len(r) for r in v}) == 1)
+
+
+def _text(v) -> bool:
+    return isinstance(v, str)
+
+
+def _names(v) -> bool:
+    return isinstance(v, list) and all(isinstance(x, str) for x in v)
+
+
+def _either(*checks):
+    return lambda v: any(c(v) for c in checks)
+
+
+_NUMBER = (_number, "a number")
+_NUMERIC = (_numeric, "a number, a list of numbers or a matrix (a list of lists)")
+_VECTOR = (_vector, "a list of numbers")
+_TEXT = (_text, "a string")
+_NAMES = (_names, "a list of names (strings)")
+_BOOL = (lambda v: isinstance(v, bool), "true or false")
+#: What each key of each table may hold: (check, description).
+SCHEMA: dict[str, dict[str, tuple]] = {
+    "robot": {
+        "urdf": _TEXT, "arm": _TEXT, "axes": _NAMES, "base_mass": _NUMBER,
+        "base_stiffness": _NUMERIC, "base_damping": _NUMERIC, "joint_damping": _NUMERIC,
+        "base_inertia": _NUMERIC, "base_rest": _NUMERIC, "gravity": _VECTOR,
+        "end_tip_frame": _TEXT, "package_dirs": _NAMES,
+        "base_joints": (_either(_text, _names), "a name or a list of names"),
+        "locked_joints": (_either(_names, lambda v: isinstance(v, dict) and all(
+            isinstance(k, str) and _number(x) for k, x in v.items())),
+            "a list of joint names or a table name = position"),
+    },
+    "start": {"arm_q": _VECTOR, "equilibrium": _BOOL},
+    "push": {"magnitude": _NUMBER, "start": _NUMBER, "duration": _NUMBER,
+             "direction": _VECTOR},
+    "run": {"duration": _NUMBER, "control_period": _NUMBER,
+            "torque_limits": (_either(lambda v: v == "urdf", _number, _vector),
+                              "\"urdf\", a number or a list of numbers (N m)")},
+    "controller": {
+        "type": _TEXT, "target": _VECTOR, "path_point": _VECTOR, "path_tangent": _VECTOR,
+        "K_p": _NUMERIC, "K_v": _NUMERIC, "g_b": _NUMERIC, "f_m_des": _VECTOR,
+        "v_b_des": _VECTOR, "beta_max": _NUMBER, "damping": _NUMBER,
+        "rank_threshold": _NUMBER, "vs_damping_ratio": _NUMBER,
+        "directions": (_either(_text, _numeric), "a string (\"xyz\") or numbers"),
+        "plane": (_either(_text, _numeric), "a string or numbers"),
+        "orientation": (_either(lambda v: isinstance(v, bool), _numeric),
+                        "true, false or numbers"),
+        "vs_axes": (lambda v: isinstance(v, list) and all(
+            isinstance(x, str) or _number(x) for x in v), "a list of axis names or indices"),
+        "posture": (_either(_text, _vector), "a string (\"auto\") or a list of numbers"),
+        "static_load": (_either(_text, _vector), "a string (\"initial\") or a list of numbers"),
+        "posture_gains": (lambda v: isinstance(v, list) and len(v) == 2 and all(
+            _numeric(x) for x in v), "two gains [K, D]"),
+        "base_acceleration": _TEXT,
+    },
+}
+
+
+def _check_values(path: Path, table: str, values: Mapping) -> None:
+    """Every value of ``[table]`` of the type its key takes (a key the schema does not
+    know, e.g. an object argument such as ``vs_method``, cannot be given in a file)."""
+    for key, value in values.items():
+        check, what = SCHEMA[table].get(key, (None, None))
+        if check is None:
+            raise InputError(f"scenario {str(path)!r}: [{table}] {key} cannot be given in a "
+                             f"scenario file")
+        if not check(value):
+            raise InputError(f"scenario {str(path)!r}: [{table}] {key} must be {what}, got "
+                             f"{value!r}")
+
+
+#: Largest scenario file read, bytes.
+MAX_SCENARIO_BYTES = 1024**2
+
+
 def shipped_scenarios() -> dict[str, Path]:
     """The scenario files shipped with flexctrl, by name (``panda-6dof``, ...)."""
     folder = resources.files("flexctrl") / "robots"
@@ -70,11 +159,21 @@ def read_scenario(source: str | Path) -> dict:
     if not path.is_file():
         raise InputError(f"scenario {str(source)!r} is neither a file nor a shipped scenario "
                          f"({', '.join(sorted(shipped))})")
+    if path.stat().st_size > MAX_SCENARIO_BYTES:
+        raise InputError(f"scenario file {str(path)!r} is {path.stat().st_size} bytes, more "
+                         f"than a scenario's {MAX_SCENARIO_BYTES}")
     try:
         data = tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"scenario file {str(path)!r} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise InputError(f"scenario file {str(path)!r} nests arrays or tables too deeply") \
+            from None
     unknown = set(data) - TABLES
+    for table in TABLES & set(data):
+        if not isinstance(data[table], dict):
+            raise InputError(f"scenario {str(path)!r}: [{table}] must be a table (keys = "
+                             f"values), got {table} = {data[table]!r}")
     if unknown:
         raise InputError(f"scenario {str(path)!r}: unknown table(s) {sorted(unknown)}; the "
                          f"tables are {sorted(TABLES)}")
@@ -90,16 +189,21 @@ def read_scenario(source: str | Path) -> dict:
     for table, keys in _KEYS.items():
         _check_keys(path, table, data.get(table, {}), keys)
     kind = data["controller"].get("type")
-    if kind not in CONTROLLERS:
+    if not isinstance(kind, str) or kind not in CONTROLLERS:
         raise InputError(f"scenario {str(path)!r}: [controller] type must be one of "
                          f"{sorted(CONTROLLERS)}, got {kind!r}")
     arguments = set(inspect.signature(CONTROLLERS[kind]).parameters) - {"robot", "self"}
     _check_keys(path, "controller", data["controller"], arguments | {"type"})
+    for table in TABLES & set(data):
+        _check_values(path, table, data[table])
     push = data.get("push")
     if push is not None:
         missing = [key for key in ("magnitude", "duration") if key not in push]
         if missing:
             raise InputError(f"scenario {str(path)!r}: [push] needs {missing} (N, s)")
+        if "direction" in push and not any(push["direction"]):
+            raise InputError(f"scenario {str(path)!r}: [push] direction {push['direction']!r} "
+                             f"is zero: the push would push nothing")
     data["source"] = str(path)
     return data
 

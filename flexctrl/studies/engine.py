@@ -64,18 +64,31 @@ def read_rows(path: Path) -> list[dict]:
     interrupted write) is left out."""
     if not path.exists():
         return []
-    with open(path, newline="") as f:
-        text = f.read()
+    if not path.is_file():
+        raise InputError(f"results file {str(path)!r} is not a regular file")
+    raw = path.read_bytes()
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b"\n") + 1
+        raise InputError(f"results file {str(path)!r} line {line} is not text (binary data at "
+                         f"byte {exc.start}): not a file flexctrl wrote; move it away or "
+                         f"choose another --out") from None
     rows = []
-    reader = csv.reader(io.StringIO(text))
-    header = next(reader, None)
-    if header is None:
-        return []
-    if tuple(header) != COLUMNS:
-        raise InputError(f"{path} has other columns than this version of flexctrl writes; "
-                         "move it away or choose another --out")
-    complete_text = text.endswith("\n")
-    lines = list(reader)
+    reader = csv.reader(io.StringIO(text, newline=""))
+    try:
+        header = next(reader, None)
+        if header is None:
+            return []
+        if tuple(header) != COLUMNS:
+            raise InputError(f"{path} has other columns than this version of flexctrl "
+                             "writes; move it away or choose another --out")
+        complete_text = text.endswith("\n")
+        lines = list(reader)
+    except csv.Error as exc:
+        raise InputError(f"results file {str(path)!r} line {reader.line_num} is not a results "
+                         f"row ({exc}): not a file flexctrl wrote; move it away or choose "
+                         f"another --out") from None
     for i, cells in enumerate(lines):
         if len(cells) != len(COLUMNS) or (i == len(lines) - 1 and not complete_text):
             continue
