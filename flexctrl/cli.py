@@ -253,7 +253,10 @@ def cmd_view(args) -> int:
     traj = Trajectory.load(path)
     if len(traj) == 0:
         raise InputError(f"trajectory file {str(path)!r} holds no samples: nothing to play")
-    robot = robot_for(traj)  # the robot the run was simulated with, from its metadata
+    try:  # the robot the run was simulated with, from its metadata (files checked first)
+        robot = robot_for(traj)
+    except InputError as exc:
+        raise InputError(f"trajectory file {str(path)!r}: {exc}") from None
     check_signals()
     serving = False
     try:
@@ -302,17 +305,31 @@ def cmd_run(args) -> int:
     traj.save(out / f"{name}.npz")
     title = f"{scenario['controller']['type']} on {traj.metadata['robot']}"
     save(vs_figure(traj, title), out / f"{name}.png")
-    m = vs_metrics(traj, name)
     units = traj.metadata["base_units"]
+    simulated = f"{traj.t[-1] - traj.t[0]:.2f} s" if len(traj) else "no sample"
     print(f"{name}: {traj.status}{' (' + traj.message + ')' if traj.message else ''}; "
-          f"{traj.t[-1] - traj.t[0]:.2f} s simulated in {wall:.1f} s")
-    print("  peak base deviation after the push: " + ", ".join(
-        f"{a.removeprefix('flex_')} {1e3 * p:.3g} {'mrad' if u == 'rad' else 'mm'}"
-        for a, p, u in zip(m.base_axes, m.peak_deviations, units, strict=True)))
-    err = traj.signals[END_TIP_ERROR]
-    print(f"  largest end-tip error {1e3 * float(np.abs(err).max()):.3g} mm; "
-          f"peak abs(tau) {m.peak_torque:.3g} N m")
-    print(f"wrote {out / name}.npz and .png (flexctrl view {out / name}.npz plays it)")
+          f"{simulated} simulated in {wall:.1f} s")
+    push = scenario.get("push")
+    push_start = float(push.get("start", 0.0)) if push else None
+    m = vs_metrics(traj, name) if END_TIP_ERROR in traj.signals and len(traj) else None
+    if m is None:
+        print("  the controller logged nothing (the run stopped at its start): no metrics")
+    elif push is None or float(push["magnitude"]) == 0.0:
+        print("  no push in the run")
+    elif not traj.t[0] <= push_start <= traj.t[-1]:
+        print(f"  no push in the run: the push at t = {push_start:g} s is outside the run "
+              f"(t = {traj.t[0]:g} to {traj.t[-1]:g} s)")
+    else:
+        print("  peak base deviation after the push: " + ", ".join(
+            f"{a.removeprefix('flex_')} {1e3 * p:.3g} {'mrad' if u == 'rad' else 'mm'}"
+            for a, p, u in zip(m.base_axes, m.peak_deviations, units, strict=True)))
+    if m is not None:
+        err = traj.signals[END_TIP_ERROR]
+        print(f"  largest end-tip error {1e3 * float(np.abs(err).max()):.3g} mm; "
+              f"peak abs(tau) {m.peak_torque:.3g} N m")
+    plays = (f"flexctrl view {out / name}.npz plays it" if len(traj)
+             else "no samples: nothing to play")
+    print(f"wrote {out / name}.npz and .png ({plays})")
     return 0 if traj.completed else 1
 
 
