@@ -9,6 +9,7 @@ Tests that start processes bound every wait and kill what they started.
 from __future__ import annotations
 
 import os
+import re
 import signal
 import stat
 import subprocess
@@ -16,6 +17,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import flexctrl as fc
@@ -456,3 +458,224 @@ def test_a_big_spec_runs_with_an_explicit_limit_and_workers_are_capped(tmp_path,
     err = capsys.readouterr().err
     assert f"workers = {os.cpu_count() + 1000} is more than" in err
     assert f"using {os.cpu_count()}" in err
+
+
+# ------------------------------------------------- 8. booleans are not numbers
+def _scenario(tmp_path: Path, replace: dict[str, str] | None = None, add: str = "") -> Path:
+    """panda-xyz's scenario with lines replaced (by their key) or added to a table."""
+    text = (ROOT / "flexctrl" / "robots" / "panda_xyz.toml").read_text()
+    lines = []
+    for line in text.splitlines():
+        key = line.split("=")[0].strip()
+        lines.append(f"{key} = {replace[key]}" if replace and key in replace and "=" in line
+                     else line)
+    path = tmp_path / "scenario.toml"
+    path.write_text("\n".join(lines) + "\n" + add)
+    return path
+
+
+@pytest.mark.parametrize(("key", "value", "says"), [
+    ("torque_limits", "true", r"\[run\] torque_limits must be \"urdf\", a number"),
+    ("duration", "true", r"\[(run|push)\] duration must be a number, got True"),
+    ("equilibrium", '"no"', r"\[start\] equilibrium must be true or false, got 'no'"),
+    ("base_mass", "true", r"\[robot\] base_mass must be a number, got True"),
+])
+def test_a_bool_for_a_number_or_a_string_for_a_bool_is_refused_in_a_scenario(tmp_path, key,
+                                                                              value, says):
+    from flexctrl.robot_scenario import read_scenario
+
+    path = _scenario(tmp_path, {key: value})
+    if key == "torque_limits":
+        path.write_text(path.read_text().replace("[run]\n", "[run]\ntorque_limits = true\n"))
+    with pytest.raises(InputError, match=says) as info:
+        read_scenario(path)
+    assert str(path) in str(info.value)
+
+
+@pytest.mark.parametrize("value", [True, np.True_, np.array([True, False, True]), [1.0, True]])
+def test_the_api_number_checks_refuse_booleans(value):
+    from flexctrl import _checks
+
+    robot = fc.paper_robot()
+    with pytest.raises(InputError, match="base_mass must be a number, not a boolean"):
+        fc.mount_on_compliant_base("panda", base_mass=value if np.ndim(value) == 0 else True,
+                                   base_stiffness=1e4, end_tip_frame="panda_hand",
+                                   locked_joints=["panda_finger_joint1", "panda_finger_joint2"])
+    size = 1 if np.ndim(value) == 0 else len(value)
+    with pytest.raises(InputError, match="arm_q must be a number, not a boolean"):
+        _checks.vector(value, size, "arm_q")
+    with pytest.raises(InputError, match="torque_limits must be a number, not a boolean"):
+        fc.simulate(robot, None, duration=0.01, torque_limits=value)
+    with pytest.raises(InputError, match="duration must be a number, not a boolean"):
+        fc.simulate(robot, None, duration=True)
+
+
+# ------------------------------ 9. files checked whole; a failed run draws its figure
+SCENARIO_MISTAKES = {
+    "push as a scalar": ("push = 5\n", r"\[push\] must be a table.*push = 5"),
+    "controller as a string": ('controller = "PIVS"\n',
+                               r"\[controller\] must be a table.*controller = 'PIVS'"),
+    "a list for a number": ({"base_mass": "[20.0]"}, r"base_mass must be a number, got \[20.0\]"),
+    "a string for a number": ({"magnitude": '"50"'}, r"magnitude must be a number, got '50'"),
+    "torque limits as a table": ("torque_limits = { a = 1 }\n",
+                                 r"torque_limits must be.*got \{'a': 1\}"),
+    "a number for a posture": ("posture = 5\n", r"\[controller\] posture must be a string"),
+    "a controller type list": ({"type": "[1]"}, r"\[controller\] type must be one of"),
+    "a table for a vector": ({"arm_q": "{ a = 1 }"}, r"arm_q must be a list of numbers"),
+    "a zero push direction": ({"direction": "[0.0, 0.0, 0.0]"},
+                              r"\[push\] direction \[0.0, 0.0, 0.0\] is zero"),
+    "deep nesting": ("deep = " + "[" * 3000 + "]" * 3000 + "\n", r"too deeply|not valid TOML"),
+    "binary": (None, r"not valid TOML"),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(SCENARIO_MISTAKES))
+def test_scenario_mistakes_are_one_error_naming_the_file_and_key(tmp_path, capsys, kind):
+    from flexctrl.cli import main
+
+    change, says = SCENARIO_MISTAKES[kind]
+    if change is None:
+        path = tmp_path / "scenario.toml"
+        path.write_bytes(bytes(range(256)) * 4)
+    elif isinstance(change, dict):
+        path = _scenario(tmp_path, change)
+    else:  # a line at the top (a table given as a scalar) or in [controller]/[run]
+        path = _scenario(tmp_path)
+        text = path.read_text()
+        if change.startswith(("posture", "torque_limits")):
+            table = "[controller]\n" if change.startswith("posture") else "[run]\n"
+            text = text.replace(table, table + change)
+        else:
+            table = "[" + change.split("=")[0].strip() + "]"
+            if table in text:  # drop the real table: the scalar takes its place
+                start = text.index(table)
+                end = text.find("\n[", start + 1)
+                text = text[:start] + (text[end + 1:] if end >= 0 else "")
+            text = change + text
+        path.write_text(text)
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("flexctrl: error: ") and err.count("\n") == 1, err
+    assert str(path) in err
+    assert re.search(says, err), err
+    assert not (tmp_path / "out" / "scenario.npz").exists()
+
+
+def test_a_run_that_fails_at_its_start_draws_a_figure_and_says_so(tmp_path, capsys):
+    from flexctrl.cli import main
+
+    path = _scenario(tmp_path, {"duration": "0.2"})
+    path.write_text(path.read_text().replace("[controller]\n",
+                                             "[controller]\nposture = [5.0]\n"))
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 1
+    out = capsys.readouterr().out
+    assert "posture" in out and "no sample simulated" in out
+    assert "peak base deviation" not in out and "nothing to play" in out
+    assert (tmp_path / "out" / "scenario.png").stat().st_size > 0
+    assert main(["view", str(tmp_path / "out" / "scenario.npz"), "--no-wait"]) == 2
+    assert "holds no samples" in capsys.readouterr().err
+
+
+SPEC_MISTAKES = {
+    "plot.y a number": ("[plot]\ny = 5", r"plot.y must be a parameter's name or a list"),
+    "grid a scalar": ("grid = 5", r"\[grid\] must be a table, got 5"),
+    "a list for a number": ("[fixed]\npush = [1.0]", r"fixed.push.*must be a number"),
+    "a string for a number": ("[fixed]\npush = \"3\"", r"fixed.push.*must be a number"),
+    "log not a bool": ("[random]\nsamples = 2\n[random.ranges]\n"
+                       "mass_scale = { low = 0.5, high = 1.0, log = \"no\" }",
+                       r"random.ranges.mass_scale.log must be true or false"),
+    "title a number": ("", r"sweep.title must be a string"),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(SPEC_MISTAKES))
+def test_sweep_spec_mistakes_are_one_error_naming_the_file(tmp_path, capsys, kind):
+    from flexctrl.cli import main
+
+    body, says = SPEC_MISTAKES[kind]
+    title = "title = 5\n" if kind == "title a number" else ""
+    path = tmp_path / "spec.toml"
+    path.write_text(f'{body if body.startswith("grid") else ""}\n[sweep]\nname = "s"\n{title}'
+                    f'{"" if body.startswith("grid") else body}\n')
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(path) in err, err
+    assert re.search(says, err), err
+
+
+def test_a_binary_spec_and_a_results_csv_with_a_bad_line_are_one_error(tmp_path, capsys):
+    from flexctrl.cli import main
+    from flexctrl.studies.engine import COLUMNS
+
+    spec = tmp_path / "spec.toml"
+    spec.write_bytes(b"\x7fELF\x02\x01\x01\x00" + bytes(range(256)))
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert str(spec) in err and "not UTF-8 text" in err
+    for name, line in (("long", "x" * 200_000), ("binary", "\x00\xff\xfe")):
+        out = tmp_path / name
+        out.mkdir()
+        results = out / "results.csv"
+        results.write_bytes((",".join(COLUMNS) + "\n").encode()
+                            + line.encode("latin-1") + b"\n")
+        assert main(["sweep", str(_small_spec(tmp_path)), "--out", str(out),
+                     "--no-progress", "--workers", "1"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and str(results) in err and "line 2" in err, err
+
+
+# ------------------------------------------- 10. the files a run file may open
+def _run_file_with_spec(tmp_path: Path, good_run: Path, spec) -> Path:
+    import io
+    import json
+    import zipfile
+
+    target = tmp_path / "crafted.npz"
+    with zipfile.ZipFile(good_run) as zin, zipfile.ZipFile(target, "w") as zout:
+        for info in zin.infolist():
+            data = zin.read(info)
+            if info.filename == "metadata.npy":
+                meta = json.loads(str(np.lib.format.read_array(io.BytesIO(data))))
+                meta["robot_spec"] = spec
+                buf = io.BytesIO()
+                np.lib.format.write_array(buf, np.array(json.dumps(meta)))
+                data = buf.getvalue()
+            zout.writestr(info.filename, data)
+    return target
+
+
+def test_a_run_file_cannot_make_view_open_other_files(tmp_path, short_run, capsys,
+                                                      monkeypatch):
+    from flexctrl import loaders
+    from flexctrl.cli import main
+
+    opened = []
+    monkeypatch.setattr(loaders, "_read_urdf", lambda p: opened.append(p) or 1 / 0)
+    paper = (ROOT / "urdf" / "flexible_base_3link.urdf").read_text()
+    urdf = tmp_path / "robot" / "arm.urdf"
+    urdf.parent.mkdir()
+    bad_mesh = paper.replace("<visual>", '<visual><geometry><mesh filename="/etc/shadow"/>'
+                             "</geometry></visual><visual>", 1)
+    outside = paper.replace("<visual>", '<visual><geometry><mesh filename="../../x.stl"/>'
+                            "</geometry></visual><visual>", 1)
+    cases = {
+        "/proc/self/environ": ({"kind": "urdf", "urdf": "/proc/self/environ"},
+                               r"'/proc/self/environ' is not a .urdf file"),
+        "a mesh with no mesh suffix": ({"kind": "urdf", "urdf": str(urdf)},
+                                       r"names '/etc/shadow' as a mesh"),
+        "a mesh outside": ({"kind": "urdf", "urdf": str(urdf)},
+                           r"names the mesh '../../x.stl'.*outside its folder"),
+        "a link to a non-urdf": ({"kind": "mount", "arm": str(tmp_path / "link.urdf")},
+                                 r"link.urdf' is not a .urdf file"),
+    }
+    (tmp_path / "link.urdf").symlink_to("/etc/hostname")
+    for kind, (spec, says) in cases.items():
+        if kind == "a mesh with no mesh suffix":
+            urdf.write_text(bad_mesh)
+        elif kind == "a mesh outside":
+            urdf.write_text(outside)
+        run = _run_file_with_spec(tmp_path, short_run, spec)
+        assert main(["view", str(run), "--no-wait"]) == 2, kind
+        err = capsys.readouterr().err
+        assert re.search(says, err) and str(run) in err, (kind, err)
+    assert not opened  # refused before anything was read
