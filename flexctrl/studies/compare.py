@@ -142,6 +142,10 @@ def run_comparison(out: str | Path = "results/compare", *, workers: int | None =
     Returns:
         The path of ``comparison.md``.
     """
+    from .engine import check_scheduler, check_workers
+
+    workers = check_workers(workers)  # checked (and capped, saying so) once, before any run
+    check_scheduler(scheduler)
     out = Path(out)
     rows = {}
     for name in COMPARE_SPECS:
