@@ -59,8 +59,9 @@ def _alive(pid: int) -> bool:
 
 def _remove_stale_temporaries(folder: Path, name: str) -> None:
     """Remove temporary files a killed writer of ``folder/name`` left (kill -9 during a
-    save): only names of our own pattern, regular files, older than this process and
-    whose writer (the pid in the name) is gone."""
+    save): only regular files of our own naming, whose writer (the pid in the name) is
+    gone - or, for names without a pid (flexctrl's former naming), older than this
+    process."""
     pattern = _temp_pattern(name)
     try:
         entries = list(os.scandir(folder))
@@ -75,7 +76,7 @@ def _remove_stale_temporaries(folder: Path, name: str) -> None:
             continue
         with contextlib.suppress(OSError):
             info = entry.stat(follow_symlinks=False)
-            if stat.S_ISREG(info.st_mode) and info.st_mtime < _STARTED:
+            if stat.S_ISREG(info.st_mode) and (pid is not None or info.st_mtime < _STARTED):
                 os.unlink(entry.path)
 
 

@@ -139,12 +139,11 @@ def test_a_temporary_file_a_killed_save_left_is_removed_by_the_next_save(tmp_pat
     assert len(left) == 1 and left[0].startswith(".run.npz.") and left[0].endswith(".part")
     other = tmp_path / ".other.npz.1.abcdefgh.part"  # another target's: not ours to remove
     other.write_text("x")
-    old = time.time() - 10
-    os.utime(tmp_path / left[0], (old, old))
-    os.utime(other, (old, old))
+    live = tmp_path / f".run.npz.{os.getppid()}.abcdefgh.part"  # a live writer's: kept
+    live.write_text("x")
     write_text_atomically(target, "whole")
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".other.npz.1.abcdefgh.part",
-                                                          "run.npz"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([other.name, live.name,
+                                                                 "run.npz"])
 
 
 # ------------------------------------------------------- 2. one sweep per folder
