@@ -678,3 +678,18 @@ def test_a_run_file_cannot_make_view_open_other_files(tmp_path, short_run, capsy
         err = capsys.readouterr().err
         assert re.search(says, err) and str(run) in err, (kind, err)
     assert not opened  # refused before anything was read
+
+
+# ------------------------------------- 11a. a push the run does not see is not reported
+def test_a_push_outside_the_run_or_with_a_zero_direction_is_not_reported_as_one(tmp_path,
+                                                                                capsys):
+    from flexctrl.cli import main
+    from flexctrl.profiles import Impulse
+
+    with pytest.raises(InputError, match=r"impulse direction \[0.0, 0.0\] is zero"):
+        Impulse(3.0, 1.0, 0.05, direction=[0.0, 0.0])
+    path = _scenario(tmp_path, {"start": "5.0", "duration": "0.2"})
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out
+    assert "no push in the run: the push at t = 5 s is outside the run" in out
+    assert "peak base deviation" not in out
