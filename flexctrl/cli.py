@@ -253,7 +253,10 @@ def cmd_view(args) -> int:
     traj = Trajectory.load(path)
     if len(traj) == 0:
         raise InputError(f"trajectory file {str(path)!r} holds no samples: nothing to play")
-    robot = robot_for(traj)  # the robot the run was simulated with, from its metadata
+    try:  # the robot the run was simulated with, from its metadata (files checked first)
+        robot = robot_for(traj)
+    except InputError as exc:
+        raise InputError(f"trajectory file {str(path)!r}: {exc}") from None
     check_signals()
     serving = False
     try:
@@ -308,21 +311,37 @@ def cmd_run(args) -> int:
     save(vs_figure(traj, title, references=refs), out / f"{name}.png")
     stiffness = np.diag(robot.K_b)
     units = traj.metadata["base_units"]
+    simulated = f"{traj.t[-1] - traj.t[0]:.2f} s" if len(traj) else "no sample"
     print(f"{name}: {traj.status}{' (' + traj.message + ')' if traj.message else ''}; "
-          f"3 runs of {traj.t[-1] - traj.t[0]:.2f} s (VS, no VS, rigid arm) in {wall:.1f} s")
-    m = vs_metrics(traj, name)
-    print("  peak base deviation after the push: " + ", ".join(
-        f"{a.removeprefix('flex_')} {1e3 * p:.3g} {'mrad' if u == 'rad' else 'mm'}"
-        for a, p, u in zip(m.base_axes, m.peak_deviations, units, strict=True)))
-    err = traj.signals[END_TIP_ERROR]
-    print(f"  largest end-tip error {1e3 * float(np.abs(err).max()):.3g} mm; "
-          f"peak abs(tau) {m.peak_torque:.3g} N m")
+          f"3 runs (VS, no VS, rigid arm) of {simulated} in {wall:.1f} s")
+    push = scenario.get("push")
+    push_start = float(push.get("start", 0.0)) if push else None
+    m = vs_metrics(traj, name) if END_TIP_ERROR in traj.signals and len(traj) else None
+    pushed = False
+    if m is None:
+        print("  the controller logged nothing (the run stopped at its start): no metrics")
+    elif push is None or float(push["magnitude"]) == 0.0:
+        print("  no push in the run")
+    elif not traj.t[0] <= push_start <= traj.t[-1]:
+        print(f"  no push in the run: the push at t = {push_start:g} s is outside the run "
+              f"(t = {traj.t[0]:g} to {traj.t[-1]:g} s)")
+    else:
+        pushed = True
+        print("  peak base deviation after the push: " + ", ".join(
+            f"{a.removeprefix('flex_')} {1e3 * p:.3g} {'mrad' if u == 'rad' else 'mm'}"
+            for a, p, u in zip(m.base_axes, m.peak_deviations, units, strict=True)))
+    if m is not None:
+        err = traj.signals[END_TIP_ERROR]
+        print(f"  largest end-tip error {1e3 * float(np.abs(err).max()):.3g} mm; "
+              f"peak abs(tau) {m.peak_torque:.3g} N m")
     for label, ref in (("no VS", runs["no VS"]), ("rigid arm", runs["rigid arm"])):
-        try:
-            c = vs_metrics(traj, m.name, reference=ref, stiffness=stiffness).comparison
-        except InputError as exc:  # no push in the run: nothing to compare after it
-            print(f"  beside {label}: {exc}")
+        if not pushed or not len(ref):
             break
+        try:
+            c = vs_metrics(traj, name, reference=ref, stiffness=stiffness).comparison
+        except InputError as exc:  # e.g. a run too short for the late window
+            print(f"  beside {label}: {exc}")
+            continue
         assert c is not None
         grow = " (the reference itself grows)" if c.reference_growing else ""
         print(f"  beside {label} ({ref.status}{grow}), late window {c.window[0]:.2f}-"
@@ -332,7 +351,9 @@ def cmd_run(args) -> int:
             f"{' WORSE' if a.worse and a.energy_share >= 0.05 else ''}" for a in c.axes))
         print(f"    late spring energy VS / reference: {c.late_energy:.3g} / "
               f"{c.late_energy_reference:.3g} J")
-    print(f"wrote {out / name}.npz and .png (flexctrl view {out / name}.npz plays it)")
+    plays = (f"flexctrl view {out / name}.npz plays it" if len(traj)
+             else "no samples: nothing to play")
+    print(f"wrote {out / name}.npz and .png ({plays})")
     return 0 if traj.completed else 1
 
 
@@ -357,7 +378,7 @@ def cmd_sweep(args) -> int:
     from .studies import load_spec, run_sweep
     from .studies.plot import save_map
 
-    spec = load_spec(args.spec)
+    spec = load_spec(args.spec, max_runs=args.max_runs)
     out = _out_folder(Path(args.out) if args.out else Path("results") / spec.name)
     robot = spec.scenario == "robot"
     if args.table:
@@ -371,7 +392,7 @@ def cmd_sweep(args) -> int:
         summary = f"{done} with all three runs completed"
     else:
         summary = f"{sum(r['bounded'] for r in res.rows)} bounded"
-    print(f"{spec.name}: {len(res.rows)} of {len(spec.runs())} runs in {res.path} "
+    print(f"{spec.name}: {len(res.rows)} of {spec.count} runs in {res.path} "
           f"({res.ran} run now, {res.skipped} already there; {summary}; "
           f"{time.perf_counter() - start:.1f} s)")
     if res.complete and robot:
@@ -590,6 +611,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--limit", type=positive_int, default=None,
                    help="stop after this many new runs, >= 1 (default: no limit; rerun to "
                         "resume)")
+    s.add_argument("--max-runs", type=positive_int, default=None,
+                   help="allow a spec of up to this many runs (default: the spec's [sweep] "
+                        "max_runs, else 10000); the count is checked before any run")
     _execution_options(s)
     s.set_defaults(func=cmd_sweep)
 

@@ -9,6 +9,7 @@ Tests that start processes bound every wait and kill what they started.
 from __future__ import annotations
 
 import os
+import re
 import signal
 import stat
 import subprocess
@@ -16,6 +17,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import flexctrl as fc
@@ -137,12 +139,11 @@ def test_a_temporary_file_a_killed_save_left_is_removed_by_the_next_save(tmp_pat
     assert len(left) == 1 and left[0].startswith(".run.npz.") and left[0].endswith(".part")
     other = tmp_path / ".other.npz.1.abcdefgh.part"  # another target's: not ours to remove
     other.write_text("x")
-    old = time.time() - 10
-    os.utime(tmp_path / left[0], (old, old))
-    os.utime(other, (old, old))
+    live = tmp_path / f".run.npz.{os.getppid()}.abcdefgh.part"  # a live writer's: kept
+    live.write_text("x")
     write_text_atomically(target, "whole")
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".other.npz.1.abcdefgh.part",
-                                                          "run.npz"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([other.name, live.name,
+                                                                 "run.npz"])
 
 
 # ------------------------------------------------------- 2. one sweep per folder
@@ -348,3 +349,347 @@ def test_a_web_server_or_nothing_at_the_scheduler_address_is_named_within_second
                  "--scheduler", f"127.0.0.1:{free}", "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert f"127.0.0.1:{free}" in err and "cannot connect" in err
+
+
+# --------------------------------------------- 5. a cache that verifies its library
+@pytest.fixture(scope="module")
+def built_library() -> Path:
+    from flexctrl import native
+
+    assert native.load() is not None, native.failure()
+    return native.build()
+
+
+def _copying_compiler(folder: Path, library: Path, count: Path) -> str:
+    path = folder / "copy-cxx"
+    path.write_text("#!/bin/sh\n"
+                    f"echo x >> {count}\n"
+                    'while [ "$#" -gt 0 ]; do if [ "$1" = "-o" ]; then out=$2; fi; shift; done\n'
+                    f'cp {library} "$out"\n')
+    path.chmod(0o755)
+    return str(path)
+
+
+LOAD = ("import warnings; warnings.simplefilter('ignore'); from flexctrl import native; "
+        "m = native.load(); print('loaded' if m is not None else native.failure())")
+
+
+def _load_in_a_process(env: dict) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", LOAD], cwd=ROOT, env=env, capture_output=True,
+                          text=True, timeout=300)
+
+
+def test_a_truncated_cached_core_is_rebuilt_not_loaded(tmp_path, built_library):
+    count = tmp_path / "count"
+    env = {**os.environ, "FLEXCTRL_CACHE": str(tmp_path / "cache"), "FLEXCTRL_NATIVE": "1",
+           "CXX": _copying_compiler(tmp_path, built_library, count)}
+    assert _load_in_a_process(env).stdout.strip() == "loaded"
+    [cached] = (tmp_path / "cache" / "native").glob("flexctrl_native-*")
+    with open(cached, "r+b") as f:
+        f.truncate(cached.stat().st_size // 2)
+    second = _load_in_a_process(env)
+    assert second.returncode == 0, f"status {second.returncode}: {second.stderr[-300:]}"
+    assert second.stdout.strip() == "loaded"
+    assert "not the library that was built" in second.stderr and str(cached) in second.stderr
+    assert cached.read_bytes() == built_library.read_bytes()
+    assert count.read_text().count("x") == 2
+    # FLEXCTRL_NATIVE=rebuild builds again although a good library is cached
+    assert _load_in_a_process({**env, "FLEXCTRL_NATIVE": "rebuild"}).stdout.strip() == "loaded"
+    assert count.read_text().count("x") == 3
+
+
+def test_a_compiler_that_writes_nothing_is_a_failed_build(tmp_path):
+    env = {**os.environ, "FLEXCTRL_CACHE": str(tmp_path / "cache"), "FLEXCTRL_NATIVE": "1",
+           "CXX": "/bin/true"}
+    for _ in range(2):  # the second process sees the remembered failure, and no library
+        proc = _load_in_a_process(env)
+        assert proc.returncode == 0, proc.stderr[-300:]
+        assert "/bin/true exited with status 0 but did not write the library: it is empty" \
+            in proc.stdout
+    assert not list((tmp_path / "cache" / "native").glob("flexctrl_native-*"))
+
+
+# ------------------------------------- 6. specs checked whole, counted, before any run
+BAD_SPECS = {
+    "a million grid values": ("[grid]\npush = { linspace = [0, 1, 1000000] }",
+                              r"1000000 runs, more than the limit of 10000.*--max-runs"),
+    "a hundred million samples": ("[random]\nsamples = 100000000",
+                                  r"random.samples = 100000000 gives 100000000 runs"),
+    "a negative push duration": ("[grid]\npush_duration = [0.05, -0.05]",
+                                 r"grid.push_duration.*'push_duration' must be finite and > 0, "
+                                 r"got -0.05"),
+    "an infinite push": ("[grid]\npush = [1.0, inf]", r"grid.push.*'push' must be finite"),
+    "a negative seed": ("[fixed]\nseed = -1", r"fixed.seed.*'seed' must be.*>= 0.*got -1"),
+    "an overflowing logspace": ("[grid]\nK_p = { logspace = [1, 400, 3] }",
+                                r"grid.K_p \(logspace\).*got inf"),
+    "a run of 1e9 control periods": ("[fixed]\nduration = 1e4\ncontrol_period = 1e-5",
+                                     r"1e\+09 control periods, more than 10000000"),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(BAD_SPECS))
+def test_a_spec_out_of_range_or_too_big_is_refused_before_any_run(tmp_path, kind, monkeypatch):
+    from flexctrl.studies import engine, run_sweep
+
+    body, says = BAD_SPECS[kind]
+    spec = tmp_path / "bad.toml"
+    spec.write_text(f'[sweep]\nname = "bad"\n{body}\n')
+    ran = []
+    monkeypatch.setattr(engine, "read_rows", lambda path: ran.append(path) or [])
+    start = time.monotonic()
+    with pytest.raises(InputError, match=says) as info:
+        run_sweep(spec, tmp_path / "out", workers=1, progress=False, func=fake_row)
+    assert str(spec) in str(info.value)
+    assert time.monotonic() - start < 5.0 and not ran
+
+
+def test_a_big_spec_runs_with_an_explicit_limit_and_workers_are_capped(tmp_path, capsys):
+    from flexctrl.studies import load_spec, run_sweep
+
+    spec = tmp_path / "big.toml"
+    spec.write_text('[sweep]\nname = "big"\n[grid]\npush = { linspace = [0, 1, 12000] }\n')
+    with pytest.raises(InputError, match="12000 runs"):
+        load_spec(spec)
+    assert load_spec(spec, max_runs=12000).count == 12000
+    res = run_sweep(_small_spec(tmp_path), tmp_path / "out", workers=os.cpu_count() + 1000,
+                    progress=False, func=fake_row)
+    assert res.complete
+    err = capsys.readouterr().err
+    assert f"workers = {os.cpu_count() + 1000} is more than" in err
+    assert f"using {os.cpu_count()}" in err
+
+
+# ------------------------------------------------- 8. booleans are not numbers
+def _scenario(tmp_path: Path, replace: dict[str, str] | None = None, add: str = "") -> Path:
+    """panda-xyz's scenario with lines replaced (by their key) or added to a table."""
+    text = (ROOT / "flexctrl" / "robots" / "panda_xyz.toml").read_text()
+    lines = []
+    for line in text.splitlines():
+        key = line.split("=")[0].strip()
+        lines.append(f"{key} = {replace[key]}" if replace and key in replace and "=" in line
+                     else line)
+    path = tmp_path / "scenario.toml"
+    path.write_text("\n".join(lines) + "\n" + add)
+    return path
+
+
+@pytest.mark.parametrize(("key", "value", "says"), [
+    ("torque_limits", "true", r"\[run\] torque_limits must be \"urdf\", a number"),
+    ("duration", "true", r"\[(run|push)\] duration must be a number, got True"),
+    ("equilibrium", '"no"', r"\[start\] equilibrium must be true or false, got 'no'"),
+    ("base_mass", "true", r"\[robot\] base_mass must be a number, got True"),
+])
+def test_a_bool_for_a_number_or_a_string_for_a_bool_is_refused_in_a_scenario(tmp_path, key,
+                                                                              value, says):
+    from flexctrl.robot_scenario import read_scenario
+
+    path = _scenario(tmp_path, {key: value})
+    if key == "torque_limits":
+        path.write_text(path.read_text().replace("[run]\n", "[run]\ntorque_limits = true\n"))
+    with pytest.raises(InputError, match=says) as info:
+        read_scenario(path)
+    assert str(path) in str(info.value)
+
+
+@pytest.mark.parametrize("value", [True, np.True_, np.array([True, False, True]), [1.0, True]])
+def test_the_api_number_checks_refuse_booleans(value):
+    from flexctrl import _checks
+
+    robot = fc.paper_robot()
+    with pytest.raises(InputError, match="base_mass must be a number, not a boolean"):
+        fc.mount_on_compliant_base("panda", base_mass=value if np.ndim(value) == 0 else True,
+                                   base_stiffness=1e4, end_tip_frame="panda_hand",
+                                   locked_joints=["panda_finger_joint1", "panda_finger_joint2"])
+    size = 1 if np.ndim(value) == 0 else len(value)
+    with pytest.raises(InputError, match="arm_q must be a number, not a boolean"):
+        _checks.vector(value, size, "arm_q")
+    with pytest.raises(InputError, match="torque_limits must be a number, not a boolean"):
+        fc.simulate(robot, None, duration=0.01, torque_limits=value)
+    with pytest.raises(InputError, match="duration must be a number, not a boolean"):
+        fc.simulate(robot, None, duration=True)
+
+
+# ------------------------------ 9. files checked whole; a failed run draws its figure
+SCENARIO_MISTAKES = {
+    "push as a scalar": ("push = 5\n", r"\[push\] must be a table.*push = 5"),
+    "controller as a string": ('controller = "PIVS"\n',
+                               r"\[controller\] must be a table.*controller = 'PIVS'"),
+    "a list for a number": ({"base_mass": "[20.0]"}, r"base_mass must be a number, got \[20.0\]"),
+    "a string for a number": ({"magnitude": '"50"'}, r"magnitude must be a number, got '50'"),
+    "torque limits as a table": ("torque_limits = { a = 1 }\n",
+                                 r"torque_limits must be.*got \{'a': 1\}"),
+    "a number for a posture": ("posture = 5\n", r"\[controller\] posture must be a string"),
+    "a controller type list": ({"type": "[1]"}, r"\[controller\] type must be one of"),
+    "a table for a vector": ({"arm_q": "{ a = 1 }"}, r"arm_q must be a list of numbers"),
+    "a zero push direction": ({"direction": "[0.0, 0.0, 0.0]"},
+                              r"\[push\] direction \[0.0, 0.0, 0.0\] is zero"),
+    "deep nesting": ("deep = " + "[" * 3000 + "]" * 3000 + "\n", r"too deeply|not valid TOML"),
+    "binary": (None, r"not valid TOML"),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(SCENARIO_MISTAKES))
+def test_scenario_mistakes_are_one_error_naming_the_file_and_key(tmp_path, capsys, kind):
+    from flexctrl.cli import main
+
+    change, says = SCENARIO_MISTAKES[kind]
+    if change is None:
+        path = tmp_path / "scenario.toml"
+        path.write_bytes(bytes(range(256)) * 4)
+    elif isinstance(change, dict):
+        path = _scenario(tmp_path, change)
+    else:  # a line at the top (a table given as a scalar) or in [controller]/[run]
+        path = _scenario(tmp_path)
+        text = path.read_text()
+        if change.startswith(("posture", "torque_limits")):
+            table = "[controller]\n" if change.startswith("posture") else "[run]\n"
+            text = text.replace(table, table + change)
+        else:
+            table = "[" + change.split("=")[0].strip() + "]"
+            if table in text:  # drop the real table: the scalar takes its place
+                start = text.index(table)
+                end = text.find("\n[", start + 1)
+                text = text[:start] + (text[end + 1:] if end >= 0 else "")
+            text = change + text
+        path.write_text(text)
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("flexctrl: error: ") and err.count("\n") == 1, err
+    assert str(path) in err
+    assert re.search(says, err), err
+    assert not (tmp_path / "out" / "scenario.npz").exists()
+
+
+def test_a_run_that_fails_at_its_start_draws_a_figure_and_says_so(tmp_path, capsys):
+    from flexctrl.cli import main
+
+    path = _scenario(tmp_path, {"duration": "0.2"})
+    path.write_text(path.read_text().replace("[controller]\n",
+                                             "[controller]\nposture = [5.0]\n"))
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 1
+    out = capsys.readouterr().out
+    assert "posture" in out and "no sample simulated" in out
+    assert "peak base deviation" not in out and "nothing to play" in out
+    assert (tmp_path / "out" / "scenario.png").stat().st_size > 0
+    assert main(["view", str(tmp_path / "out" / "scenario.npz"), "--no-wait"]) == 2
+    assert "holds no samples" in capsys.readouterr().err
+
+
+SPEC_MISTAKES = {
+    "plot.y a number": ("[plot]\ny = 5", r"plot.y must be a parameter's name or a list"),
+    "grid a scalar": ("grid = 5", r"\[grid\] must be a table, got 5"),
+    "a list for a number": ("[fixed]\npush = [1.0]", r"fixed.push.*must be a number"),
+    "a string for a number": ("[fixed]\npush = \"3\"", r"fixed.push.*must be a number"),
+    "log not a bool": ("[random]\nsamples = 2\n[random.ranges]\n"
+                       "mass_scale = { low = 0.5, high = 1.0, log = \"no\" }",
+                       r"random.ranges.mass_scale.log must be true or false"),
+    "title a number": ("", r"sweep.title must be a string"),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(SPEC_MISTAKES))
+def test_sweep_spec_mistakes_are_one_error_naming_the_file(tmp_path, capsys, kind):
+    from flexctrl.cli import main
+
+    body, says = SPEC_MISTAKES[kind]
+    title = "title = 5\n" if kind == "title a number" else ""
+    path = tmp_path / "spec.toml"
+    path.write_text(f'{body if body.startswith("grid") else ""}\n[sweep]\nname = "s"\n{title}'
+                    f'{"" if body.startswith("grid") else body}\n')
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(path) in err, err
+    assert re.search(says, err), err
+
+
+def test_a_binary_spec_and_a_results_csv_with_a_bad_line_are_one_error(tmp_path, capsys):
+    from flexctrl.cli import main
+    from flexctrl.studies.engine import COLUMNS
+
+    spec = tmp_path / "spec.toml"
+    spec.write_bytes(b"\x7fELF\x02\x01\x01\x00" + bytes(range(256)))
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert str(spec) in err and "not UTF-8 text" in err
+    for name, line in (("long", "x" * 200_000), ("binary", "\x00\xff\xfe")):
+        out = tmp_path / name
+        out.mkdir()
+        results = out / "results.csv"
+        results.write_bytes((",".join(COLUMNS) + "\n").encode()
+                            + line.encode("latin-1") + b"\n")
+        assert main(["sweep", str(_small_spec(tmp_path)), "--out", str(out),
+                     "--no-progress", "--workers", "1"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and str(results) in err and "line 2" in err, err
+
+
+# ------------------------------------------- 10. the files a run file may open
+def _run_file_with_spec(tmp_path: Path, good_run: Path, spec) -> Path:
+    import io
+    import json
+    import zipfile
+
+    target = tmp_path / "crafted.npz"
+    with zipfile.ZipFile(good_run) as zin, zipfile.ZipFile(target, "w") as zout:
+        for info in zin.infolist():
+            data = zin.read(info)
+            if info.filename == "metadata.npy":
+                meta = json.loads(str(np.lib.format.read_array(io.BytesIO(data))))
+                meta["robot_spec"] = spec
+                buf = io.BytesIO()
+                np.lib.format.write_array(buf, np.array(json.dumps(meta)))
+                data = buf.getvalue()
+            zout.writestr(info.filename, data)
+    return target
+
+
+def test_a_run_file_cannot_make_view_open_other_files(tmp_path, short_run, capsys,
+                                                      monkeypatch):
+    from flexctrl import loaders
+    from flexctrl.cli import main
+
+    opened = []
+    monkeypatch.setattr(loaders, "_read_urdf", lambda p: opened.append(p) or 1 / 0)
+    paper = (ROOT / "urdf" / "flexible_base_3link.urdf").read_text()
+    urdf = tmp_path / "robot" / "arm.urdf"
+    urdf.parent.mkdir()
+    bad_mesh = paper.replace("<visual>", '<visual><geometry><mesh filename="/etc/shadow"/>'
+                             "</geometry></visual><visual>", 1)
+    outside = paper.replace("<visual>", '<visual><geometry><mesh filename="../../x.stl"/>'
+                            "</geometry></visual><visual>", 1)
+    cases = {
+        "/proc/self/environ": ({"kind": "urdf", "urdf": "/proc/self/environ"},
+                               r"'/proc/self/environ' is not a .urdf file"),
+        "a mesh with no mesh suffix": ({"kind": "urdf", "urdf": str(urdf)},
+                                       r"names '/etc/shadow' as a mesh"),
+        "a mesh outside": ({"kind": "urdf", "urdf": str(urdf)},
+                           r"names the mesh '../../x.stl'.*outside its folder"),
+        "a link to a non-urdf": ({"kind": "mount", "arm": str(tmp_path / "link.urdf")},
+                                 r"link.urdf' is not a .urdf file"),
+    }
+    (tmp_path / "link.urdf").symlink_to("/etc/hostname")
+    for kind, (spec, says) in cases.items():
+        if kind == "a mesh with no mesh suffix":
+            urdf.write_text(bad_mesh)
+        elif kind == "a mesh outside":
+            urdf.write_text(outside)
+        run = _run_file_with_spec(tmp_path, short_run, spec)
+        assert main(["view", str(run), "--no-wait"]) == 2, kind
+        err = capsys.readouterr().err
+        assert re.search(says, err) and str(run) in err, (kind, err)
+    assert not opened  # refused before anything was read
+
+
+# ------------------------------------- 11a. a push the run does not see is not reported
+def test_a_push_outside_the_run_or_with_a_zero_direction_is_not_reported_as_one(tmp_path,
+                                                                                capsys):
+    from flexctrl.cli import main
+    from flexctrl.profiles import Impulse
+
+    with pytest.raises(InputError, match=r"impulse direction \[0.0, 0.0\] is zero"):
+        Impulse(3.0, 1.0, 0.05, direction=[0.0, 0.0])
+    path = _scenario(tmp_path, {"start": "5.0", "duration": "0.2"})
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out
+    assert "no push in the run: the push at t = 5 s is outside the run" in out
+    assert "peak base deviation" not in out

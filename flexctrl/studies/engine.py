@@ -67,22 +67,35 @@ def read_rows(path: Path, scenario: ScenarioKind | None = None) -> list[dict]:
     have (None: whichever kind's header it has)."""
     if not path.exists():
         return []
-    with open(path, newline="") as f:
-        text = f.read()
+    if not path.is_file():
+        raise InputError(f"results file {str(path)!r} is not a regular file")
+    raw = path.read_bytes()
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b"\n") + 1
+        raise InputError(f"results file {str(path)!r} line {line} is not text (binary data at "
+                         f"byte {exc.start}): not a file flexctrl wrote; move it away or "
+                         f"choose another --out") from None
     rows = []
-    reader = csv.reader(io.StringIO(text))
-    header = next(reader, None)
-    if header is None:
-        return []
-    kinds = [scenario] if scenario is not None else list(KINDS.values())
-    scenario = next((k for k in kinds if tuple(header) == k.columns), None)
-    if scenario is None:
-        raise InputError(f"{path} has other columns than this version of flexctrl writes"
-                         f"{' for ' + kinds[0].name + ' sweeps' if len(kinds) == 1 else ''}; "
-                         "move it away or choose another --out")
-    columns = scenario.columns
-    complete_text = text.endswith("\n")
-    lines = list(reader)
+    reader = csv.reader(io.StringIO(text, newline=""))
+    try:
+        header = next(reader, None)
+        if header is None:
+            return []
+        kinds = [scenario] if scenario is not None else list(KINDS.values())
+        scenario = next((k for k in kinds if tuple(header) == k.columns), None)
+        if scenario is None:
+            which = f" for {kinds[0].name} sweeps" if len(kinds) == 1 else ""
+            raise InputError(f"{path} has other columns than this version of flexctrl "
+                             f"writes{which}; move it away or choose another --out")
+        columns = scenario.columns
+        complete_text = text.endswith("\n")
+        lines = list(reader)
+    except csv.Error as exc:
+        raise InputError(f"results file {str(path)!r} line {reader.line_num} is not a results "
+                         f"row ({exc}): not a file flexctrl wrote; move it away or choose "
+                         f"another --out") from None
     for i, cells in enumerate(lines):
         if len(cells) != len(columns) or (i == len(lines) - 1 and not complete_text):
             continue
@@ -322,7 +335,7 @@ class SweepResult:
 
 def run_sweep(spec: SweepSpec | str | Path, out: str | Path, *, workers: int | None = None,
               scheduler: str | None = None, progress: bool = True,
-              limit: int | None = None,
+              limit: int | None = None, max_runs: int | None = None,
               on_row: Callable[[dict], None] | None = None,
               func: Callable[[dict], dict] | None = None) -> SweepResult:
     """Run the runs of ``spec`` that ``out/results.csv`` does not hold yet.
@@ -337,6 +350,8 @@ def run_sweep(spec: SweepSpec | str | Path, out: str | Path, *, workers: int | N
         progress: show a tqdm progress bar on stderr.
         limit: stop after this many new rows (None: all) - for budgets and tests;
             the rest runs on the next call.
+        max_runs: the most runs a spec given by name or path may have (default: its
+            ``[sweep] max_runs``, else :data:`~flexctrl.studies.spec.MAX_RUNS`).
         on_row: called with each new row once it is written.
         func: what runs one parameter set (a picklable top-level function; None:
             the spec's scenario's ``run_row``).
@@ -344,7 +359,7 @@ def run_sweep(spec: SweepSpec | str | Path, out: str | Path, *, workers: int | N
     Returns:
         A :class:`SweepResult`.
     """
-    spec = spec if isinstance(spec, SweepSpec) else load_spec(spec)
+    spec = spec if isinstance(spec, SweepSpec) else load_spec(spec, max_runs=max_runs)
     workers = check_workers(workers)
     check_scheduler(scheduler)
     if limit is not None and (isinstance(limit, bool) or not isinstance(limit, int)
