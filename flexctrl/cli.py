@@ -313,7 +313,7 @@ def cmd_run(args) -> int:
     units = traj.metadata["base_units"]
     simulated = f"{traj.t[-1] - traj.t[0]:.2f} s" if len(traj) else "no sample"
     print(f"{name}: {traj.status}{' (' + traj.message + ')' if traj.message else ''}; "
-          f"3 runs (VS, no VS, rigid arm) of {simulated} in {wall:.1f} s")
+          f"{simulated} simulated in each of 3 runs (VS, no VS, rigid arm), {wall:.1f} s")
     push = scenario.get("push")
     push_start = float(push.get("start", 0.0)) if push else None
     m = vs_metrics(traj, name) if END_TIP_ERROR in traj.signals and len(traj) else None
