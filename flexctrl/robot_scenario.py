@@ -102,7 +102,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "urdf": _TEXT, "arm": _TEXT, "axes": _NAMES, "base_mass": _NUMBER,
         "base_stiffness": _NUMERIC, "base_damping": _NUMERIC, "joint_damping": _NUMERIC,
         "base_inertia": _NUMERIC, "base_rest": _NUMERIC, "gravity": _VECTOR,
-        "end_tip_frame": _TEXT, "package_dirs": _NAMES,
+        "end_tip_frame": _TEXT, "package_dirs": _NAMES, "inertia_tolerance": _NUMBER,
         "base_joints": (_either(_text, _names), "a name or a list of names"),
         "locked_joints": (_either(_names, lambda v: isinstance(v, dict) and all(
             isinstance(k, str) and _number(x) for k, x in v.items())),
@@ -111,7 +111,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     "start": {"arm_q": _VECTOR, "equilibrium": _BOOL},
     "push": {"magnitude": _NUMBER, "start": _NUMBER, "duration": _NUMBER,
              "direction": _VECTOR},
-    "run": {"duration": _NUMBER, "control_period": _NUMBER,
+    "run": {"duration": _NUMBER, "control_period": _NUMBER, "integration_step": _NUMBER,
             "torque_limits": (_either(lambda v: v == "urdf", _number, _vector),
                               "\"urdf\", a number or a list of numbers (N m)")},
     "controller": {

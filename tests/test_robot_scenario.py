@@ -91,3 +91,13 @@ def test_flexctrl_run_writes_the_run_and_its_figure(tmp_path, capsys):
     assert traj.k == 3 and traj.n == 7
     assert (tmp_path / "out" / "mine.png").stat().st_size > 10_000
     assert main(["run", str(tmp_path / "missing.toml")]) == 2
+
+
+def test_every_key_a_scenario_may_hold_has_a_type_in_the_schema():
+    # the keys a table accepts and the types they may hold are two tables: a key
+    # accepted but missing from SCHEMA would be refused as "cannot be given in a file"
+    from flexctrl import robot_scenario as rs
+
+    assert rs._MOUNT_KEYS | rs._URDF_KEYS <= set(rs.SCHEMA["robot"])
+    for table, keys in rs._KEYS.items():
+        assert keys <= set(rs.SCHEMA[table]), table
