@@ -193,6 +193,7 @@ class VSController(Controller):
         # the paper's laws meet singularities by design (the Singularity-Consistent
         # method, det A logged); the generic stacks say where VS cannot act
         self._checks_reach = imposed_force is not None and isinstance(solver, HierarchicalSolver)
+        self._reach_pending = bool(self._checks_reach and self.reach_threshold)
         # PIVS solves exactly A = [J_e; H_bm] and RLVS its row permutation
         # [H_bm; J_e], whose determinant differs by (-1)^(k m): reuse the solver's.
         square = (imposed_force is not None
@@ -248,9 +249,8 @@ class VSController(Controller):
         for task in {*self.tasks, self.end_tip}:
             task.reset()
         self.vs_reach = ()
-        self._reach_pending = self.imposed_force is not None
+        self._reach_pending = bool(self._checks_reach and self.reach_threshold)
 
-    _reach_pending = True
 
     def _check_reach(self) -> None:
         """The VS task's reach with the levels above it held, at this step's rows;
@@ -291,7 +291,7 @@ class VSController(Controller):
 
     def compute(self, t: float, state: RobotState) -> ControlOutput:
         rows = self._evaluate(state, t)
-        if self._reach_pending and self.reach_threshold and self._checks_reach:
+        if self._reach_pending:  # the first step only
             self._check_reach()
         result = self.solver.solve(rows)
         tau = computed_torque(state, result.qdd)
