@@ -27,6 +27,7 @@ import warnings
 import flexctrl as fc
 from flexctrl.analysis import closed_loop_modes, fit_base_decay
 from flexctrl.controllers.vs import VSReachWarning
+from flexctrl.solvers import DampedLevel
 from flexctrl.studies import arms
 
 #: The mount each arm uses in the shipped spec (the Kinova Jaco2 is the light arm).
@@ -34,7 +35,16 @@ MOUNT = {"panda": "xyz-heavy", "ur10": "xyz-heavy", "xarm7": "xyz-heavy",
          "kinova": "xyz-light"}
 
 
-def case(arm: str, seed: int, controller: str, duration: float) -> dict:
+def _controller(robot, name: str, damping: float | None):
+    if damping is None:
+        return arms.vs_controller(robot, name)
+    kwargs = {"directions": "xyz"} if name == "PIVS" else {}
+    return {"PIVS": fc.PIVS, "PFVS": fc.PFVS}[name](robot, vs_method=DampedLevel(damping),
+                                                      **kwargs)
+
+
+def case(arm: str, seed: int, controller: str, duration: float,
+         damping: float | None = None) -> dict:
     mount = MOUNT[arm]
     p = arms.complete({"arm": arm, "mount": mount, "posture_seed": seed,
                        "controller": controller})
@@ -42,7 +52,7 @@ def case(arm: str, seed: int, controller: str, duration: float) -> dict:
     q0 = robot.equilibrium(arms.arm_configuration(robot, arms.posture_angles(robot, p)))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", VSReachWarning)
-        modes = closed_loop_modes(robot, arms.vs_controller(robot, controller), q0)
+        modes = closed_loop_modes(robot, _controller(robot, controller, damping), q0)
         # the oscillating base modes; where VS damps them so well that their base share
         # falls below 0.2, those above 0.02
         share = 0.2 if modes.base_modes(0.2) else 0.02
@@ -50,7 +60,7 @@ def case(arm: str, seed: int, controller: str, duration: float) -> dict:
         axis = arms.MOUNTS[mount].axes[slow.dominant_axis]
         p = arms.complete({**p, "push_axis": axis,
                            "push": 12.5 if mount.endswith("light") else 50.0})
-        traj = fc.simulate(robot, arms.vs_controller(robot, controller), duration=duration,
+        traj = fc.simulate(robot, _controller(robot, controller, damping), duration=duration,
                            q0=q0, external_force=arms.push_profile(robot, p))
     # fit from 1.5 s after the push, or right after it for a mode that has decayed by
     # e^-5 within those 1.5 s (nothing of it is left to fit then)
@@ -73,6 +83,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--arms", nargs="+", default=list(MOUNT), choices=list(MOUNT))
     parser.add_argument("--duration", type=float, default=4.0, help="run length, s")
+    parser.add_argument("--vs-damping", type=float, default=None,
+                        help="the VS level's DampedLevel damping instead of the defaults "
+                             "(1.0: the defaults before the closed-loop modes chose 0.3)")
     args = parser.parse_args()
     start = time.perf_counter()
     print("| arm | posture | controller | axis | frequency modes / fit [rad/s] | damping "
@@ -83,7 +96,7 @@ def main() -> None:
     for arm in args.arms:
         for seed in (0, 1, 2):
             for controller in ("PIVS", "PFVS"):
-                r = case(arm, seed, controller, args.duration)
+                r = case(arm, seed, controller, args.duration, args.vs_damping)
                 rows.append(r)
                 print(f"| {arms.ARMS[arm].label} | {'documented' if seed == 0 else seed} | "
                       f"{controller}{' (base share < 0.2)' if r['weak share'] else ''} | "
