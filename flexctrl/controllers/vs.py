@@ -105,9 +105,10 @@ DEFAULT_POSTURE_GAINS = (100.0, 20.0)
 #: Chosen with :func:`flexctrl.analysis.closed_loop_modes` (scanning 1, 0.5, 0.3, 0.2,
 #: 0.1 on the Panda and the UR10) and the shipped ``arms`` sweep (benchmarks/bench_modes.py
 #: gives each x-y-z case's slowest base mode at both): 0.3 raises it for PFVS on every
-#: arm (zeta 0.022-0.094 -> 0.038-0.61) and for PIVS on the Panda, the UR10 and the
-#: Kinova Jaco2 (0.017-0.023 -> 0.020-0.034), but lowers it for PIVS on the xArm7
-#: (0.021-0.032 -> 0.021-0.023); 0.1 and below take the self-motion's authority from the
+#: arm (zeta 0.022-0.094 -> 0.038-0.61) and for PIVS on the Panda and the UR10
+#: (0.017-0.023 -> 0.020-0.034); for PIVS it leaves the Kinova Jaco2's about as it was
+#: (0.020-0.022 -> 0.020-0.023) and lowers the xArm7's (0.021-0.032 -> 0.021-0.023);
+#: 0.1 and below take the self-motion's authority from the
 #: posture level (a slow self-motion mode grows). A direction the arm
 #: can hardly reach is met by sigma^2/(sigma^2 + lambda^2) whatever lambda: that is
 #: physics (see ``DEFAULT_REACH_THRESHOLD``), not tuning.
