@@ -15,10 +15,13 @@ from .metrics import (
     vs_metrics,
 )
 from .modes import ClosedLoopModes, DecayFit, Mode, closed_loop_modes, fit_base_decay, fit_decay
+from .tuning import DAMPING_CANDIDATES, DampingChoice, tune_vs_damping
 
 __all__ = [
+    "DAMPING_CANDIDATES",
     "AxisComparison",
     "ClosedLoopModes",
+    "DampingChoice",
     "DecayFit",
     "GrossMotionMetrics",
     "Mode",
@@ -37,5 +40,6 @@ __all__ = [
     "push_start_of",
     "rms_deviation",
     "settling_time",
+    "tune_vs_damping",
     "vs_metrics",
 ]

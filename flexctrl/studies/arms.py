@@ -188,6 +188,10 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in (
     _P("push_duration", float, 0.05, "s", "length of the push"),
     _P("controller", str, "PIVS", "", "PIVS (directions xyz), PFVS, RLVS: their defaults",
        VS_CONTROLLERS),
+    _P("vs_damping", str, "default", "", "the VS level's damping: the controller's default, "
+       "or 'modes': chosen at the start's equilibrium by "
+       "flexctrl.analysis.tune_vs_damping (the closed loop's slowest mode)",
+       ("default", "modes")),
     _P("gravity", float, 9.81, "m/s^2", "gravity along -z (0: none)"),
     _P("duration", float, 4.0, "s", "simulated time"),
     _P("control_period", float, 1e-3, "s", "time between controller calls"),
@@ -345,13 +349,28 @@ def posture_angles(robot: FlexibleBaseRobot, p: dict) -> np.ndarray:
     return angles
 
 
-def vs_controller(robot: FlexibleBaseRobot, name: str):
-    """The VS controller ``name`` with its defaults."""
+def vs_controller(robot: FlexibleBaseRobot, name: str, vs_damping: str = "default",
+                  q0: np.ndarray | None = None):
+    """The VS controller ``name`` with its defaults; with ``vs_damping="modes"`` its VS
+    level's damping chosen at the equilibrium ``q0`` by
+    :func:`flexctrl.analysis.tune_vs_damping`."""
     from .. import PFVS, PIVS, RLVS
 
-    if name == "PIVS":
-        return PIVS(robot, directions="xyz")
-    return {"PFVS": PFVS, "RLVS": RLVS}[name](robot)
+    def make(vs_method=None):
+        if name == "PIVS":
+            return PIVS(robot, directions="xyz", vs_method=vs_method)
+        return {"PFVS": PFVS, "RLVS": RLVS}[name](robot, vs_method=vs_method)
+
+    if vs_damping == "default":
+        return make()
+    if q0 is None:
+        raise InputError("vs_damping = 'modes' needs the start's equilibrium q0")
+    from ..analysis import tune_vs_damping
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the reach warning: the run's own controller says it
+        choice = tune_vs_damping(robot, make, q0)
+    return make(choice.vs_method)
 
 
 def push_profile(robot: FlexibleBaseRobot, p: dict):
@@ -375,7 +394,7 @@ def simulate_runs(params: dict) -> dict:
     p = complete(params)
     robot = build_robot(p)
     q0 = robot.equilibrium(arm_configuration(robot, posture_angles(robot, p)))
-    controller = vs_controller(robot, p["controller"])
+    controller = vs_controller(robot, p["controller"], p["vs_damping"], q0)
     controllers = {"vs": controller, "reference": reference_for(controller),
                    "rigid": RigidArm(robot)}
     push = push_profile(robot, p)
