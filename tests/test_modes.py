@@ -97,3 +97,28 @@ def test_the_hand_held_without_vs_destabilizes_the_panda_xyz_mount(panda_xyz):
     zeta = [m.damping_ratio for m in rigid.base_modes(0.5)]
     assert len(zeta) == 3
     assert np.allclose(zeta, zeta[0], rtol=0.05)
+
+
+def test_tune_vs_damping_rejects_what_the_simulation_shows_unstable():
+    # On the Panda's 6-DOF mount the modes say DampedLevel(0.1) lets a slow self-motion
+    # mode grow (decay < 0) and 1.0 does not; tune_vs_damping must not choose it, and a
+    # run at 0.1 must indeed grow (it diverges: the independent check of the prediction).
+    from flexctrl.analysis import tune_vs_damping
+    from flexctrl.solvers import DampedLevel
+
+    robot = panda(("x", "y", "z", "rx", "ry", "rz"))
+    q0 = robot.equilibrium(ARM)
+
+    def make(method):
+        return fc.PIVS(robot, directions="xyz", vs_method=method)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", VSReachWarning)
+        choice = tune_vs_damping(robot, make, q0, candidates=(1.0, 0.1))
+        assert choice.slowest_decay[1] < 0 < choice.slowest_decay[0]
+        assert choice.damping == 1.0 and choice.vs_method == DampedLevel(1.0)
+        traj = fc.simulate(robot, make(DampedLevel(0.1)), duration=6.0, q0=q0,
+                           external_force=push(robot))
+    assert not traj.completed
+    with pytest.raises(InputError, match="candidates"):
+        tune_vs_damping(robot, make, q0, candidates=())
