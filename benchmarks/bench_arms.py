@@ -46,7 +46,8 @@ def bars(row: dict, ref: str) -> dict[str, bool]:
     significant = [a for a in axes if total > 0 and energy[a] >= 0.05 * total]
     completed = row["status"] == "completed"
     out = {"completed": completed,
-           "hand": row["controller"] != "PIVS" or (row["max_hand_error"] or 1.0) <= 1e-3,
+           "hand": row["controller"] != "PIVS" or (row["max_hand_error"] is not None
+                                                    and row["max_hand_error"] <= 1e-3),
            "no worse": completed and all(late[a] <= base[a] for a in significant)}
     if row["mount"].startswith("xyz"):
         out["10x"] = completed and all(late[a] * 10 <= base[a] for a in significant)

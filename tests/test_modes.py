@@ -122,3 +122,17 @@ def test_tune_vs_damping_rejects_what_the_simulation_shows_unstable():
     assert not traj.completed
     with pytest.raises(InputError, match="candidates"):
         tune_vs_damping(robot, make, q0, candidates=())
+
+
+def test_bad_arguments_are_named(panda_xyz):
+    q0 = panda_xyz.equilibrium(ARM)
+    traj = fc.simulate(panda_xyz, fc.RigidArm(panda_xyz), duration=0.3, q0=q0,
+                       external_force=push(panda_xyz))
+    with pytest.raises(InputError, match="'rz' is not one of the run's"):
+        fit_base_decay(traj, "rz")
+    with pytest.raises(InputError, match=r"outside 0\.\.2"):
+        fit_base_decay(traj, 5)
+    plant = fc.PinocchioPlant(panda_xyz)
+    with pytest.raises(InputError, match="integration_step applies to the default plant"):
+        closed_loop_modes(panda_xyz, fc.RigidArm(panda_xyz), q0, plant=plant,
+                          integration_step=1e-4)

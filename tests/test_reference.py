@@ -173,3 +173,23 @@ def test_the_vs_levels_default_damping_follows_the_stacks_shape(panda_xyz):
     assert fc.PFVS(panda_xyz).solver.methods[1].damping == 0.3
     assert fc.PIVS(six, directions="xyz").solver.methods[1].damping == 1.0
     assert fc.PIVS(six, directions="xyz", vs_axes=("x", "ry")).solver.methods[1].damping == 0.3
+
+
+def test_critical_damping_gain_leaves_an_axis_the_mount_already_overdamps_alone():
+    # where the mount's own D exceeds what zeta asks, G is cut to PSD, never negative
+    H, K = np.diag([2.0, 3.0]), np.diag([50.0, 80.0])
+    D = np.diag([100.0, 0.5])  # axis 0: 2 * 0.7 * sqrt(50 * 2) = 14 < 100
+    G = critical_damping_gain(H, K, D, 0.7)
+    assert G[0, 0] == 0.0 and G[1, 1] == pytest.approx(2 * 0.7 * np.sqrt(240.0) - 0.5)
+    X = np.array([[2.0, 0.5], [0.5, 1.0]])  # coupled: the PSD cut of the matrix formula
+    G = critical_damping_gain(X, K, np.diag([100.0, 0.1]), 0.7)
+    assert np.linalg.eigvalsh(G).min() >= -1e-12
+
+
+def test_compare_runs_without_a_push_needs_the_window_and_takes_it(robot):
+    q0 = paper_initial_configuration(robot)
+    a = fc.simulate(robot, fc.RigidArm(robot), duration=0.3, q0=q0)
+    with pytest.raises(InputError, match="no push"):
+        compare_runs(a, a)
+    c = compare_runs(a, a, window=(0.1, 0.2), push_end=0.0)
+    assert c.window == (0.1, 0.2) and c.axes[0].late_rms == c.axes[0].late_rms_reference

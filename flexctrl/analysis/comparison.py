@@ -12,8 +12,8 @@ import numpy as np
 from ..errors import InputError
 from ..sim.trajectory import Trajectory
 
-#: The default late window, s after the push ends: [2.0, 3.5] s after a push ending at
-#: 0.55 s is the issue's [2.5, 4] s.
+#: The default late window, s after the push's last sample: [1.95, 3.45] s after a push
+#: whose last sample is at 0.55 s is the issue's [2.5, 4] s.
 LATE_WINDOW = (1.95, 3.45)
 
 
@@ -130,7 +130,8 @@ def _push_interval(traj: Trajectory) -> tuple[float, float]:
 
 def compare_runs(run: Trajectory, reference: Trajectory, *, name: str | None = None,
                  reference_name: str | None = None, window: tuple[float, float] | None = None,
-                 stiffness: np.ndarray | None = None, band: float = 0.02) -> VSComparison:
+                 push_end: float | None = None, stiffness: np.ndarray | None = None,
+                 band: float = 0.02) -> VSComparison:
     """Compare a VS run with a reference run of the same robot, start and push.
 
     Args:
@@ -140,6 +141,8 @@ def compare_runs(run: Trajectory, reference: Trajectory, *, name: str | None = N
         name, reference_name: labels (the controllers' names by default).
         window: the late window (start, end), s; by default :data:`LATE_WINDOW` after
             the push's last sample, clipped to the shorter run.
+        push_end: where the settling times start, s (by default the push's last sample;
+            give it, with ``window``, for a run without a push).
         stiffness: the base stiffness per axis (k,), N/m or N m/rad, for the energies;
             by default the diagonal stored in the runs' robot spec is not available, so
             give it (``np.diag(robot.K_b)``); None weighs every axis by 1.
@@ -147,7 +150,10 @@ def compare_runs(run: Trajectory, reference: Trajectory, *, name: str | None = N
     """
     if run.k != reference.k:
         raise InputError(f"the runs have {run.k} and {reference.k} base coordinates")
-    _, t1 = _push_interval(run)
+    if push_end is None:
+        _, t1 = _push_interval(run)
+    else:
+        t1 = float(push_end)
     end = min(float(run.t[-1]), float(reference.t[-1]))
     if window is None:
         window = (t1 + LATE_WINDOW[0], min(end, t1 + LATE_WINDOW[1]))

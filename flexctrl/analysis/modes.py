@@ -194,9 +194,13 @@ def closed_loop_modes(robot: FlexibleBaseRobot, controller, q0: ArrayLike, *,
         plant = PinocchioPlant(robot, integration_step=integration_step or T)
     elif not isinstance(plant, Plant):
         raise InputError(f"plant must be a flexctrl Plant, got {type(plant).__name__}")
+    elif integration_step is not None:
+        raise InputError("integration_step applies to the default plant; give it to the "
+                         "plant's constructor when passing a plant")
+    elif plant.robot is not robot:
+        raise InputError(f"the plant integrates {plant.robot.name!r}, not {robot.name!r}")
     model, nv, k, n = robot.model, robot.nv, robot.k, robot.n
     force = _NoForce(k)
-    zero_v = np.zeros(nv)
 
     def control(q: np.ndarray, v: np.ndarray, tau_prev: np.ndarray) -> np.ndarray:
         plant.reset(q, v)
@@ -207,9 +211,24 @@ def closed_loop_modes(robot: FlexibleBaseRobot, controller, q0: ArrayLike, *,
     # latch the controller's first-state quantities at the equilibrium
     if hasattr(controller, "reset"):
         controller.reset()
+    try:
+        A = _linearize(control, plant, model, q0, nv, n, T, eps, force)
+    finally:  # the controller holds nothing of the perturbed states afterwards
+        if hasattr(controller, "reset"):
+            controller.reset()
+    return _modes(robot, A, T, q0)
+
+
+def _linearize(control, plant, model, q0, nv: int, n: int, T: float, eps: float,
+               force) -> np.ndarray:
+    """The one-period map's Jacobian by central differences (see the module docstring)."""
+    zero_v = np.zeros(nv)
     plant.reset(q0, zero_v)
-    tau_star = control(q0, zero_v, np.zeros(n))
-    tau_star = control(q0, zero_v, tau_star)  # the measured acceleration's fixed point
+    tau_star = np.zeros(n)
+    for _ in range(20):  # the measured acceleration's fixed point (one pass if predicted)
+        previous, tau_star = tau_star, control(q0, zero_v, tau_star)
+        if np.allclose(tau_star, previous, rtol=1e-12, atol=1e-12):
+            break
 
     def step(z: np.ndarray) -> np.ndarray:
         q = pin.integrate(model, q0, z[:nv])
@@ -234,9 +253,7 @@ def closed_loop_modes(robot: FlexibleBaseRobot, controller, q0: ArrayLike, *,
         dz = np.zeros(size)
         dz[j] = eps * scale[j]
         A[:, j] = (step(dz) - step(-dz)) / (2.0 * dz[j])
-    if hasattr(controller, "reset"):
-        controller.reset()
-    return _modes(robot, A, T, q0)
+    return A
 
 
 def _modes(robot: FlexibleBaseRobot, A: np.ndarray, T: float, q0: np.ndarray) -> ClosedLoopModes:
@@ -257,8 +274,10 @@ def _modes(robot: FlexibleBaseRobot, A: np.ndarray, T: float, q0: np.ndarray) ->
         kinetic = float(np.real(np.conj(dv) @ H @ dv))
         base_kin = float(np.real(np.conj(dv[:k]) @ H[:k, :k] @ dv[:k]))
         share = base_kin / kinetic if kinetic > 0.0 else 0.0
+        real = abs(lam.imag) <= 1e-12  # a real eigenvalue (negative: Im s = pi/T) rings not
         modes.append(Mode(eigenvalue=complex(lam), s=s, frequency=w,
-                          damped_frequency=abs(s.imag), damping_ratio=-s.real / w if w else 1.0,
+                          damped_frequency=0.0 if real else abs(s.imag),
+                          damping_ratio=-s.real / w if w else 1.0,
                           decay_rate=-s.real, base_participation=part,
                           base_share=min(1.0, max(0.0, share)), vector=vec))
     modes.sort(key=lambda m: m.decay_rate)
@@ -352,7 +371,14 @@ def fit_base_decay(traj: Trajectory, axis: int | str = 0, start: float | None = 
     over [start, end] s (by default from 0.1 s after the push ends to the run's end);
     ``near``: the fitted pole nearest to this s (e.g. a :class:`Mode`'s ``s``)."""
     names = [b.removeprefix("flex_") for b in traj.metadata.get("base_joints", [])]
-    j = names.index(axis) if isinstance(axis, str) else int(axis)
+    if isinstance(axis, str):
+        if axis not in names:
+            raise InputError(f"base axis {axis!r} is not one of the run's {names}")
+        j = names.index(axis)
+    else:
+        j = int(axis)
+        if not 0 <= j < traj.k:
+            raise InputError(f"base axis index {axis} is outside 0..{traj.k - 1}")
     if start is None:
         acting = np.flatnonzero(np.any(traj.f_ext != 0.0, axis=1))
         start = float(traj.t[acting[-1]] + 0.1) if acting.size else float(traj.t[0])

@@ -87,8 +87,9 @@ def tune_vs_damping(robot: FlexibleBaseRobot, make_controller: Callable[[DampedL
             (``control_period``, ``integration_step``, ...).
 
     Returns:
-        The :class:`DampingChoice`. Where no candidate is stable, the least unstable is
-        returned; check ``max(choice.slowest_decay) > 0``.
+        The :class:`DampingChoice`. Where no candidate is stable, the one whose slowest
+        mode decays fastest (or grows slowest) is returned; check
+        ``max(choice.slowest_decay) >= min_decay``.
     """
     lams = tuple(float(c) for c in candidates)
     if not lams or any(not np.isfinite(c) or c < 0 for c in lams):
@@ -96,6 +97,8 @@ def tune_vs_damping(robot: FlexibleBaseRobot, make_controller: Callable[[DampedL
     decay, freq, base = [], [], []
     for lam in lams:
         result = closed_loop_modes(robot, make_controller(DampedLevel(lam)), q0, **modes)
+        if not result.modes:
+            raise InputError("the closed loop has no modes to compare (a zero map)")
         slowest = result.modes[0]
         decay.append(float(slowest.decay_rate))
         freq.append(float(slowest.frequency))

@@ -120,10 +120,10 @@ class RigidArm(VSController):
 
 
 def reference_for(controller: VSController, name: str = "no VS") -> HandPosture:
-    """The :class:`HandPosture` that matches ``controller``: its end-tip directions
-    (for PFVS the path's whole plane: without VS nothing else fixes the motion along
-    the path), the same end-tip gains, its orientation task and its posture level,
-    without the VS level.
+    """The :class:`HandPosture` that matches ``controller``: its end-tip directions,
+    target and gains (for PFVS the path's whole plane, held at the path point with the
+    largest of the path's gains: without VS nothing else fixes the motion along the
+    path), its orientation task and its posture level, without the VS level.
 
     Args:
         controller: a :class:`VSController` with an imposed-force task.
@@ -138,10 +138,14 @@ def reference_for(controller: VSController, name: str = "no VS") -> HandPosture:
     orientation = next((t for t in controller.tasks
                         if isinstance(t, EndTipOrientationTask)), None)
     posture = next((t for t in controller.tasks if isinstance(t, PostureTask)), None)
-    target = None if isinstance(hand, PathFollowingTask) or hand._latch else hand.target
+    target = None if hand._latch else hand.target
+    # a path's gains act on its normal rows only; the whole point takes their largest
+    whole = isinstance(hand, PathFollowingTask)
     return HandPosture(
-        controller.robot, target, K_p=float(np.diag(hand.K_p).max()),
-        K_v=float(np.diag(hand.K_v).max()), directions=controller.end_tip.selection,
+        controller.robot, target,
+        K_p=float(np.diag(hand.K_p).max()) if whole else hand.K_p,
+        K_v=float(np.diag(hand.K_v).max()) if whole else hand.K_v,
+        directions=controller.end_tip.selection,
         orientation=(None if orientation is None else
                      True if orientation._given is None else orientation._given),
         posture=(None if posture is None else

@@ -274,14 +274,16 @@ class VSController(Controller):
                 " ".join(f"{c:+.2f} {a}" for c, a in zip(r.direction, axes, strict=True)
                          if abs(c) >= 0.05) + f" (mostly {axes[r.dominant]}): reach index "
                 f"{r.index:.3g}" for r in weak)
-            held = "+".join(t.name for lv in self.levels[:level] for t in lv) or "nothing"
+            held = "+".join(t.name for lv in self.levels[:level] for t in lv)
+            why = (f"with {held} held, the arm cannot push the base along it without moving "
+                   "what is held" if held else "the arm's own inertia coupling hardly "
+                   "reaches it")
             warnings.warn(
-                f"{self.name} on {self.robot.name!r}: with {held} held, vibration "
-                f"suppression can hardly act on base direction(s) {text}, below "
-                f"reach_threshold = {self.reach_threshold:g}. Along it the arm cannot push "
-                "the base without moving what is held: that base mode keeps about the "
+                f"{self.name} on {self.robot.name!r}: vibration suppression can hardly act "
+                f"on base direction(s) {text}, below reach_threshold = "
+                f"{self.reach_threshold:g}: {why}, so that base mode keeps about the "
                 "mount's own damping. Choose another posture, fewer held directions, or "
-                "vs_axes without it.", VSReachWarning, stacklevel=3)
+                "vs_axes without it.", VSReachWarning, stacklevel=4)
 
     def _evaluate(self, state: RobotState, t: float):
         """One TaskRows per level; each task is evaluated once, and its rows are kept

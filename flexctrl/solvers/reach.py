@@ -8,9 +8,11 @@ singular values :math:`\\sigma_i` of :math:`W A Z` with left singular vectors
 :math:`u_i` say how much task quantity (base force) per unit joint acceleration the
 level can still produce along each direction :math:`W^{-1} u_i` of its task space.
 The reach index :math:`\\rho_i = \\sigma_i / \\sigma_{max}(W A) \\in [0, 1]` is
-scale-free: 1 where the levels above take nothing from that direction, 0 at a
-singularity of the stack (for the paper's [J_e; h_bm], a dynamic singularity:
-:math:`\\rho = 0` exactly where det A = 0). A damped level (damping :math:`\\lambda`)
+scale-free and relative to the strongest direction the level has with nothing held: it
+is low where the levels above take a direction away, and also where the level's own
+rows are ill-conditioned (then with nothing above too); it is 0 at a singularity of the
+stack (for the paper's [J_e; h_bm], a dynamic singularity: :math:`\\rho = 0` exactly
+where det A = 0). A damped level (damping :math:`\\lambda`)
 meets a direction by :math:`\\sigma^2/(\\sigma^2 + \\lambda^2)`.
 """
 
