@@ -16,10 +16,9 @@ import numpy as np
 import pytest
 
 import flexctrl as fc
-from flexctrl.controllers import FeedthroughWarning, VSController
+from flexctrl.controllers import FeedthroughWarning
 from flexctrl.errors import InputError, ModelError
-from flexctrl.solvers import ExactLevel, HierarchicalSolver, SingularityConsistentLevel
-from flexctrl.tasks import EndTipTask, PostureTask
+from flexctrl.solvers import SingularityConsistentLevel
 
 ARM = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
 FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
@@ -51,12 +50,7 @@ def push(robot):
 
 def hand_and_posture(robot):
     """The stack without VS: hand (3-D, the default gains), then posture."""
-    hand = EndTipTask(None, K_p=fc.controllers.vs.DEFAULT_K_P,
-                      K_v=fc.controllers.vs.DEFAULT_K_V, directions="xyz")
-    posture = PostureTask(robot.n, *fc.controllers.vs.DEFAULT_POSTURE_GAINS)
-    return VSController(robot, [hand, posture], HierarchicalSolver((ExactLevel(), ExactLevel())),
-                        end_tip=hand, imposed_force=None, name="hand + posture",
-                        base_acceleration="predicted")
+    return fc.HandPosture(robot, directions="xyz", name="hand + posture")
 
 
 def rms(traj, start, end):

@@ -120,12 +120,21 @@ class VSComparison:
         return "\n".join(lines)
 
 
-def _push_interval(traj: Trajectory) -> tuple[float, float]:
+def push_samples(traj: Trajectory) -> tuple[float, float] | None:
+    """The first and last sample times at which the external force acts, s (None if it
+    never does)."""
     acting = np.flatnonzero(np.any(traj.f_ext != 0.0, axis=1))
     if not acting.size:
+        return None
+    return float(traj.t[acting[0]]), float(traj.t[acting[-1]])
+
+
+def _push_interval(traj: Trajectory) -> tuple[float, float]:
+    pushed = push_samples(traj)
+    if pushed is None:
         raise InputError("the run has no push (its external force is zero throughout): "
                          "give window and push_end explicitly")
-    return float(traj.t[acting[0]]), float(traj.t[acting[-1]])
+    return pushed
 
 
 def compare_runs(run: Trajectory, reference: Trajectory, *, name: str | None = None,

@@ -12,7 +12,7 @@ from ..errors import InputError
 from ..planning.singularity import det_A, det_A_grid, det_A_many  # noqa: F401 (re-exported)
 from ..signals import DET_A, DET_B, END_TIP, END_TIP_ERROR, ORIENTATION_ERROR
 from ..sim.trajectory import Trajectory
-from .comparison import VSComparison, compare_runs, settling_time
+from .comparison import VSComparison, compare_runs, push_samples, settling_time
 
 
 @dataclass(frozen=True)
@@ -70,8 +70,8 @@ def rms_deviation(traj: Trajectory, start: float, end: float) -> np.ndarray:
 def push_start_of(traj: Trajectory) -> float:
     """The first sample time at which the external force acts (the run's start if it
     never does), s."""
-    acting = np.flatnonzero(np.any(traj.f_ext != 0.0, axis=1))
-    return float(traj.t[acting[0]] if acting.size else traj.t[0])
+    pushed = push_samples(traj)
+    return pushed[0] if pushed is not None else float(traj.t[0])
 
 
 def vs_metrics(traj: Trajectory, name: str, push_start: float | None = None,

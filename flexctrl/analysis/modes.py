@@ -34,6 +34,7 @@ from ..errors import InputError
 from ..robot import FlexibleBaseRobot
 from ..sim.plant import PinocchioPlant, Plant
 from ..sim.trajectory import Trajectory
+from .comparison import push_samples
 
 
 class _NoForce:
@@ -380,8 +381,8 @@ def fit_base_decay(traj: Trajectory, axis: int | str = 0, start: float | None = 
         if not 0 <= j < traj.k:
             raise InputError(f"base axis index {axis} is outside 0..{traj.k - 1}")
     if start is None:
-        acting = np.flatnonzero(np.any(traj.f_ext != 0.0, axis=1))
-        start = float(traj.t[acting[-1]] + 0.1) if acting.size else float(traj.t[0])
+        pushed = push_samples(traj)
+        start = pushed[1] + 0.1 if pushed is not None else float(traj.t[0])
     end = float(traj.t[-1]) if end is None else end
     window = (traj.t >= start) & (traj.t <= end)
     dev = traj.base_deflection[window, j] - traj.base_deflection[0, j]

@@ -32,6 +32,7 @@ from .vs import (
     VSController,
     _is_planar,
     _orientation_task,
+    _RobotDefaults,
 )
 
 
@@ -68,27 +69,14 @@ class HandPosture(VSController):
         if orientation is not None and orientation is not False:
             hand.append(_orientation_task(robot, None if orientation is True else orientation,
                                           K_p, K_v))
-        _init_hand_posture(self, robot, hand, hand_task, posture, posture_gains,
-                           base_acceleration, name)
-
-
-def _init_hand_posture(self: VSController, robot: FlexibleBaseRobot, hand: list[Task],
-                       measured: EndTipTask, posture, posture_gains, base_acceleration: str,
-                       name: str) -> None:
-    rows = sum(task.dimension for task in hand)
-    levels: list = [hand]
-    if posture is not None and posture is not False:
-        if isinstance(posture, str):
-            if posture != "auto":
-                raise InputError(f"posture must be 'auto', None or a posture, got {posture!r}")
-            nominal = None
-        else:
-            nominal = posture
-        if not isinstance(posture, str) or robot.n > rows:
-            levels.append([PostureTask(robot.n, *posture_gains, nominal=nominal)])
-    solver = HierarchicalSolver(tuple(ExactLevel() for _ in levels))
-    VSController.__init__(self, robot, levels, solver, end_tip=measured, imposed_force=None,
-                          name=name, base_acceleration=base_acceleration)
+        # the posture level exactly as the VS controllers add it ("auto": where n
+        # exceeds the hand's rows)
+        posture_level = _RobotDefaults.posture_level(
+            robot, sum(t.dimension for t in hand), posture, posture_gains)
+        levels = [hand, *posture_level]
+        super().__init__(robot, levels, HierarchicalSolver(tuple(ExactLevel() for _ in levels)),
+                         end_tip=hand_task, imposed_force=None, name=name,
+                         base_acceleration=base_acceleration)
 
 
 class RigidArm(VSController):
