@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 import flexctrl as fc
-from flexctrl.scenarios import VSStudy, paper_initial_configuration
+from flexctrl.paper.scenarios import VSStudy, paper_initial_configuration
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _baseline import baseline_state
@@ -59,7 +59,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=15)
     parser.add_argument("--number", type=int, default=2000)
     args = parser.parse_args()
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     q0 = paper_initial_configuration(robot)
     x0 = robot.state(q0).end_tip_position
     rng = np.random.default_rng(0)

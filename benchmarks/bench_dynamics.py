@@ -21,8 +21,8 @@ import numpy as np
 import pinocchio as pin
 
 import flexctrl as fc
-from flexctrl.scenarios import paper_impulse, paper_initial_configuration
-from flexctrl.state import RobotState
+from flexctrl.paper.scenarios import paper_impulse, paper_initial_configuration
+from flexctrl.model.state import RobotState
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _baseline import baseline_state
@@ -61,7 +61,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
     args = parser.parse_args()
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     q0 = paper_initial_configuration(robot)
     rng = np.random.default_rng(0)
     q = q0 + rng.normal(0, 0.1, robot.nq)

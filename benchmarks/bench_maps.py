@@ -8,7 +8,7 @@ Prints medians over interleaved repeats (the minimum too: these 2-core machines 
   determinants) and the Panda on the 6-DOF mount of tests/test_your_robot.py ("xyz",
   9 x 7 stacks: sqrt det(A^T A)): the baseline builds a full RobotState per configuration
   (what flexctrl.analysis.det_A did, written out here), the new path is
-  flexctrl.planning.singularity.det_A_grid; flexctrl.analysis.det_A_grid is timed too
+  flexctrl.analysis.singularity.det_A_grid; flexctrl.analysis.det_A_grid is timed too
   (the old path with a function call, an import and world_directions per configuration,
   until it delegates to the new one);
 * the paper's RLM area (Fig. 7 (a), arm at [45 45 45] deg): its per-configuration work is
@@ -29,8 +29,8 @@ import pinocchio as pin
 
 import flexctrl as fc
 from flexctrl import analysis
-from flexctrl.directions import world_directions
-from flexctrl.planning import rlm, singularity
+from flexctrl.model.directions import world_directions
+from flexctrl.paper import rlm, singularity
 from flexctrl.solvers.linalg import singularity_measure
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -149,12 +149,12 @@ def main() -> None:
           f"medians of {r} interleaved repeats")
 
     values = (np.linspace(-np.pi, np.pi, args.grid),) * 2
-    bench_grid("paper robot (k = 1, n = 3), 'xy'", fc.paper_robot(),
+    bench_grid("paper robot (k = 1, n = 3), 'xy'", fc.paper.paper_robot(),
                np.deg2rad([45.0, 45.0, 45.0]), "xy", values, r)
     bench_grid("Panda on a 6-DOF mount (k = 6, n = 7), 'xyz'", panda_6dof(),
                np.array(PANDA_ARM), "xyz", values, r)
 
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     q0 = np.deg2rad([45.0, 45.0, 45.0])
     g = args.rlm_grid
     old_c, old_t = baseline_rlm_points(robot, q0, g)

@@ -26,7 +26,7 @@ import warnings
 
 import flexctrl as fc
 from flexctrl.analysis import closed_loop_modes, fit_base_decay
-from flexctrl.controllers.vs import VSReachWarning
+from flexctrl.controllers import VSReachWarning
 from flexctrl.solvers import DampedLevel
 from flexctrl.studies import arms
 

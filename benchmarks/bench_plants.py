@@ -38,7 +38,7 @@ import numpy as np
 import pinocchio as pin
 
 import flexctrl as fc
-from flexctrl.scenarios import VSStudy, paper_initial_configuration, study_push
+from flexctrl.paper.scenarios import VSStudy, paper_initial_configuration, study_push
 from flexctrl.sim.plant import PinocchioPlant
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -158,7 +158,7 @@ def memory_child(plant_name: str, duration: float, trace: bool) -> None:
     """In a fresh process: one long PFVS run; prints a JSON line."""
     import tracemalloc
 
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     make = PLANTS[plant_name][0]
     fig6_run(robot, make(robot), duration=0.01)  # imports and caches outside the measurement
     plant = make(robot)
@@ -201,7 +201,7 @@ def main() -> None:
         memory_child(args.memory_child, args.memory_duration, args.trace)
         return
 
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     step = PinocchioPlant(robot).describe().get("step", "Python")
     print(f"{machine_line()}; PinocchioPlant's RK4 step in {step}")
     walls: dict[str, list[float]] = {name: [] for name in PLANTS}

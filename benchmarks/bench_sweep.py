@@ -16,7 +16,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 
 from flexctrl.studies.engine import _dask, _pool, _serial, dask_client
-from flexctrl.studies.scenario import run_row
+from flexctrl.paper.sweeps import run_row
 
 
 def timed(fn) -> float:

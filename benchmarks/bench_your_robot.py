@@ -21,7 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 import flexctrl as fc
-from flexctrl.state import RobotState
+from flexctrl.model.state import RobotState
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import interleaved_times

@@ -1,12 +1,29 @@
 """flexctrl: control of manipulators on flexible (compliant) bases, on Pinocchio.
 
-Reproduces and extends Hara, Sato and Kanamiya, "Path-Following Control of a
-Flexible-Base Manipulator Considering Dynamic Singularities and External Force".
+The library: a robot on a compliant base (:mod:`flexctrl.model`), tasks
+(:mod:`flexctrl.tasks`), solvers (:mod:`flexctrl.solvers`), controllers
+(:mod:`flexctrl.controllers`), the simulator (:mod:`flexctrl.sim`), analysis
+(:mod:`flexctrl.analysis`), studies (:mod:`flexctrl.studies`) and views
+(:mod:`flexctrl.views`). The paper it began with - Hara, Sato and Kanamiya,
+"Path-Following Control of a Flexible-Base Manipulator Considering Dynamic
+Singularities and External Force" - is a worked example built on it,
+:mod:`flexctrl.paper` (imported on first use: ``flexctrl.paper.paper_robot()``).
 """
 
-from . import analysis, signals
-from .analysis import VSMetrics, metrics_table, vs_metrics
-from .controllers import (
+from . import _compat
+
+_compat.install()
+
+from . import analysis  # noqa: E402 - after the old module paths are installed
+from .analysis import (  # noqa: E402
+    VSComparison,
+    VSMetrics,
+    closed_loop_modes,
+    compare_runs,
+    metrics_table,
+    vs_metrics,
+)
+from .controllers import (  # noqa: E402
     PFVS,
     PIVS,
     RLVS,
@@ -14,40 +31,63 @@ from .controllers import (
     ControlOutput,
     HandPosture,
     JointPD,
+    Level,
     Phase,
     PhaseSequence,
     RigidArm,
     VSController,
+    VSReachWarning,
     computed_torque,
     reference_for,
 )
-from .errors import DivergedError, FlexctrlError, InputError, ModelError
-from .loaders import (
+from .errors import DivergedError, FlexctrlError, InputError, ModelError  # noqa: E402
+from .model.loaders import (  # noqa: E402
     example_robot_urdf,
     load_robot,
     mount_on_compliant_base,
-    paper_robot,
     robot_from_spec,
 )
-from .planning import MomentShiftPlan, RLMArea, goal_moment_range, plan_moment_shift, rlm_area
-from .profiles import Constant, FromFunction, Impulse, PiecewiseConstant, TimeProfile, Zero
-from .robot import FlexibleBaseRobot
-from .sim import PinocchioPlant, Plant, StateBounds, Trajectory, simulate
-from .solvers import SignedClamp, SingularityConsistentSolver, SolverResult, StackedPseudoinverse
-from .state import RobotState
-from .tasks import (
+from .model.robot import FlexibleBaseRobot  # noqa: E402
+from .model.state import RobotState  # noqa: E402
+from .model.urdf_export import write_urdf  # noqa: E402
+from .sim import PinocchioPlant, Plant, StateBounds, Trajectory, simulate  # noqa: E402
+from .sim.profiles import (  # noqa: E402
+    Constant,
+    FromFunction,
+    Impulse,
+    PiecewiseConstant,
+    TimeProfile,
+    Zero,
+)
+from .solvers import (  # noqa: E402
+    DampedLevel,
+    ExactLevel,
+    HierarchicalSolver,
+    SignedClamp,
+    SingularityConsistentLevel,
+    SingularityConsistentSolver,
+    SolverResult,
+    StackedPseudoinverse,
+)
+from .tasks import (  # noqa: E402
+    EndTipOrientationTask,
     EndTipTarget,
     EndTipTask,
     HoldPosition,
     ImposedForceTask,
     PathFollowingTask,
+    PostureTask,
     QuinticSegment,
     Task,
     TaskRows,
 )
-from .urdf_export import write_urdf
+from .views.figures import vs_figure  # noqa: E402
 
 __version__ = "0.1.0"
+
+#: imported on first use (they import meshcat, or the paper's example)
+_LAZY = {"MeshcatView": "flexctrl.views.meshcat", "export_html": "flexctrl.views.meshcat",
+         "paper": "flexctrl.paper"}
 
 __all__ = [
     "PFVS",
@@ -56,31 +96,37 @@ __all__ = [
     "Constant",
     "ControlOutput",
     "Controller",
+    "DampedLevel",
     "DivergedError",
+    "EndTipOrientationTask",
     "EndTipTarget",
     "EndTipTask",
+    "ExactLevel",
     "FlexctrlError",
     "FlexibleBaseRobot",
     "FromFunction",
     "HandPosture",
+    "HierarchicalSolver",
     "HoldPosition",
     "ImposedForceTask",
     "Impulse",
     "InputError",
     "JointPD",
+    "Level",
+    "MeshcatView",
     "ModelError",
-    "MomentShiftPlan",
     "PathFollowingTask",
     "Phase",
     "PhaseSequence",
     "PiecewiseConstant",
     "PinocchioPlant",
     "Plant",
+    "PostureTask",
     "QuinticSegment",
-    "RLMArea",
     "RigidArm",
     "RobotState",
     "SignedClamp",
+    "SingularityConsistentLevel",
     "SingularityConsistentSolver",
     "SolverResult",
     "StackedPseudoinverse",
@@ -89,28 +135,33 @@ __all__ = [
     "TaskRows",
     "TimeProfile",
     "Trajectory",
+    "VSComparison",
     "VSController",
     "VSMetrics",
+    "VSReachWarning",
     "Zero",
     "analysis",
+    "closed_loop_modes",
+    "compare_runs",
     "computed_torque",
     "example_robot_urdf",
-    "goal_moment_range",
+    "export_html",
     "load_robot",
     "metrics_table",
     "mount_on_compliant_base",
-    "paper_robot",
-    "plan_moment_shift",
     "reference_for",
-    "rlm_area",
     "robot_from_spec",
-    "signals",
     "simulate",
+    "vs_figure",
     "vs_metrics",
     "write_urdf",
 ]
 
-# the predecessors' controllers, Refs. [5]-[8] (flexctrl.controllers)
-from .controllers import NullSpaceVS, RLMTracking, VSMomentumSwitch, VSSwitchOff
 
-__all__ += ["NullSpaceVS", "RLMTracking", "VSMomentumSwitch", "VSSwitchOff"]
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        module = importlib.import_module(_LAZY[name])
+        return module if name == "paper" else getattr(module, name)
+    return _compat.moved_name(__name__, name)

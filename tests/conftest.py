@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import flexctrl as fc
-from flexctrl.loaders import PAPER_URDF_NAME, urdf_directory
+from flexctrl.model.loaders import PAPER_URDF_NAME, urdf_directory
 
 PAPER_URDF = urdf_directory() / PAPER_URDF_NAME
 
@@ -14,7 +14,7 @@ PAPER_URDF = urdf_directory() / PAPER_URDF_NAME
 @pytest.fixture(scope="session")
 def robot() -> fc.FlexibleBaseRobot:
     """The Table 1 robot."""
-    return fc.paper_robot()
+    return fc.paper.paper_robot()
 
 
 @pytest.fixture(scope="session")

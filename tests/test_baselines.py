@@ -6,28 +6,26 @@ import numpy as np
 import pytest
 
 import flexctrl as fc
-from flexctrl.controllers import vs
-from flexctrl.controllers.nullspace_vs import ClassicalPrioritySolver, NullSpaceVS
-from flexctrl.controllers.rlm_tracking import RLMTracking
-from flexctrl.controllers.switching import Hysteresis
-from flexctrl.controllers.vs import PAPER_BETA_MAX, PAPER_G_B, PAPER_K_P, PAPER_K_V
-from flexctrl.controllers.vs_momentum_switch import VSMomentumSwitch
-from flexctrl.controllers.vs_switch_off import VSSwitchOff
+from flexctrl.paper.baselines.nullspace_vs import ClassicalPrioritySolver, NullSpaceVS
+from flexctrl.paper.baselines.rlm_tracking import RLMTracking
+from flexctrl.paper.baselines.switching import Hysteresis
+from flexctrl.paper.laws import PAPER_BETA_MAX, PAPER_G_B, PAPER_K_P, PAPER_K_V
+from flexctrl.paper.baselines.vs_momentum_switch import VSMomentumSwitch
+from flexctrl.paper.baselines.vs_switch_off import VSSwitchOff
 from flexctrl.errors import InputError
-from flexctrl.scenarios import STUDY_BOUNDS, paper_initial_configuration, study_push
+from flexctrl.paper.scenarios import STUDY_BOUNDS, paper_initial_configuration, study_push
 from flexctrl.solvers.linalg import min_norm_solution
 
 #: The paper's gains, and its law beyond them where vs.py names it (measured base
 #: acceleration, no gravity load, no posture level): PIVS and RLVS are built as the
 #: baselines build them.
 GAINS = {"K_p": PAPER_K_P, "K_v": PAPER_K_V}
-LAW = getattr(vs, "PAPER_LAW", {})
 GENERIC_DEG = (30.0, 60.0, -40.0)  # det A = 3.1e-4 kg m^3, far from a dynamic singularity
 
 
 @pytest.fixture(scope="module")
 def robot():
-    return fc.paper_robot()
+    return fc.paper.paper_robot()
 
 
 def random_states(robot, count, seed=0):
@@ -95,8 +93,8 @@ def test_switch_instants_are_the_threshold_crossings(robot, cls, threshold_on_fa
 def test_switch_off_is_pivs_when_on_and_the_end_tip_task_alone_when_off(robot):
     # [7]: far from the singularity with a low threshold it is PIVS bit for bit; with
     # a threshold above |det A| it returns J_e^+ r_e (beta 0).
-    pivs = fc.PIVS(robot, np.array([0.1, 0.2, 0.0]), g_b=PAPER_G_B,
-                   beta_max=PAPER_BETA_MAX, **GAINS, **LAW)
+    pivs = fc.PIVS.paper(robot, np.array([0.1, 0.2, 0.0]), g_b=PAPER_G_B,
+                         beta_max=PAPER_BETA_MAX, **GAINS)
     on = VSSwitchOff(robot, np.array([0.1, 0.2, 0.0]), threshold=1e-8, g_b=PAPER_G_B,
                      beta_max=PAPER_BETA_MAX, **GAINS)
     off = VSSwitchOff(robot, np.array([0.1, 0.2, 0.0]), threshold=1.0, g_b=PAPER_G_B,
@@ -118,7 +116,7 @@ def test_momentum_switch_is_rlvs_when_on_and_reactionless_when_off(robot):
     # [8]: on, it is RLVS bit for bit; off, the reference force is 0 and the imposed
     # force h_bm qdd + c_b is zero to round-off (terms of ~1e2 N: 1e-10 N is round-off).
     target = np.array([0.1, 0.2, 0.0])
-    rlvs = fc.RLVS(robot, target, g_b=PAPER_G_B, beta_max=PAPER_BETA_MAX, **GAINS, **LAW)
+    rlvs = fc.RLVS.paper(robot, target, g_b=PAPER_G_B, beta_max=PAPER_BETA_MAX, **GAINS)
     on = VSMomentumSwitch(robot, target, threshold=1e-8, g_b=PAPER_G_B,
                           beta_max=PAPER_BETA_MAX, **GAINS)
     off = VSMomentumSwitch(robot, target, threshold=1.0, g_b=PAPER_G_B,
@@ -139,7 +137,7 @@ def test_classical_priority_equals_pivs_where_no_clamping_occurs(robot):
     # PIVS's Singularity-Consistent solution with beta = 1/det A (unclamped). Relative
     # 1e-8: two different factorizations of A with condition numbers up to ~1e4.
     target = np.array([0.1, 0.2, 0.0])
-    pivs = fc.PIVS(robot, target, g_b=PAPER_G_B, beta_max=PAPER_BETA_MAX, **GAINS, **LAW)
+    pivs = fc.PIVS.paper(robot, target, g_b=PAPER_G_B, beta_max=PAPER_BETA_MAX, **GAINS)
     nsvs = NullSpaceVS(robot, target, g_b=PAPER_G_B, **GAINS)
     for s in random_states(robot, 50, seed=2):
         ref = pivs.compute(0.3, s)
@@ -180,7 +178,7 @@ def test_nullspace_vs_follows_pivs_along_a_pushed_run(robot):
     q0 = robot.configuration(np.deg2rad(GENERIC_DEG))
     x0 = robot.state(q0).end_tip_position
     runs = []
-    for c in (fc.PIVS(robot, x0, g_b=PAPER_G_B, beta_max=PAPER_BETA_MAX, **GAINS, **LAW),
+    for c in (fc.PIVS.paper(robot, x0, g_b=PAPER_G_B, beta_max=PAPER_BETA_MAX, **GAINS),
               NullSpaceVS(robot, x0, g_b=PAPER_G_B, **GAINS)):
         runs.append(fc.simulate(robot, c, duration=1.5, q0=q0, external_force=study_push(3.0),
                                 bounds=STUDY_BOUNDS))

@@ -102,7 +102,7 @@ def test_push_map_is_one_command_and_one_png(tmp_path, capsys):
 
 
 def test_beta_max_map_library_call(tmp_path):
-    from flexctrl.reproduction import beta_max_map
+    from flexctrl.paper.reproduction import beta_max_map
 
     path, results = beta_max_map(tmp_path, values=[30.0, 1e4], controllers=("PIVS",),
                                  duration=3.0, workers=1)

@@ -11,8 +11,8 @@ from scipy.integrate import solve_ivp
 import flexctrl as fc
 from flexctrl.analysis import vs_metrics
 from flexctrl.controllers import PFVS, PIVS, RLVS, computed_torque
-from flexctrl.controllers.vs import PAPER_BETA_MAX, PAPER_LAW
-from flexctrl.scenarios import VSStudy, paper_initial_configuration
+from flexctrl.paper.laws import PAPER_BETA_MAX
+from flexctrl.paper.scenarios import VSStudy, paper_initial_configuration
 from flexctrl.tasks import QuinticSegment
 
 from .conftest import random_state
@@ -44,8 +44,7 @@ def test_reactionless_motion_moves_the_end_tip_without_disturbing_the_base(robot
     q0 = robot.configuration(np.deg2rad([10.0, 60.0, -30.0]))
     x0 = robot.state(q0).end_tip_position
     move = QuinticSegment(x0, x0 + np.array(goal), t_start=0.5, duration=2.0)
-    traj = fc.simulate(robot, RLVS(robot, move, g_b=0.0, beta_max=PAPER_BETA_MAX,
-                                             **PAPER_LAW), duration=3.0, q0=q0)
+    traj = fc.simulate(robot, RLVS.paper(robot, move, g_b=0.0, beta_max=PAPER_BETA_MAX), duration=3.0, q0=q0)
     assert traj.completed
     assert traj.signals["clamped"].max() == 0.0
     # The reference: H_bm qdd_ref + C_b = 0 to solver precision (forces are O(0.1) N).
@@ -68,7 +67,7 @@ def test_without_reactionless_constraint_the_same_move_shakes_the_base(robot):
     q0 = robot.configuration(np.deg2rad([10.0, 60.0, -30.0]))
     x0 = robot.state(q0).end_tip_position
     move = QuinticSegment(x0, x0 + np.array([0.0, 0.03, 0.0]), t_start=0.5, duration=2.0)
-    traj = fc.simulate(robot, PIVS(robot, move, g_b=0.0, beta_max=1e-6, **PAPER_LAW),
+    traj = fc.simulate(robot, PIVS.paper(robot, move, g_b=0.0, beta_max=1e-6),
                        duration=3.0, q0=q0)
     assert np.abs(traj.base_deflection).max() > 2e-5
 

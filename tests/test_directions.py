@@ -1,4 +1,4 @@
-"""flexctrl.directions.world_directions: the world-direction selections that the
+"""flexctrl.model.directions.world_directions: the world-direction selections that the
 tasks, the planners and the analysis helpers share (one function, re-exported)."""
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ import pytest
 import flexctrl.tasks
 import flexctrl.tasks.end_tip
 import flexctrl.tasks.path_following
-from flexctrl.directions import world_directions
+from flexctrl.model.directions import world_directions
 from flexctrl.errors import InputError
-from flexctrl.planning import rlm
+from flexctrl.paper import rlm
 
 
 def test_letters_pick_rows_of_the_identity_in_the_order_given():

@@ -76,8 +76,8 @@ def test_vibration_suppression_on_the_ur5(ur5, q0):
     # (g_b = 0) the base keeps ringing on its 5 N s/m dampers.
     x0 = ur5.state(q0).end_tip_position
     push = fc.Impulse(50.0, 0.5, 0.05, direction=(1.0, 0.5))
-    runs = {g: fc.simulate(ur5, fc.PIVS(ur5, x0, directions="xyz", g_b=[g, g], beta_max=1e12,
-                                                  posture=None, base_acceleration="measured"),
+    runs = {g: fc.simulate(ur5, fc.PIVS.paper(ur5, x0, directions="xyz", g_b=[g, g],
+                                                        beta_max=1e12),
                            duration=3.0, q0=q0, external_force=push) for g in (0.0, 150.0)}
     for traj in runs.values():
         assert traj.completed

@@ -19,11 +19,11 @@ import pytest
 import flexctrl as fc
 from flexctrl.cli import main
 from flexctrl.errors import InputError, ModelError
-from flexctrl.loaders import EXAMPLE_ROBOTS, example_robot_urdf
-from flexctrl.robot import RK4_SAFETY_FACTOR, RK4_STABILITY_LIMIT
-from flexctrl.robot_scenario import read_scenario, run_scenario, scenario_robot
+from flexctrl.model.loaders import EXAMPLE_ROBOTS, example_robot_urdf
+from flexctrl.model.robot import RK4_SAFETY_FACTOR, RK4_STABILITY_LIMIT
+from flexctrl.studies.runfile import read_scenario, run_scenario, scenario_robot
 from flexctrl.sim import RK4StepWarning
-from flexctrl.viz import robot_for
+from flexctrl.views.meshcat import robot_for
 
 FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
 PANDA_ARM = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
@@ -407,7 +407,7 @@ def test_an_end_tip_the_arm_cannot_move_is_refused_listing_the_arm_s_frames(fram
 
 
 def test_the_robot_itself_refuses_an_end_tip_on_the_base():
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     with pytest.raises(ModelError, match="not moved by an arm joint"):
         fc.FlexibleBaseRobot(robot.model, base_joints=robot.base_joint_names,
                              base_stiffness=191.0, end_tip_frame="universe")

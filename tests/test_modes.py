@@ -12,9 +12,9 @@ import pytest
 
 import flexctrl as fc
 from flexctrl.analysis import closed_loop_modes, fit_base_decay, fit_decay
-from flexctrl.controllers.vs import VSReachWarning
+from flexctrl.controllers import VSReachWarning
 from flexctrl.errors import InputError
-from flexctrl.scenarios import paper_initial_configuration
+from flexctrl.paper.scenarios import paper_initial_configuration
 
 from .test_your_robot import ARM, panda, push
 

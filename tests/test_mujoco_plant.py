@@ -29,7 +29,7 @@ import pytest
 
 import flexctrl as fc
 from flexctrl.errors import InputError
-from flexctrl.scenarios import VSStudy, paper_initial_configuration, study_push
+from flexctrl.paper.scenarios import VSStudy, paper_initial_configuration, study_push
 
 from .conftest import PAPER_URDF, random_state, xy_base_urdf_text
 
@@ -57,7 +57,7 @@ def _panda(axes) -> fc.FlexibleBaseRobot:
 
 
 CASES = {
-    "paper": fc.paper_robot,
+    "paper": fc.paper.paper_robot,
     # the paper's URDF through load_robot with every parameter overridden, gravity in
     # the arm's plane (so that it does work)
     "paper_urdf_overrides": lambda: fc.load_robot(
@@ -75,7 +75,7 @@ def case(request) -> fc.FlexibleBaseRobot:
 
 @pytest.fixture(scope="module")
 def paper() -> fc.FlexibleBaseRobot:
-    return fc.paper_robot()
+    return fc.paper.paper_robot()
 
 
 def test_dynamics_equal_flexctrls(case):
@@ -120,7 +120,7 @@ def test_coordinates_are_matched_by_name(case):
     assert names == list(robot.model.names)[1:]
     assert plant.model.nq == plant.model.nv == robot.nv
     assert sorted(qpos_index) == list(range(robot.nq))
-    other = fc.paper_robot() if robot.n != 3 else _panda(("x", "y", "z"))
+    other = fc.paper.paper_robot() if robot.n != 3 else _panda(("x", "y", "z"))
     with pytest.raises(InputError, match="MuJoCo's model has the joints"):
         coordinate_map(other, plant.model)
 
@@ -319,7 +319,7 @@ def test_a_robot_without_a_spec_is_refused():
 
 
 def test_an_unknown_robot_kind_is_refused():
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     robot.spec = {"kind": "sdf", "path": "robot.sdf"}
     with pytest.raises(InputError, match="cannot build a robot of kind 'sdf'"):
         MujocoPlant(robot)
@@ -348,7 +348,7 @@ def test_a_massless_moving_link_is_refused_with_mujocos_reason(tmp_path):
 
 
 def test_a_robot_changed_after_it_was_built_is_refused():
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     robot.D_m = 0.2 * np.eye(3)
     with pytest.raises(InputError, match=r"joint damping .* changed after it was built"):
         MujocoPlant(robot)
@@ -383,7 +383,7 @@ def test_importing_flexctrl_does_not_import_mujoco():
 
 
 def test_model_builder_refuses_what_the_plant_refuses():
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     robot.spec = None
     with pytest.raises(InputError, match="no spec"):
         mujoco_model(robot)

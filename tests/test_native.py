@@ -22,7 +22,7 @@ import pytest
 import flexctrl as fc
 from flexctrl import native
 from flexctrl.errors import InputError
-from flexctrl.profiles import Impulse
+from flexctrl.sim.profiles import Impulse
 from flexctrl.sim.plant import PinocchioPlant
 
 
@@ -56,7 +56,7 @@ def _panda_6dof():
         locked_joints=["panda_finger_joint1", "panda_finger_joint2"])
 
 
-@pytest.mark.parametrize("make_robot", [fc.paper_robot, _panda_6dof], ids=["paper", "panda-6dof"])
+@pytest.mark.parametrize("make_robot", [fc.paper.paper_robot, _panda_6dof], ids=["paper", "panda-6dof"])
 def test_the_cpp_step_equals_the_python_step(core, make_robot, rng):
     robot = make_robot()
     fast, slow = PinocchioPlant(robot, 1e-3, native=True), PinocchioPlant(robot, 1e-3, native=False)
@@ -79,7 +79,7 @@ def test_the_cpp_step_equals_the_python_step(core, make_robot, rng):
 
 
 def test_several_steps_per_piece_equal_the_python_step(core, rng):
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     fast = PinocchioPlant(robot, 2.5e-4, native=True)
     slow = PinocchioPlant(robot, 2.5e-4, native=False)
     q, v = robot.q_rest + rng.normal(0, 0.3, robot.nq), rng.normal(0, 0.5, robot.nv)
@@ -91,8 +91,8 @@ def test_several_steps_per_piece_equal_the_python_step(core, rng):
 
 def test_the_paper_runs_do_not_move(core):
     """Fig. 6 on both steps: base deflection equal to 1e-15 m (measured: 0 to 1e-17)."""
-    from flexctrl.scenarios import VSStudy, paper_initial_configuration, study_push
-    robot = fc.paper_robot()
+    from flexctrl.paper.scenarios import VSStudy, paper_initial_configuration, study_push
+    robot = fc.paper.paper_robot()
     study = VSStudy("PFVS", duration=2.0)
     runs = [fc.simulate(robot, study.build_controller(robot), duration=2.0,
                         q0=paper_initial_configuration(robot), external_force=study_push(3.0),
@@ -104,7 +104,7 @@ def test_the_paper_runs_do_not_move(core):
 
 
 def test_the_core_refuses_wrong_sizes(core):
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     plant = PinocchioPlant(robot, native=True)
     with pytest.raises(ValueError, match="wrong sizes"):
         plant._core.step(np.zeros(8), 1e-3, np.zeros(2), np.zeros(1), np.zeros(1), np.zeros(3))
@@ -120,7 +120,7 @@ def _fake_compiler(folder, body: str) -> str:
 def test_without_a_compiler_the_python_step_runs_and_says_why(fresh_native, monkeypatch):
     failing = _fake_compiler(fresh_native, "echo 'error: no compiler here' >&2\nexit 1\n")
     monkeypatch.setenv("CXX", failing)
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     with pytest.warns(native.NativeCoreWarning, match="no compiler here"):
         plant = PinocchioPlant(robot)
     assert not plant.native and plant.describe()["step"] == "Python"
@@ -135,7 +135,7 @@ def test_flexctrl_native_0_turns_it_off(fresh_native, monkeypatch):
     monkeypatch.setenv("FLEXCTRL_NATIVE", "0")
     monkeypatch.setenv("CXX", "/nonexistent/compiler")  # would fail if it were tried
     assert native.load() is None
-    assert not PinocchioPlant(fc.paper_robot()).native
+    assert not PinocchioPlant(fc.paper.paper_robot()).native
 
 
 def test_two_processes_build_once(built_library, fresh_native, monkeypatch):
@@ -165,7 +165,7 @@ STATE_FIELDS = ("H", "c", "end_tip_frame_jacobian", "end_tip_position", "end_tip
                 "arm_com_jacobian", "potential_energy")
 
 
-@pytest.mark.parametrize("make_robot", [fc.paper_robot, _panda_6dof], ids=["paper", "panda-6dof"])
+@pytest.mark.parametrize("make_robot", [fc.paper.paper_robot, _panda_6dof], ids=["paper", "panda-6dof"])
 def test_the_cpp_state_kernel_gives_the_python_states_numbers(core, make_robot, rng):
     """RobotState through the C++ kernel and through the Python calls of the same
     Pinocchio algorithms: every field equal bit for bit (the same library functions,
@@ -188,7 +188,7 @@ def test_the_cpp_state_kernel_gives_the_python_states_numbers(core, make_robot, 
 
 
 def test_a_kernel_state_is_its_own(core, rng):
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     s1 = robot.state(robot.q_rest + 0.2, np.ones(robot.nv))
     H1 = s1.H.copy()
     robot.state(robot.q_rest - 0.4, -np.ones(robot.nv))
@@ -294,7 +294,7 @@ def _translation_base_robot():
                                 end_tip_frame="tip", joint_damping=0.1)
 
 
-@pytest.mark.parametrize("make_robot", [fc.paper_robot, _panda_6dof, _translation_base_robot],
+@pytest.mark.parametrize("make_robot", [fc.paper.paper_robot, _panda_6dof, _translation_base_robot],
                          ids=["paper", "panda-6dof", "translation-joint"])
 def test_the_kernels_bias_terms_and_predicted_path_equal_the_pythons(core, make_robot, rng):
     """With a measured base acceleration (random, not zero) the two bias terms, and with
@@ -322,8 +322,8 @@ def test_robots_controllers_and_plants_pickle_after_use(core):
     import copy
     import pickle
 
-    from flexctrl.scenarios import VSStudy
-    robot = fc.paper_robot()
+    from flexctrl.paper.scenarios import VSStudy
+    robot = fc.paper.paper_robot()
     study = VSStudy("PFVS", duration=0.05)
     controller = study.build_controller(robot)
     fc.simulate(robot, controller, duration=0.05)

@@ -8,7 +8,7 @@ import pytest
 import flexctrl as fc
 from flexctrl.controllers import Controller, ControlOutput
 from flexctrl.controllers.phases import Phase, PhaseSequence
-from flexctrl.scenarios import paper_initial_configuration
+from flexctrl.paper.scenarios import paper_initial_configuration
 
 
 class Constant(Controller):

@@ -7,15 +7,15 @@ import pytest
 from scipy.integrate import quad
 
 import flexctrl as fc
-from flexctrl.planning import arm_moment, goal_moment_range, joint_limits, rlm_area
-from flexctrl.planning.moment import MomentShiftPlan, plan_moment_shift, predict_rest
+from flexctrl.paper import arm_moment, goal_moment_range, joint_limits, rlm_area
+from flexctrl.paper.moment import MomentShiftPlan, plan_moment_shift, predict_rest
 
 Q0 = np.deg2rad([45.0, 45.0, 45.0])
 
 
 @pytest.fixture(scope="module")
 def paper():
-    return fc.paper_robot()
+    return fc.paper.paper_robot()
 
 
 @pytest.fixture(scope="module")

@@ -16,8 +16,8 @@ import pytest
 
 import flexctrl as fc
 from flexctrl.errors import InputError
-from flexctrl.profiles import Impulse, PiecewiseConstant
-from flexctrl.scenarios import VSStudy, study_push
+from flexctrl.sim.profiles import Impulse, PiecewiseConstant
+from flexctrl.paper.scenarios import VSStudy, study_push
 from flexctrl.sim.mujoco_plant import MujocoPlant
 from flexctrl.sim.plant import PinocchioPlant, Plant
 
@@ -111,7 +111,7 @@ def make_plant(request):
 
 @pytest.fixture(scope="module")
 def robot():
-    return fc.paper_robot()
+    return fc.paper.paper_robot()
 
 
 def run(robot, plant, force, duration=0.03, controller=None):
@@ -245,6 +245,6 @@ def test_bad_plants_are_named(robot, plant, kwargs, message):
 
 
 def test_a_plant_of_another_robot_is_refused(robot):
-    other = fc.paper_robot()
+    other = fc.paper.paper_robot()
     with pytest.raises(InputError, match="the plant simulates"):
         fc.simulate(robot, None, duration=0.01, plant=PinocchioPlant(other))

@@ -8,7 +8,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import pytest
 
-from flexctrl.plots import align_zeros
+from flexctrl.views.figures import align_zeros
 
 
 @pytest.mark.parametrize("first, second", [((-1.0, 3.0), (-0.1, 10.0)),

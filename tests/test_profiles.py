@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import flexctrl as fc
-from flexctrl.profiles import as_profile
+from flexctrl.sim.profiles import as_profile
 
 
 def test_impulse_is_right_continuous_with_a_left_limit():

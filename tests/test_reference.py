@@ -13,9 +13,9 @@ from hypothesis import strategies as st
 
 import flexctrl as fc
 from flexctrl.analysis import closed_loop_modes, compare_runs
-from flexctrl.controllers.vs import VSReachWarning
+from flexctrl.controllers import VSReachWarning
 from flexctrl.errors import InputError
-from flexctrl.scenarios import paper_initial_configuration
+from flexctrl.paper.scenarios import paper_initial_configuration
 from flexctrl.solvers import level_reach
 from flexctrl.solvers.hierarchy import singularity_index
 from flexctrl.tasks.imposed_force import critical_damping_gain

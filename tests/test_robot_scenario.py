@@ -8,7 +8,7 @@ import pytest
 import flexctrl as fc
 from flexctrl.cli import main
 from flexctrl.errors import InputError
-from flexctrl.robot_scenario import read_scenario, run_scenario, shipped_scenarios
+from flexctrl.studies.runfile import read_scenario, run_scenario, shipped_scenarios
 
 SMALL = """
 [robot]
@@ -96,7 +96,7 @@ def test_flexctrl_run_writes_the_run_and_its_figure(tmp_path, capsys):
 def test_every_key_a_scenario_may_hold_has_a_type_in_the_schema():
     # the keys a table accepts and the types they may hold are two tables: a key
     # accepted but missing from SCHEMA would be refused as "cannot be given in a file"
-    from flexctrl import robot_scenario as rs
+    from flexctrl.studies import runfile as rs
 
     assert rs._MOUNT_KEYS | rs._URDF_KEYS <= set(rs.SCHEMA["robot"])
     for table, keys in rs._KEYS.items():

@@ -18,11 +18,11 @@ import numpy as np
 import pytest
 
 import flexctrl as fc
-import flexctrl.reproduction
-import flexctrl.robot_scenario
+import flexctrl.paper.reproduction
+import flexctrl.studies.runfile
 import flexctrl.sim
 import flexctrl.studies
-import flexctrl.studies.compare
+import flexctrl.paper.compare
 from flexctrl.cli import build_parser, main
 
 
@@ -49,12 +49,12 @@ def no_work(monkeypatch):
     def forbidden(*args, **kwargs):
         raise AssertionError("work started before the input was checked")
 
-    for module, name in [(flexctrl.sim, "simulate"), (flexctrl.reproduction, "reproduce"),
-                         (flexctrl.reproduction, "beta_max_map"),
-                         (flexctrl.reproduction, "push_map"),
-                         (flexctrl.robot_scenario, "run_scenario"),
+    for module, name in [(flexctrl.sim, "simulate"), (flexctrl.paper.reproduction, "reproduce"),
+                         (flexctrl.paper.reproduction, "beta_max_map"),
+                         (flexctrl.paper.reproduction, "push_map"),
+                         (flexctrl.studies.runfile, "run_scenario"),
                          (flexctrl.studies, "run_sweep"),
-                         (flexctrl.studies.compare, "run_comparison")]:
+                         (flexctrl.paper.compare, "run_comparison")]:
         monkeypatch.setattr(module, name, forbidden)
 
 
@@ -154,7 +154,7 @@ def test_reproduce_refuses_options_it_would_ignore(tmp_path, capsys, no_work, ar
 def test_reproduce_of_all_figures_says_where_an_option_does_not_apply(tmp_path, capsys,
                                                                       monkeypatch):
     seen = {}
-    monkeypatch.setattr(flexctrl.reproduction, "reproduce",
+    monkeypatch.setattr(flexctrl.paper.reproduction, "reproduce",
                         lambda names, out, html, **options: seen.update(options) or [])
     code, _, err = run(["reproduce", "--beta-max", "100", "--out", str(tmp_path)], capsys)
     assert code == 0 and seen["beta_max"] == 100.0  # it acts (beside the viewer's host)
@@ -186,7 +186,7 @@ def test_a_bad_model_through_the_cli_is_one_line(tmp_path, capsys):
 def good_run(tmp_path_factory) -> Path:
     """A short saved run of the paper robot."""
     path = tmp_path_factory.mktemp("run") / "good.npz"
-    fc.simulate(fc.paper_robot(), None, duration=0.05).save(path)
+    fc.simulate(fc.paper.paper_robot(), None, duration=0.05).save(path)
     return path
 
 
@@ -221,7 +221,7 @@ def test_an_os_error_escaping_a_command_is_one_line(tmp_path, capsys, monkeypatc
     def disk_full(*args, **kwargs):
         raise OSError(28, "No space left on device", str(tmp_path / "fig6.npz"))
 
-    monkeypatch.setattr(flexctrl.reproduction, "reproduce", disk_full)
+    monkeypatch.setattr(flexctrl.paper.reproduction, "reproduce", disk_full)
     code, _, err = run(["reproduce", "fig6", "--out", str(tmp_path)], capsys)
     assert code == 2
     assert one_error_line(err) == (f"flexctrl: error: {tmp_path / 'fig6.npz'}: "

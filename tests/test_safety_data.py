@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 import flexctrl as fc
-from flexctrl import plots, reproduction
+from flexctrl.paper import reproduction
+from flexctrl.views import figures as plots
 from flexctrl.errors import InputError
 from flexctrl.sim.trajectory import CORE_KEYS
 

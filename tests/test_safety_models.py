@@ -18,7 +18,7 @@ import pytest
 
 import flexctrl as fc
 from flexctrl.errors import FlexctrlError, ModelError
-from flexctrl.loaders import PAPER_URDF_NAME, urdf_directory
+from flexctrl.model.loaders import PAPER_URDF_NAME, urdf_directory
 
 PAPER_TEXT = (urdf_directory() / PAPER_URDF_NAME).read_text()
 
@@ -205,8 +205,8 @@ def test_a_base_inertia_that_is_not_spd_is_refused(inertia, error, says):
 def test_loading_the_paper_robot_stays_fast():
     import time
 
-    fc.paper_robot()
+    fc.paper.paper_robot()
     start = time.perf_counter()
     for _ in range(20):
-        fc.paper_robot()
+        fc.paper.paper_robot()
     assert (time.perf_counter() - start) / 20 < 0.05  # measured: about 7 ms

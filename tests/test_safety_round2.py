@@ -88,7 +88,7 @@ def test_a_write_onto_a_device_or_fifo_is_refused_and_the_node_stays(tmp_path):
     os.mknod(null, 0o600 | stat.S_IFCHR, os.makedev(1, 3))
     fifo = tmp_path / "myfifo"
     os.mkfifo(fifo)
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     for node, kind, check in ((null, "character device", stat.S_ISCHR),
                               (fifo, "FIFO", stat.S_ISFIFO)):
         with pytest.raises(InputError, match=rf"{node}.*is a {kind}"):
@@ -110,7 +110,7 @@ def test_a_write_through_a_symlink_keeps_the_link_and_writes_its_target(tmp_path
     target.write_text("old")
     link = tmp_path / "link.urdf"
     link.symlink_to(target)
-    fc.write_urdf(fc.paper_robot(), link)
+    fc.write_urdf(fc.paper.paper_robot(), link)
     assert link.is_symlink() and os.readlink(link) == str(target)
     assert "<robot" in target.read_text()
     assert not [p for p in target.parent.iterdir() if p.name.endswith(".part")]
@@ -166,7 +166,7 @@ def _small_spec(tmp_path: Path, duration: float = 1.2) -> Path:
 
 def fake_row(params: dict) -> dict:
     """A run's row without simulating (a top-level function, for the pool)."""
-    from flexctrl.studies.scenario import OUTCOME_COLUMNS, complete, row_key
+    from flexctrl.paper.sweeps import OUTCOME_COLUMNS, complete, row_key
 
     p = complete(params)
     return {"key": row_key(p), **p, **dict.fromkeys(OUTCOME_COLUMNS, 0),
@@ -206,9 +206,9 @@ def test_a_second_sweep_on_a_held_folder_is_refused_naming_it_and_the_pid(tmp_pa
 # ------------------------------------------- 3. no signal lost during view start-up
 @pytest.fixture(scope="module")
 def short_run(tmp_path_factory) -> Path:
-    from flexctrl.scenarios import paper_initial_configuration
+    from flexctrl.paper.scenarios import paper_initial_configuration
 
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     traj = fc.simulate(robot, None, duration=0.1, q0=paper_initial_configuration(robot))
     return traj.save(tmp_path_factory.mktemp("view") / "run.npz")
 
@@ -481,7 +481,7 @@ def _scenario(tmp_path: Path, replace: dict[str, str] | None = None, add: str = 
 ])
 def test_a_bool_for_a_number_or_a_string_for_a_bool_is_refused_in_a_scenario(tmp_path, key,
                                                                               value, says):
-    from flexctrl.robot_scenario import read_scenario
+    from flexctrl.studies.runfile import read_scenario
 
     path = _scenario(tmp_path, {key: value})
     if key == "torque_limits":
@@ -495,7 +495,7 @@ def test_a_bool_for_a_number_or_a_string_for_a_bool_is_refused_in_a_scenario(tmp
 def test_the_api_number_checks_refuse_booleans(value):
     from flexctrl import _checks
 
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     with pytest.raises(InputError, match="base_mass must be a number, not a boolean"):
         fc.mount_on_compliant_base("panda", base_mass=value if np.ndim(value) == 0 else True,
                                    base_stiffness=1e4, end_tip_frame="panda_hand",
@@ -604,7 +604,7 @@ def test_sweep_spec_mistakes_are_one_error_naming_the_file(tmp_path, capsys, kin
 
 def test_a_binary_spec_and_a_results_csv_with_a_bad_line_are_one_error(tmp_path, capsys):
     from flexctrl.cli import main
-    from flexctrl.studies.engine import COLUMNS
+    from flexctrl.paper.sweeps import COLUMNS
 
     spec = tmp_path / "spec.toml"
     spec.write_bytes(b"\x7fELF\x02\x01\x01\x00" + bytes(range(256)))
@@ -645,7 +645,7 @@ def _run_file_with_spec(tmp_path: Path, good_run: Path, spec) -> Path:
 
 def test_a_run_file_cannot_make_view_open_other_files(tmp_path, short_run, capsys,
                                                       monkeypatch):
-    from flexctrl import loaders
+    from flexctrl.model import loaders
     from flexctrl.cli import main
 
     opened = []
@@ -684,7 +684,7 @@ def test_a_run_file_cannot_make_view_open_other_files(tmp_path, short_run, capsy
 def test_a_push_outside_the_run_or_with_a_zero_direction_is_not_reported_as_one(tmp_path,
                                                                                 capsys):
     from flexctrl.cli import main
-    from flexctrl.profiles import Impulse
+    from flexctrl.sim.profiles import Impulse
 
     with pytest.raises(InputError, match=r"impulse direction \[0.0, 0.0\] is zero"):
         Impulse(3.0, 1.0, 0.05, direction=[0.0, 0.0])

@@ -23,7 +23,7 @@ import pytest
 
 import flexctrl as fc
 from flexctrl.cli import main
-from flexctrl.viz import SERVER_SCRIPT, MeshcatView, ServerError, export_html
+from flexctrl.views.meshcat import SERVER_SCRIPT, MeshcatView, ServerError, export_html
 
 pytestmark = pytest.mark.skipif(not Path("/proc/net/tcp").is_file(),
                                 reason="needs Linux /proc")
@@ -192,7 +192,7 @@ def assert_all_stopped(parent_pid: int, servers: list[int], inodes: set[str]) ->
 
 # --------------------------------------------------------------------- tests
 def test_a_live_view_listens_on_loopback_only():
-    with MeshcatView(fc.paper_robot()) as view:
+    with MeshcatView(fc.paper.paper_robot()) as view:
         pid = view._window.server_proc.pid
         sockets = server_sockets(pid)
         web_port = int(view.url.rsplit(":", 1)[1].split("/")[0])
@@ -208,7 +208,7 @@ def test_a_live_view_listens_on_loopback_only():
 
 
 def test_twenty_views_leave_the_open_files_as_they_were():
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     fds = lambda: len(os.listdir("/proc/self/fd"))  # noqa: E731
     before = fds()
     for _ in range(20):
@@ -221,7 +221,7 @@ def test_twenty_views_leave_the_open_files_as_they_were():
 
 
 def test_a_collected_view_stops_its_server():
-    view = MeshcatView(fc.paper_robot())
+    view = MeshcatView(fc.paper.paper_robot())
     pid = view._window.server_proc.pid
     del view
     gc.collect()
@@ -234,7 +234,7 @@ def test_save_html_is_atomic(tmp_path):
             raise OSError(28, "No space left on device")
 
     target = tmp_path / "scene.html"
-    with MeshcatView(fc.paper_robot()) as view:
+    with MeshcatView(fc.paper.paper_robot()) as view:
         assert view.save_html(target) == target
         good = target.read_text()
         view.html = lambda: NoSpace(good)

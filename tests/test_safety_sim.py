@@ -9,8 +9,8 @@ import pytest
 import flexctrl as fc
 from flexctrl import _checks
 from flexctrl.errors import InputError
-from flexctrl.profiles import FromFunction, PiecewiseConstant, as_profile
-from flexctrl.scenarios import paper_initial_configuration
+from flexctrl.sim.profiles import FromFunction, PiecewiseConstant, as_profile
+from flexctrl.paper.scenarios import paper_initial_configuration
 
 
 class _Zero(fc.Controller):
@@ -280,8 +280,8 @@ def test_zero_noise_and_a_paper_run_are_unaffected(robot):
     from flexctrl.studies.perturb import Perturbed
 
     q0 = paper_initial_configuration(robot)
-    pfvs = fc.PFVS(robot, path_point=robot.state(q0).end_tip_position, path_tangent=(1, 0, 0),
-                   g_b=20.0, **fc.controllers.PAPER_LAW)
+    pfvs = fc.PFVS.paper(robot, path_point=robot.state(q0).end_tip_position, path_tangent=(1, 0, 0),
+                   g_b=20.0)
     plain = fc.simulate(robot, pfvs, duration=0.05, q0=q0, external_force=fc.Impulse(start=0.01))
     wrapped = fc.simulate(robot, Perturbed(pfvs), duration=0.05, q0=q0,
                           external_force=fc.Impulse(start=0.01))
@@ -296,10 +296,10 @@ def test_a_long_run_costs_little_more_memory_than_its_results():
     # returns (measured: 2.6 MiB for 1.9 MiB, 1.38x; with the per-step lists of before, 4.55x).
     import tracemalloc
 
-    from flexctrl.scenarios import VSStudy
+    from flexctrl.paper.scenarios import VSStudy
 
     study = VSStudy("PFVS", duration=10.0)
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     study.with_(duration=0.01).run(robot)  # imports and caches outside the measurement
     tracemalloc.start()
     try:

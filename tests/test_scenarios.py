@@ -7,13 +7,13 @@ import pytest
 
 import flexctrl as fc
 from flexctrl.analysis import gross_motion_metrics
-from flexctrl.planning import rlm_area
-from flexctrl.scenarios import GrossMotionStudy
+from flexctrl.paper import rlm_area
+from flexctrl.paper.scenarios import GrossMotionStudy
 
 
 @pytest.fixture(scope="module")
 def paper():
-    return fc.paper_robot()
+    return fc.paper.paper_robot()
 
 
 @pytest.fixture(scope="module")

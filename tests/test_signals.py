@@ -1,4 +1,4 @@
-"""The signal schema (flexctrl.signals): the README's table is the registry's, every
+"""The signal schema (flexctrl.sim.signals): the README's table is the registry's, every
 signal a shipped controller, monitor or the simulator logs is in it with the declared
 shape, and check_signals finds what does not fit."""
 
@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 
 import flexctrl as fc
-from flexctrl import controllers, signals
-from flexctrl.controllers import PAPER_LAW, Controller
-from flexctrl.scenarios import moment_monitor, paper_impulse, paper_initial_configuration
-from flexctrl.signals import SIGNALS, check_signals
+from flexctrl import controllers
+from flexctrl.sim import signals
+from flexctrl.controllers import Controller
+from flexctrl.paper.scenarios import moment_monitor, paper_impulse, paper_initial_configuration
+from flexctrl.sim.signals import SIGNALS, check_signals
 from flexctrl.solvers import ExactLevel, HierarchicalSolver
 from flexctrl.studies.perturb import Perturbed
 from flexctrl.tasks import EndTipTask, PostureTask
@@ -48,7 +49,7 @@ def test_every_constant_names_its_registry_entry():
 
 @pytest.fixture(scope="module")
 def paper():
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     q0 = paper_initial_configuration(robot)
     return robot, q0, robot.state(q0).end_tip_position
 
@@ -56,20 +57,20 @@ def paper():
 def _runs(robot, q0, x0):
     """(label, controller, simulate options) for a short run of every shipped
     controller class, in the variants that log different signals."""
-    law = {"beta_max": 1e4, "g_b": 20.0, **PAPER_LAW}
+    law = {"beta_max": 1e4, "g_b": 20.0}
     end_tip = EndTipTask(x0, K_p=4e4, K_v=300.0, directions="xy", name="end_tip")
     hand = controllers.VSController(
         robot, [end_tip, PostureTask(robot.n, K_p=100.0, K_v=20.0)],
         HierarchicalSolver((ExactLevel(), ExactLevel())), end_tip=end_tip,
         imposed_force=None, name="hand")
     phases = controllers.PhaseSequence(
-        robot, [controllers.Phase("I", fc.PFVS(robot, x0, g_b=20.0, **PAPER_LAW), 0.01),
-                controllers.Phase("II", fc.RLVS(robot, x0, **law))],
+        robot, [controllers.Phase("I", fc.PFVS.paper(robot, x0, g_b=20.0), 0.01),
+                controllers.Phase("II", fc.RLVS.paper(robot, x0, **law))],
         monitors=[moment_monitor(20.0, fc.Zero(1))])
     return [
-        ("PIVS (paper)", fc.PIVS(robot, x0, **law), {}),
-        ("RLVS (paper)", fc.RLVS(robot, x0, **law), {}),
-        ("PFVS (paper)", fc.PFVS(robot, x0, g_b=20.0, **PAPER_LAW), {}),
+        ("PIVS (paper)", fc.PIVS.paper(robot, x0, **law), {}),
+        ("RLVS (paper)", fc.RLVS.paper(robot, x0, **law), {}),
+        ("PFVS (paper)", fc.PFVS.paper(robot, x0, g_b=20.0), {}),
         ("PIVS (hierarchical)", fc.PIVS(robot, x0), {}),
         ("PFVS (hierarchical)", fc.PFVS(robot, x0), {}),
         ("NullSpaceVS", controllers.NullSpaceVS(robot, x0), {}),
@@ -81,8 +82,8 @@ def _runs(robot, q0, x0):
         ("JointPD", controllers.JointPD(robot, q0[robot.k:]), {}),
         ("RigidArm", controllers.RigidArm(robot), {}),
         ("HandPosture", controllers.HandPosture(robot), {}),
-        ("PIVS, torque limits", fc.PIVS(robot, x0, **law), {"torque_limits": [0.01] * 3}),
-        ("Perturbed PIVS", Perturbed(fc.PIVS(robot, x0, **law), delay=1, k=robot.k), {}),
+        ("PIVS, torque limits", fc.PIVS.paper(robot, x0, **law), {"torque_limits": [0.01] * 3}),
+        ("Perturbed PIVS", Perturbed(fc.PIVS.paper(robot, x0, **law), delay=1, k=robot.k), {}),
     ]
 
 
@@ -144,7 +145,7 @@ def test_an_orientation_task_on_a_spatial_arm():
 
 def test_check_signals_reports_unknown_names_and_refuses_wrong_shapes(paper):
     robot, q0, x0 = paper
-    traj = fc.simulate(robot, fc.PIVS(robot, x0, beta_max=1e4, **PAPER_LAW), duration=0.01,
+    traj = fc.simulate(robot, fc.PIVS.paper(robot, x0, beta_max=1e4), duration=0.01,
                        q0=q0)
     N = len(traj)
     traj.signals["my_signal"] = np.zeros((N, 4))
@@ -191,14 +192,14 @@ def test_metrics_and_figures_take_a_run_of_another_loop():
 
     matplotlib.use("Agg")
     mujoco = pytest.importorskip("mujoco")
-    from flexctrl import plots
+    from flexctrl.views import figures as plots
     from flexctrl.analysis import vs_metrics
-    from flexctrl.scenarios import VSStudy, study_push
-    from flexctrl.signals import READERS
+    from flexctrl.paper.scenarios import VSStudy, study_push
+    from flexctrl.sim.signals import READERS
     from flexctrl.sim import Trajectory
     from flexctrl.sim.mujoco_plant import coordinate_map, mujoco_model
 
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     study = VSStudy("PFVS", duration=2.0)
     push = study_push(3.0)
     q0 = paper_initial_configuration(robot)

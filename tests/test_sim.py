@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import flexctrl as fc
-from flexctrl.scenarios import paper_impulse, paper_initial_configuration
+from flexctrl.paper.scenarios import paper_impulse, paper_initial_configuration
 
 from .conftest import PAPER_URDF, random_state, xy_base_urdf_text
 

@@ -1,4 +1,4 @@
-"""Batched det A maps (flexctrl.planning.singularity) and the batched RLM area terms,
+"""Batched det A maps (flexctrl.analysis.singularity) and the batched RLM area terms,
 against the path they replace: a full RobotState per configuration.
 
 The reference here is written out in the test (``robot.state`` at the base's rest,
@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 import flexctrl as fc
-from flexctrl.directions import world_directions
+from flexctrl.model.directions import world_directions
 from flexctrl.errors import InputError
-from flexctrl.planning import rlm
-from flexctrl.planning.singularity import det_A, det_A_grid, det_A_many
+from flexctrl.paper import rlm
+from flexctrl.analysis.singularity import det_A, det_A_grid, det_A_many
 from flexctrl.solvers.linalg import singularity_measure
 
 FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
@@ -26,7 +26,7 @@ FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
 
 @pytest.fixture(scope="module")
 def paper():
-    return fc.paper_robot()
+    return fc.paper.paper_robot()
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +94,7 @@ def test_det_A_grid_is_the_robot_state_path(request, which, directions, rng):
 
 def test_many_configurations_in_blocks(paper, rng, monkeypatch):
     # the batched loop runs in blocks of CHUNK configurations; a short last block
-    from flexctrl.planning import singularity
+    from flexctrl.paper import singularity
 
     arm = random_arm(paper, rng, 23)
     whole = det_A_many(paper, arm)

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import flexctrl as fc
-from flexctrl.scenarios import paper_initial_configuration
+from flexctrl.paper.scenarios import paper_initial_configuration
 from flexctrl.solvers import SignedClamp, SingularityConsistentSolver, StackedPseudoinverse
 from flexctrl.solvers.linalg import det_adjugate, det_adjugate_svd, determinant
 from flexctrl.tasks import EndTipTask, ImposedForceTask, TaskRows

@@ -13,7 +13,7 @@ import pytest
 import sympy as sp
 
 import flexctrl as fc
-from flexctrl.scenarios import paper_initial_configuration
+from flexctrl.paper.scenarios import paper_initial_configuration
 
 from .conftest import random_state
 

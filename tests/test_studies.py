@@ -6,21 +6,19 @@ import numpy as np
 import pytest
 
 import flexctrl as fc
-from flexctrl.controllers.vs import PAPER_BETA_MAX, PAPER_G_B, PAPER_K_P, PAPER_K_V
+from flexctrl.paper.laws import PAPER_BETA_MAX, PAPER_G_B, PAPER_K_P, PAPER_K_V
 from flexctrl.errors import InputError
-from flexctrl.scenarios import VSStudy
+from flexctrl.paper.scenarios import VSStudy
 from flexctrl.studies import (
     Perturbed,
     load_spec,
     parse_spec,
     perturbed_robot,
     read_rows,
-    row_key,
     run_sweep,
     shipped_specs,
-    simulate_run,
 )
-from flexctrl.studies.engine import COLUMNS
+from flexctrl.paper.sweeps import COLUMNS, row_key, simulate_run
 
 #: A small sweep: 4 runs of 1.3 s (the push at 1 s, 0.3 s after it), ~0.1 s each.
 SMALL = {
@@ -33,7 +31,7 @@ SMALL = {
 
 @pytest.fixture(scope="module")
 def robot():
-    return fc.paper_robot()
+    return fc.paper.paper_robot()
 
 
 def test_shipped_specs_parse_and_expand():
@@ -266,7 +264,7 @@ def test_restarted_sweep_writes_no_row_twice_and_loses_none(tmp_path):
 
 def test_sweep_map_png(tmp_path):
     # the map of a finished sweep is a PNG named after the spec
-    from flexctrl.studies.plot import save_map
+    from flexctrl.paper.maps import save_map
 
     spec = parse_spec(SMALL)
     res = run_sweep(spec, tmp_path, workers=1, progress=False)
@@ -302,8 +300,8 @@ def test_cli_sweep_runs_a_spec_file_resumes_and_reports_bad_input(tmp_path, caps
 def test_comparison_tables_report_what_the_rows_say():
     # the summary's threshold ranges are the contiguous runs of bounded thresholds, and
     # the push table counts the held pushes per direction
-    from flexctrl.studies.compare import push_table, threshold_table
-    from flexctrl.studies.scenario import complete
+    from flexctrl.paper.compare import push_table, threshold_table
+    from flexctrl.paper.sweeps import complete
 
     def row(**kw):
         bounded = kw.pop("bounded")

@@ -11,7 +11,9 @@ import pytest
 
 import flexctrl as fc
 from flexctrl.errors import InputError
-from flexctrl.studies import load_spec, parse_spec, read_rows, row_key, run_sweep, scenario
+from flexctrl.paper import sweeps as scenario
+from flexctrl.paper.sweeps import row_key
+from flexctrl.studies import load_spec, parse_spec, read_rows, run_sweep
 from flexctrl.studies.arms import (
     ARMS,
     MOUNTS,
@@ -23,8 +25,9 @@ from flexctrl.studies.arms import (
     energy_fraction,
     posture_angles,
 )
-from flexctrl.studies.engine import COLUMNS
-from flexctrl.studies.kinds import PAPER, ROBOT
+from flexctrl.paper.sweeps import COLUMNS
+from flexctrl.paper.sweeps import PAPER
+from flexctrl.studies.kinds import ROBOT
 
 #: 1.0 s runs, the push at 0.5 s for 50 ms: late window [0.65, 1.0] s, energy fraction
 #: over t >= 0.85 s. Two arms, one posture, one push, PIVS: 2 rows of 3 runs.

@@ -18,8 +18,8 @@ import pinocchio as pin
 import pytest
 
 import flexctrl as fc
-import flexctrl.urdf_export as urdf_export
-from flexctrl.loaders import PAPER_URDF_NAME, urdf_directory
+import flexctrl.model.urdf_export as urdf_export
+from flexctrl.model.loaders import PAPER_URDF_NAME, urdf_directory
 
 from .mujoco_models import exact_compiler, full_mass_matrix, strip_geometry
 
@@ -150,7 +150,7 @@ def test_failed_write_keeps_the_previous_file(tmp_path, monkeypatch, failing):
 def test_refuses_what_a_urdf_cannot_hold(tmp_path):
     """A robot from a bare Pinocchio model (no URDF, spec None) and non-diagonal D_m or
     D_b are refused with a ModelError that says why; nothing is written."""
-    model = fc.paper_robot().model
+    model = fc.paper.paper_robot().model
     bare = fc.FlexibleBaseRobot(model, base_joints=["base_x"], base_stiffness=191.0,
                                 end_tip_frame="end_tip")
     with pytest.raises(fc.ModelError, match="Pinocchio model"):
@@ -167,7 +167,7 @@ def test_urdf_robots_copied_or_rewritten(tmp_path):
     """The paper robot is its URDF, copied byte for byte; a URDF robot loaded with
     overrides (stiffness, joint damping) is rewritten so that the file holds them."""
     source = urdf_directory() / PAPER_URDF_NAME
-    copy = urdf_export.write_urdf(fc.paper_robot(), tmp_path / "paper.urdf")
+    copy = urdf_export.write_urdf(fc.paper.paper_robot(), tmp_path / "paper.urdf")
     assert copy.read_bytes() == source.read_bytes()
     changed = fc.load_robot(source, base_stiffness=300.0, joint_damping=0.07)
     back = fc.load_robot(urdf_export.write_urdf(changed, tmp_path / "changed.urdf"))

@@ -21,8 +21,8 @@ import pinocchio as pin
 import pytest
 
 import flexctrl as fc
-from flexctrl.scenarios import VSStudy, paper_initial_configuration
-from flexctrl.viz import MeshcatView, export_html
+from flexctrl.paper.scenarios import VSStudy, paper_initial_configuration
+from flexctrl.views.meshcat import MeshcatView, export_html
 
 CHROMIUM = next((shutil.which(c) for c in ("chromium", "chromium-browser", "google-chrome")
                  if shutil.which(c)), None)
@@ -68,7 +68,7 @@ def assert_robot_drawn(img: np.ndarray) -> None:
 
 @pytest.fixture(scope="module")
 def robot_view():
-    robot = fc.paper_robot()
+    robot = fc.paper.paper_robot()
     view = MeshcatView(robot)
     yield view
     view.close()

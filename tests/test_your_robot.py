@@ -217,7 +217,7 @@ def test_a_stack_too_large_for_the_arm_fails_when_built(panda_6):
                 vs_method=SingularityConsistentLevel(0.05))
     # the paper's two-level law needs rows <= joints: 3 + 6 = 9 > 7
     with pytest.raises(InputError, match=r"9 rows \(end_tip: 3, imposed_force: 6\) .* 7 joints"):
-        fc.PIVS(panda_6, directions="xyz", beta_max=1e4, posture=None)
+        fc.PIVS.paper(panda_6, directions="xyz", beta_max=1e4)
 
 
 def test_the_default_hand_task_is_3d_on_a_robot_that_leaves_the_plane(panda_xyz, robot):
@@ -255,7 +255,7 @@ def test_torque_limits_saturate_and_are_logged(panda_xyz):
 
 
 def test_a_saved_run_rebuilds_its_robot(panda_xyz, tmp_path):
-    from flexctrl.viz import robot_for
+    from flexctrl.views.meshcat import robot_for
     q0 = panda_xyz.equilibrium(ARM)
     traj = fc.simulate(panda_xyz, None, duration=0.01, q0=q0)
     path = traj.save(tmp_path / "run.npz")

@@ -1,7 +1,6 @@
 """What a run or a closed loop tells: metrics of runs (peaks, settling, RMS), the
 comparison with doing nothing, the closed loop's modes, and det A maps."""
 
-from ..planning.singularity import det_A, det_A_grid, det_A_many
 from .comparison import AxisComparison, VSComparison, compare_runs
 from .metrics import (
     GrossMotionMetrics,
@@ -15,6 +14,7 @@ from .metrics import (
     vs_metrics,
 )
 from .modes import ClosedLoopModes, DecayFit, Mode, closed_loop_modes, fit_base_decay, fit_decay
+from .singularity import det_A, det_A_grid, det_A_many
 from .tuning import DAMPING_CANDIDATES, DampingChoice, tune_vs_damping
 
 __all__ = [

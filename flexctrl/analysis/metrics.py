@@ -9,10 +9,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from ..planning.singularity import det_A, det_A_grid, det_A_many  # noqa: F401 (re-exported)
-from ..signals import DET_A, DET_B, END_TIP, END_TIP_ERROR, ORIENTATION_ERROR
+from ..sim.signals import DET_A, DET_B, END_TIP, END_TIP_ERROR, ORIENTATION_ERROR
 from ..sim.trajectory import Trajectory
 from .comparison import VSComparison, compare_runs, push_samples, settling_time
+from .singularity import det_A, det_A_grid, det_A_many  # noqa: F401 (re-exported)
 
 
 @dataclass(frozen=True)

@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike
 
 from .. import _checks
 from ..errors import InputError
-from ..robot import FlexibleBaseRobot
+from ..model.robot import FlexibleBaseRobot
 from ..sim.plant import PinocchioPlant, Plant
 from ..sim.trajectory import Trajectory
 from .comparison import push_samples

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
-from ..robot import FlexibleBaseRobot
+from ..model.robot import FlexibleBaseRobot
 from ..solvers import DampedLevel
 from .modes import closed_loop_modes
 

@@ -2,38 +2,32 @@
 
 from .base import Controller, ControlOutput, FeedthroughWarning
 from .computed_torque import computed_torque
-from .nullspace_vs import ClassicalPrioritySolver, NullSpaceVS
-from .pd import JointPD
-from .phases import Phase, PhaseSequence
-from .reference import HandPosture, RigidArm, reference_for
-from .rlm_tracking import RLMTracking
-from .switching import Hysteresis
-from .vs import (
+from .defaults import (
     DEFAULT_K_P,
     DEFAULT_K_V,
     DEFAULT_POSTURE_GAINS,
+    DEFAULT_REACH_THRESHOLD,
     DEFAULT_VS_DAMPING,
     DEFAULT_VS_DAMPING_LEAST_SQUARES,
     DEFAULT_VS_DAMPING_RATIO,
-    PAPER_LAW,
-    PFVS,
-    PIVS,
-    RLVS,
-    VSController,
-    VSReachWarning,
     default_vs_method,
 )
-from .vs_momentum_switch import VSMomentumSwitch
-from .vs_switch_off import VSSwitchOff
+from .level import Level
+from .pd import JointPD
+from .pfvs import PFVS
+from .phases import Phase, PhaseSequence
+from .prioritized import PIVS, RLVS
+from .reference import HandPosture, RigidArm, reference_for
+from .vs import VSController, VSReachWarning
 
 __all__ = [
     "DEFAULT_K_P",
     "DEFAULT_K_V",
     "DEFAULT_POSTURE_GAINS",
+    "DEFAULT_REACH_THRESHOLD",
     "DEFAULT_VS_DAMPING",
     "DEFAULT_VS_DAMPING_LEAST_SQUARES",
     "DEFAULT_VS_DAMPING_RATIO",
-    "PAPER_LAW",
     "PFVS",
     "PIVS",
     "RLVS",
@@ -42,6 +36,7 @@ __all__ = [
     "FeedthroughWarning",
     "HandPosture",
     "JointPD",
+    "Level",
     "Phase",
     "PhaseSequence",
     "RigidArm",
@@ -51,6 +46,9 @@ __all__ = [
     "default_vs_method",
     "reference_for",
 ]
-# the predecessors' controllers, Refs. [5]-[8]
-__all__ += ["ClassicalPrioritySolver", "Hysteresis", "NullSpaceVS", "RLMTracking",
-            "VSMomentumSwitch", "VSSwitchOff"]
+
+
+def __getattr__(name: str):
+    from .._compat import moved_name
+
+    return moved_name(__name__, name)

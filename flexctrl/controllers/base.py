@@ -7,20 +7,20 @@ import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
 from .. import _checks
 from ..errors import InputError
-from ..state import RobotState
+from ..model.state import RobotState
 
 
 class FeedthroughWarning(RuntimeWarning):
     """A measured base acceleration would make the control loop unstable."""
 
 if TYPE_CHECKING:
-    from ..robot import FlexibleBaseRobot
+    from ..model.robot import FlexibleBaseRobot
 
 
 @dataclass
@@ -61,17 +61,24 @@ class Controller(ABC):
     """
 
     def __init__(self, robot: FlexibleBaseRobot, *,
-                 base_acceleration: str = "measured") -> None:
+                 base_acceleration: Literal["measured", "predicted"] = "measured") -> None:
         if base_acceleration not in ("measured", "predicted"):
             raise InputError(f"base_acceleration must be 'measured' or 'predicted', got "
                              f"{base_acceleration!r}")
         self.robot = robot
         self.base_acceleration = base_acceleration
         self._checked_feedthrough = False
+        self._fresh = True
 
-    def reset(self) -> None:
-        """Forget any internal state; called by the simulator before a run."""
+    def reset(self, state0: RobotState | None = None) -> None:
+        """Forget the last run (the simulator calls ``reset()`` before each run).
+
+        With ``state0``, the run's first state, what the controller takes from the start
+        (a target held where the end-tip is, the static load, a gain chosen from the
+        base mode) is taken from it now. Without, the first :meth:`step` calls
+        ``reset(state)`` with its own state: the one place where that happens."""
         self._checked_feedthrough = False
+        self._fresh = state0 is None
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray,
                  base_acceleration: np.ndarray) -> ControlOutput:
@@ -111,8 +118,13 @@ class Controller(ABC):
         ``q`` and ``v`` are kept by the step's :class:`RobotState` without a copy, so a
         caller must not change them afterwards (the simulator's never change)."""
         if self.base_acceleration == "predicted":
-            return self.compute(t, RobotState(self.robot, q, v, "predicted", copy=False))
+            state = RobotState(self.robot, q, v, "predicted", copy=False)
+            if self._fresh:
+                self.reset(state)
+            return self.compute(t, state)
         state = RobotState(self.robot, q, v, base_acceleration, copy=False)
+        if self._fresh:
+            self.reset(state)
         if not self._checked_feedthrough:
             self._checked_feedthrough = True
             gain = state.base_acceleration_feedthrough

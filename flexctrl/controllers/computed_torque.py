@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..state import RobotState
+from ..model.state import RobotState
 
 
 def computed_torque(state: RobotState, qdd_ref: np.ndarray) -> np.ndarray:

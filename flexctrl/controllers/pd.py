@@ -6,8 +6,8 @@ from numpy.typing import ArrayLike
 
 from .. import _checks
 from ..errors import InputError
-from ..robot import FlexibleBaseRobot
-from ..state import RobotState
+from ..model.robot import FlexibleBaseRobot
+from ..model.state import RobotState
 from .base import Controller, ControlOutput
 
 

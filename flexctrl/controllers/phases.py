@@ -11,9 +11,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from ..robot import FlexibleBaseRobot
-from ..signals import PHASE
-from ..state import RobotState
+from ..model.robot import FlexibleBaseRobot
+from ..model.state import RobotState
+from ..sim.signals import PHASE
 from .base import Controller, ControlOutput
 
 #: A phase's controller, or a factory that builds it at the switch from the time
@@ -78,7 +78,8 @@ class PhaseSequence(Controller):
         self.monitors = tuple(monitors)
         self.reset()
 
-    def reset(self) -> None:
+    def reset(self, state0: RobotState | None = None) -> None:
+        super().reset(state0)
         self.index = 0
         self.active: Controller | None = None
         self.switch_times: list[float] = []

@@ -22,18 +22,18 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
-from ..robot import FlexibleBaseRobot
-from ..solvers import ExactLevel, HierarchicalSolver
+from ..model.robot import FlexibleBaseRobot
 from ..tasks import EndTipOrientationTask, EndTipTask, PathFollowingTask, PostureTask, Task
-from .vs import (
+from .defaults import (
     DEFAULT_K_P,
     DEFAULT_K_V,
     DEFAULT_POSTURE_GAINS,
-    VSController,
-    _is_planar,
-    _orientation_task,
-    _RobotDefaults,
+    BaseAcceleration,
+    is_planar,
+    posture_level,
 )
+from .level import Level
+from .vs import VSController
 
 
 class HandPosture(VSController):
@@ -60,22 +60,20 @@ class HandPosture(VSController):
                  orientation: ArrayLike | bool | None = None,
                  posture: ArrayLike | str | None = "auto",
                  posture_gains: tuple[ArrayLike, ArrayLike] = DEFAULT_POSTURE_GAINS,
-                 base_acceleration: str = "predicted", name: str = "no VS") -> None:
+                 base_acceleration: BaseAcceleration = "predicted", name: str = "no VS") -> None:
         if directions is None:
-            directions = "xy" if _is_planar(robot) else "xyz"
+            directions = "xy" if is_planar(robot) else "xyz"
         hand_task = EndTipTask(target, K_p=K_p, K_v=K_v, directions=directions,
                                name="end_tip")
         hand: list[Task] = [hand_task]
         if orientation is not None and orientation is not False:
-            hand.append(_orientation_task(robot, None if orientation is True else orientation,
-                                          K_p, K_v))
+            hand.append(EndTipOrientationTask(None if orientation is True else orientation,
+                                              K_p, K_v))
         # the posture level exactly as the VS controllers add it ("auto": where n
         # exceeds the hand's rows)
-        posture_level = _RobotDefaults.posture_level(
-            robot, sum(t.dimension for t in hand), posture, posture_gains)
-        levels = [hand, *posture_level]
-        super().__init__(robot, levels, HierarchicalSolver(tuple(ExactLevel() for _ in levels)),
-                         end_tip=hand_task, imposed_force=None, name=name,
+        levels = [Level(hand), *[Level(t) for t in posture_level(
+            robot, sum(t.dimension for t in hand), posture, posture_gains)]]
+        super().__init__(robot, levels, end_tip=hand_task, imposed_force=None, name=name,
                          base_acceleration=base_acceleration)
 
 
@@ -98,12 +96,13 @@ class RigidArm(VSController):
     def __init__(self, robot: FlexibleBaseRobot, *, K_p: ArrayLike = DEFAULT_K_P,
                  K_v: ArrayLike = DEFAULT_K_V, posture: ArrayLike | None = None,
                  directions: str | ArrayLike | None = None,
-                 base_acceleration: str = "predicted", name: str = "rigid arm") -> None:
+                 base_acceleration: BaseAcceleration = "predicted",
+                 name: str = "rigid arm") -> None:
         if directions is None:
-            directions = "xy" if _is_planar(robot) else "xyz"
+            directions = "xy" if is_planar(robot) else "xyz"
         measured = EndTipTask(None, K_p=0.0, K_v=0.0, directions=directions, name="end_tip")
         hold = PostureTask(robot.n, K_p=K_p, K_v=K_v, nominal=posture, name="rigid")
-        super().__init__(robot, [hold], HierarchicalSolver((ExactLevel(),)), end_tip=measured,
+        super().__init__(robot, [Level(hold)], end_tip=measured,
                          imposed_force=None, name=name, base_acceleration=base_acceleration)
 
 

@@ -68,14 +68,14 @@ except ImportError as exc:  # the optional extra is missing
 
 from .. import _checks
 from ..errors import InputError
-from ..loaders import (
+from ..model.loaders import (
     EXAMPLE_ROBOTS,
     PAPER_URDF_NAME,
     example_robot_urdf,
     read_flexctrl_block,
     urdf_directory,
 )
-from ..robot import FlexibleBaseRobot
+from ..model.robot import FlexibleBaseRobot
 from .plant import ForceProfile, Plant
 
 #: Base axis name -> (MuJoCo joint type, axis in the body frame).

@@ -42,7 +42,7 @@ import pinocchio as pin
 from .. import _checks
 from .. import native as _native
 from ..errors import InputError
-from ..robot import FlexibleBaseRobot
+from ..model.robot import FlexibleBaseRobot
 
 #: ``force(t, side)``: the external force on the base at time t (s), N or N m (k,);
 #: ``side = +1`` for the limit from the right, ``-1`` from the left.

@@ -25,10 +25,10 @@ from numpy.typing import ArrayLike
 from .. import _checks
 from ..controllers.base import Controller, ControlOutput
 from ..errors import DivergedError, InputError
-from ..profiles import TimeProfile, as_profile
-from ..robot import RK4_STABILITY_LIMIT, FastestMode, FlexibleBaseRobot
-from ..signals import TAU_COMMAND, TORQUE_SATURATED
+from ..model.robot import RK4_STABILITY_LIMIT, FastestMode, FlexibleBaseRobot
 from .plant import PinocchioPlant, Plant, as_plant
+from .profiles import TimeProfile, as_profile
+from .signals import TAU_COMMAND, TORQUE_SATURATED
 from .trajectory import Trajectory
 
 ControllerLike = Callable[[float, np.ndarray, np.ndarray, np.ndarray], "ControlOutput | ArrayLike"]

@@ -36,8 +36,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import FlexctrlError, InputError
-from ..robot import FlexibleBaseRobot
-from .scenario import Parameter, coerce_in
+from ..model.robot import FlexibleBaseRobot
+from .parameters import Parameter, coerce_in
 
 # ------------------------------------------------------------------ arms and mounts
 
@@ -139,7 +139,7 @@ def _urdf_problem(arm: str) -> str | None:
     """Why ``arm`` (not a name of :data:`ARMS`) is no URDF, or None."""
     if Path(arm).is_file():
         return None
-    from ..loaders import example_robot_urdf
+    from ..model.loaders import example_robot_urdf
 
     try:
         example_robot_urdf(arm)
@@ -295,7 +295,7 @@ def robot_table(p: dict) -> dict:
     if not Path(source).is_file() and source.endswith(".urdf"):
         # a path under example-robot-data's robots/ folder (mount_on_compliant_base
         # resolves short names only)
-        from ..loaders import example_robot_urdf
+        from ..model.loaders import example_robot_urdf
 
         path, package = example_robot_urdf(source)
         table["arm"], table["package_dirs"] = str(path), [str(package)]
@@ -304,7 +304,7 @@ def robot_table(p: dict) -> dict:
 
 @functools.lru_cache(maxsize=4)
 def _robot(arm: str, end_tip_frame: str, mount: str, gravity: float) -> FlexibleBaseRobot:
-    from ..robot_scenario import scenario_robot
+    from .runfile import scenario_robot
 
     p = {"arm": arm, "end_tip_frame": end_tip_frame, "mount": mount, "gravity": gravity}
     return scenario_robot({"robot": robot_table(p)})
@@ -376,7 +376,7 @@ def vs_controller(robot: FlexibleBaseRobot, name: str, vs_damping: str = "defaul
 def push_profile(robot: FlexibleBaseRobot, p: dict):
     """The push: ``push`` N along a translation or ``push_torque`` N m about a rotation
     (``push_axis``), from ``push_start`` for ``push_duration`` s."""
-    from ..profiles import Impulse
+    from ..sim.profiles import Impulse
 
     axes = MOUNTS[p["mount"]].axes
     direction = np.zeros(robot.k)

@@ -30,11 +30,9 @@ from pathlib import Path
 
 from .._atomic import atomic_path
 from ..errors import InputError
-from .kinds import KINDS, PAPER, ScenarioKind
+from .kinds import DEFAULT_KIND, KINDS, ScenarioKind, kind_of
 from .spec import SweepSpec, load_spec
 
-#: The CSV header of a paper-robot sweep (a robot study's: ``kinds.ROBOT.columns``).
-COLUMNS = PAPER.columns
 RESULTS_NAME = "results.csv"
 
 
@@ -47,10 +45,12 @@ def format_value(value) -> str:
     return str(value)
 
 
-def parse_value(column: str, text: str, scenario: ScenarioKind = PAPER):
+def parse_value(column: str, text: str, scenario: ScenarioKind | None = None):
     """A CSV cell back as the parameter's or outcome's type (of ``scenario``'s columns)."""
     if text == "":
         return None
+    if scenario is None:
+        scenario = kind_of(DEFAULT_KIND)
     if column in scenario.parameters:
         kind = scenario.parameters[column].kind
         return text if kind is str else kind(float(text)) if kind is int else float(text)
@@ -107,11 +107,11 @@ def read_rows(path: Path, scenario: ScenarioKind | None = None) -> list[dict]:
     return rows
 
 
-def write_rows(path: Path, rows: Iterable[dict], scenario: ScenarioKind = PAPER) -> None:
+def write_rows(path: Path, rows: Iterable[dict], scenario: ScenarioKind | None = None) -> None:
     """Write a complete results file atomically (header and rows, ``scenario``'s
     columns): a temporary file of its own in the same folder, flushed, then renamed
     into place."""
-    columns = scenario.columns
+    columns = (scenario or kind_of(DEFAULT_KIND)).columns
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(columns)
@@ -481,3 +481,9 @@ def _progress(total: int, initial: int, name: str, enabled: bool):
         return _NoBar()
     return tqdm(total=total, initial=initial, desc=name, unit="run", file=sys.stderr,
                 dynamic_ncols=True, smoothing=0.1)
+
+
+def __getattr__(name: str):
+    from .._compat import moved_name
+
+    return moved_name(__name__, name)

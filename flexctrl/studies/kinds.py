@@ -1,8 +1,9 @@
 """The scenario kinds a sweep spec can describe, one engine for all:
 
-* ``paper`` - the paper's robot and Sec. 5.1 set-up (:mod:`~flexctrl.studies.scenario`);
 * ``robot`` - any arm on a compliant mount beside its references
-  (:mod:`~flexctrl.studies.arms`).
+  (:mod:`~flexctrl.studies.arms`);
+* ``paper`` - the paper's robot and Sec. 5.1 set-up (:mod:`flexctrl.paper.sweeps`),
+  registered by ``import flexctrl.paper`` (:func:`register_kind`: any scenario can be).
 
 A spec is a robot study when its ``[sweep]`` says ``scenario = "robot"`` or when it
 sets a parameter only robot studies have (``arm``, ``mount``, ``posture``, ...)
@@ -15,8 +16,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from ..errors import InputError
-from . import arms, scenario
-from .scenario import Parameter
+from . import arms
+from .parameters import Parameter
 
 
 @dataclass(frozen=True)
@@ -51,18 +52,26 @@ class ScenarioKind:
         return ("key", *self.parameters, *self.outcome_columns)
 
 
-PAPER = ScenarioKind("paper", scenario.PARAMETERS, scenario.OUTCOME_COLUMNS, scenario.coerce,
-                     scenario.complete, scenario.row_key, scenario.run_row,
-                     frozenset({"bounded", "switches"}), frozenset({"status", "message"}))
 ROBOT = ScenarioKind("robot", arms.PARAMETERS, arms.OUTCOME_COLUMNS, arms.coerce,
                      arms.complete, arms.row_key, arms.run_row, arms.INT_OUTCOMES,
                      arms.STR_OUTCOMES)
-#: The scenario kinds, by the name ``[sweep] scenario`` takes.
-KINDS = {"paper": PAPER, "robot": ROBOT}
+#: The scenario kinds, by the name ``[sweep] scenario`` takes: ``robot`` here, others
+#: by :func:`register_kind` (``import flexctrl.paper`` registers ``paper``).
+KINDS: dict[str, ScenarioKind] = {"robot": ROBOT}
+#: The kind of a spec that names none and sets no robot-only parameter.
+DEFAULT_KIND = "paper"
+
+
+def register_kind(kind: ScenarioKind) -> None:
+    """Make ``kind`` known to specs (``[sweep] scenario = kind.name``) and to the engine."""
+    KINDS[kind.name] = kind
 
 
 def kind_of(name: str) -> ScenarioKind:
     """The kind called ``name``, or an :class:`InputError` listing the kinds."""
     if name not in KINDS:
-        raise InputError(f"unknown scenario {name!r}; the scenarios are {', '.join(KINDS)}")
+        hint = (" (the paper's scenario is registered by `import flexctrl.paper`)"
+                if name == DEFAULT_KIND else "")
+        raise InputError(f"unknown scenario {name!r}; the scenarios are {', '.join(KINDS)}"
+                         f"{hint}")
     return KINDS[name]

@@ -24,8 +24,8 @@ import pinocchio as pin
 from .. import _checks
 from ..controllers.base import ControlOutput
 from ..errors import InputError
-from ..robot import FlexibleBaseRobot
-from ..signals import TAU_COMMAND
+from ..model.robot import FlexibleBaseRobot
+from ..sim.signals import TAU_COMMAND
 
 
 def perturbed_robot(robot: FlexibleBaseRobot, *, mass_scale: float = 1.0,

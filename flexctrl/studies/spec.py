@@ -56,7 +56,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .kinds import PAPER, ScenarioKind, kind_of
+from .kinds import DEFAULT_KIND, ScenarioKind, kind_of
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -189,7 +189,7 @@ def _where(source: str) -> str:
     return f" in {source}" if source else ""
 
 
-def _values(name: str, raw, source: str, scenario: ScenarioKind = PAPER) -> list:
+def _values(name: str, raw, source: str, scenario: ScenarioKind) -> list:
     if isinstance(raw, dict):
         if set(raw) == {"logspace"} or set(raw) == {"linspace"}:
             kind = next(iter(raw))
@@ -213,7 +213,7 @@ def _values(name: str, raw, source: str, scenario: ScenarioKind = PAPER) -> list
     return [_coerce(name, v, source, f"grid.{name}", scenario) for v in raw]
 
 
-def _coerce(name: str, value, source: str, where: str, kind: ScenarioKind = PAPER):
+def _coerce(name: str, value, source: str, where: str, kind: ScenarioKind):
     """``value`` as parameter ``name``'s type (of the scenario ``kind``) and in its
     :data:`RANGES`."""
     try:
@@ -247,14 +247,14 @@ def _check_count(count: int, max_runs: int, source: str, what: str) -> None:
                          f"--max-runs {count}{_where(source)}")
 
 
-def _params(table, source: str, where: str, kind: ScenarioKind = PAPER) -> dict:
+def _params(table, source: str, where: str, kind: ScenarioKind) -> dict:
     if not isinstance(table, dict):
         raise InputError(f"{where} must be a table of parameters, got {table!r}"
                          f"{_where(source)}")
     return {k: _coerce(k, v, source, f"{where}.{k}", kind) for k, v in table.items()}
 
 
-def _random_samples(table, source: str, max_runs: int, kind: ScenarioKind = PAPER) -> tuple:
+def _random_samples(table, source: str, max_runs: int, kind: ScenarioKind) -> tuple:
     if not isinstance(table, dict):
         raise InputError(f"[random] must be a table, got {table!r}{_where(source)}")
     unknown = set(table) - {"samples", "seed", "ranges"}
@@ -317,7 +317,7 @@ def _text(table: dict, key: str, source: str, where: str) -> str:
     return value
 
 
-def _plot(table, source: str, kind: ScenarioKind = PAPER) -> dict:
+def _plot(table, source: str, kind: ScenarioKind) -> dict:
     """``[plot]`` checked: ``x`` a parameter, ``y`` one or a list of them, the ``*_log``
     keys true or false."""
     if not isinstance(table, dict):
@@ -442,9 +442,9 @@ def _scenario_kind(data: dict, sweep: dict, source: str) -> ScenarioKind:
               *(data.get("cases", []) if isinstance(data.get("cases"), list) else []),
               data.get("random", {}).get("ranges", {}) if isinstance(data.get("random"),
                                                                      dict) else {}]
-    robot_only = set(kind_of("robot").parameters) - set(PAPER.parameters)
+    robot_only = set(kind_of("robot").parameters) - set(kind_of(DEFAULT_KIND).parameters)
     return kind_of("robot" if any(isinstance(t, dict) and robot_only & set(t) for t in tables)
-                   else "paper")
+                   else DEFAULT_KIND)
 
 
 def load_spec(path_or_name: str | Path, *, max_runs: int | None = None) -> SweepSpec:

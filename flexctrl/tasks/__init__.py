@@ -1,7 +1,7 @@
 """Tasks: each gives rows over the arm's joint accelerations, a drift and a reference,
 so that ``rows @ qdd = reference - drift``. One task per file."""
 
-from ..directions import world_directions
+from ..model.directions import world_directions
 from .end_tip import EndTipTask
 from .imposed_force import ImposedForceTask
 from .orientation import EndTipOrientationTask

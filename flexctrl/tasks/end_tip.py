@@ -6,8 +6,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _checks
-from ..directions import world_directions
-from ..state import RobotState
+from ..model.directions import world_directions
+from ..model.state import RobotState
 from .targets import EndTipTarget, HoldPosition
 from .task import Task, TaskRows
 
@@ -69,9 +69,13 @@ class EndTipTask(Task):
         self._hold = self.target.position if isinstance(self.target, HoldPosition) else None
         self.name = name
 
-    def reset(self) -> None:
+    def reset(self, state0: RobotState | None = None) -> None:
+        """Forget a held target taken from an earlier run; with ``state0``, hold the
+        end-tip where it is in it."""
         if self._latch:
             self.target = self._hold = None
+            if state0 is not None:
+                self._latch_target(state0)
 
     def _latch_target(self, state: RobotState) -> None:
         self.target = HoldPosition(state.end_tip_position)

@@ -9,8 +9,8 @@ from numpy.typing import ArrayLike
 
 from .. import _checks
 from ..errors import InputError
-from ..profiles import TimeProfile, Zero, as_profile
-from ..state import RobotState
+from ..model.state import RobotState
+from ..sim.profiles import TimeProfile, Zero, as_profile
 from .task import Task, TaskRows
 
 
@@ -114,10 +114,18 @@ class ImposedForceTask(Task):
         self._g = _checks.diagonal_or_none(self.G_b)
         self._still = not self.v_b_des.any()
 
-    def reset(self) -> None:
+    def reset(self, state0: RobotState | None = None) -> None:
+        """Forget the static load and the g_b chosen in an earlier run; with ``state0``,
+        take them from it now (``static_load="initial"``, ``G_b`` from
+        ``damping_ratio``)."""
         self.static_load = None if isinstance(self._static_given, str) else self._static_given
         if self.damping_ratio is not None:
             self._gain_pending = True
+        if state0 is not None:
+            if self.damping_ratio is not None:
+                self._choose_gain(state0)
+            if isinstance(self._static_given, str):
+                self.static_load = state0.robot.static_base_load(state0.q)
 
     _gain_pending = True
 

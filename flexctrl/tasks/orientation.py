@@ -8,7 +8,7 @@ from numpy.typing import ArrayLike
 
 from .. import _checks
 from ..errors import InputError
-from ..state import RobotState
+from ..model.state import RobotState
 from .task import Task, TaskRows
 
 
@@ -55,8 +55,12 @@ class EndTipOrientationTask(Task):
         self.K_v = _checks.positive_semidefinite(K_v, 3, f"{name} gain K_v")
         self.name = name
 
-    def reset(self) -> None:
+    def reset(self, state0: RobotState | None = None) -> None:
+        """Forget an orientation held from an earlier run; with ``state0``, hold its
+        end-tip orientation."""
         self.rotation = self._given
+        if state0 is not None and self.rotation is None:
+            self.rotation = state0.end_tip_rotation.copy()
 
     def rows(self, state: RobotState) -> np.ndarray:
         k = state.robot.k

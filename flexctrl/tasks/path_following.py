@@ -6,8 +6,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _checks
-from ..directions import world_directions
 from ..errors import InputError
+from ..model.directions import world_directions
 from .end_tip import EndTipTask
 from .targets import HoldPosition
 

@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike
 
 from .. import _checks
 from ..errors import InputError
-from ..state import RobotState
+from ..model.state import RobotState
 from .task import Task, TaskRows, identity_rows
 
 
@@ -45,8 +45,11 @@ class PostureTask(Task):
         self.name = name
         self._eye = identity_rows(self.dimension)
 
-    def reset(self) -> None:
+    def reset(self, state0: RobotState | None = None) -> None:
+        """Forget a posture held from an earlier run; with ``state0``, hold its posture."""
         self.nominal = self._given
+        if state0 is not None and self.nominal is None:
+            self.nominal = state0.q[state0.robot.k:].copy()
 
     def rows(self, state: RobotState) -> np.ndarray:
         return self._eye

@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..state import RobotState
+from ..model.state import RobotState
 
 _IDENTITIES: dict[int, np.ndarray] = {}
 
@@ -87,9 +87,11 @@ class Task(ABC):
     def reference(self, state: RobotState, t: float) -> np.ndarray:
         """Desired task quantity at time ``t`` (dimension,)."""
 
-    def reset(self) -> None:  # noqa: B027 - optional hook, most tasks hold no state
+    def reset(self, state0: RobotState | None = None) -> None:  # noqa: B027 - optional hook
         """Forget what was latched from an earlier run (called by the controller's
-        ``reset``)."""
+        ``reset``); with ``state0``, latch what the task takes from the start of a run
+        (a target held, a static load) from it now. A task that latches nothing (most)
+        ignores it. Without a ``state0`` a task latches at the first state it reads."""
 
     def evaluate(self, state: RobotState, t: float) -> TaskRows:
         """Rows, drift and reference at ``state`` and ``t``."""

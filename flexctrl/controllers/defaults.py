@@ -1,0 +1,119 @@
+"""The generic VS controllers' defaults for any robot, each with its reason, and the
+helpers that pick them from the robot at construction (the VS level's damping, the
+posture level, the base axes by name)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import InputError
+from ..model.robot import FlexibleBaseRobot
+from ..solvers import DampedLevel
+from ..tasks import PostureTask
+
+#: where the base acceleration :math:`\dot V_b` of a step comes from (see
+#: :class:`~flexctrl.controllers.Controller`)
+BaseAcceleration = Literal["measured", "predicted"]
+
+#: Default end-tip gains for any robot: a 200 rad/s loop with damping ratio 0.75
+#: (K_p = 200^2 1/s^2, K_v = 2 * 0.75 * 200 1/s), a fifth of a 1 kHz control rate.
+#: Acceleration-level gains do not depend on the robot's size or mass (computed
+#: torque takes the inertia out of the loop); they equal the paper's Sec. 5.1 values.
+DEFAULT_K_P = 4.0e4
+DEFAULT_K_V = 3.0e2
+#: Default damping ratio of the base mode under VS when g_b is not given: critical (see
+#: :class:`~flexctrl.tasks.ImposedForceTask`): the paper's g_b = 20 N s/m gives 0.69.
+DEFAULT_VS_DAMPING_RATIO = 1.0
+#: Default posture gains of the lowest level (1/s^2, 1/s): a 10 rad/s, critically
+#: damped spring on every joint, slow against the end-tip loop.
+DEFAULT_POSTURE_GAINS = (100.0, 20.0)
+#: Default damping of the VS level (:class:`~flexctrl.solvers.DampedLevel`,
+#: dimensionless: rows normalized so that the longest has unit length) where the VS
+#: rows can be met exactly (no more rows than the joints the levels above leave).
+#: Chosen with :func:`flexctrl.analysis.closed_loop_modes` (scanning 1, 0.5, 0.3, 0.2,
+#: 0.1 on the Panda and the UR10) and the shipped ``arms`` sweep (benchmarks/bench_modes.py
+#: gives each x-y-z case's slowest base mode at both): 0.3 raises it for PFVS on every
+#: arm (zeta 0.022-0.094 -> 0.038-0.61) and for PIVS on the Panda and the UR10
+#: (0.017-0.023 -> 0.020-0.034); for PIVS it leaves the Kinova Jaco2's about as it was
+#: (0.020-0.022 -> 0.020-0.023) and lowers the xArm7's (0.021-0.032 -> 0.021-0.023);
+#: 0.1 and below take the self-motion's authority from the
+#: posture level (a slow self-motion mode grows). A direction the arm
+#: can hardly reach is met by sigma^2/(sigma^2 + lambda^2) whatever lambda: that is
+#: physics (see ``DEFAULT_REACH_THRESHOLD``), not tuning.
+DEFAULT_VS_DAMPING = 0.3
+#: ... and where they cannot (more VS rows than joints left: least squares, as on a
+#: 6-DOF mount). Then the VS level takes every self-motion direction, and the posture
+#: level keeps only lambda^2/(sigma^2 + lambda^2) of each: with 0.3 the arms sweep saw
+#: late growth on 6-DOF mounts (the UR10 with PIVS, the xArm7 and the Kinova Jaco2 with
+#: PFVS); with 1.0 none.
+DEFAULT_VS_DAMPING_LEAST_SQUARES = 1.0
+
+
+def default_vs_method(robot: FlexibleBaseRobot, rows_above: int, vs_rows: int) -> DampedLevel:
+    """The VS level's default method: :data:`DEFAULT_VS_DAMPING` if its ``vs_rows`` can
+    be met in the ``robot.n - rows_above`` joints the levels above leave,
+    :data:`DEFAULT_VS_DAMPING_LEAST_SQUARES` otherwise."""
+    exact = vs_rows <= robot.n - rows_above
+    return DampedLevel(DEFAULT_VS_DAMPING if exact else DEFAULT_VS_DAMPING_LEAST_SQUARES)
+#: Below this reach index (:mod:`flexctrl.solvers.reach`) of a base direction, the
+#: controller warns that VS can hardly act on it with the tasks above held
+#: (:class:`VSReachWarning`): along it, at most 5 % of the base force per unit joint
+#: acceleration that the arm could exert with those tasks free.
+DEFAULT_REACH_THRESHOLD = 0.05
+
+
+def base_axis_indices(robot: FlexibleBaseRobot, axes: Sequence[str | int] | str | None
+                      ) -> list[int] | None:
+    """Base coordinate indices from names: base joint names, the mount's axis letters
+    (``"x"``, ``"rz"``, ...), or indices; None (all) if ``axes`` is None."""
+    if axes is None:
+        return None
+    if isinstance(axes, str):
+        axes = [axes]
+    letters = {name.removeprefix("flex_"): i for i, name in enumerate(robot.base_joint_names)}
+    out = []
+    for a in axes:
+        if isinstance(a, str):
+            if a in robot.base_joint_names:
+                out.append(robot.base_joint_names.index(a))
+            elif a in letters:
+                out.append(letters[a])
+            else:
+                raise InputError(f"base axis {a!r} is not one of the robot's base coordinates "
+                                 f"{list(robot.base_joint_names)}")
+        else:
+            out.append(int(a))
+    return out
+
+
+def is_planar(robot: FlexibleBaseRobot) -> bool:
+    """Whether the end-tip never leaves the x-y plane (the paper's robot): the default
+    end-tip directions are then ``"xy"``, else ``"xyz"``."""
+    state = robot.state(robot.q_rest)
+    J = state.end_tip_frame_jacobian
+    return bool(np.abs(J[2]).max() < 1e-12 and np.abs(J[3:5]).max() < 1e-12)
+
+
+def posture_level(robot: FlexibleBaseRobot, exact_rows: int,
+                  posture: ArrayLike | Literal["auto"] | None,
+                  gains: tuple[ArrayLike, ArrayLike]) -> list[PostureTask]:
+    """The lowest level: a posture task if asked, or (``"auto"``) if the arm has joints
+    beyond the rows met exactly (``exact_rows``): the self-motion they leave, and
+    whatever a damped VS level gives up, is then held by the posture task. None (or
+    False): none."""
+    if posture is None or posture is False:
+        return []
+    if isinstance(posture, str):
+        if posture != "auto":
+            raise InputError(f"posture must be 'auto', None or a posture, got {posture!r}")
+        if robot.n <= exact_rows:
+            return []
+        nominal = None
+    else:
+        nominal = posture
+    K_p, K_v = gains
+    return [PostureTask(robot.n, K_p=K_p, K_v=K_v, nominal=nominal)]

@@ -1,0 +1,652 @@
+"""A manipulator on a flexible (compliant) base, as a Pinocchio model split in two.
+
+The first ``k`` velocity coordinates of the model belong to the flexible base
+(the spring-damper that holds it to the ground), the remaining ``n`` to the arm,
+as in Eq. (1) of Hara, Sato and Kanamiya:
+
+.. math::
+
+    \\begin{bmatrix} H_b & H_{bm} \\\\ H_{bm}^T & H_m \\end{bmatrix}
+    \\begin{bmatrix} \\dot V_b \\\\ \\ddot q \\end{bmatrix}
+    + \\begin{bmatrix} C_b \\\\ c_m \\end{bmatrix}
+    + \\begin{bmatrix} D_b V_b \\\\ D_m \\dot q \\end{bmatrix}
+    + \\begin{bmatrix} K_b \\Delta X_b \\\\ 0 \\end{bmatrix}
+    = \\begin{bmatrix} F_{ext} \\\\ \\tau \\end{bmatrix}.
+
+Pinocchio supplies the inertia matrix and the nonlinear terms; URDF has no field
+for the base spring and Pinocchio applies no damping, so :class:`FlexibleBaseRobot`
+keeps ``K_b``, ``D_b`` and ``D_m`` and the simulator applies them. Building one from
+a URDF (and mounting a fixed-base arm on a compliant base) is :mod:`flexctrl.loaders`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from .. import _checks
+from ..errors import InputError, ModelError
+from .state import RobotState, Workspace
+
+
+def _links_of(model: pin.Model, joint_id: int) -> list[str]:
+    """The URDF links that Pinocchio merged into the body of joint ``joint_id``."""
+    return [f.name for f in model.frames
+            if f.type == pin.FrameType.BODY and f.parentJoint == joint_id]
+
+
+def _body_name(model: pin.Model, joint_id: int) -> str:
+    links = _links_of(model, joint_id)
+    return (f"joint {model.names[joint_id]!r}"
+            + (f" (link{'s' if len(links) > 1 else ''} {', '.join(links)})" if links else ""))
+
+
+#: Frame types in the order :func:`frame_id` prefers them when several frames share a
+#: name (a link and a joint of the same name: the link's body frame).
+_FRAME_PREFERENCE = (pin.FrameType.BODY, pin.FrameType.OP_FRAME, pin.FrameType.FIXED_JOINT,
+                     pin.FrameType.JOINT, pin.FrameType.SENSOR)
+
+#: Largest |lambda| h for which RK4 is stable: 2.785 on the negative real axis, 2.828
+#: on the imaginary axis; :meth:`FlexibleBaseRobot.fastest_mode` uses the smaller.
+RK4_STABILITY_LIMIT = 2.78
+
+#: Safety factor of the integration step :meth:`FlexibleBaseRobot.fastest_mode`
+#: recommends: ``RK4_STABILITY_LIMIT / (RK4_SAFETY_FACTOR * rate)``.
+RK4_SAFETY_FACTOR = 2.0
+
+
+def frame_id(model: pin.Model, name: str) -> int:
+    """The id of the frame ``name``; where several frames share it (URDF keeps links and
+    joints apart, so a link and a joint may have one name), the link's body frame.
+
+    Raises:
+        ModelError: no frame has that name (listing the frames).
+    """
+    for kind in _FRAME_PREFERENCE:
+        if model.existFrame(name, kind):
+            return model.getFrameId(name, kind)
+    raise ModelError(f"frame {name!r} is not in the model; its frames are "
+                     f"{[f.name for f in model.frames]}")
+
+
+def check_body_inertias(model: pin.Model) -> None:
+    """Refuse a body (the links a joint carries) whose mass is negative or not finite, or
+    whose rotational inertia about its centre of mass is not positive semi-definite.
+
+    Raises:
+        ModelError: naming the joint and its links.
+    """
+    for j in range(1, model.njoints):
+        body = model.inertias[j]
+        mass, inertia = float(body.mass), np.asarray(body.inertia)
+        if not (np.isfinite(mass) and np.all(np.isfinite(inertia))
+                and np.all(np.isfinite(body.lever))):
+            raise ModelError(f"{_body_name(model, j)} has a non-finite mass, centre of mass "
+                             "or inertia")
+        if mass < 0.0:
+            raise ModelError(f"{_body_name(model, j)} has a negative mass ({mass:g} kg)")
+        smallest = float(np.linalg.eigvalsh(0.5 * (inertia + inertia.T))[0])
+        if smallest < -1e-12 * max(1.0, float(np.abs(inertia).max())):
+            raise ModelError(f"{_body_name(model, j)} has a rotational inertia that is not "
+                             f"positive semi-definite (smallest eigenvalue {smallest:g} kg m^2)")
+
+
+def check_joint_space_inertia(model: pin.Model, M: np.ndarray, where: str) -> None:
+    """Refuse a joint-space inertia H (Pinocchio's upper triangle ``M``) that is not
+    positive definite: some joint motion moves no mass (a moving leaf body of zero mass
+    and zero inertia, say), so the forward dynamics is singular and gives NaN.
+
+    Raises:
+        ModelError: naming the joints of the motion that moves no mass.
+    """
+    H = np.triu(M) + np.triu(M, 1).T
+    eig, vectors = np.linalg.eigh(H)
+    if eig[0] > 1e-12 * max(float(eig[-1]), 0.0):
+        return
+    mode = np.abs(vectors[:, 0])
+    joints = [j for j in range(1, model.njoints)
+              if model.joints[j].nv
+              and mode[model.joints[j].idx_v:model.joints[j].idx_v + model.joints[j].nv].max()
+              >= 0.3 * mode.max()]
+    raise ModelError(
+        f"the joint-space inertia H is not positive definite at {where} (smallest eigenvalue "
+        f"{eig[0]:.3g}): moving {', '.join(_body_name(model, j) for j in joints)} moves no "
+        "mass, so the dynamics is singular; give the bodies that joint moves a mass and an "
+        "inertia (or make it a fixed joint)")
+
+
+def _max_sag(value: float) -> float:
+    """``max_sag`` as a float > 0 (``inf`` allowed), or an InputError."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"max_sag must be a length in m (or inf), got {value!r}") from None
+    if not x > 0.0:
+        raise InputError(f"max_sag must be > 0 m (or inf), got {value!r}")
+    return x
+
+
+@dataclass(frozen=True)
+class FastestMode:
+    """The fastest mode of a robot's free dynamics linearized at rest
+    (:meth:`FlexibleBaseRobot.fastest_mode`).
+
+    Attributes:
+        rate: the largest eigenvalue magnitude :math:`|\\lambda|` of the linearized free
+            dynamics, rad/s (1/s for a damping rate).
+        eigenvalue: that eigenvalue, 1/s (complex: an oscillation; real: a decay).
+        undamped_rate: the largest :math:`\\sqrt{|\\mathrm{eig}(H^{-1} K)|}`, rad/s: the
+            fastest oscillation of springs and gravity alone.
+        damping_rate: the largest :math:`|\\mathrm{eig}(H^{-1} D)|`, 1/s: the fastest decay
+            of the dampers alone.
+        joint: the joint (base or arm) that mode moves most.
+        recommended_step: the RK4 step recommended for it, s:
+            ``RK4_STABILITY_LIMIT / (RK4_SAFETY_FACTOR * rate)`` (``inf`` for no motion).
+    """
+
+    rate: float
+    eigenvalue: complex
+    undamped_rate: float
+    damping_rate: float
+    joint: str
+    recommended_step: float
+
+    def stable_step(self, step: float) -> bool:
+        """Whether RK4 with this step, s, is within its stability limit for the mode."""
+        return self.rate * step <= RK4_STABILITY_LIMIT
+
+
+class FlexibleBaseRobot:
+    """A Pinocchio model whose first ``k`` velocity coordinates are a compliant base.
+
+    Build one with :func:`paper_robot`, :func:`load_robot` or
+    :func:`mount_on_compliant_base`; this constructor takes a ready model.
+
+    Args:
+        model: Pinocchio model. The base joints must be the root of the kinematic
+            tree (velocity indices ``0 .. k-1``) and have ``nq == nv``.
+        base_joints: names of the base joints, root first.
+        base_stiffness: ``K_b`` (k x k, or a scalar / k-vector for a diagonal),
+            N/m or N m/rad. Positive semi-definite.
+        base_damping: ``D_b`` (k x k), N s/m or N m s/rad. Defaults to the
+            ``<dynamics damping>`` of the base joints (``model.damping``).
+        joint_damping: ``D_m`` (n x n), N m s/rad (N s/m for prismatic arm joints).
+            Defaults to the ``<dynamics damping>`` of the arm joints.
+        base_rest: base position at which the spring is relaxed, k-vector, m or rad.
+        end_tip_frame: name of the frame whose position the end-tip tasks control.
+        visual_model: optional Pinocchio visual geometry model, for viewers.
+        collision_model: optional Pinocchio collision geometry model.
+        name: a human-readable name.
+        source: where the model came from (a URDF path), for reports.
+        spec: how to build this robot again (see :func:`flexctrl.loaders.robot_from_spec`),
+            a JSON-serializable mapping; the loaders fill it in, and saved runs carry it
+            so that viewers and plots rebuild the robot that was simulated.
+
+    Attributes:
+        model: the Pinocchio model (treat as read-only).
+        data: the Pinocchio data that :meth:`state` computes into.
+        k: number of base velocity coordinates.
+        n: number of arm velocity coordinates.
+        K_b, D_b, D_m: base stiffness, base damping and joint damping matrices.
+        effort_limits: the arm's joint effort limits from the URDF (n,), N m (N for a
+            prismatic arm joint); ``inf`` where the URDF gives none. Applied only when a
+            simulation asks for it (``simulate(..., torque_limits="urdf")``).
+        stiffness_matrix, damping_matrix: the same, as nv x nv block-diagonal matrices
+            acting on the full velocity vector (base block first).
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        *,
+        base_joints: Sequence[str],
+        base_stiffness: ArrayLike,
+        end_tip_frame: str,
+        base_damping: ArrayLike | None = None,
+        joint_damping: ArrayLike | None = None,
+        base_rest: ArrayLike | None = None,
+        visual_model: pin.GeometryModel | None = None,
+        collision_model: pin.GeometryModel | None = None,
+        name: str | None = None,
+        source: str | None = None,
+        spec: dict | None = None,
+    ) -> None:
+        self.model = model
+        #: the Pinocchio data the robot's states are computed in (see RobotState)
+        self.workspace = Workspace(model)
+        self._aux_data = model.createData()  # for occasional queries (statics)
+        self.visual_model = visual_model
+        self.collision_model = collision_model
+        self.name = name or model.name or "robot"
+        self.source = source
+        self.spec = dict(spec) if spec is not None else None
+
+        base_joints = _checks.names(base_joints, "base_joints")
+        if not base_joints:
+            raise ModelError("a flexible-base robot needs at least one base joint")
+        joint_names = list(model.names)
+        ids = []
+        for jn in base_joints:
+            if jn not in joint_names:
+                raise ModelError(f"base joint {jn!r} is not in the model; its joints are "
+                                 f"{joint_names[1:]}")
+            ids.append(joint_names.index(jn))
+        k = 0
+        for jid in ids:
+            jm = model.joints[jid]
+            if jm.idx_v != k:
+                raise ModelError(
+                    f"base joint {model.names[jid]!r} has velocity index {jm.idx_v}, expected {k}: "
+                    "the base joints must be the root of the tree, listed root first")
+            if jm.nq != jm.nv:
+                raise ModelError(
+                    f"base joint {model.names[jid]!r} has nq={jm.nq} != nv={jm.nv}; a base "
+                    "deflection must be a plain difference of coordinates (use prismatic or "
+                    "revolute base joints)")
+            k += jm.nv
+        if k >= model.nv:
+            raise ModelError(f"the base takes all {model.nv} velocity coordinates: no arm is left")
+        self.base_joint_ids: tuple[int, ...] = tuple(ids)
+        self.base_joint_names: tuple[str, ...] = base_joints
+        self.arm_joint_ids: tuple[int, ...] = tuple(
+            j for j in range(1, model.njoints) if j not in ids)
+        self.arm_joint_names: tuple[str, ...] = tuple(model.names[j] for j in self.arm_joint_ids)
+        self.k: int = k
+        self.n: int = model.nv - k
+        self.nq: int = model.nq
+        self.nv: int = model.nv
+        self.is_euclidean: bool = model.nq == model.nv
+
+        if not isinstance(end_tip_frame, str) or not model.existFrame(end_tip_frame):
+            frames = [f.name for f in model.frames]
+            raise ModelError(f"end-tip frame {end_tip_frame!r} is not in the model; "
+                             f"its frames are {frames}")
+        self.end_tip_frame: str = end_tip_frame
+        self.end_tip_frame_id: int = frame_id(model, end_tip_frame)
+        if model.frames[self.end_tip_frame_id].parentJoint not in self.arm_joint_ids:
+            arm_frames = [f.name for f in model.frames if f.type == pin.FrameType.BODY
+                          and f.parentJoint in self.arm_joint_ids]
+            raise ModelError(f"end-tip frame {end_tip_frame!r} is not moved by an arm joint "
+                             "(it is the world, or a frame of the base or of a link fixed to "
+                             f"it); choose a frame of the arm: {arm_frames}")
+        #: arm joints stored by Pinocchio as (cos, sin) (continuous joints: nq = 2, nv = 1)
+        self.continuous_joint_names: tuple[str, ...] = tuple(
+            model.names[j] for j in self.arm_joint_ids
+            if model.joints[j].nq == 2 and model.joints[j].nv == 1)
+
+        k, n = self.k, self.n
+        self.K_b = _checks.positive_semidefinite(base_stiffness, k, "base stiffness K_b")
+        self.D_b = _checks.positive_semidefinite(
+            model.damping[:k] if base_damping is None else base_damping, k, "base damping D_b")
+        self.D_m = _checks.positive_semidefinite(
+            model.damping[k:] if joint_damping is None else joint_damping, n,
+            "joint damping D_m")
+        limits = np.asarray(model.effortLimit[k:], dtype=float).copy()
+        limits[~(limits > 0.0)] = np.inf  # URDFs write 0 (or nothing) for "no limit"
+        self.effort_limits: np.ndarray = limits
+        self.base_rest = _checks.vector(
+            np.zeros(k) if base_rest is None else base_rest, k, "base rest position")
+
+        self.stiffness_matrix = np.zeros((self.nv, self.nv))
+        self.stiffness_matrix[:k, :k] = self.K_b
+        self.damping_matrix = np.zeros((self.nv, self.nv))
+        self.damping_matrix[:k, :k] = self.D_b
+        self.damping_matrix[k:, k:] = self.D_m
+        #: D_m as a vector when it is diagonal (the usual case), else None
+        self.D_m_diagonal = _checks.diagonal_or_none(self.D_m)
+        #: configuration at which every spring is relaxed (arm at Pinocchio's neutral)
+        self.q_rest = pin.neutral(model)
+        self.q_rest[:k] = self.base_rest
+
+        # Arm = every body outside the base: the subtrees hanging from the base.
+        self.arm_root_ids: tuple[int, ...] = tuple(
+            j for j in self.arm_joint_ids if model.parents[j] in ids)
+        data = self._aux_data
+        check_body_inertias(model)
+        pin.computeAllTerms(model, data, self.q_rest, np.zeros(self.nv))
+        self.total_mass: float = float(data.mass[0])
+        self.arm_mass: float = float(sum(data.mass[j] for j in self.arm_root_ids))
+        self.base_mass: float = self.total_mass - self.arm_mass
+        if self.arm_mass <= 0.0:
+            raise ModelError("the arm has no mass: nothing to react against the base")
+        check_joint_space_inertia(model, data.M, "the rest configuration")
+        # A purely translational base (prismatic joints along fixed orthonormal world
+        # directions E) makes H_bm q_dot integrable: the arm's moment relative to the
+        # base, X = M_arm E (c_arm - p_base), with X_dot = H_bm q_dot.
+        J = pin.getJointJacobian(model, data, ids[-1], pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        E = J[:3, :k].T
+        translational = (np.abs(J[3:, :k]).max() < 1e-12
+                         and np.allclose(E @ E.T, np.eye(k), atol=1e-12)
+                         and all(model.joints[j].shortname().startswith("JointModelP")
+                                 for j in ids))
+        #: world directions of a translational base (k x 3), else None
+        self.base_axes: np.ndarray | None = E.copy() if translational else None
+        #: for a translational base, the base frame's world position along the base
+        #: axes minus the base coordinates, E p_b - q_b (k,), m: a constant; else None
+        self.base_frame_offset: np.ndarray | None = (
+            E @ data.oMi[ids[-1]].translation - self.base_rest if translational else None)
+
+    @property
+    def _q_name(self) -> str:
+        """How errors name a configuration: its parts, so that a shape says what it is."""
+        return f"q (configuration: {self.k} base + {self.nq - self.k} arm coordinates)"
+
+    @property
+    def data(self) -> pin.Data:
+        """The Pinocchio data of :attr:`workspace`: the terms of the last state computed
+        by Pinocchio's Python calls (without the C++ core), or of the last occasional
+        query (:attr:`RobotState.joint_positions`); a state's own arrays are its copies."""
+        return self.workspace.data
+
+    # ------------------------------------------------------------------ states
+    def state(self, q: ArrayLike, v: ArrayLike | None = None,
+              base_acceleration: ArrayLike | str | None = None) -> RobotState:
+        """The split dynamics and kinematics at ``(q, v)``, computed once.
+
+        Args:
+            q: configuration, shape (nq,): base coordinates first, then the arm (m, rad).
+            v: generalized velocity, shape (nv,) (m/s, rad/s); zero if omitted.
+            base_acceleration: the measured base acceleration :math:`\\dot V_b`,
+                shape (k,) (m/s^2, rad/s^2), which controllers use in Eq. (6) and
+                (12); zero if omitted; ``"predicted"`` for the model's prediction from
+                the base row of Eq. (1) (see :attr:`RobotState.base_acceleration_gain`).
+
+        Returns:
+            A :class:`flexctrl.state.RobotState`.
+        """
+        q = _checks.vector(q, self.nq, self._q_name, copy=False)
+        v = (np.zeros(self.nv) if v is None
+             else _checks.vector(v, self.nv, "v (velocity)", copy=False))
+        if isinstance(base_acceleration, str):
+            a = base_acceleration  # "predicted": checked by RobotState
+        else:
+            a = (np.zeros(self.k) if base_acceleration is None
+                 else _checks.vector(base_acceleration, self.k, "base_acceleration"))
+        return RobotState(self, q, v, a)
+
+    def check_configuration(self, q: ArrayLike) -> np.ndarray:
+        """``q`` as a finite (nq,) array (a copy), or an :class:`InputError` naming
+        the problem."""
+        return _checks.vector(q, self.nq, self._q_name)
+
+    def arm_configuration(self, arm: ArrayLike) -> np.ndarray:
+        """The arm's Pinocchio coordinates (nq - k,) from its joint positions.
+
+        Pinocchio stores a continuous (unbounded revolute) joint as ``(cos, sin)`` of its
+        angle (nq = 2, nv = 1), so an arm with continuous joints has more coordinates
+        (nq - k) than joints (n). Both forms are accepted:
+
+        * one value per joint, length n: rad or m, a continuous joint's angle in rad
+          (converted to ``(cos, sin)``);
+        * Pinocchio's coordinates, length nq - k (a ``(cos, sin)`` pair must be on the
+          unit circle).
+
+        Args:
+            arm: the arm joint positions, shape (n,) or (nq - k,).
+
+        Returns:
+            A new (nq - k,) array.
+
+        Raises:
+            InputError: another length (naming the continuous joints and both accepted
+                lengths), a non-finite value, or a ``(cos, sin)`` pair off the unit circle.
+        """
+        nq_arm, n = self.nq - self.k, self.n
+        model = self.model
+        size = np.size(arm) if not isinstance(arm, str) else -1
+        if not self.continuous_joint_names or nq_arm == n or size not in (n, nq_arm):
+            if self.continuous_joint_names and nq_arm != n:
+                shape = np.shape(arm) if not isinstance(arm, str) else repr(arm)
+                raise InputError(
+                    f"arm configuration must have n = {n} values (one per joint, rad or m; "
+                    f"the arm has continuous joints {list(self.continuous_joint_names)}, each "
+                    f"given as its angle in rad) or nq - k = {nq_arm} coordinates (Pinocchio's "
+                    f"form: (cos, sin) for each continuous joint), got shape {shape}")
+            return _checks.vector(arm, nq_arm, "arm configuration")
+        values = _checks.vector(arm, size, "arm configuration")
+        if size == nq_arm:
+            for name in self.continuous_joint_names:
+                i = model.joints[model.getJointId(name)].idx_q - self.k
+                norm = float(np.hypot(values[i], values[i + 1]))
+                if abs(norm - 1.0) > 1e-6:
+                    raise InputError(
+                        f"continuous joint {name!r} is given as (cos, sin) = "
+                        f"{values[i:i + 2].tolist()}, which is not on the unit circle (norm "
+                        f"{norm:.6g}); give its angle instead (n = {n} values, one per joint)")
+            return values
+        if any(model.joints[j].nq != model.joints[j].nv and model.joints[j].nq != 2
+               for j in self.arm_joint_ids):
+            raise InputError(f"arm configuration: the arm has joints that are not given by "
+                             f"one value each; give its nq - k = {nq_arm} coordinates")
+        out = np.empty(nq_arm)
+        for j in self.arm_joint_ids:
+            joint = model.joints[j]
+            if joint.nv == 0:
+                continue
+            iq, iv = joint.idx_q - self.k, joint.idx_v - self.k
+            if joint.nq == 2 and joint.nv == 1:
+                out[iq:iq + 2] = np.cos(values[iv]), np.sin(values[iv])
+            else:
+                out[iq:iq + joint.nq] = values[iv:iv + joint.nv]
+        return out
+
+    def configuration(self, arm: ArrayLike, base: ArrayLike | None = None) -> np.ndarray:
+        """A full configuration from arm joint positions and a base deflection.
+
+        Args:
+            arm: arm joint positions, rad or m: one per joint, shape (n,) (a continuous
+                joint's angle), or Pinocchio's coordinates, shape (nq - k,) (see
+                :meth:`arm_configuration`).
+            base: base deflection from its rest position, shape (k,), m or rad; zero
+                if omitted.
+        """
+        arm = self.arm_configuration(arm)
+        base = np.zeros(self.k) if base is None else _checks.vector(base, self.k, "base deflection")
+        return np.concatenate([self.base_rest + base, arm])
+
+    # ------------------------------------------------------------- statics
+    def static_base_load(self, q: ArrayLike) -> np.ndarray:
+        """The generalized gravity force on the base coordinates at rest,
+        :math:`C_b(q, 0)` (k,), N or N m: the imposed force :math:`F_m` of Eq. (3)
+        when the arm holds still at ``q``. Zero for the paper's horizontal robot."""
+        q = self.check_configuration(q)
+        return pin.computeGeneralizedGravity(self.model, self._aux_data, q)[: self.k].copy()
+
+    def _base_unit(self, i: int, per: str = "m") -> str:
+        """The unit of base coordinate ``i``'s stiffness (``per="m"``) or position."""
+        prismatic = self.model.joints[self.base_joint_ids[i]].shortname().startswith(
+            "JointModelP")
+        if per == "m":
+            return "N/m" if prismatic else "N m/rad"
+        return "m" if prismatic else "rad"
+
+    def size(self, q: ArrayLike | None = None) -> float:
+        """The robot's size at ``q`` (its rest if omitted), m: the largest distance from
+        the base body to the origin of any frame of the arm."""
+        q = self.q_rest if q is None else self.check_configuration(q)
+        data = self._aux_data
+        pin.framesForwardKinematics(self.model, data, q)
+        origin = data.oMi[self.base_joint_ids[-1]].translation
+        arm = set(self.arm_joint_ids)
+        return float(max([np.linalg.norm(data.oMf[i].translation - origin)
+                          for i, f in enumerate(self.model.frames) if f.parentJoint in arm]
+                         or [0.0]))
+
+    def equilibrium(self, arm_q: ArrayLike, *, tolerance: float = 1e-12,
+                    max_iterations: int = 50, allow_unstable: bool = False,
+                    max_sag: float | None = None) -> np.ndarray:
+        """The configuration at static equilibrium under gravity for an arm posture.
+
+        Solves :math:`K_b (X_b - X_b^{rest}) + C_b(q, 0) = 0` for the base
+        coordinates :math:`X_b` with the arm held at ``arm_q`` (by its joint torques),
+        by Newton's method on :math:`K_b + \\partial C_b / \\partial X_b` (the gravity
+        stiffness of a rotational mount). Without gravity along the base this is the
+        spring's rest.
+
+        The equilibrium must be one the springs can hold: the base stiffness there,
+        :math:`K_b + \\partial C_b / \\partial X_b`, must be positive semi-definite (a
+        soft rotational spring under a heavy arm has an equilibrium, but gravity tips
+        the base over from it), and no translational deflection may exceed ``max_sag``.
+
+        Args:
+            arm_q: arm joint positions (n,) or Pinocchio coordinates (nq - k,), rad or m
+                (see :meth:`arm_configuration`).
+            tolerance: stop when the residual force is below this times the largest
+                static load met (or times 1 N, whichever is larger).
+            max_iterations: Newton iterations before giving up.
+            allow_unstable: return an unstable equilibrium (a negative base stiffness)
+                instead of refusing it.
+            max_sag: the largest translational base deflection accepted, m; the
+                robot's size at the posture (:meth:`size`) if omitted, ``inf`` for any.
+
+        Returns:
+            The full configuration (nq,), base first.
+
+        Raises:
+            ModelError: the spring cannot carry the load (singular stiffness along a
+                loaded axis), Newton does not converge, the equilibrium lies outside the
+                base joints' position limits, it is unstable (naming the negative
+                stiffness, N/m or N m/rad, and the base axis it is mostly on), or it sags
+                more than ``max_sag`` (naming the sag).
+        """
+        q = self.configuration(arm_q)
+        _checks.positive(tolerance, "tolerance")
+        model, data, k = self.model, self._aux_data, self.k
+        outside = [(self.model.names[j], float(q[self.model.joints[j].idx_q]))
+                   for j in self.arm_joint_ids if self.model.joints[j].nq == 1 and not (
+                       self.model.lowerPositionLimit[self.model.joints[j].idx_q]
+                       <= q[self.model.joints[j].idx_q]
+                       <= self.model.upperPositionLimit[self.model.joints[j].idx_q])]
+        if outside:
+            raise ModelError(f"arm posture outside its joint limits: {outside} (rad, m)")
+        lo = self.model.lowerPositionLimit[:k]
+        hi = self.model.upperPositionLimit[:k]
+        scale = 1.0
+        for _ in range(int(max_iterations)):
+            load = pin.computeGeneralizedGravity(model, data, q)[:k]
+            residual = self.K_b @ (q[:k] - self.base_rest) + load
+            scale = max(scale, float(np.abs(load).max()))
+            if np.abs(residual).max() <= tolerance * scale:
+                break
+            stiffness = self.K_b + pin.computeGeneralizedGravityDerivatives(
+                model, data, q)[:k, :k]
+            try:
+                step = np.linalg.solve(stiffness, -residual)
+            except np.linalg.LinAlgError:
+                raise ModelError(
+                    f"no static equilibrium: the base stiffness {np.diag(self.K_b).tolist()} "
+                    f"cannot carry the gravity load {load.tolist()} (N, N m) on "
+                    f"{list(self.base_joint_names)}") from None
+            q[:k] += step
+        else:
+            raise ModelError(f"no static equilibrium found in {max_iterations} Newton "
+                             f"iterations (residual {residual.tolist()} N, N m); is the base "
+                             "stiffness positive along every loaded axis?")
+        if not np.all(np.isfinite(q[:k])) or np.any(q[:k] < lo) or np.any(q[:k] > hi):
+            raise ModelError(
+                f"the static equilibrium of the base, {q[:k].tolist()} (m, rad), is outside "
+                f"the base joints' limits [{lo.tolist()}, {hi.tolist()}]: the spring is too "
+                "soft for the robot's weight")
+        if not allow_unstable:
+            stiffness = self.K_b + pin.computeGeneralizedGravityDerivatives(
+                model, data, q)[:k, :k]
+            eig, vectors = np.linalg.eigh(0.5 * (stiffness + stiffness.T))
+            if eig[0] < -1e-9 * max(1.0, float(np.abs(self.K_b).max())):
+                i = int(np.argmax(np.abs(vectors[:, 0])))
+                raise ModelError(
+                    f"the static equilibrium {q[:k].tolist()} (m, rad) of the base is "
+                    f"unstable: its stiffness K_b + dC_b/dX_b has the negative eigenvalue "
+                    f"{eig[0]:.4g} {self._base_unit(i)}, mostly on "
+                    f"{self.base_joint_names[i]!r} ({abs(vectors[i, 0]):.2f} of the mode): "
+                    "gravity tips the base over faster than the springs pull it back; "
+                    "stiffen the springs, or pass allow_unstable=True to get it anyway")
+        limit = self.size(q) if max_sag is None else _max_sag(max_sag)
+        for i in range(k):
+            sag = float(q[i] - self.base_rest[i])
+            if self._base_unit(i, per="") == "m" and abs(sag) > limit:
+                raise ModelError(
+                    f"the static equilibrium deflects {self.base_joint_names[i]!r} by "
+                    f"{sag:.4g} m, more than max_sag = {limit:.4g} m"
+                    + (" (the robot's size)" if max_sag is None else "")
+                    + f": the spring (K_b = {np.diag(self.K_b).tolist()}) is too soft for "
+                    "the robot's weight; stiffen it, or pass a larger max_sag to accept it")
+        return q
+
+    # ------------------------------------------------------------ integration
+    def fastest_mode(self, q: ArrayLike | None = None) -> FastestMode:
+        """The fastest mode of the free dynamics linearized at rest at ``q`` (the
+        springs' rest with the arm at Pinocchio's neutral if omitted), and the largest
+        fixed RK4 step that integrates it stably, with a safety factor.
+
+        The free dynamics (no torque, no external force) linearized about ``(q, v = 0)``
+        is :math:`\\dot x = A x` with
+
+        .. math::
+
+            A = \\begin{bmatrix} 0 & I \\\\ -H^{-1} K & -H^{-1} D \\end{bmatrix},
+            \\quad K = K_{springs} + \\partial G / \\partial q,
+
+        ``K`` the base springs plus the gravity stiffness, ``D`` the base and joint
+        damping. Its largest eigenvalue magnitude is the rate an explicit integrator
+        must resolve: RK4 is stable for :math:`|\\lambda| h` below about 2.785 on the
+        negative real axis (a damping rate) and 2.828 on the imaginary axis (an
+        oscillation); the recommended step is
+        :data:`RK4_STABILITY_LIMIT` / (:data:`RK4_SAFETY_FACTOR` :math:`|\\lambda|`), a
+        factor of 2 inside the limit. A controller adds its own gains to ``K`` and
+        ``D``, so a closed loop may need a smaller step.
+
+        Returns:
+            A :class:`FastestMode`.
+        """
+        q = self.q_rest if q is None else self.check_configuration(q)
+        model, data, nv = self.model, self._aux_data, self.nv
+        H = pin.crba(model, data, q)
+        H = np.triu(H) + np.triu(H, 1).T
+        K = self.stiffness_matrix + pin.computeGeneralizedGravityDerivatives(model, data, q)
+        D = self.damping_matrix
+        HK, HD = np.linalg.solve(H, K), np.linalg.solve(H, D)
+        A = np.block([[np.zeros((nv, nv)), np.eye(nv)], [-HK, -HD]])
+        eig, vectors = np.linalg.eig(A)
+        i = int(np.argmax(np.abs(eig)))
+        rate = float(np.abs(eig[i]))
+        mode = np.abs(vectors[:nv, i]) + np.abs(vectors[nv:, i])
+        names = list(self.base_joint_names) + [
+            self.model.names[j] for j in self.arm_joint_ids
+            for _ in range(self.model.joints[j].nv)]
+        return FastestMode(
+            rate=rate, eigenvalue=complex(eig[i]),
+            undamped_rate=float(np.sqrt(np.abs(np.linalg.eigvals(HK)).max())),
+            damping_rate=float(np.abs(np.linalg.eigvals(HD)).max()),
+            joint=names[int(np.argmax(mode))],
+            recommended_step=(RK4_STABILITY_LIMIT / (RK4_SAFETY_FACTOR * rate)
+                              if rate > 0.0 else np.inf))
+
+    # ---------------------------------------------------------------- reports
+    def describe(self) -> str:
+        """A human-readable summary: joints, masses, stiffness and damping."""
+        m = self.model
+        lines = [f"robot {self.name!r}" + (f" from {self.source}" if self.source else ""),
+                 f"  k = {self.k} base coordinate(s), n = {self.n} arm joint(s), "
+                 f"nq = {self.nq}, nv = {self.nv}",
+                 f"  total mass {self.total_mass:.4f} kg: base {self.base_mass:.4f} kg, "
+                 f"arm {self.arm_mass:.4f} kg",
+                 "  joints:"]
+        for jid in range(1, m.njoints):
+            j = m.joints[jid]
+            role = "base" if jid in self.base_joint_ids else "arm "
+            lines.append(f"    [{role}] {m.names[jid]:<16s} {j.shortname():<22s} "
+                         f"v index {j.idx_v}, body mass {m.inertias[jid].mass:.4f} kg")
+        lines += [f"  base stiffness K_b = {np.array2string(self.K_b, precision=4)} (N/m, N m/rad)",
+                  f"  base damping   D_b = {np.array2string(self.D_b, precision=4)} "
+                  "(N s/m, N m s/rad)",
+                  f"  joint damping  D_m = diag{np.array2string(np.diag(self.D_m), precision=4)} "
+                  "(N m s/rad)",
+                  f"  end-tip frame  {self.end_tip_frame!r}"]
+        return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        return f"FlexibleBaseRobot({self.name!r}, k={self.k}, n={self.n})"
