@@ -84,6 +84,8 @@ def _warn(old: str, new: str) -> None:
 def moved_name(module: str, name: str):
     """The object ``module.name`` was, from where it lives now, with a warning; an
     :class:`AttributeError` for a name that never was (a module's ``__getattr__``)."""
+    if f"{module}.{name}" in MOVED_MODULES:  # an old submodule, as an attribute
+        return importlib.import_module(f"{module}.{name}")
     where = MOVED_NAMES.get(module, {}).get(name)
     if where is None:
         raise AttributeError(f"module {module!r} has no attribute {name!r}")

@@ -120,7 +120,7 @@ def test_a_round_off_negative_inertia_of_a_negligible_link_is_clipped_with_a_war
         robot = mount(antenna_arm(tmp_path, -3.5e-8), end_tip_frame="antenna")
     body = robot.model.inertias[robot.model.getJointId("j2")]
     assert np.linalg.eigvalsh(body.inertia)[0] > 0.0
-    assert robot.spec["inertia_tolerance"] == fc.loaders.INERTIA_TOLERANCE
+    assert robot.spec["inertia_tolerance"] == fc.model.loaders.INERTIA_TOLERANCE
 
 
 def test_no_tolerance_refuses_it_naming_the_link_the_eigenvalue_and_the_argument(tmp_path):
@@ -325,7 +325,7 @@ def test_a_relative_urdf_path_is_the_toml_file_s(tmp_path, monkeypatch):
     scenario_file = tmp_path / "robot.toml"
     scenario_file.write_text('[robot]\nurdf = "sub/flex.urdf"\n[controller]\ntype = "PIVS"\n'
                              "[run]\nduration = 0.1\n")
-    monkeypatch.chdir(Path(fc.loaders.urdf_directory()))
+    monkeypatch.chdir(Path(fc.model.loaders.urdf_directory()))
     assert read_scenario(scenario_file)["robot"]["urdf"] == str(tmp_path / "sub" / "flex.urdf")
 
 

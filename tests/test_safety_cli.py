@@ -169,13 +169,13 @@ def test_urdf_is_an_option_of_info_and_simulate(tmp_path, capsys):
                  ["simulate", "--urdf", str(folder), "--out", str(tmp_path)]):
         code, _, err = run(argv, capsys)
         assert code == 2 and f"{str(folder)!r} is a directory" in one_error_line(err)
-    code, out, _ = run(["info", "--urdf", str(fc.loaders.urdf_directory()
-                                            / fc.loaders.PAPER_URDF_NAME)], capsys)
+    code, out, _ = run(["info", "--urdf", str(fc.model.loaders.urdf_directory()
+                                            / fc.model.loaders.PAPER_URDF_NAME)], capsys)
     assert code == 0 and "det A" in out
 
 
 def test_a_bad_model_through_the_cli_is_one_line(tmp_path, capsys):
-    text = (fc.loaders.urdf_directory() / fc.loaders.PAPER_URDF_NAME).read_text()
+    text = (fc.model.loaders.urdf_directory() / fc.model.loaders.PAPER_URDF_NAME).read_text()
     path = tmp_path / "neg.urdf"
     path.write_text(text.replace('<mass value="0.4"/>', '<mass value="-0.4"/>'))
     code, _, err = run(["info", "--urdf", str(path)], capsys)

@@ -93,7 +93,7 @@ def test_non_finite_profiles_are_refused_when_built(case):
 
 
 def test_a_custom_profile_with_a_nan_breakpoint_is_refused_by_simulate(robot):
-    class Bad(fc.profiles.TimeProfile):
+    class Bad(fc.sim.profiles.TimeProfile):
         size = 1
         breakpoints = (0.5, float("nan"))
 

@@ -113,13 +113,13 @@ class Recorder:
 
 def test_zero_perturbation_reproduces_the_nominal_run_exactly(robot):
     # Perturbed with noise 0, bias 0, delay 0, no limit must not touch a single bit
-    q0 = fc.scenarios.paper_initial_configuration(robot)
+    q0 = fc.paper.scenarios.paper_initial_configuration(robot)
     x0 = robot.state(q0).end_tip_position
 
     def run(wrap):
         c = fc.PFVS(robot, x0, K_p=PAPER_K_P, K_v=PAPER_K_V, g_b=PAPER_G_B)
         return fc.simulate(robot, Perturbed(c, seed=5) if wrap else c, duration=1.3, q0=q0,
-                           external_force=fc.scenarios.study_push(3.0))
+                           external_force=fc.paper.scenarios.study_push(3.0))
 
     a, b = run(False), run(True)
     np.testing.assert_array_equal(a.q, b.q)
@@ -132,7 +132,7 @@ def test_noise_is_seeded_and_perturbs_only_the_measurements(robot):
     def measured(**kw):
         rec = Recorder()
         fc.simulate(robot, Perturbed(rec, **kw), duration=1.0,
-                    q0=fc.scenarios.paper_initial_configuration(robot))
+                    q0=fc.paper.scenarios.paper_initial_configuration(robot))
         return rec
 
     clean = measured()
@@ -156,7 +156,7 @@ def test_delay_and_torque_limit(robot):
     # clipped at the limit; the command itself is logged as tau_command
     rec = Recorder()
     traj = fc.simulate(robot, Perturbed(rec, delay=3, torque_limit=0.5), duration=0.01,
-                       q0=fc.scenarios.paper_initial_configuration(robot))
+                       q0=fc.paper.scenarios.paper_initial_configuration(robot))
     t = traj.t
     expected = np.zeros((t.size, 3))
     expected[3:] = np.stack([t[:-3], -t[:-3], 1000.0 * t[:-3]], axis=1)
