@@ -41,12 +41,8 @@ from .controllers import (  # noqa: E402
     reference_for,
 )
 from .errors import DivergedError, FlexctrlError, InputError, ModelError  # noqa: E402
-from .model.loaders import (  # noqa: E402
-    example_robot_urdf,
-    load_robot,
-    mount_on_compliant_base,
-    robot_from_spec,
-)
+from .model.loaders import example_robot_urdf, load_robot  # noqa: E402
+from .model.mounting import mount_on_compliant_base, robot_from_spec  # noqa: E402
 from .model.robot import FlexibleBaseRobot  # noqa: E402
 from .model.state import RobotState  # noqa: E402
 from .model.urdf_export import write_urdf  # noqa: E402

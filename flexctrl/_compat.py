@@ -65,7 +65,14 @@ MOVED_NAMES: dict[str, dict[str, str]] = {
         "DEFAULT_VS_DAMPING_RATIO": _DEFAULTS, "DEFAULT_REACH_THRESHOLD": _DEFAULTS,
         "default_vs_method": _DEFAULTS, "base_axis_indices": _DEFAULTS,
     },
-    "flexctrl.model.loaders": {"paper_robot": "flexctrl.paper.robot"},
+    "flexctrl.model.loaders": {
+        "paper_robot": "flexctrl.paper.robot",
+        **{name: "flexctrl.model.mounting" for name in (
+            "mount_on_compliant_base", "robot_from_spec", "default_end_tip_frame",
+            "MOUNT_JOINT_NAMES", "MOUNT_BODY_NAME")},
+        **{name: "flexctrl.model.urdf" for name in (
+            "read_flexctrl_block", "check_urdf_bodies", "check_mimic_joints",
+            "CompliantJointSpec", "FlexctrlBlock")}},
     "flexctrl.views.figures": {
         name: "flexctrl.paper.figures" for name in (
             "beta_max_map_figure", "push_map_figure", "outcome_grid", "gross_motion_figure",

@@ -20,9 +20,9 @@ import flexctrl as fc
 from flexctrl.cli import main
 from flexctrl.errors import InputError, ModelError
 from flexctrl.model.loaders import EXAMPLE_ROBOTS, example_robot_urdf
-from flexctrl.model.robot import RK4_SAFETY_FACTOR, RK4_STABILITY_LIMIT
-from flexctrl.studies.runfile import read_scenario, run_scenario, scenario_robot
+from flexctrl.model.statics import RK4_SAFETY_FACTOR, RK4_STABILITY_LIMIT
 from flexctrl.sim import RK4StepWarning
+from flexctrl.studies.runfile import read_scenario, run_scenario, scenario_robot
 from flexctrl.views.meshcat import robot_for
 
 FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import flexctrl as fc
-from flexctrl.model.loaders import read_flexctrl_block
+from flexctrl.model.urdf import read_flexctrl_block
 
 from .conftest import PAPER_URDF, random_state, xy_base_urdf_text
 

@@ -12,7 +12,7 @@ import pytest
 import flexctrl as fc
 from flexctrl.errors import InputError
 from flexctrl.paper import sweeps as scenario
-from flexctrl.paper.sweeps import row_key
+from flexctrl.paper.sweeps import COLUMNS, PAPER, row_key
 from flexctrl.studies import load_spec, parse_spec, read_rows, run_sweep
 from flexctrl.studies.arms import (
     ARMS,
@@ -25,8 +25,6 @@ from flexctrl.studies.arms import (
     energy_fraction,
     posture_angles,
 )
-from flexctrl.paper.sweeps import COLUMNS
-from flexctrl.paper.sweeps import PAPER
 from flexctrl.studies.kinds import ROBOT
 
 #: 1.0 s runs, the push at 0.5 s for 50 ms: late window [0.65, 1.0] s, energy fraction

@@ -376,8 +376,8 @@ def cmd_map(args) -> int:
 
 def cmd_sweep(args) -> int:
     """``flexctrl sweep SPEC``: run a sweep spec (a TOML file or a shipped name)."""
-    from ..studies import load_spec, run_sweep
     from ..paper.maps import save_map
+    from ..studies import load_spec, run_sweep
 
     spec = load_spec(args.spec, max_runs=args.max_runs)
     out = _out_folder(Path(args.out) if args.out else Path("results") / spec.name)

@@ -16,13 +16,13 @@ as in Eq. (1) of Hara, Sato and Kanamiya:
 Pinocchio supplies the inertia matrix and the nonlinear terms; URDF has no field
 for the base spring and Pinocchio applies no damping, so :class:`FlexibleBaseRobot`
 keeps ``K_b``, ``D_b`` and ``D_m`` and the simulator applies them. Building one from
-a URDF (and mounting a fixed-base arm on a compliant base) is :mod:`flexctrl.loaders`.
+a URDF is :mod:`flexctrl.model.loaders`, mounting a fixed-base arm on a compliant base
+:mod:`flexctrl.model.mounting`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -30,140 +30,16 @@ from numpy.typing import ArrayLike
 
 from .. import _checks
 from ..errors import InputError, ModelError
+from .checks import check_body_inertias, check_joint_space_inertia, frame_id  # noqa: F401
 from .state import RobotState, Workspace
-
-
-def _links_of(model: pin.Model, joint_id: int) -> list[str]:
-    """The URDF links that Pinocchio merged into the body of joint ``joint_id``."""
-    return [f.name for f in model.frames
-            if f.type == pin.FrameType.BODY and f.parentJoint == joint_id]
-
-
-def _body_name(model: pin.Model, joint_id: int) -> str:
-    links = _links_of(model, joint_id)
-    return (f"joint {model.names[joint_id]!r}"
-            + (f" (link{'s' if len(links) > 1 else ''} {', '.join(links)})" if links else ""))
-
-
-#: Frame types in the order :func:`frame_id` prefers them when several frames share a
-#: name (a link and a joint of the same name: the link's body frame).
-_FRAME_PREFERENCE = (pin.FrameType.BODY, pin.FrameType.OP_FRAME, pin.FrameType.FIXED_JOINT,
-                     pin.FrameType.JOINT, pin.FrameType.SENSOR)
-
-#: Largest |lambda| h for which RK4 is stable: 2.785 on the negative real axis, 2.828
-#: on the imaginary axis; :meth:`FlexibleBaseRobot.fastest_mode` uses the smaller.
-RK4_STABILITY_LIMIT = 2.78
-
-#: Safety factor of the integration step :meth:`FlexibleBaseRobot.fastest_mode`
-#: recommends: ``RK4_STABILITY_LIMIT / (RK4_SAFETY_FACTOR * rate)``.
-RK4_SAFETY_FACTOR = 2.0
-
-
-def frame_id(model: pin.Model, name: str) -> int:
-    """The id of the frame ``name``; where several frames share it (URDF keeps links and
-    joints apart, so a link and a joint may have one name), the link's body frame.
-
-    Raises:
-        ModelError: no frame has that name (listing the frames).
-    """
-    for kind in _FRAME_PREFERENCE:
-        if model.existFrame(name, kind):
-            return model.getFrameId(name, kind)
-    raise ModelError(f"frame {name!r} is not in the model; its frames are "
-                     f"{[f.name for f in model.frames]}")
-
-
-def check_body_inertias(model: pin.Model) -> None:
-    """Refuse a body (the links a joint carries) whose mass is negative or not finite, or
-    whose rotational inertia about its centre of mass is not positive semi-definite.
-
-    Raises:
-        ModelError: naming the joint and its links.
-    """
-    for j in range(1, model.njoints):
-        body = model.inertias[j]
-        mass, inertia = float(body.mass), np.asarray(body.inertia)
-        if not (np.isfinite(mass) and np.all(np.isfinite(inertia))
-                and np.all(np.isfinite(body.lever))):
-            raise ModelError(f"{_body_name(model, j)} has a non-finite mass, centre of mass "
-                             "or inertia")
-        if mass < 0.0:
-            raise ModelError(f"{_body_name(model, j)} has a negative mass ({mass:g} kg)")
-        smallest = float(np.linalg.eigvalsh(0.5 * (inertia + inertia.T))[0])
-        if smallest < -1e-12 * max(1.0, float(np.abs(inertia).max())):
-            raise ModelError(f"{_body_name(model, j)} has a rotational inertia that is not "
-                             f"positive semi-definite (smallest eigenvalue {smallest:g} kg m^2)")
-
-
-def check_joint_space_inertia(model: pin.Model, M: np.ndarray, where: str) -> None:
-    """Refuse a joint-space inertia H (Pinocchio's upper triangle ``M``) that is not
-    positive definite: some joint motion moves no mass (a moving leaf body of zero mass
-    and zero inertia, say), so the forward dynamics is singular and gives NaN.
-
-    Raises:
-        ModelError: naming the joints of the motion that moves no mass.
-    """
-    H = np.triu(M) + np.triu(M, 1).T
-    eig, vectors = np.linalg.eigh(H)
-    if eig[0] > 1e-12 * max(float(eig[-1]), 0.0):
-        return
-    mode = np.abs(vectors[:, 0])
-    joints = [j for j in range(1, model.njoints)
-              if model.joints[j].nv
-              and mode[model.joints[j].idx_v:model.joints[j].idx_v + model.joints[j].nv].max()
-              >= 0.3 * mode.max()]
-    raise ModelError(
-        f"the joint-space inertia H is not positive definite at {where} (smallest eigenvalue "
-        f"{eig[0]:.3g}): moving {', '.join(_body_name(model, j) for j in joints)} moves no "
-        "mass, so the dynamics is singular; give the bodies that joint moves a mass and an "
-        "inertia (or make it a fixed joint)")
-
-
-def _max_sag(value: float) -> float:
-    """``max_sag`` as a float > 0 (``inf`` allowed), or an InputError."""
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"max_sag must be a length in m (or inf), got {value!r}") from None
-    if not x > 0.0:
-        raise InputError(f"max_sag must be > 0 m (or inf), got {value!r}")
-    return x
-
-
-@dataclass(frozen=True)
-class FastestMode:
-    """The fastest mode of a robot's free dynamics linearized at rest
-    (:meth:`FlexibleBaseRobot.fastest_mode`).
-
-    Attributes:
-        rate: the largest eigenvalue magnitude :math:`|\\lambda|` of the linearized free
-            dynamics, rad/s (1/s for a damping rate).
-        eigenvalue: that eigenvalue, 1/s (complex: an oscillation; real: a decay).
-        undamped_rate: the largest :math:`\\sqrt{|\\mathrm{eig}(H^{-1} K)|}`, rad/s: the
-            fastest oscillation of springs and gravity alone.
-        damping_rate: the largest :math:`|\\mathrm{eig}(H^{-1} D)|`, 1/s: the fastest decay
-            of the dampers alone.
-        joint: the joint (base or arm) that mode moves most.
-        recommended_step: the RK4 step recommended for it, s:
-            ``RK4_STABILITY_LIMIT / (RK4_SAFETY_FACTOR * rate)`` (``inf`` for no motion).
-    """
-
-    rate: float
-    eigenvalue: complex
-    undamped_rate: float
-    damping_rate: float
-    joint: str
-    recommended_step: float
-
-    def stable_step(self, step: float) -> bool:
-        """Whether RK4 with this step, s, is within its stability limit for the mode."""
-        return self.rate * step <= RK4_STABILITY_LIMIT
+from .statics import RK4_SAFETY_FACTOR, RK4_STABILITY_LIMIT  # noqa: F401 - their old home
+from .statics import FastestMode, fastest_mode, static_equilibrium
 
 
 class FlexibleBaseRobot:
     """A Pinocchio model whose first ``k`` velocity coordinates are a compliant base.
 
-    Build one with :func:`paper_robot`, :func:`load_robot` or
+    Build one with :func:`~flexctrl.paper.paper_robot`, :func:`load_robot` or
     :func:`mount_on_compliant_base`; this constructor takes a ready model.
 
     Args:
@@ -513,70 +389,10 @@ class FlexibleBaseRobot:
                 stiffness, N/m or N m/rad, and the base axis it is mostly on), or it sags
                 more than ``max_sag`` (naming the sag).
         """
-        q = self.configuration(arm_q)
-        _checks.positive(tolerance, "tolerance")
-        model, data, k = self.model, self._aux_data, self.k
-        outside = [(self.model.names[j], float(q[self.model.joints[j].idx_q]))
-                   for j in self.arm_joint_ids if self.model.joints[j].nq == 1 and not (
-                       self.model.lowerPositionLimit[self.model.joints[j].idx_q]
-                       <= q[self.model.joints[j].idx_q]
-                       <= self.model.upperPositionLimit[self.model.joints[j].idx_q])]
-        if outside:
-            raise ModelError(f"arm posture outside its joint limits: {outside} (rad, m)")
-        lo = self.model.lowerPositionLimit[:k]
-        hi = self.model.upperPositionLimit[:k]
-        scale = 1.0
-        for _ in range(int(max_iterations)):
-            load = pin.computeGeneralizedGravity(model, data, q)[:k]
-            residual = self.K_b @ (q[:k] - self.base_rest) + load
-            scale = max(scale, float(np.abs(load).max()))
-            if np.abs(residual).max() <= tolerance * scale:
-                break
-            stiffness = self.K_b + pin.computeGeneralizedGravityDerivatives(
-                model, data, q)[:k, :k]
-            try:
-                step = np.linalg.solve(stiffness, -residual)
-            except np.linalg.LinAlgError:
-                raise ModelError(
-                    f"no static equilibrium: the base stiffness {np.diag(self.K_b).tolist()} "
-                    f"cannot carry the gravity load {load.tolist()} (N, N m) on "
-                    f"{list(self.base_joint_names)}") from None
-            q[:k] += step
-        else:
-            raise ModelError(f"no static equilibrium found in {max_iterations} Newton "
-                             f"iterations (residual {residual.tolist()} N, N m); is the base "
-                             "stiffness positive along every loaded axis?")
-        if not np.all(np.isfinite(q[:k])) or np.any(q[:k] < lo) or np.any(q[:k] > hi):
-            raise ModelError(
-                f"the static equilibrium of the base, {q[:k].tolist()} (m, rad), is outside "
-                f"the base joints' limits [{lo.tolist()}, {hi.tolist()}]: the spring is too "
-                "soft for the robot's weight")
-        if not allow_unstable:
-            stiffness = self.K_b + pin.computeGeneralizedGravityDerivatives(
-                model, data, q)[:k, :k]
-            eig, vectors = np.linalg.eigh(0.5 * (stiffness + stiffness.T))
-            if eig[0] < -1e-9 * max(1.0, float(np.abs(self.K_b).max())):
-                i = int(np.argmax(np.abs(vectors[:, 0])))
-                raise ModelError(
-                    f"the static equilibrium {q[:k].tolist()} (m, rad) of the base is "
-                    f"unstable: its stiffness K_b + dC_b/dX_b has the negative eigenvalue "
-                    f"{eig[0]:.4g} {self._base_unit(i)}, mostly on "
-                    f"{self.base_joint_names[i]!r} ({abs(vectors[i, 0]):.2f} of the mode): "
-                    "gravity tips the base over faster than the springs pull it back; "
-                    "stiffen the springs, or pass allow_unstable=True to get it anyway")
-        limit = self.size(q) if max_sag is None else _max_sag(max_sag)
-        for i in range(k):
-            sag = float(q[i] - self.base_rest[i])
-            if self._base_unit(i, per="") == "m" and abs(sag) > limit:
-                raise ModelError(
-                    f"the static equilibrium deflects {self.base_joint_names[i]!r} by "
-                    f"{sag:.4g} m, more than max_sag = {limit:.4g} m"
-                    + (" (the robot's size)" if max_sag is None else "")
-                    + f": the spring (K_b = {np.diag(self.K_b).tolist()}) is too soft for "
-                    "the robot's weight; stiffen it, or pass a larger max_sag to accept it")
-        return q
+        return static_equilibrium(self, arm_q, tolerance=tolerance,
+                                  max_iterations=max_iterations,
+                                  allow_unstable=allow_unstable, max_sag=max_sag)
 
-    # ------------------------------------------------------------ integration
     def fastest_mode(self, q: ArrayLike | None = None) -> FastestMode:
         """The fastest mode of the free dynamics linearized at rest at ``q`` (the
         springs' rest with the arm at Pinocchio's neutral if omitted), and the largest
@@ -602,28 +418,7 @@ class FlexibleBaseRobot:
         Returns:
             A :class:`FastestMode`.
         """
-        q = self.q_rest if q is None else self.check_configuration(q)
-        model, data, nv = self.model, self._aux_data, self.nv
-        H = pin.crba(model, data, q)
-        H = np.triu(H) + np.triu(H, 1).T
-        K = self.stiffness_matrix + pin.computeGeneralizedGravityDerivatives(model, data, q)
-        D = self.damping_matrix
-        HK, HD = np.linalg.solve(H, K), np.linalg.solve(H, D)
-        A = np.block([[np.zeros((nv, nv)), np.eye(nv)], [-HK, -HD]])
-        eig, vectors = np.linalg.eig(A)
-        i = int(np.argmax(np.abs(eig)))
-        rate = float(np.abs(eig[i]))
-        mode = np.abs(vectors[:nv, i]) + np.abs(vectors[nv:, i])
-        names = list(self.base_joint_names) + [
-            self.model.names[j] for j in self.arm_joint_ids
-            for _ in range(self.model.joints[j].nv)]
-        return FastestMode(
-            rate=rate, eigenvalue=complex(eig[i]),
-            undamped_rate=float(np.sqrt(np.abs(np.linalg.eigvals(HK)).max())),
-            damping_rate=float(np.abs(np.linalg.eigvals(HD)).max()),
-            joint=names[int(np.argmax(mode))],
-            recommended_step=(RK4_STABILITY_LIMIT / (RK4_SAFETY_FACTOR * rate)
-                              if rate > 0.0 else np.inf))
+        return fastest_mode(self, q)
 
     # ---------------------------------------------------------------- reports
     def describe(self) -> str:

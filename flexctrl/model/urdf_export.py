@@ -267,7 +267,7 @@ def _dynamics(yourdfpy, joint, damping: float):
 def _add_base(robot: FlexibleBaseRobot, yourdfpy, model, links: set, joints: dict,
               D_b: np.ndarray) -> None:
     """Prepend the base chain, the base body and the mount joint to ``model``."""
-    from .loaders import MOUNT_BODY_NAME
+    from .mounting import MOUNT_BODY_NAME
     spec = robot.spec
     children = {j.child for j in model.joints}
     roots = [link.name for link in model.links if link.name not in children]

@@ -16,8 +16,8 @@ from pathlib import Path
 
 from .._atomic import write_text_atomically
 from ..studies.engine import run_sweep
-from .maps import save_map
 from ..studies.spec import load_spec
+from .maps import save_map
 from .sweeps import CONTROLLER_LABELS
 
 #: The comparison's specs, one per question.

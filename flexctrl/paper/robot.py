@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..model.loaders import robot_from_spec
+from ..model.mounting import robot_from_spec
 from ..model.robot import FlexibleBaseRobot
 
 

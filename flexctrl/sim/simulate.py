@@ -25,7 +25,8 @@ from numpy.typing import ArrayLike
 from .. import _checks
 from ..controllers.base import Controller, ControlOutput
 from ..errors import DivergedError, InputError
-from ..model.robot import RK4_STABILITY_LIMIT, FastestMode, FlexibleBaseRobot
+from ..model.robot import FlexibleBaseRobot
+from ..model.statics import RK4_STABILITY_LIMIT, FastestMode
 from .plant import PinocchioPlant, Plant, as_plant
 from .profiles import TimeProfile, as_profile
 from .signals import TAU_COMMAND, TORQUE_SATURATED

@@ -40,7 +40,8 @@ import numpy as np
 
 from ..controllers import PFVS, PIVS, RLVS, RigidArm, reference_for
 from ..errors import InputError
-from ..model.loaders import EXAMPLE_ROBOTS, load_robot, mount_on_compliant_base
+from ..model.loaders import EXAMPLE_ROBOTS, load_robot
+from ..model.mounting import mount_on_compliant_base
 from ..model.robot import FlexibleBaseRobot
 from ..sim import Trajectory, simulate
 from ..sim.profiles import Impulse

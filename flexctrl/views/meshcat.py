@@ -37,7 +37,8 @@ from pinocchio.visualize import MeshcatVisualizer
 from .. import _checks
 from .._atomic import write_text_atomically
 from ..errors import FlexctrlError, InputError, ModelError
-from ..model.loaders import load_robot, robot_from_spec
+from ..model.loaders import load_robot
+from ..model.mounting import robot_from_spec
 from ..model.robot import FlexibleBaseRobot
 from ..sim.trajectory import Trajectory
 from ._meshcat_server import DEFAULT_HOST
