@@ -30,10 +30,15 @@ from numpy.typing import ArrayLike
 
 from .. import _checks
 from ..errors import InputError, ModelError
-from .checks import check_body_inertias, check_joint_space_inertia, frame_id  # noqa: F401
+from .checks import check_body_inertias, check_joint_space_inertia, frame_id
 from .state import RobotState, Workspace
-from .statics import RK4_SAFETY_FACTOR, RK4_STABILITY_LIMIT  # noqa: F401 - their old home
-from .statics import FastestMode, fastest_mode, static_equilibrium
+from .statics import (  # noqa: F401 - their old home
+    RK4_SAFETY_FACTOR,
+    RK4_STABILITY_LIMIT,
+    FastestMode,
+    fastest_mode,
+    static_equilibrium,
+)
 
 
 class FlexibleBaseRobot:
