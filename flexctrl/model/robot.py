@@ -223,7 +223,6 @@ class FlexibleBaseRobot:
         query (:attr:`RobotState.joint_positions`); a state's own arrays are its copies."""
         return self.workspace.data
 
-    # ------------------------------------------------------------------ states
     def state(self, q: ArrayLike, v: ArrayLike | None = None,
               base_acceleration: ArrayLike | str | None = None) -> RobotState:
         """The split dynamics and kinematics at ``(q, v)``, computed once.
@@ -329,7 +328,6 @@ class FlexibleBaseRobot:
         base = np.zeros(self.k) if base is None else _checks.vector(base, self.k, "base deflection")
         return np.concatenate([self.base_rest + base, arm])
 
-    # ------------------------------------------------------------- statics
     def static_base_load(self, q: ArrayLike) -> np.ndarray:
         """The generalized gravity force on the base coordinates at rest,
         :math:`C_b(q, 0)` (k,), N or N m: the imposed force :math:`F_m` of Eq. (3)
@@ -425,7 +423,6 @@ class FlexibleBaseRobot:
         """
         return fastest_mode(self, q)
 
-    # ---------------------------------------------------------------- reports
     def describe(self) -> str:
         """A human-readable summary: joints, masses, stiffness and damping."""
         m = self.model
