@@ -339,7 +339,7 @@ def fit_decay(t: np.ndarray, y: np.ndarray, *, order: int = 8,
     L = N // 2
     Y = np.array([y[i:i + L + 1] for i in range(N - L)])
     _, sv, Vt = np.linalg.svd(Y, full_matrices=False)
-    r = int(min(order, np.count_nonzero(sv > sv[0] * 1e-9)))
+    r = min(int(order), int(np.count_nonzero(sv > sv[0] * 1e-9)))
     V = Vt[:r].T
     z = np.linalg.eigvals(np.linalg.pinv(V[:-1]) @ V[1:])
     basis = np.power.outer(z, np.arange(N)).T  # N x r

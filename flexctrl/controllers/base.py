@@ -122,6 +122,7 @@ class Controller(ABC):
             if self._fresh:
                 self.reset(state)
             return self.compute(t, state)
+        assert base_acceleration is not None, "the measured base acceleration is given"
         state = RobotState(self.robot, q, v, base_acceleration, copy=False)
         if self._fresh:
             self.reset(state)

@@ -110,7 +110,9 @@ class PhaseSequence(Controller):
         while self.index < len(self.phases) - 1 and self._should_leave(t, state):
             self.index += 1
             self._begin(t, state)
-        out = self.active.compute(t, state)
+        active = self.active
+        assert active is not None, "a phase has begun"
+        out = active.compute(t, state)
         log = dict(out.log)
         log[PHASE] = float(self.index)
         for monitor in self.monitors:

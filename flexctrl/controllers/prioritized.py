@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable, Sequence
-from typing import Literal
+from typing import Literal, TypeVar
 
 from numpy.typing import ArrayLike
 
@@ -30,6 +30,7 @@ from .level import Level
 from .vs import VSController
 
 Target = EndTipTarget | ArrayLike | None
+_Law = TypeVar("_Law", bound="_PrioritizedVS")
 Force = TimeProfile | Callable | ArrayLike | None
 
 
@@ -131,14 +132,15 @@ class _PrioritizedVS(VSController):
                               base_acceleration=base_acceleration)
 
     @classmethod
-    def paper(cls, robot: FlexibleBaseRobot, target: Target = None, *, beta_max: float,
+    def paper(cls: type[_Law], robot: FlexibleBaseRobot, target: Target = None, *,
+              beta_max: float,
               g_b: ArrayLike | None = None, K_p: ArrayLike = DEFAULT_K_P,
               K_v: ArrayLike = DEFAULT_K_V, f_m_des: Force = None,
               v_b_des: ArrayLike | None = None, directions: str | ArrayLike | None = None,
               vs_axes: Sequence[str | int] | None = None,
               static_load: ArrayLike | Literal["initial"] | None = None,
               vs_damping_ratio: float = DEFAULT_VS_DAMPING_RATIO,
-              base_acceleration: BaseAcceleration = "measured") -> _PrioritizedVS:
+              base_acceleration: BaseAcceleration = "measured") -> _Law:
         """The law as the paper prints it (Eq. (14) for PIVS, Eq. (13) for RLVS): two
         levels, the end-tip task and the imposed force, solved by
         :class:`~flexctrl.solvers.SingularityConsistentSolver` with the clamp

@@ -23,7 +23,14 @@ from numpy.typing import ArrayLike
 
 from ..errors import InputError
 from ..model.robot import FlexibleBaseRobot
-from ..tasks import EndTipOrientationTask, EndTipTask, PathFollowingTask, PostureTask, Task
+from ..tasks import (
+    EndTipOrientationTask,
+    EndTipTarget,
+    EndTipTask,
+    PathFollowingTask,
+    PostureTask,
+    Task,
+)
 from .defaults import (
     DEFAULT_K_P,
     DEFAULT_K_V,
@@ -42,7 +49,8 @@ class HandPosture(VSController):
 
     Args:
         robot: the controller's model.
-        target: the end-tip point to hold (3,), m; None holds the first state's.
+        target: the end-tip motion (an :class:`~flexctrl.tasks.EndTipTarget`) or a point
+            to hold (3,), m; None holds the first state's.
         K_p, K_v: end-tip gains, 1/s^2 and 1/s (the VS controllers' defaults).
         directions: end-tip directions (``"xy"`` for a planar robot, ``"xyz"``
             otherwise by default).
@@ -54,7 +62,8 @@ class HandPosture(VSController):
         base_acceleration: ``"predicted"`` (default) or ``"measured"``.
     """
 
-    def __init__(self, robot: FlexibleBaseRobot, target: ArrayLike | None = None, *,
+    def __init__(self, robot: FlexibleBaseRobot, target: EndTipTarget | ArrayLike | None = None,
+                 *,
                  K_p: ArrayLike = DEFAULT_K_P, K_v: ArrayLike = DEFAULT_K_V,
                  directions: str | ArrayLike | None = None,
                  orientation: ArrayLike | bool | None = None,

@@ -108,7 +108,8 @@ class VSController(Controller):
             if solver is not None:
                 raise InputError("Level objects carry their methods: the solver is the "
                                  "HierarchicalSolver of those methods (pass solver=None)")
-            solver = HierarchicalSolver(tuple(level.method for level in levels))
+            solver = HierarchicalSolver(tuple(level.method for level in levels
+                                              if isinstance(level, Level)))
         elif solver is None:
             raise InputError("bare tasks need a solver; or give Level(tasks, method) objects")
         self.reach_threshold = _checks.nonnegative(reach_threshold, "reach_threshold")
@@ -126,7 +127,7 @@ class VSController(Controller):
         self._single = all(len(level) == 1 for level in self.levels)
         self._orientation = next((task for task in self.tasks
                                   if isinstance(task, EndTipOrientationTask)), None)
-        slot = {task: i for i, task in enumerate(self.tasks)}
+        slot: dict[Task | None, int] = {task: i for i, task in enumerate(self.tasks)}
         self._end_tip_slot = slot.get(end_tip)
         self._force_slot = slot.get(imposed_force)
         self._orientation_slot = slot.get(self._orientation)
@@ -141,9 +142,11 @@ class VSController(Controller):
         square = (imposed_force is not None
                   and imposed_force.dimension + end_tip.dimension == robot.n)
         simple = self._single and isinstance(solver, SingularityConsistentSolver)
+        self._det_a_sign: float | None
         if simple and square and self.tasks == (end_tip, imposed_force):
             self._det_a_sign = 1.0
-        elif simple and square and self.tasks == (imposed_force, end_tip):
+        elif imposed_force is not None and simple and square and self.tasks == (
+                imposed_force, end_tip):
             self._det_a_sign = (-1.0) ** (imposed_force.dimension * end_tip.dimension)
         else:
             self._det_a_sign = None
@@ -215,15 +218,15 @@ class VSController(Controller):
         """The VS task's reach with the levels above it held, at this step's rows;
         warns for directions below ``reach_threshold``."""
         self._reach_pending = False
-        done, slot = self._done, self._slot
-        level = next(i for i, lv in enumerate(self.levels) if self.imposed_force in lv)
+        done, slot, vs = self._done, self._slot, self.imposed_force
+        assert vs is not None and self._force_slot is not None, "a VS stack checks its reach"
+        level = next(i for i, lv in enumerate(self.levels) if vs in lv)
         above = [done[slot[t]].rows for lv in self.levels[:level] for t in lv]
         force = done[self._force_slot]
         self.vs_reach = level_reach(force.rows, np.concatenate(above) if above else None,
                                     force.metric)
         axes = [self.robot.base_joint_names[i].removeprefix("flex_") for i in
-                (range(self.robot.k) if self.imposed_force.axes is None
-                 else self.imposed_force.axes)]
+                (range(self.robot.k) if vs.axes is None else vs.axes)]
         weak = [r for r in self.vs_reach if r.index < self.reach_threshold]
         if weak:
             text = "; ".join(
@@ -286,7 +289,7 @@ class VSController(Controller):
         return {}
 
     def describe(self) -> dict:
-        solver = {"type": type(self.solver).__name__}
+        solver: dict[str, object] = {"type": type(self.solver).__name__}
         if isinstance(self.solver, HierarchicalSolver):
             solver["levels"] = [{"type": type(m).__name__, **vars(m)}
                                 for m in self.solver.methods]

@@ -241,6 +241,7 @@ class FlexibleBaseRobot:
         q = _checks.vector(q, self.nq, self._q_name, copy=False)
         v = (np.zeros(self.nv) if v is None
              else _checks.vector(v, self.nv, "v (velocity)", copy=False))
+        a: np.ndarray | str
         if isinstance(base_acceleration, str):
             a = base_acceleration  # "predicted": checked by RobotState
         else:
@@ -351,7 +352,7 @@ class FlexibleBaseRobot:
         pin.framesForwardKinematics(self.model, data, q)
         origin = data.oMi[self.base_joint_ids[-1]].translation
         arm = set(self.arm_joint_ids)
-        return float(max([np.linalg.norm(data.oMf[i].translation - origin)
+        return float(max([float(np.linalg.norm(data.oMf[i].translation - origin))
                           for i, f in enumerate(self.model.frames) if f.parentJoint in arm]
                          or [0.0]))
 

@@ -105,7 +105,8 @@ def _link_inertias(root: ET.Element, source: str):
             mass = float(mass_el.get("value", "0")) if mass_el is not None else 0.0
         except ValueError:
             raise ModelError(f"{source}: link {name!r} has a non-numeric mass "
-                             f"{mass_el.get('value')!r}") from None
+                             f"{mass_el.get('value') if mass_el is not None else None!r}"
+                             ) from None
         if not (np.isfinite(mass) and mass >= 0.0):
             raise ModelError(f"{source}: link {name!r} has mass {mass:g} kg; a mass must be "
                              "finite and >= 0")

@@ -125,10 +125,16 @@ def write_urdf(robot: FlexibleBaseRobot, path: str | Path) -> Path:
 
 
 # ----------------------------------------------------------------------- helpers
+def _spec(robot: FlexibleBaseRobot) -> dict:
+    """The robot's spec; :func:`write_urdf` refused a robot without one already."""
+    assert robot.spec is not None, "write_urdf checks the spec first"
+    return robot.spec
+
+
 def _mount_source(robot: FlexibleBaseRobot) -> Path:
     from .loaders import EXAMPLE_ROBOTS, example_robot_urdf
 
-    arm = robot.spec["arm"]
+    arm = _spec(robot)["arm"]
     source = Path(robot.source) if robot.source else (
         example_robot_urdf(arm)[0] if arm in EXAMPLE_ROBOTS else Path(arm))
     if not source.is_file():
@@ -219,7 +225,7 @@ def _render(robot: FlexibleBaseRobot, source: Path, *, mount: bool) -> str:
         raise ModelError(f"joints {missing} of robot {robot.name!r} are not in {str(source)!r}")
 
     if mount:
-        spec = robot.spec
+        spec = _spec(robot)
         locked = dict(spec.get("locked_joints") or {})
         # every movable joint of the URDF that the robot does not move was locked
         # (at the given position, or at Pinocchio's neutral, 0)
@@ -268,7 +274,7 @@ def _add_base(robot: FlexibleBaseRobot, yourdfpy, model, links: set, joints: dic
               D_b: np.ndarray) -> None:
     """Prepend the base chain, the base body and the mount joint to ``model``."""
     from .mounting import MOUNT_BODY_NAME
-    spec = robot.spec
+    spec = _spec(robot)
     children = {j.child for j in model.joints}
     roots = [link.name for link in model.links if link.name not in children]
     if len(roots) != 1:
@@ -289,7 +295,7 @@ def _add_base(robot: FlexibleBaseRobot, yourdfpy, model, links: set, joints: dic
         joint.parent = renamed.get(joint.parent, joint.parent)
         joint.child = renamed.get(joint.child, joint.child)
     root = renamed.get(roots[0], roots[0])
-    inertia = np.asarray(spec["base_inertia"], dtype=float)
+    inertia = np.asarray(spec["base_inertia"], dtype=np.float64)
     new_links = [yourdfpy.Link(name=ground)]
     new_links += [yourdfpy.Link(name=name) for name in chain[:-1]]  # massless
     new_links.append(yourdfpy.Link(name=MOUNT_BODY_NAME, inertial=yourdfpy.Inertial(
@@ -312,6 +318,6 @@ def _add_base(robot: FlexibleBaseRobot, yourdfpy, model, links: set, joints: dic
         parent = child
     new_joints.append(yourdfpy.Joint(
         name=MOUNT_JOINT_NAME, type="fixed", parent=MOUNT_BODY_NAME, child=root,
-        origin=np.asarray(spec["mount"], dtype=float)))
+        origin=np.asarray(spec["mount"], dtype=np.float64)))
     model.links[:0] = new_links
     model.joints[:0] = new_joints

@@ -152,7 +152,7 @@ def gross_motion_figure(traj: Trajectory, title: str, goal, area_initial,
     d2.set_ylabel(r"$\det B$ [kg m$^2$]")
     d2.set_ylim(bottom=0.0)
     lines = d.get_lines() + d2.get_lines()
-    d.legend(lines, [ln.get_label() for ln in lines], fontsize=7, loc="lower right")
+    d.legend(lines, [str(ln.get_label()) for ln in lines], fontsize=7, loc="lower right")
     d.set_xlabel("time [s]")
 
     e = ax["e"]
@@ -164,7 +164,7 @@ def gross_motion_figure(traj: Trajectory, title: str, goal, area_initial,
     e2.axhline(goal[0] - x0[0], color="tab:red", ls="--", lw=1.0, label="goal")
     e2.set_ylabel("end-tip x - initial x [m]")
     lines = e.get_lines() + e2.get_lines()
-    e.legend(lines, [ln.get_label() for ln in lines], fontsize=7, loc="lower right")
+    e.legend(lines, [str(ln.get_label()) for ln in lines], fontsize=7, loc="lower right")
 
     plot_base(ax["f"], traj)
     for key in "cdef":

@@ -4,7 +4,8 @@
 ``<figure>.npz`` (the trajectory; its keys are listed in ``NPZ_KEYS``) and returns
 the metrics. Each figure's files are written as a set (see :func:`reproduce`), so an
 interrupted run never leaves a figure half-updated. ``beta_max_map`` and ``push_map``
-sweep one parameter and draw one PNG each. Runs are independent, so sweeps use every core.
+sweep one parameter through the sweep engine (:func:`flexctrl.studies.run_sweep`: every
+core, restartable, rows in a CSV) and draw one PNG each.
 """
 
 from __future__ import annotations
@@ -16,7 +17,6 @@ import shutil
 import tempfile
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -34,6 +34,8 @@ from ..analysis import (
 from ..errors import InputError
 from ..sim.signals import BETA, CLAMPED, DET_A, DET_B, END_TIP_ERROR, F_M_REF, QDD_REF
 from ..sim.trajectory import Trajectory
+from ..studies.engine import run_sweep
+from ..studies.spec import parse_spec
 from ..views._meshcat_server import DEFAULT_HOST
 from . import figures as plots
 from .rlm import rlm_area
@@ -99,7 +101,7 @@ def _sec51(fig: str) -> FigureSpec:
 
 
 #: The Fig. 7 runs: file suffix, label, study parameters.
-FIG7_RUNS = (
+FIG7_RUNS: tuple[tuple[str, str, dict[str, object]], ...] = (
     ("", "planned f_m_des, switch at 4 s", {}),
     ("_auto", "planned f_m_des, automatic switch", {"switch": "auto"}),
     ("_literal", "paper's f_m_des = -0.25 N for 2 s", {"profile": "literal"}),
@@ -108,7 +110,7 @@ FIG7_RUNS = (
 
 def _fig7(out: Path, options: dict) -> list[Metrics]:
     robot = paper_robot()
-    metrics = []
+    metrics: list[Metrics] = []
     area0 = goal_range = None
     for suffix, label, params in FIG7_RUNS:
         study = GrossMotionStudy(**{**params, **{k: v for k, v in options.items()
@@ -256,46 +258,63 @@ def tables(metrics: Sequence[Metrics]) -> str:
 # ------------------------------------------------------------------- sweeps
 
 
-def _run_study(study: VSStudy) -> VSMetrics:
-    return vs_metrics(study.run(), study.controller)
+@dataclass(frozen=True)
+class MapCell:
+    """One run of a map, as its figure shows it.
+
+    Attributes:
+        controller: ``"PIVS"``, ``"RLVS"`` or ``"PFVS"``.
+        bounded: whether the run stayed within the study's bounds.
+        settling_time: 2 % settling time of the base after the push, s (None if not).
+        stop_time: when a diverged run was stopped, s (None if bounded).
+    """
+
+    controller: str
+    bounded: bool
+    settling_time: float | None
+    stop_time: float | None
 
 
-def run_many(studies: Sequence[VSStudy], workers: int | None = None) -> list[VSMetrics]:
-    """Run studies in parallel processes (``workers``: default all cores)."""
-    from ..studies.engine import _die_with_parent, check_workers
-
-    workers = check_workers(workers) or os.cpu_count() or 1
-    if workers == 1 or len(studies) == 1:
-        return [_run_study(s) for s in studies]
-    with ProcessPoolExecutor(max_workers=workers, initializer=_die_with_parent,
-                             initargs=(os.getpid(),)) as pool:
-        return list(pool.map(_run_study, studies))
+def _map(out: str | Path, name: str, title: str, parameter: str, values: np.ndarray,
+         controllers: Sequence[str], duration: float,
+         workers: int | None) -> dict[str, list[MapCell]]:
+    """The runs of a map through the sweep engine (the one that runs ``flexctrl
+    sweep``: restartable, its rows in ``out/<name>/results.csv``), per controller in
+    the order of ``values``."""
+    spec = parse_spec({"sweep": {"name": name, "title": title, "scenario": "paper"},
+                       "fixed": {"duration": float(duration)},
+                       "grid": {"controller": list(controllers),
+                                parameter: [float(x) for x in values]}},
+                      source=f"flexctrl map ({name})")
+    rows = run_sweep(spec, Path(out) / name, workers=workers, progress=False).rows
+    by_run = {(r["controller"], r[parameter]): r for r in rows}
+    return {c: [MapCell(c, bool(r["bounded"]), r["settling_time"], r["stop_time"])
+                for r in (by_run[(c, float(x))] for x in values)] for c in controllers}
 
 
 def beta_max_map(out: str | Path = "results", values: Sequence[float] | None = None,
                  controllers: Sequence[str] = ("PIVS", "RLVS"), duration: float = 8.0,
-                 workers: int | None = None) -> tuple[Path, dict[str, list[VSMetrics]]]:
-    """Outcome of the Sec. 5.1 run against beta_max (1e1 .. 1e5 by default)."""
-    values = np.logspace(1, 5, 17) if values is None else np.asarray(values, dtype=float)
-    studies = [VSStudy(c, beta_max=float(b), duration=duration)
-               for c in controllers for b in values]
-    flat = run_many(studies, workers)
-    results = {c: flat[i * len(values):(i + 1) * len(values)] for i, c in enumerate(controllers)}
-    fig = plots.beta_max_map_figure(values, results, duration)
+                 workers: int | None = None) -> tuple[Path, dict[str, list[MapCell]]]:
+    """Outcome of the Sec. 5.1 run against beta_max (1e1 .. 1e5 by default); the runs
+    go through the sweep engine into ``out/map-beta-max/results.csv``."""
+    grid = np.logspace(1, 5, 17) if values is None else np.asarray(values, dtype=float)
+    results = _map(out, "map-beta-max", "outcome against beta_max", "beta_max", grid,
+                   controllers, duration, workers)
+    fig = plots.beta_max_map_figure(grid, results, duration)
     path = plots.save(fig, Path(out) / "map_beta_max.png")
     return path, results
 
 
 def push_map(out: str | Path = "results", pushes: Sequence[float] | None = None,
              controllers: Sequence[str] = ("PIVS", "RLVS", "PFVS"), duration: float = 6.0,
-             workers: int | None = None) -> tuple[Path, dict[str, list[VSMetrics]]]:
-    """Outcome of each controller against the push's magnitude and sign."""
-    pushes = (np.array([-6.0, -4.5, -3.0, -2.0, -1.0, -0.5, 0.5, 1.0, 2.0, 3.0, 4.5, 6.0])
-              if pushes is None else np.asarray(pushes, dtype=float))
-    studies = [VSStudy(c, push=float(p), duration=duration) for c in controllers for p in pushes]
-    flat = run_many(studies, workers)
-    results = {c: flat[i * len(pushes):(i + 1) * len(pushes)] for i, c in enumerate(controllers)}
-    fig = plots.push_map_figure(pushes, results, duration)
+             workers: int | None = None) -> tuple[Path, dict[str, list[MapCell]]]:
+    """Outcome of each controller against the push's magnitude and sign; the runs go
+    through the sweep engine into ``out/map-push/results.csv``."""
+    grid = (np.array([-6.0, -4.5, -3.0, -2.0, -1.0, -0.5, 0.5, 1.0, 2.0, 3.0, 4.5, 6.0])
+            if pushes is None else np.asarray(pushes, dtype=float))
+    results = _map(out, "map-push", "outcome against the push", "push", grid, controllers,
+                   duration, workers)
+    fig = plots.push_map_figure(grid, results, duration)
     path = plots.save(fig, Path(out) / "map_push.png")
     return path, results
 

@@ -211,8 +211,8 @@ def rlm_area(robot: FlexibleBaseRobot, arm_q: ArrayLike, *, grid: int = 91,
         raise InputError("grid must have at least 3 points per joint")
     target = arm_moment(robot, arm_q) if moment is None else float(moment)
     lo, hi = joint_limits(robot)
-    last = robot.arm_joint_ids[-1]
-    revolute = "JointModelR" in robot.model.joints[last].shortname()
+    last_joint = robot.arm_joint_ids[-1]
+    revolute = "JointModelR" in robot.model.joints[last_joint].shortname()
     axes = [np.linspace(lo[i], hi[i], grid) for i in range(robot.n - 1)]
     cells = list(np.ndindex(*(grid,) * (robot.n - 1)))
     # the prefixes of all cells, in the order of ``cells`` (row-major)
@@ -232,8 +232,8 @@ def rlm_area(robot: FlexibleBaseRobot, arm_q: ArrayLike, *, grid: int = 91,
     if not nodes:
         empty = np.zeros((0, robot.n)), np.zeros((0, 3))
         return RLMArea(target, *empty, *empty, grid=grid)
-    rows, last = zip(*nodes, strict=True)
-    configs = np.column_stack([prefixes[list(rows)], last])
+    node_rows, last = zip(*nodes, strict=True)
+    configs = np.column_stack([prefixes[list(node_rows)], last])
     # connected components: one branch across neighbouring cells, two branches at folds
     neighbours = []
     for cell, idx in by_cell.items():

@@ -98,7 +98,7 @@ class VSStudy:
         if self.controller == "PFVS":
             return PFVS.paper(robot, x0, (1.0, 0.0, 0.0), K_p=self.K_p, K_v=self.K_v,
                               g_b=self.g_b)
-        cls = VS_CONTROLLERS[self.controller]
+        cls = RLVS if self.controller == "RLVS" else PIVS
         return cls.paper(robot, x0, K_p=self.K_p, K_v=self.K_v, g_b=self.g_b,
                          beta_max=self.beta_max)
 
@@ -281,14 +281,16 @@ class GrossMotionStudy:
             plan = None
             f_m_des = PiecewiseConstant([0.0, self.literal_duration],
                                         [self.literal_force, 0.0])
-        gains = {"K_p": self.K_p, "K_v": self.K_v, "g_b": self.g_b}
-        phase1 = PFVS.paper(robot, x0, (1.0, 0.0, 0.0), f_m_des=f_m_des, **gains)
+        phase1 = PFVS.paper(robot, x0, (1.0, 0.0, 0.0), f_m_des=f_m_des, K_p=self.K_p,
+                            K_v=self.K_v, g_b=self.g_b)
 
         def phase2(t: float, state) -> RLVS:
             move = QuinticSegment(state.end_tip_position, goal, t_start=t,
                                   duration=self.spline_duration)
-            return RLVS.paper(robot, move, beta_max=self.beta_max, **gains)
+            return RLVS.paper(robot, move, beta_max=self.beta_max, K_p=self.K_p, K_v=self.K_v,
+                              g_b=self.g_b)
 
+        until: float | GoalInReach
         if self.switch == "fixed":
             until = self.switch_time
             duration = self.switch_time + self.spline_duration + self.hold

@@ -8,8 +8,10 @@ whenever rows are nearly dependent); tests check that both agree.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 
-def dot(a: list[float], b: list[float]) -> float:
+
+def dot(a: Sequence[float], b: Sequence[float]) -> float:
     """Dot product of two float lists."""
     if len(a) == 3:
         return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
@@ -59,7 +61,7 @@ def gram_det(rows: list[list[float]]) -> float:
     return dot(a, a) * dot(b, b) - ab * ab
 
 
-def cross3(u: list[float], v: list[float]) -> tuple[float, float, float]:
+def cross3(u: Sequence[float], v: Sequence[float]) -> tuple[float, float, float]:
     """:math:`u \\times v` for two 3-vectors: the one place the 3 x 3 cofactors are
     written. :func:`adjugate3` (and through it :func:`det_adj_apply3` and
     :func:`~flexctrl.solvers.linalg.det_adjugate`) and

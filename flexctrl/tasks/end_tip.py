@@ -54,14 +54,15 @@ class EndTipTask(Task):
         name: name used in logs.
     """
 
-    def __init__(self, target: EndTipTarget | ArrayLike, K_p: ArrayLike, K_v: ArrayLike,
+    def __init__(self, target: EndTipTarget | ArrayLike | None, K_p: ArrayLike, K_v: ArrayLike,
                  directions: str | ArrayLike = "xy", name: str = "end_tip") -> None:
         self.selection = world_directions(directions)
         self.dimension = self.selection.shape[0]
         self._slice = _axis_slice(self.selection)
         self._latch = target is None
-        self.target = (None if target is None else target if isinstance(target, EndTipTarget)
-                       else HoldPosition(target))
+        self.target: EndTipTarget | None = (
+            None if target is None else target if isinstance(target, EndTipTarget)
+            else HoldPosition(target))
         m = self.dimension
         self.K_p = _checks.positive_semidefinite(K_p, m, f"{name} position gain K_p")
         self.K_v = _checks.positive_semidefinite(K_v, m, f"{name} velocity gain K_v")
@@ -77,9 +78,10 @@ class EndTipTask(Task):
             if state0 is not None:
                 self._latch_target(state0)
 
-    def _latch_target(self, state: RobotState) -> None:
-        self.target = HoldPosition(state.end_tip_position)
-        self._hold = self.target.position
+    def _latch_target(self, state: RobotState) -> EndTipTarget:
+        target = HoldPosition(state.end_tip_position)
+        self.target, self._hold = target, target.position
+        return target
 
     def _select(self, x: np.ndarray) -> np.ndarray:
         return x[self._slice] if self._slice is not None else self.selection @ x
@@ -97,9 +99,8 @@ class EndTipTask(Task):
 
     def error(self, state: RobotState, t: float) -> np.ndarray:
         """Position error :math:`S(x_e^{des} - x_e)` (m,), m."""
-        if self.target is None:
-            self._latch_target(state)
-        x_des = self._hold if self._hold is not None else self.target(t)[0]
+        target = self.target if self.target is not None else self._latch_target(state)
+        x_des = self._hold if self._hold is not None else target(t)[0]
         return self._select(x_des - state.end_tip_position)
 
     def reference(self, state: RobotState, t: float) -> np.ndarray:
@@ -107,13 +108,12 @@ class EndTipTask(Task):
 
     def _reference_and_error(self, state: RobotState, t: float) -> tuple[np.ndarray, np.ndarray]:
         sel = self._select
-        if self.target is None:
-            self._latch_target(state)
+        target = self.target if self.target is not None else self._latch_target(state)
         diagonal = self._kp is not None and self._kv is not None  # the usual case
         if self._hold is not None and diagonal:  # a fixed point: no v_des, a_des terms
             ex = sel(self._hold - state.end_tip_position)
             return self._kp * ex - self._kv * sel(state.end_tip_velocity), ex
-        x_des, v_des, a_des = self.target(t)
+        x_des, v_des, a_des = target(t)
         ev = sel(v_des - state.end_tip_velocity)
         ex = sel(x_des - state.end_tip_position)
         if diagonal:

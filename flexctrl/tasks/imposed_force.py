@@ -87,6 +87,9 @@ class ImposedForceTask(Task):
                                  f"0..{self.k - 1}, got {idx}")
             self.axes = None if idx == list(range(self.k)) else np.array(idx)
         self.dimension = self.k if self.axes is None else len(self.axes)
+        self._static_given: np.ndarray | str | None
+        self.static_load: np.ndarray | None
+        self.damping_ratio: float | None
         if isinstance(static_load, str):
             if static_load != "initial":
                 raise InputError(f"{name}: static_load must be an array, None or 'initial', "
@@ -130,6 +133,7 @@ class ImposedForceTask(Task):
     _gain_pending = True
 
     def _choose_gain(self, state: RobotState) -> None:
+        assert self.damping_ratio is not None, "only a task without a given G_b chooses it"
         self.G_b = critical_damping_gain(state.H_b, state.robot.K_b, state.robot.D_b,
                                          self.damping_ratio, self.axes)
         self._g = _checks.diagonal_or_none(self.G_b)
@@ -153,7 +157,8 @@ class ImposedForceTask(Task):
             return ref
         if self.static_load is None:  # "initial": latch it at the first state
             self.static_load = state.robot.static_base_load(state.q)
-        return ref + (self.static_load if self.axes is None else self.static_load[self.axes])
+        load = self.static_load
+        return ref + (load if self.axes is None else load[self.axes])
 
     def metric(self) -> np.ndarray | None:
         """:math:`G_b^{-1/2}` (m x m) when :math:`G_b` is positive definite, else None.
@@ -172,8 +177,8 @@ class ImposedForceTask(Task):
             self._metric_for = self.G_b
         return self._metric
 
-    _metric_for = None
-    _metric = None
+    _metric_for: np.ndarray | None = None
+    _metric: np.ndarray | None = None
 
     def evaluate(self, state: RobotState, t: float) -> TaskRows:
         ref = self.reference(state, t)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -222,7 +222,8 @@ def vs_figure(traj: Trajectory, title: str,
     ax_b1.tick_params(labelbottom=False)
     ax_c = fig.add_subplot(grid[1, 0])
     ax_d = fig.add_subplot(grid[1, 1])
-    panels = ((plot_joint_angles, (ax_a,), {}), (plot_determinants, (ax_b1, ax_b2), {}),
+    panels: tuple[tuple[Callable[..., None], tuple, dict], ...] = (
+        (plot_joint_angles, (ax_a,), {}), (plot_determinants, (ax_b1, ax_b2), {}),
               (plot_base, (ax_c,), {"references": references}),
               (plot_end_tip_errors, (ax_d,), {}))
     for draw, axes, options in panels:

@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from ... import _checks
+from ...controllers import ControlOutput, VSController
 from ...errors import InputError
 from ...model.state import RobotState
 from ...sim.signals import SWITCH_MEASURE, VS_ACTIVE
@@ -80,7 +81,7 @@ class Hysteresis:
                 "switched_to": ["on" if a else "off" for _, a in self.switches]}
 
 
-class SwitchingMixin:
+class SwitchingMixin(VSController):
     """For a :class:`~flexctrl.controllers.vs.VSController` subclass: updates
     :attr:`switch` from :math:`|\\det A|` before each solve, logs ``vs_active`` (1/0)
     and ``switch_measure`` (the |det A| the decision used, kg m^3), and adds the
@@ -96,13 +97,11 @@ class SwitchingMixin:
         super().reset(state0)
         self.switch.reset()
 
-    def compute(self, t: float, state: RobotState):
+    def compute(self, t: float, state: RobotState) -> ControlOutput:
         d = self.measure(state)
         active = self.switch.update(t, d)
         out = super().compute(t, state)
-        out.log[VS_ACTIVE] = float(active)
-        out.log[SWITCH_MEASURE] = d
-        return out
+        return ControlOutput(out.tau, {**out.log, VS_ACTIVE: float(active), SWITCH_MEASURE: d})
 
     def describe(self) -> dict:
         return {**super().describe(), "switch": self.switch.describe()}

@@ -38,6 +38,7 @@ from numpy.typing import ArrayLike
 from ...controllers import PIVS
 from ...model.robot import FlexibleBaseRobot
 from ...sim.profiles import TimeProfile
+from ...solvers import SingularityConsistentSolver
 from ...solvers.linalg import min_norm_solution
 from ...solvers.result import SolverResult
 from ...tasks import EndTipTarget
@@ -60,7 +61,7 @@ class PrimaryOnlyWhenOff:
         switch: the :class:`Hysteresis` read at each solve.
     """
 
-    inner: object
+    inner: SingularityConsistentSolver
     switch: Hysteresis
 
     def solve(self, tasks: Sequence[TaskRows]) -> SolverResult:
