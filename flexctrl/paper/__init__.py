@@ -10,10 +10,10 @@ written against flexctrl's public API.
   Sec. 3: the reactionless-motion area and the imposed force that shifts it;
 * :mod:`~flexctrl.paper.figures`, :mod:`~flexctrl.paper.reproduction` - Figs. 4-7;
 * :mod:`~flexctrl.paper.sweeps`, :mod:`~flexctrl.paper.compare` - its studies on the
-  sweep engine (importing this package registers the ``paper`` scenario kind).
+  sweep engine (its scenario kind ``paper`` is an entry point: specs load it by name).
 """
 
-from . import sweeps  # registers the "paper" scenario kind with the sweep engine
+from . import sweeps
 from .baselines import NullSpaceVS, RLMTracking, VSMomentumSwitch, VSSwitchOff
 from .laws import (
     PAPER_BETA_MAX,

@@ -23,7 +23,7 @@ from ..errors import InputError
 from ..model.robot import FlexibleBaseRobot
 from ..sim import StateBounds, Trajectory, simulate
 from ..sim.signals import VS_ACTIVE
-from ..studies.kinds import ScenarioKind, register_kind
+from ..studies.kinds import ScenarioKind
 from ..studies.parameters import Parameter, coerce_in
 from ..studies.perturb import Perturbed, perturbed_robot
 from .baselines.nullspace_vs import NullSpaceVS
@@ -210,9 +210,9 @@ def run_row(params: dict) -> dict:
 
 
 #: The paper's scenario kind for the sweep engine (``[sweep] scenario = "paper"``, the
-#: default of a spec that sets no robot-only parameter).
+#: default of a spec that sets no robot-only parameter), declared in pyproject.toml as
+#: the ``paper`` entry point of the ``flexctrl.scenarios`` group.
 PAPER = ScenarioKind("paper", PARAMETERS, OUTCOME_COLUMNS, coerce, complete, row_key, run_row,
                      frozenset({"bounded", "switches"}), frozenset({"status", "message"}))
-register_kind(PAPER)
 #: The CSV header of a paper-robot sweep (a robot study's: ``kinds.ROBOT.columns``).
 COLUMNS = PAPER.columns

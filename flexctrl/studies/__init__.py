@@ -4,8 +4,8 @@
   no-VS reference and the rigid arm), its parameters and summary table;
 * :mod:`~flexctrl.studies.runfile` - one run of your robot from a TOML file
   (``flexctrl run``);
-* :mod:`~flexctrl.studies.kinds` - the scenario kinds a spec can describe (``robot``;
-  ``import flexctrl.paper`` registers ``paper``);
+* :mod:`~flexctrl.studies.kinds` - the scenario kinds a spec can describe (``robot``,
+  and ``paper`` through the ``flexctrl.scenarios`` entry points);
 * :mod:`~flexctrl.studies.parameters` - a parameter a sweep may vary;
 * :mod:`~flexctrl.studies.perturb` - model error, sensor noise and bias, control
   delay, torque limits;

@@ -30,7 +30,7 @@ from pathlib import Path
 
 from .._atomic import atomic_path
 from ..errors import InputError
-from .kinds import DEFAULT_KIND, KINDS, ScenarioKind, kind_of
+from .kinds import DEFAULT_KIND, ScenarioKind, all_kinds, kind_of
 from .spec import SweepSpec, load_spec
 
 RESULTS_NAME = "results.csv"
@@ -83,7 +83,7 @@ def read_rows(path: Path, scenario: ScenarioKind | None = None) -> list[dict]:
         header = next(reader, None)
         if header is None:
             return []
-        kinds = [scenario] if scenario is not None else list(KINDS.values())
+        kinds = [scenario] if scenario is not None else all_kinds()
         scenario = next((k for k in kinds if tuple(header) == k.columns), None)
         if scenario is None:
             which = f" for {kinds[0].name} sweeps" if len(kinds) == 1 else ""

@@ -3,7 +3,9 @@
 * ``robot`` - any arm on a compliant mount beside its references
   (:mod:`~flexctrl.studies.arms`);
 * ``paper`` - the paper's robot and Sec. 5.1 set-up (:mod:`flexctrl.paper.sweeps`),
-  registered by ``import flexctrl.paper`` (:func:`register_kind`: any scenario can be).
+  declared as an entry point of the ``flexctrl.scenarios`` group and loaded when a spec
+  names it: the library does not import the paper (any package can declare a kind
+  the same way, or call :func:`register_kind`).
 
 A spec is a robot study when its ``[sweep]`` says ``scenario = "robot"`` or when it
 sets a parameter only robot studies have (``arm``, ``mount``, ``posture``, ...)
@@ -12,6 +14,7 @@ anywhere; otherwise a paper study.
 
 from __future__ import annotations
 
+import importlib.metadata
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -55,9 +58,14 @@ class ScenarioKind:
 ROBOT = ScenarioKind("robot", arms.PARAMETERS, arms.OUTCOME_COLUMNS, arms.coerce,
                      arms.complete, arms.row_key, arms.run_row, arms.INT_OUTCOMES,
                      arms.STR_OUTCOMES)
-#: The scenario kinds, by the name ``[sweep] scenario`` takes: ``robot`` here, others
-#: by :func:`register_kind` (``import flexctrl.paper`` registers ``paper``).
+#: The scenario kinds loaded so far, by the name ``[sweep] scenario`` takes: ``robot``
+#: here; others come from the ``flexctrl.scenarios`` entry points (flexctrl's own
+#: ``paper``, :data:`flexctrl.paper.sweeps.PAPER`; a package of yours can add one) or
+#: from :func:`register_kind`.
 KINDS: dict[str, ScenarioKind] = {"robot": ROBOT}
+#: The entry-point group where packages declare scenario kinds
+#: (``name = "package.module:KIND"``).
+ENTRY_POINT_GROUP = "flexctrl.scenarios"
 #: The kind of a spec that names none and sets no robot-only parameter.
 DEFAULT_KIND = "paper"
 
@@ -67,11 +75,27 @@ def register_kind(kind: ScenarioKind) -> None:
     KINDS[kind.name] = kind
 
 
+def _entry_points() -> dict[str, importlib.metadata.EntryPoint]:
+    return {e.name: e for e in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def all_kinds() -> list[ScenarioKind]:
+    """Every scenario kind: those loaded and those declared by entry points."""
+    return [kind_of(name) for name in sorted({*KINDS, *_entry_points()})]
+
+
 def kind_of(name: str) -> ScenarioKind:
-    """The kind called ``name``, or an :class:`InputError` listing the kinds."""
+    """The kind called ``name`` (loaded from its entry point on first use), or an
+    :class:`InputError` listing the kinds."""
     if name not in KINDS:
-        hint = (" (the paper's scenario is registered by `import flexctrl.paper`)"
-                if name == DEFAULT_KIND else "")
-        raise InputError(f"unknown scenario {name!r}; the scenarios are {', '.join(KINDS)}"
-                         f"{hint}")
+        declared = _entry_points()
+        if name not in declared:
+            names = sorted({*KINDS, *declared})
+            raise InputError(f"unknown scenario {name!r}; the scenarios are "
+                             f"{', '.join(names)}")
+        kind = declared[name].load()
+        if not isinstance(kind, ScenarioKind) or kind.name != name:
+            raise InputError(f"the entry point {declared[name].value!r} of scenario {name!r} "
+                             "is not a ScenarioKind of that name")
+        register_kind(kind)
     return KINDS[name]
