@@ -86,7 +86,7 @@ from .views.figures import vs_figure  # noqa: E402
 __version__ = "0.1.0"
 
 #: imported on first use (they import meshcat, or the paper's example)
-_LAZY = {"MeshcatView": "flexctrl.views.meshcat", "export_html": "flexctrl.views.meshcat",
+_LAZY = {"MeshcatView": "flexctrl.views.scene", "export_html": "flexctrl.views.html",
          "paper": "flexctrl.paper"}
 
 __all__ = [

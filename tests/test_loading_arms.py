@@ -21,9 +21,9 @@ from flexctrl.cli import main
 from flexctrl.errors import InputError, ModelError
 from flexctrl.model.loaders import EXAMPLE_ROBOTS, example_robot_urdf
 from flexctrl.model.robot import RK4_SAFETY_FACTOR, RK4_STABILITY_LIMIT
-from flexctrl.studies.runfile import read_scenario, run_scenario, scenario_robot
 from flexctrl.sim import RK4StepWarning
-from flexctrl.views.meshcat import robot_for
+from flexctrl.studies.runfile import read_scenario, run_scenario, scenario_robot
+from flexctrl.views.run_robot import robot_for
 
 FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
 PANDA_ARM = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]

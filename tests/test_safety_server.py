@@ -23,7 +23,8 @@ import pytest
 
 import flexctrl as fc
 from flexctrl.cli import main
-from flexctrl.views.meshcat import SERVER_SCRIPT, MeshcatView, ServerError, export_html
+from flexctrl.views.meshcat import MeshcatView, export_html
+from flexctrl.views.server import SERVER_SCRIPT, ServerError
 
 pytestmark = pytest.mark.skipif(not Path("/proc/net/tcp").is_file(),
                                 reason="needs Linux /proc")

@@ -255,7 +255,7 @@ def test_torque_limits_saturate_and_are_logged(panda_xyz):
 
 
 def test_a_saved_run_rebuilds_its_robot(panda_xyz, tmp_path):
-    from flexctrl.views.meshcat import robot_for
+    from flexctrl.views.run_robot import robot_for
     q0 = panda_xyz.equilibrium(ARM)
     traj = fc.simulate(panda_xyz, None, duration=0.01, q0=q0)
     path = traj.save(tmp_path / "run.npz")

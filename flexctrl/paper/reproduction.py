@@ -329,7 +329,7 @@ def write_animation(traj, path: str | Path, *, exaggeration: float = 10.0,
     """A self-contained HTML animation of a saved study run, with its overlays;
     ``host`` is the address of the temporary Meshcat server (see
     :func:`flexctrl.viz.export_html`)."""
-    from ..views.meshcat import export_html  # meshcat is only needed here
+    from ..views.html import export_html  # meshcat is only needed here
 
     robot = paper_robot()
     return export_html(traj, path, robot=robot, viewer=viewer, host=host,
