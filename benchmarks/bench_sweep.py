@@ -15,8 +15,8 @@ import statistics
 import time
 from concurrent.futures import ProcessPoolExecutor
 
-from flexctrl.studies.engine import _dask, _pool, _serial, dask_client
 from flexctrl.paper.sweeps import run_row
+from flexctrl.studies.executors import _dask, _pool, _serial, dask_client
 
 
 def timed(fn) -> float:

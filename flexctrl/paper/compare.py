@@ -16,8 +16,8 @@ from pathlib import Path
 
 from .._atomic import write_text_atomically
 from ..studies.engine import run_sweep
-from .maps import save_map
 from ..studies.spec import load_spec
+from .maps import save_map
 from .sweeps import CONTROLLER_LABELS
 
 #: The comparison's specs, one per question.
@@ -142,7 +142,7 @@ def run_comparison(out: str | Path = "results/compare", *, workers: int | None =
     Returns:
         The path of ``comparison.md``.
     """
-    from ..studies.engine import check_scheduler, check_workers
+    from ..studies.executors import check_scheduler, check_workers
 
     workers = check_workers(workers)  # checked (and capped, saying so) once, before any run
     check_scheduler(scheduler)

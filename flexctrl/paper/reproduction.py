@@ -262,7 +262,7 @@ def _run_study(study: VSStudy) -> VSMetrics:
 
 def run_many(studies: Sequence[VSStudy], workers: int | None = None) -> list[VSMetrics]:
     """Run studies in parallel processes (``workers``: default all cores)."""
-    from ..studies.engine import _die_with_parent, check_workers
+    from ..studies.executors import _die_with_parent, check_workers
 
     workers = check_workers(workers) or os.cpu_count() or 1
     if workers == 1 or len(studies) == 1:
