@@ -28,7 +28,7 @@ import flexctrl as fc
 from flexctrl.analysis import closed_loop_modes, fit_base_decay
 from flexctrl.controllers import VSReachWarning
 from flexctrl.solvers import DampedLevel
-from flexctrl.studies import arms
+from flexctrl.studies import arms, arms_run
 
 #: The mount each arm uses in the shipped spec (the Kinova Jaco2 is the light arm).
 MOUNT = {"panda": "xyz-heavy", "ur10": "xyz-heavy", "xarm7": "xyz-heavy",
@@ -37,7 +37,7 @@ MOUNT = {"panda": "xyz-heavy", "ur10": "xyz-heavy", "xarm7": "xyz-heavy",
 
 def _controller(robot, name: str, damping: float | None):
     if damping is None:
-        return arms.vs_controller(robot, name)
+        return arms_run.vs_controller(robot, name)
     kwargs = {"directions": "xyz"} if name == "PIVS" else {}
     return {"PIVS": fc.PIVS, "PFVS": fc.PFVS}[name](robot, vs_method=DampedLevel(damping),
                                                       **kwargs)
@@ -48,8 +48,8 @@ def case(arm: str, seed: int, controller: str, duration: float,
     mount = MOUNT[arm]
     p = arms.complete({"arm": arm, "mount": mount, "posture_seed": seed,
                        "controller": controller})
-    robot = arms.build_robot(p)
-    q0 = robot.equilibrium(arms.arm_configuration(robot, arms.posture_angles(robot, p)))
+    robot = arms_run.build_robot(p)
+    q0 = robot.equilibrium(arms_run.arm_configuration(robot, arms_run.posture_angles(robot, p)))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", VSReachWarning)
         modes = closed_loop_modes(robot, _controller(robot, controller, damping), q0)
@@ -61,7 +61,7 @@ def case(arm: str, seed: int, controller: str, duration: float,
         p = arms.complete({**p, "push_axis": axis,
                            "push": 12.5 if mount.endswith("light") else 50.0})
         traj = fc.simulate(robot, _controller(robot, controller, damping), duration=duration,
-                           q0=q0, external_force=arms.push_profile(robot, p))
+                           q0=q0, external_force=arms_run.push_profile(robot, p))
     # fit from 1.5 s after the push, or right after it for a mode that has decayed by
     # e^-5 within those 1.5 s (nothing of it is left to fit then)
     after = 1.5 if slow.decay_rate * 1.5 < 5.0 else 0.05

@@ -70,7 +70,16 @@ MOVED_NAMES: dict[str, dict[str, str]] = {
         name: "flexctrl.paper.figures" for name in (
             "beta_max_map_figure", "push_map_figure", "outcome_grid", "gross_motion_figure",
             "draw_arm")},
-    "flexctrl.studies.engine": {"COLUMNS": "flexctrl.paper.sweeps"},
+    "flexctrl.studies.engine": {"COLUMNS": "flexctrl.paper.sweeps",
+                                "probe_scheduler": "flexctrl.studies.executors",
+                                "SCHEDULER_TIMEOUT": "flexctrl.studies.executors"},
+    "flexctrl.studies.spec": {"Range": "flexctrl.studies.spec_values"},
+    "flexctrl.studies.arms": {
+        "arms_table": "flexctrl.studies.arms_table",
+        **{name: "flexctrl.studies.arms_run" for name in (
+            "robot_table", "build_robot", "arm_configuration", "posture_angles",
+            "vs_controller", "push_profile", "simulate_runs", "spring_energy",
+            "energy_fraction", "outcome", "run_row")}},
     "flexctrl.studies": {name: "flexctrl.paper.sweeps" for name in (
         "CONTROLLERS", "PARAMETERS", "build_controller", "row_key", "run_row", "simulate_run")},
 }

@@ -12,21 +12,16 @@ import pytest
 import flexctrl as fc
 from flexctrl.errors import InputError
 from flexctrl.paper import sweeps as scenario
-from flexctrl.paper.sweeps import row_key
+from flexctrl.paper.sweeps import COLUMNS, PAPER, row_key
 from flexctrl.studies import load_spec, parse_spec, read_rows, run_sweep
-from flexctrl.studies.arms import (
-    ARMS,
-    MOUNTS,
-    OUTCOME_COLUMNS,
+from flexctrl.studies.arms import ARMS, MOUNTS, OUTCOME_COLUMNS, complete
+from flexctrl.studies.arms_run import (
     arm_configuration,
-    arms_table,
     build_robot,
-    complete,
     energy_fraction,
     posture_angles,
 )
-from flexctrl.paper.sweeps import COLUMNS
-from flexctrl.paper.sweeps import PAPER
+from flexctrl.studies.arms_table import arms_table
 from flexctrl.studies.kinds import ROBOT
 
 #: 1.0 s runs, the push at 0.5 s for 50 ms: late window [0.65, 1.0] s, energy fraction
@@ -113,7 +108,7 @@ def test_a_row_is_the_vs_run_and_the_rigid_arm_on_the_readmes_robot(tmp_path):
     # the row's late RMS are those of runs built here by hand: the Panda on the x-y-z
     # mount of tests/test_your_robot.py, PIVS (directions xyz) and RigidArm, the same
     # push and equilibrium start (to 1e-9: the same floats)
-    from flexctrl.studies.arms import run_row
+    from flexctrl.studies.arms_run import run_row
 
     row = run_row({**TWO_ARMS["fixed"], "arm": "panda"})
     robot = fc.mount_on_compliant_base(

@@ -1,9 +1,10 @@
 """The robot study scenario: any arm on a compliant mount, pushed, held by a VS
 controller, beside its two references on the same robot, start and push.
 
-One parameter set (:data:`PARAMETERS`) names the arm (:data:`ARMS`, or a URDF), the
-mount (:data:`MOUNTS`), the posture (:data:`ARMS`' documented one, optionally
-perturbed), the push and the controller. :func:`run_row` builds the robot through
+One parameter set (:data:`PARAMETERS`, checked by :func:`complete`) names the arm
+(:data:`ARMS`, or a URDF), the mount (:data:`MOUNTS`), the posture (:data:`ARMS`'
+documented one, optionally perturbed), the push and the controller.
+:func:`~flexctrl.studies.arms_run.run_row` builds the robot through
 :func:`flexctrl.robot_scenario.scenario_robot` (the code behind ``flexctrl run``),
 starts it at its static equilibrium under gravity and runs three controllers on it
 with the same push:
@@ -17,7 +18,9 @@ with the same push:
 Its outcome columns are :data:`OUTCOME_COLUMNS`: per base axis the late RMS of the
 three runs (:func:`flexctrl.analysis.compare_runs`), the settling times, energy shares
 and late spring energies, the hand error, and the spring-energy fraction left 1.5 s
-after the push. :func:`arms_table` summarizes a finished sweep in one Markdown table.
+after the push (:func:`~flexctrl.studies.arms_run.outcome`).
+:func:`~flexctrl.studies.arms_table.arms_table` summarizes a finished sweep in one
+Markdown table.
 """
 
 from __future__ import annotations
@@ -25,18 +28,10 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
-import math
-import statistics
-import warnings
-from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-import pinocchio as pin
-
 from ..errors import FlexctrlError, InputError
-from ..model.robot import FlexibleBaseRobot
 from .parameters import Parameter, coerce_in
 
 # ------------------------------------------------------------------ arms and mounts
@@ -280,262 +275,7 @@ def row_key(params: dict) -> str:
     return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 
-# ------------------------------------------------------------------ the run
+def __getattr__(name: str):
+    from .._compat import moved_name
 
-
-def robot_table(p: dict) -> dict:
-    """The ``[robot]`` table of ``flexctrl run`` for a parameter set."""
-    arm = ARMS.get(p["arm"])
-    source = arm.source if arm is not None else p["arm"]
-    table = {"arm": source, **MOUNTS[p["mount"]].robot_table(),
-             "end_tip_frame": p["end_tip_frame"] or arm.end_tip_frame,
-             "gravity": [0.0, 0.0, -p["gravity"]]}
-    if arm is not None and arm.locked_joints:
-        table["locked_joints"] = list(arm.locked_joints)
-    if not Path(source).is_file() and source.endswith(".urdf"):
-        # a path under example-robot-data's robots/ folder (mount_on_compliant_base
-        # resolves short names only)
-        from ..model.loaders import example_robot_urdf
-
-        path, package = example_robot_urdf(source)
-        table["arm"], table["package_dirs"] = str(path), [str(package)]
-    return table
-
-
-@functools.lru_cache(maxsize=4)
-def _robot(arm: str, end_tip_frame: str, mount: str, gravity: float) -> FlexibleBaseRobot:
-    from .runfile import scenario_robot
-
-    p = {"arm": arm, "end_tip_frame": end_tip_frame, "mount": mount, "gravity": gravity}
-    return scenario_robot({"robot": robot_table(p)})
-
-
-def build_robot(p: dict) -> FlexibleBaseRobot:
-    """The mounted robot of a parameter set (cached per process)."""
-    return _robot(p["arm"], p["end_tip_frame"], p["mount"], p["gravity"])
-
-
-def arm_configuration(robot: FlexibleBaseRobot, angles) -> np.ndarray:
-    """The arm coordinates (nq - k,) of one angle (or displacement) per arm joint:
-    Pinocchio's neutral moved by ``angles`` (a continuous joint becomes its (cos, sin)
-    pair)."""
-    v = np.zeros(robot.nv)
-    v[robot.k:] = angles
-    return pin.integrate(robot.model, pin.neutral(robot.model), v)[robot.k:]
-
-
-def posture_angles(robot: FlexibleBaseRobot, p: dict) -> np.ndarray:
-    """The arm's posture as one angle per joint, rad: the named posture, and for
-    ``posture_seed`` >= 1 a seeded uniform perturbation of +-``posture_spread``, kept
-    0.01 rad inside the limits of every bounded one-coordinate joint."""
-    if p["posture"] == "documented":
-        angles = np.array(ARMS[p["arm"]].posture, dtype=float)
-        if angles.size != robot.n:
-            raise InputError(f"ARMS[{p['arm']!r}] has {angles.size} posture angles; the "
-                             f"mounted arm has n = {robot.n} joints")
-    else:
-        angles = np.zeros(robot.n)
-    if p["posture_seed"] >= 1 and p["posture_spread"] > 0:
-        rng = np.random.default_rng([int(p["posture_seed"])])
-        angles = angles + rng.uniform(-p["posture_spread"], p["posture_spread"], robot.n)
-        model = robot.model
-        for i, j in enumerate(robot.arm_joint_ids):
-            jm = model.joints[j]
-            if jm.nq == 1:
-                low = model.lowerPositionLimit[jm.idx_q] + 0.01
-                high = model.upperPositionLimit[jm.idx_q] - 0.01
-                if low < high:
-                    angles[i] = float(np.clip(angles[i], low, high))
-    return angles
-
-
-def vs_controller(robot: FlexibleBaseRobot, name: str, vs_damping: str = "default",
-                  q0: np.ndarray | None = None):
-    """The VS controller ``name`` with its defaults; with ``vs_damping="modes"`` its VS
-    level's damping chosen at the equilibrium ``q0`` by
-    :func:`flexctrl.analysis.tune_vs_damping`."""
-    from .. import PFVS, PIVS, RLVS
-
-    def make(vs_method=None):
-        if name == "PIVS":
-            return PIVS(robot, directions="xyz", vs_method=vs_method)
-        return {"PFVS": PFVS, "RLVS": RLVS}[name](robot, vs_method=vs_method)
-
-    if vs_damping == "default":
-        return make()
-    if q0 is None:
-        raise InputError("vs_damping = 'modes' needs the start's equilibrium q0")
-    from ..analysis import tune_vs_damping
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the reach warning: the run's own controller says it
-        choice = tune_vs_damping(robot, make, q0)
-    return make(choice.vs_method)
-
-
-def push_profile(robot: FlexibleBaseRobot, p: dict):
-    """The push: ``push`` N along a translation or ``push_torque`` N m about a rotation
-    (``push_axis``), from ``push_start`` for ``push_duration`` s."""
-    from ..sim.profiles import Impulse
-
-    axes = MOUNTS[p["mount"]].axes
-    direction = np.zeros(robot.k)
-    direction[axes.index(p["push_axis"])] = 1.0
-    magnitude = p["push_torque"] if p["push_axis"].startswith("r") else p["push"]
-    return Impulse(magnitude, p["push_start"], p["push_duration"], direction=direction)
-
-
-def simulate_runs(params: dict) -> dict:
-    """The three runs of a parameter set: ``{"vs", "reference", "rigid"}`` ->
-    :class:`~flexctrl.Trajectory`, the same robot, start and push."""
-    from .. import RigidArm, reference_for
-    from ..sim import simulate
-
-    p = complete(params)
-    robot = build_robot(p)
-    q0 = robot.equilibrium(arm_configuration(robot, posture_angles(robot, p)))
-    controller = vs_controller(robot, p["controller"], p["vs_damping"], q0)
-    controllers = {"vs": controller, "reference": reference_for(controller),
-                   "rigid": RigidArm(robot)}
-    push = push_profile(robot, p)
-    return {name: simulate(robot, c, duration=p["duration"], q0=q0, external_force=push,
-                           control_period=p["control_period"],
-                           metadata={"sweep_parameters": p})
-            for name, c in controllers.items()}
-
-
-def spring_energy(traj, stiffness: np.ndarray) -> np.ndarray:
-    """:math:`\\frac12 \\sum_j K_{jj} \\Delta x_j^2` over the run (J), the deflection
-    measured from the first sample (the equilibrium)."""
-    dev = traj.base_deflection - traj.base_deflection[0]
-    return 0.5 * (dev**2) @ stiffness
-
-
-def energy_fraction(traj, stiffness: np.ndarray, push_start: float, after: float) -> float | None:
-    """The largest spring energy at ``t >= after`` over its peak at ``t >= push_start``
-    (None: the run stopped before ``after``)."""
-    if traj.t[-1] < after:
-        return None
-    e = spring_energy(traj, stiffness)
-    peak = float(e[traj.t >= push_start].max())
-    late = float(e[traj.t >= after].max())
-    return late / peak if peak > 0 else 0.0
-
-
-def _max_norm(traj, signal: str) -> float | None:
-    x = traj.signals.get(signal)
-    if x is None or not len(x):
-        return None
-    x = np.asarray(x, dtype=float).reshape(len(x), -1)
-    return float(np.max(np.linalg.norm(x, axis=1)))
-
-
-def outcome(runs: dict, p: dict, stiffness: np.ndarray) -> dict:
-    """The outcome columns (:data:`OUTCOME_COLUMNS`) of the three runs."""
-    from ..analysis import compare_runs
-
-    push_end = p["push_start"] + p["push_duration"]
-    end = min(float(r.t[-1]) for r in runs.values())
-    window = (push_end + p["late_start"], min(end, push_end + p["late_end"]))
-    vs, ref, rigid = runs["vs"], runs["reference"], runs["rigid"]
-    out: dict = dict.fromkeys(OUTCOME_COLUMNS)
-    for suffix, traj in zip(_RUNS, (vs, ref, rigid), strict=True):
-        out[f"status{suffix}"] = traj.status
-        out[f"energy_fraction{suffix}"] = energy_fraction(traj, stiffness, p["push_start"],
-                                                          push_end + p["energy_after"])
-    out["max_hand_error"] = _max_norm(vs, "end_tip_error")
-    out["max_hand_error_reference"] = _max_norm(ref, "end_tip_error")
-    out["message"] = "; ".join(f"{n}: {t.message}" for n, t in runs.items() if t.message)
-    if window[0] < window[1]:  # a run stopped before the late window: no late columns
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            to_ref = compare_runs(vs, ref, window=window, stiffness=stiffness)
-            to_rigid = compare_runs(vs, rigid, window=window, stiffness=stiffness)
-            rigid_self = compare_runs(rigid, rigid, window=window, stiffness=stiffness)
-        out["late_energy"] = to_ref.late_energy
-        out["late_energy_reference"] = to_ref.late_energy_reference
-        out["late_energy_rigid"] = to_rigid.late_energy_reference
-        out["growing_reference"] = int(to_ref.reference_growing)
-        out["growing_rigid"] = int(to_rigid.reference_growing)
-        axes = MOUNTS[p["mount"]].axes
-        for a, r, g, s in zip(axes, to_ref.axes, to_rigid.axes, rigid_self.axes, strict=True):
-            out[f"late_rms_{a}"] = r.late_rms
-            out[f"late_rms_reference_{a}"] = r.late_rms_reference
-            out[f"late_rms_rigid_{a}"] = g.late_rms_reference
-            out[f"settling_{a}"] = r.settling_time
-            out[f"settling_reference_{a}"] = r.settling_time_reference
-            out[f"settling_rigid_{a}"] = s.settling_time
-            out[f"energy_share_{a}"] = g.energy_share
-    return out
-
-
-def run_row(params: dict) -> dict:
-    """One row of a robot sweep: ``key``, every parameter, and the outcome. A top-level
-    function of plain data, so that process pools and Dask workers can run it."""
-    p = complete(params)
-    runs = simulate_runs(p)
-    stiffness = np.diag(build_robot(p).K_b).copy()
-    return {"key": row_key(p), **p, **outcome(runs, p, stiffness)}
-
-
-# ------------------------------------------------------------------ the table
-
-
-def _median(values: list[float]) -> float | None:
-    values = [v for v in values if v is not None and not math.isnan(v)]
-    return statistics.median(values) if values else None
-
-
-def _ratio(num, den) -> float | None:
-    if num is None or den is None:
-        return None
-    return num / den if den > 0 else math.inf
-
-
-def arms_table(rows: list[dict], min_share: float = 0.05) -> str:
-    """One Markdown table of a robot sweep's rows: per arm, mount and controller the
-    cases whose three runs completed, the worst hand error (mm), per base axis the
-    median late-RMS ratios no-VS / VS and rigid / VS (> 1: VS leaves less late
-    vibration) over the completed cases where that axis carries at least
-    ``min_share`` of the rigid run's late spring energy (an axis the push hardly
-    moves would compare noise: "-" where no case qualifies), the cases whose no-VS
-    reference grows late, and the worst spring-energy fraction of the VS and rigid
-    runs."""
-    groups: dict[tuple, list[dict]] = defaultdict(list)
-    for r in rows:
-        groups[(r["arm"], r["mount"], r["controller"])].append(r)
-    axes = [a for a in AXES if any(r.get(f"late_rms_{a}") is not None for r in rows)]
-
-    def fmt(v, spec=".2g"):
-        return "-" if v is None else "inf" if math.isinf(v) else format(v, spec)
-
-    head = ["arm", "mount", "controller", "completed", "worst hand error [mm]",
-            *(f"{a}: no-VS/VS, rigid/VS" for a in axes), "no-VS growing",
-            "worst energy fraction VS (rigid)"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for (arm, mount, controller), rs in groups.items():
-        done = [r for r in rs if all(r[f"status{s}"] == "completed" for s in _RUNS)]
-        errors = [r["max_hand_error"] for r in rs if r["max_hand_error"] is not None]
-        cells = [ARMS[arm].label if arm in ARMS else arm, mount, controller,
-                 f"{len(done)}/{len(rs)}",
-                 fmt(1e3 * max(errors) if errors else None, ".3g")]
-        for a in axes:
-            if all(r.get(f"late_rms_{a}") is None for r in rs):
-                cells.append("-")
-                continue
-            moved = [r for r in done if (r[f"energy_share_{a}"] or 0.0) >= min_share]
-            if not moved:
-                cells.append("-")
-                continue
-            no_vs = _median([_ratio(r[f"late_rms_reference_{a}"], r[f"late_rms_{a}"])
-                             for r in moved])
-            rigid = _median([_ratio(r[f"late_rms_rigid_{a}"], r[f"late_rms_{a}"])
-                             for r in moved])
-            cells.append(f"{fmt(no_vs)}, {fmt(rigid)}")
-        cells.append(str(sum(1 for r in rs if r["growing_reference"] == 1)))
-        vs_f = [r["energy_fraction"] for r in rs if r["energy_fraction"] is not None]
-        rg_f = [r["energy_fraction_rigid"] for r in rs if r["energy_fraction_rigid"] is not None]
-        cells.append(f"{fmt(max(vs_f) if vs_f else None)} "
-                     f"({fmt(max(rg_f) if rg_f else None)})")
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+    return moved_name(__name__, name)

@@ -16,7 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from ..errors import InputError
-from . import arms
+from . import arms, arms_run
 from .parameters import Parameter
 
 
@@ -53,7 +53,7 @@ class ScenarioKind:
 
 
 ROBOT = ScenarioKind("robot", arms.PARAMETERS, arms.OUTCOME_COLUMNS, arms.coerce,
-                     arms.complete, arms.row_key, arms.run_row, arms.INT_OUTCOMES,
+                     arms.complete, arms.row_key, arms_run.run_row, arms.INT_OUTCOMES,
                      arms.STR_OUTCOMES)
 #: The scenario kinds, by the name ``[sweep] scenario`` takes: ``robot`` here, others
 #: by :func:`register_kind` (``import flexctrl.paper`` registers ``paper``).
