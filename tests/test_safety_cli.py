@@ -18,11 +18,11 @@ import numpy as np
 import pytest
 
 import flexctrl as fc
+import flexctrl.paper.compare
 import flexctrl.paper.reproduction
-import flexctrl.studies.runfile
 import flexctrl.sim
 import flexctrl.studies
-import flexctrl.paper.compare
+import flexctrl.studies.runfile
 from flexctrl.cli import build_parser, main
 
 

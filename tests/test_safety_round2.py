@@ -645,8 +645,8 @@ def _run_file_with_spec(tmp_path: Path, good_run: Path, spec) -> Path:
 
 def test_a_run_file_cannot_make_view_open_other_files(tmp_path, short_run, capsys,
                                                       monkeypatch):
-    from flexctrl.model import loaders
     from flexctrl.cli import main
+    from flexctrl.model import loaders
 
     opened = []
     monkeypatch.setattr(loaders, "_read_urdf", lambda p: opened.append(p) or 1 / 0)

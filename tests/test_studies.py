@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 import flexctrl as fc
-from flexctrl.paper.laws import PAPER_BETA_MAX, PAPER_G_B, PAPER_K_P, PAPER_K_V
 from flexctrl.errors import InputError
+from flexctrl.paper.laws import PAPER_BETA_MAX, PAPER_G_B, PAPER_K_P, PAPER_K_V
 from flexctrl.paper.scenarios import VSStudy
+from flexctrl.paper.sweeps import COLUMNS, row_key, simulate_run
 from flexctrl.studies import (
     Perturbed,
     load_spec,
@@ -18,7 +19,6 @@ from flexctrl.studies import (
     run_sweep,
     shipped_specs,
 )
-from flexctrl.paper.sweeps import COLUMNS, row_key, simulate_run
 
 #: A small sweep: 4 runs of 1.3 s (the push at 1 s, 0.3 s after it), ~0.1 s each.
 SMALL = {

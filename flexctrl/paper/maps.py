@@ -22,9 +22,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .sweeps import CONTROLLER_LABELS, PARAMETERS
-from ..views import figures as plots
 from ..studies.spec import SweepSpec
+from ..views import figures as plots
+from .sweeps import CONTROLLER_LABELS, PARAMETERS
 
 _STYLES = {
     "settled": {"marker": "o", "color": "tab:green", "label": "bounded, base settled (2 %)"},
