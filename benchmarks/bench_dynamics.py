@@ -21,8 +21,8 @@ import numpy as np
 import pinocchio as pin
 
 import flexctrl as fc
-from flexctrl.paper.scenarios import paper_impulse, paper_initial_configuration
 from flexctrl.model.state import RobotState
+from flexctrl.paper.scenarios import paper_impulse, paper_initial_configuration
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _baseline import baseline_state

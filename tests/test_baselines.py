@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 import flexctrl as fc
+from flexctrl.errors import InputError
 from flexctrl.paper.baselines.nullspace_vs import ClassicalPrioritySolver, NullSpaceVS
 from flexctrl.paper.baselines.rlm_tracking import RLMTracking
 from flexctrl.paper.baselines.switching import Hysteresis
-from flexctrl.paper.laws import PAPER_BETA_MAX, PAPER_G_B, PAPER_K_P, PAPER_K_V
 from flexctrl.paper.baselines.vs_momentum_switch import VSMomentumSwitch
 from flexctrl.paper.baselines.vs_switch_off import VSSwitchOff
-from flexctrl.errors import InputError
+from flexctrl.paper.laws import PAPER_BETA_MAX, PAPER_G_B, PAPER_K_P, PAPER_K_V
 from flexctrl.paper.scenarios import STUDY_BOUNDS, paper_initial_configuration, study_push
 from flexctrl.solvers.linalg import min_norm_solution
 

@@ -44,7 +44,8 @@ def test_reactionless_motion_moves_the_end_tip_without_disturbing_the_base(robot
     q0 = robot.configuration(np.deg2rad([10.0, 60.0, -30.0]))
     x0 = robot.state(q0).end_tip_position
     move = QuinticSegment(x0, x0 + np.array(goal), t_start=0.5, duration=2.0)
-    traj = fc.simulate(robot, RLVS.paper(robot, move, g_b=0.0, beta_max=PAPER_BETA_MAX), duration=3.0, q0=q0)
+    traj = fc.simulate(robot, RLVS.paper(robot, move, g_b=0.0, beta_max=PAPER_BETA_MAX),
+                       duration=3.0, q0=q0)
     assert traj.completed
     assert traj.signals["clamped"].max() == 0.0
     # The reference: H_bm qdd_ref + C_b = 0 to solver precision (forces are O(0.1) N).

@@ -9,8 +9,8 @@ import pytest
 import flexctrl.tasks
 import flexctrl.tasks.end_tip
 import flexctrl.tasks.path_following
-from flexctrl.model.directions import world_directions
 from flexctrl.errors import InputError
+from flexctrl.model.directions import world_directions
 from flexctrl.paper import rlm
 
 

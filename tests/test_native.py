@@ -22,8 +22,8 @@ import pytest
 import flexctrl as fc
 from flexctrl import native
 from flexctrl.errors import InputError
-from flexctrl.sim.profiles import Impulse
 from flexctrl.sim.plant import PinocchioPlant
+from flexctrl.sim.profiles import Impulse
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +56,8 @@ def _panda_6dof():
         locked_joints=["panda_finger_joint1", "panda_finger_joint2"])
 
 
-@pytest.mark.parametrize("make_robot", [fc.paper.paper_robot, _panda_6dof], ids=["paper", "panda-6dof"])
+@pytest.mark.parametrize("make_robot", [fc.paper.paper_robot, _panda_6dof],
+                         ids=["paper", "panda-6dof"])
 def test_the_cpp_step_equals_the_python_step(core, make_robot, rng):
     robot = make_robot()
     fast, slow = PinocchioPlant(robot, 1e-3, native=True), PinocchioPlant(robot, 1e-3, native=False)
@@ -165,7 +166,8 @@ STATE_FIELDS = ("H", "c", "end_tip_frame_jacobian", "end_tip_position", "end_tip
                 "arm_com_jacobian", "potential_energy")
 
 
-@pytest.mark.parametrize("make_robot", [fc.paper.paper_robot, _panda_6dof], ids=["paper", "panda-6dof"])
+@pytest.mark.parametrize("make_robot", [fc.paper.paper_robot, _panda_6dof],
+                         ids=["paper", "panda-6dof"])
 def test_the_cpp_state_kernel_gives_the_python_states_numbers(core, make_robot, rng):
     """RobotState through the C++ kernel and through the Python calls of the same
     Pinocchio algorithms: every field equal bit for bit (the same library functions,

@@ -16,10 +16,10 @@ import pytest
 
 import flexctrl as fc
 from flexctrl.errors import InputError
-from flexctrl.sim.profiles import Impulse, PiecewiseConstant
 from flexctrl.paper.scenarios import VSStudy, study_push
 from flexctrl.sim.mujoco_plant import MujocoPlant
 from flexctrl.sim.plant import PinocchioPlant, Plant
+from flexctrl.sim.profiles import Impulse, PiecewiseConstant
 
 
 class UnitMassPlant(Plant):

@@ -17,10 +17,10 @@ import numpy as np
 import pytest
 
 import flexctrl as fc
-from flexctrl.paper import reproduction
-from flexctrl.views import figures as plots
 from flexctrl.errors import InputError
+from flexctrl.paper import reproduction
 from flexctrl.sim.trajectory import CORE_KEYS
+from flexctrl.views import figures as plots
 
 N = 5
 

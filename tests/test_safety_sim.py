@@ -9,8 +9,8 @@ import pytest
 import flexctrl as fc
 from flexctrl import _checks
 from flexctrl.errors import InputError
-from flexctrl.sim.profiles import FromFunction, PiecewiseConstant, as_profile
 from flexctrl.paper.scenarios import paper_initial_configuration
+from flexctrl.sim.profiles import FromFunction, PiecewiseConstant, as_profile
 
 
 class _Zero(fc.Controller):

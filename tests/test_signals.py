@@ -12,9 +12,9 @@ import pytest
 
 import flexctrl as fc
 from flexctrl import controllers
-from flexctrl.sim import signals
 from flexctrl.controllers import Controller
 from flexctrl.paper.scenarios import moment_monitor, paper_impulse, paper_initial_configuration
+from flexctrl.sim import signals
 from flexctrl.sim.signals import SIGNALS, check_signals
 from flexctrl.solvers import ExactLevel, HierarchicalSolver
 from flexctrl.studies.perturb import Perturbed
@@ -192,12 +192,12 @@ def test_metrics_and_figures_take_a_run_of_another_loop():
 
     matplotlib.use("Agg")
     mujoco = pytest.importorskip("mujoco")
-    from flexctrl.views import figures as plots
     from flexctrl.analysis import vs_metrics
     from flexctrl.paper.scenarios import VSStudy, study_push
-    from flexctrl.sim.signals import READERS
     from flexctrl.sim import Trajectory
     from flexctrl.sim.mujoco_plant import coordinate_map, mujoco_model
+    from flexctrl.sim.signals import READERS
+    from flexctrl.views import figures as plots
 
     robot = fc.paper.paper_robot()
     study = VSStudy("PFVS", duration=2.0)

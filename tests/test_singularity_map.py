@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 import flexctrl as fc
-from flexctrl.model.directions import world_directions
-from flexctrl.errors import InputError
-from flexctrl.paper import rlm
 from flexctrl.analysis.singularity import det_A, det_A_grid, det_A_many
+from flexctrl.errors import InputError
+from flexctrl.model.directions import world_directions
+from flexctrl.paper import rlm
 from flexctrl.solvers.linalg import singularity_measure
 
 FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
