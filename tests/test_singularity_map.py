@@ -94,7 +94,7 @@ def test_det_A_grid_is_the_robot_state_path(request, which, directions, rng):
 
 def test_many_configurations_in_blocks(paper, rng, monkeypatch):
     # the batched loop runs in blocks of CHUNK configurations; a short last block
-    from flexctrl.paper import singularity
+    from flexctrl.analysis import singularity
 
     arm = random_arm(paper, rng, 23)
     whole = det_A_many(paper, arm)
