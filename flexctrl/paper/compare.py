@@ -142,7 +142,7 @@ def run_comparison(out: str | Path = "results/compare", *, workers: int | None =
     Returns:
         The path of ``comparison.md``.
     """
-    from ..studies.engine import check_scheduler, check_workers
+    from ..studies.executors import check_scheduler, check_workers
 
     workers = check_workers(workers)  # checked (and capped, saying so) once, before any run
     check_scheduler(scheduler)
