@@ -90,7 +90,7 @@ def upward_edges() -> list[str]:
         mine = layer_of(module)
         for target in sorted(targets):
             theirs = layer_of(target)
-            if target == "flexctrl":
+            if target == "flexctrl" and mine != len(LAYERS) - 1:  # the CLI may read it
                 edges.append(f"{module} -> flexctrl (the API facade imports everything)")
             elif theirs is not None and mine is not None and theirs > mine:
                 edges.append(f"{module} ({LAYERS[mine][0]}) -> {target} ({LAYERS[theirs][0]})")

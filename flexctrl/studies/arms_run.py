@@ -89,7 +89,7 @@ def vs_controller(robot: FlexibleBaseRobot, name: str, vs_damping: str = "defaul
     """The VS controller ``name`` with its defaults; with ``vs_damping="modes"`` its VS
     level's damping chosen at the equilibrium ``q0`` by
     :func:`flexctrl.analysis.tune_vs_damping`."""
-    from .. import PFVS, PIVS, RLVS
+    from ..controllers import PFVS, PIVS, RLVS
 
     def make(vs_method=None):
         if name == "PIVS":
@@ -123,7 +123,7 @@ def push_profile(robot: FlexibleBaseRobot, p: dict):
 def simulate_runs(params: dict) -> dict:
     """The three runs of a parameter set: ``{"vs", "reference", "rigid"}`` ->
     :class:`~flexctrl.Trajectory`, the same robot, start and push."""
-    from .. import RigidArm, reference_for
+    from ..controllers import RigidArm, reference_for
     from ..sim import simulate
 
     p = complete(params)
