@@ -144,7 +144,7 @@ class Trajectory:
             raise InputError(f"trajectory metadata is not JSON-serializable: {exc}") from None
 
         def write(f: IO[bytes]) -> None:
-            np.savez_compressed(f, **{**arrays, "metadata": np.array(text)})
+            np.savez_compressed(f, allow_pickle=False, **{**arrays, "metadata": np.array(text)})
 
         return write_atomically(path, write)
 

@@ -23,7 +23,7 @@ def robot_table(p: dict) -> dict:
     arm = ARMS.get(p["arm"])
     source = arm.source if arm is not None else p["arm"]
     table = {"arm": source, **MOUNTS[p["mount"]].robot_table(),
-             "end_tip_frame": p["end_tip_frame"] or arm.end_tip_frame,
+             "end_tip_frame": p["end_tip_frame"] or (arm.end_tip_frame if arm else None),
              "gravity": [0.0, 0.0, -p["gravity"]]}
     if arm is not None and arm.locked_joints:
         table["locked_joints"] = list(arm.locked_joints)

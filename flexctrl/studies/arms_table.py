@@ -10,9 +10,9 @@ from collections import defaultdict
 from .arms import _RUNS, ARMS, AXES
 
 
-def _median(values: list[float]) -> float | None:
-    values = [v for v in values if v is not None and not math.isnan(v)]
-    return statistics.median(values) if values else None
+def _median(values: list[float | None]) -> float | None:
+    known = [v for v in values if v is not None and not math.isnan(v)]
+    return statistics.median(known) if known else None
 
 
 def _ratio(num, den) -> float | None:

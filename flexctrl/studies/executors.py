@@ -105,7 +105,10 @@ def probe_scheduler(scheduler: str, timeout: float = SCHEDULER_TIMEOUT) -> None:
     small number). An :class:`InputError` says what is there instead: nothing (refused,
     unreachable, timed out), a server that waits for the client to speak (e.g. a web
     server) or one that sends something else (its first bytes)."""
-    host, port = check_scheduler(scheduler)
+    address = check_scheduler(scheduler)
+    if address is None:
+        raise InputError(f"--scheduler {scheduler!r} is not an address to probe")
+    host, port = address
     where = f"--scheduler {scheduler!r}"
     try:
         sock = socket.create_connection((host, port), timeout=timeout)

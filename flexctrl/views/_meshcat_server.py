@@ -27,6 +27,7 @@ import argparse
 import os
 import signal
 import sys
+from typing import Any
 
 #: Address the web server listens on unless asked otherwise: this machine only.
 DEFAULT_HOST = "127.0.0.1"
@@ -82,7 +83,8 @@ def _serve(args: argparse.Namespace) -> int:
     class BoundApplication(tornado.web.Application):
         """meshcat's application, listening on ``web_host`` only."""
 
-        def listen(self, port: int, address: str | None = None, **kwargs: object) -> object:
+        def listen(self, port: int, address: str | None = None,  # type: ignore[override]
+                   **kwargs: Any) -> object:
             """Listen on ``port`` of ``web_host`` (``address`` is ignored)."""
             return super().listen(port, address=web_host, **kwargs)
 

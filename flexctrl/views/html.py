@@ -5,6 +5,7 @@ server unless given a viewer) and writes the page atomically."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import meshcat
 
@@ -17,7 +18,7 @@ from .scene import MeshcatView
 
 def export_html(source: Trajectory | str | Path, path: str | Path, *,
                 robot: FlexibleBaseRobot | None = None, viewer: meshcat.Visualizer | None = None,
-                host: str = DEFAULT_HOST, **animate: object) -> Path:
+                host: str = DEFAULT_HOST, **animate: Any) -> Path:
     """Animate a run and write it as a self-contained HTML file (atomically).
 
     Args:

@@ -249,7 +249,7 @@ class MeshcatView:
         framing: the whole arm, however tall)."""
         model, data = self.viz.model, self.viz.data
         fid = self.robot.end_tip_frame_id
-        pts = []
+        pts: list[np.ndarray] = []
         for q in qs:
             pin.forwardKinematics(model, data, q)
             pts.extend(data.oMi[j].translation.copy() for j in range(1, model.njoints))
@@ -311,7 +311,8 @@ class MeshcatView:
         tips = []
         fid = self.robot.end_tip_frame_id
         arrow_node = self.overlay["force"]
-        force_arrow = force_arrow and self.robot.base_axes is not None  # a force, not a torque
+        axes = self.robot.base_axes  # None: the base takes torques too, no force arrow
+        force_arrow = force_arrow and axes is not None
         if force_arrow:
             for part, geom, T in _arrow(0.15, 0.004):
                 arrow_node[part].set_object(geom, mg.MeshLambertMaterial(color=FORCE_COLOUR))
@@ -323,11 +324,11 @@ class MeshcatView:
             with anim.at_frame(self.viewer, frame_no) as frame:
                 for gid, name in nodes:
                     frame[name].set_transform(vdata.oMg[gid].homogeneous)
-                if force_arrow:
+                if force_arrow and axes is not None:
                     f = traj.f_ext[i]
                     on = bool(np.abs(f).max() > 0.0)
                     base = data.oMi[self.robot.base_joint_ids[-1]].translation
-                    direction = self.robot.base_axes.T @ f
+                    direction = axes.T @ f
                     angle = float(np.arctan2(direction[1], direction[0])) if on else 0.0
                     T = tf.translation_matrix(base) @ tf.rotation_matrix(angle, [0, 0, 1]) @ \
                         tf.translation_matrix([-0.055, 0.0, 0.0])

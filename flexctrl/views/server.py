@@ -126,11 +126,13 @@ class ServerWindow(ViewerWindow):
             else:
                 self.zmq_url = zmq_url
                 self.connect_zmq()
-                self.zmq_socket.send(b"url")
-                if not self.zmq_socket.poll(1e3 * timeout):
+                socket = self.zmq_socket
+                assert socket is not None, "connect_zmq opened it"
+                socket.send(b"url")
+                if not socket.poll(1e3 * timeout):
                     raise ServerError(f"no Meshcat server answered at {zmq_url} within "
                                       f"{timeout:g} s")
-                self.web_url = self.zmq_socket.recv().decode("utf-8")
+                self.web_url = socket.recv().decode("utf-8")
                 self.connect_zmq()  # meshcat does so too: the bridge wants a fresh peer
         except BaseException:
             self.close()
