@@ -359,6 +359,15 @@ def load_robot(
             raise ModelError(f"base joint {jn!r} is not in the model; its joints are "
                              f"{list(model.names)[1:]}")
     specs = {j.name: j for j in block.compliant_joints}
+    free_flyer = (len(base_joints) == 1 and model.joints[model.getJointId(
+        base_joints[0])].shortname() == "JointModelFreeFlyer")  # a URDF "floating" joint
+    if free_flyer:  # one stiffness for its six DOF; gravity off unless given
+        if base_stiffness is None and base_joints[0] in specs:
+            base_stiffness = specs[base_joints[0]].stiffness
+        if base_rest is None:
+            base_rest = np.zeros(6)
+        if gravity is None:
+            gravity = np.zeros(3)
     if base_stiffness is None:
         missing = [j for j in base_joints if j not in specs]
         if missing:
@@ -425,6 +434,8 @@ _AXES = {
     "x": (pin.JointModelPX, "flex_x"), "y": (pin.JointModelPY, "flex_y"),
     "z": (pin.JointModelPZ, "flex_z"), "rx": (pin.JointModelRX, "flex_rx"),
     "ry": (pin.JointModelRY, "flex_ry"), "rz": (pin.JointModelRZ, "flex_rz"),
+    # a free-flyer base (nq = 7, nv = 6): alone, see flexctrl.free_floating
+    "free": (pin.JointModelFreeFlyer, "free_flyer"),
 }
 
 #: Names the mount adds to the model: one joint per axis and the base body's frame.
@@ -589,8 +600,12 @@ def mount_on_compliant_base(
     ``("x", "y", "z", "rx", "ry", "rz")`` the ry axis turns with rx and the rz axis
     with both, so the three angles are intrinsic x-y-z (roll-pitch-yaw, R = Rx Ry Rz)
     Euler angles of the base, and its translations are along world axes because they
-    come first. Links welded to the arm's root (its fixed base) ride on the compliant
-    base and add to its mass.
+    come first. ``axes=("free",)`` makes the base one Pinocchio ``JointModelFreeFlyer``
+    (k = 6: the base twist in the base frame, linear then angular; nq = 7, the pose as
+    position and quaternion): a free-floating base with ``base_stiffness=0`` (a
+    spacecraft; gravity off unless given), see :mod:`flexctrl.free_floating`. Links
+    welded to the arm's root (its fixed base) ride on the compliant base and add to its
+    mass.
 
     The base's joints are called ``flex_x``, ..., ``flex_rz`` and its body
     ``flexible_base`` (:data:`MOUNT_JOINT_NAMES`, :data:`MOUNT_BODY_NAME`), with a
@@ -626,7 +641,7 @@ def mount_on_compliant_base(
         visual_model, collision_model: the arm's geometry when ``arm`` is a model.
         package_dirs: extra folders in which to look for meshes.
         gravity: gravity vector, m/s^2 (Pinocchio's default ``[0, 0, -9.81]`` if
-            omitted).
+            omitted; zero for a free-flyer base, ``axes=("free",)``).
         inertia_tolerance: the largest negative principal inertia of a link accepted as
             round-off (clipped to 0, with a warning), as a fraction of the arm's largest
             principal link inertia (see :func:`check_urdf_bodies`; URDF arms only).
@@ -643,6 +658,11 @@ def mount_on_compliant_base(
         raise ModelError(f"unknown base axes {bad or axes}; choose among {sorted(_AXES)}")
     if len(set(axes)) != len(axes):
         raise ModelError(f"base axes repeat: {axes}")
+    if "free" in axes and axes != ("free",):
+        raise ModelError(f"the free-flyer base axis 'free' stands alone (it has all six "
+                         f"DOF), got {axes}")
+    if axes == ("free",) and gravity is None:
+        gravity = np.zeros(3)  # a free-flyer base: a spacecraft, gravity off unless given
     base_mass = _checks.positive(base_mass, "base_mass")
     inertia_tolerance = _checks.nonnegative(inertia_tolerance, "inertia_tolerance")
     inertia = (np.eye(3) * 0.4 * base_mass * 0.05**2 if base_inertia is None
@@ -722,7 +742,7 @@ def mount_on_compliant_base(
     model.name = base.name
     if gravity is not None:
         model.gravity.linear = _checks.vector(gravity, 3, "gravity")
-    k = len(axes)
+    k = 6 if axes == ("free",) else len(axes)
     if joint_damping is None:
         joint_damping = np.asarray(model.damping[k:])
     spec = None

@@ -242,11 +242,12 @@ class FlexibleBaseRobot:
                 raise ModelError(
                     f"base joint {model.names[jid]!r} has velocity index {jm.idx_v}, expected {k}: "
                     "the base joints must be the root of the tree, listed root first")
-            if jm.nq != jm.nv:
+            if jm.nq != jm.nv and not (jm.shortname() == "JointModelFreeFlyer"
+                                       and len(base_joints) == 1):
                 raise ModelError(
                     f"base joint {model.names[jid]!r} has nq={jm.nq} != nv={jm.nv}; a base "
                     "deflection must be a plain difference of coordinates (use prismatic or "
-                    "revolute base joints)")
+                    "revolute base joints, or a single free-flyer joint)")
             k += jm.nv
         if k >= model.nv:
             raise ModelError(f"the base takes all {model.nv} velocity coordinates: no arm is left")
@@ -256,6 +257,13 @@ class FlexibleBaseRobot:
             j for j in range(1, model.njoints) if j not in ids)
         self.arm_joint_names: tuple[str, ...] = tuple(model.names[j] for j in self.arm_joint_ids)
         self.k: int = k
+        #: whether the base is one Pinocchio JointModelFreeFlyer (nq = 7, nv = 6: the
+        #: base pose as position and quaternion (x, y, z, w), its twist in the base
+        #: frame); see :mod:`flexctrl.free_floating`
+        self.free_flyer: bool = (len(ids) == 1
+                                 and model.joints[ids[0]].shortname() == "JointModelFreeFlyer")
+        #: number of base configuration coordinates (k, or 7 for a free-flyer base)
+        self.base_nq: int = sum(model.joints[j].nq for j in ids)
         self.n: int = model.nv - k
         self.nq: int = model.nq
         self.nv: int = model.nv
@@ -300,7 +308,14 @@ class FlexibleBaseRobot:
         self.D_m_diagonal = _checks.diagonal_or_none(self.D_m)
         #: configuration at which every spring is relaxed (arm at Pinocchio's neutral)
         self.q_rest = pin.neutral(model)
-        self.q_rest[:k] = self.base_rest
+        if self.free_flyer:  # the rest pose: the identity moved by base_rest (base frame)
+            self.q_rest = pin.integrate(model, self.q_rest,
+                                        np.concatenate([self.base_rest, np.zeros(n)]))
+        else:
+            self.q_rest[:k] = self.base_rest
+        #: whether the base is a free flyer with no spring and no damper (a space robot)
+        self.free_floating: bool = (self.free_flyer and not self.K_b.any()
+                                    and not self.D_b.any())
 
         # Arm = every body outside the base: the subtrees hanging from the base.
         self.arm_root_ids: tuple[int, ...] = tuple(
@@ -333,7 +348,8 @@ class FlexibleBaseRobot:
     @property
     def _q_name(self) -> str:
         """How errors name a configuration: its parts, so that a shape says what it is."""
-        return f"q (configuration: {self.k} base + {self.nq - self.k} arm coordinates)"
+        return (f"q (configuration: {self.base_nq} base + {self.nq - self.base_nq} arm "
+                "coordinates)")
 
     @property
     def data(self) -> pin.Data:
@@ -395,7 +411,7 @@ class FlexibleBaseRobot:
             InputError: another length (naming the continuous joints and both accepted
                 lengths), a non-finite value, or a ``(cos, sin)`` pair off the unit circle.
         """
-        nq_arm, n = self.nq - self.k, self.n
+        nq_arm, n = self.nq - self.base_nq, self.n
         model = self.model
         size = np.size(arm) if not isinstance(arm, str) else -1
         if not self.continuous_joint_names or nq_arm == n or size not in (n, nq_arm):
@@ -410,7 +426,7 @@ class FlexibleBaseRobot:
         values = _checks.vector(arm, size, "arm configuration")
         if size == nq_arm:
             for name in self.continuous_joint_names:
-                i = model.joints[model.getJointId(name)].idx_q - self.k
+                i = model.joints[model.getJointId(name)].idx_q - self.base_nq
                 norm = float(np.hypot(values[i], values[i + 1]))
                 if abs(norm - 1.0) > 1e-6:
                     raise InputError(
@@ -427,7 +443,7 @@ class FlexibleBaseRobot:
             joint = model.joints[j]
             if joint.nv == 0:
                 continue
-            iq, iv = joint.idx_q - self.k, joint.idx_v - self.k
+            iq, iv = joint.idx_q - self.base_nq, joint.idx_v - self.k
             if joint.nq == 2 and joint.nv == 1:
                 out[iq:iq + 2] = np.cos(values[iv]), np.sin(values[iv])
             else:
@@ -446,6 +462,10 @@ class FlexibleBaseRobot:
         """
         arm = self.arm_configuration(arm)
         base = np.zeros(self.k) if base is None else _checks.vector(base, self.k, "base deflection")
+        if self.free_flyer:  # the rest pose moved by the twist ``base`` (base frame)
+            return np.concatenate([pin.integrate(self.model, self.q_rest,
+                                                 np.concatenate([base, np.zeros(self.n)])
+                                                 )[:self.base_nq], arm])
         return np.concatenate([self.base_rest + base, arm])
 
     # ------------------------------------------------------------- statics
@@ -458,8 +478,9 @@ class FlexibleBaseRobot:
 
     def _base_unit(self, i: int, per: str = "m") -> str:
         """The unit of base coordinate ``i``'s stiffness (``per="m"``) or position."""
-        prismatic = self.model.joints[self.base_joint_ids[i]].shortname().startswith(
-            "JointModelP")
+        prismatic = (i < 3 if self.free_flyer else  # a free flyer: linear, then angular
+                     self.model.joints[self.base_joint_ids[i]].shortname().startswith(
+                         "JointModelP"))
         if per == "m":
             return "N/m" if prismatic else "N m/rad"
         return "m" if prismatic else "rad"
@@ -523,6 +544,14 @@ class FlexibleBaseRobot:
                        <= self.model.upperPositionLimit[self.model.joints[j].idx_q])]
         if outside:
             raise ModelError(f"arm posture outside its joint limits: {outside} (rad, m)")
+        if self.free_flyer:  # the rest pose, if nothing loads the base
+            load = pin.computeGeneralizedGravity(model, data, q)[:k]
+            if np.abs(load).max() > 0.0:
+                raise ModelError(
+                    f"a free-flyer base under gravity {model.gravity.linear.tolist()} m/s^2 "
+                    "has no static equilibrium flexctrl computes (a free-floating one has "
+                    "none at all): build it without gravity (the default for axes=('free',))")
+            return q
         lo = self.model.lowerPositionLimit[:k]
         hi = self.model.upperPositionLimit[:k]
         scale = 1.0

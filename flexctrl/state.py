@@ -220,7 +220,7 @@ class RobotState:
             # the base row of Eq. (1) with the external force, which the controller
             # cannot know, left out: V_b_dot = a0 + G q_ddot
             load = self.c_b + robot.D_b @ self.base_velocity + robot.K_b @ (
-                q[:k] - robot.base_rest)
+                self.base_deflection if robot.free_flyer else q[:k] - robot.base_rest)
             # one Cholesky solve for both, -H_b^-1 [load, H_bm] (LAPACK's dposv, called
             # directly: numpy's solve costs three times as much at this size)
             rhs = np.empty((k, robot.n + 1))
@@ -385,8 +385,13 @@ class RobotState:
 
     @cached_property
     def base_deflection(self) -> np.ndarray:
-        """:math:`\\Delta X_b` (k,), m or rad: base position minus the spring's rest."""
-        return self.q[: self.robot.k] - self.robot.base_rest
+        """:math:`\\Delta X_b` (k,), m or rad: base position minus the spring's rest (for a
+        free-flyer base, the twist in the base frame that moves the rest pose to the
+        base's pose, ``pin.difference``: m, then rad)."""
+        r = self.robot
+        if r.free_flyer:
+            return pin.difference(r.model, r.q_rest, self.q)[: r.k]
+        return self.q[: r.k] - r.base_rest
 
     @cached_property
     def spring_force(self) -> np.ndarray:

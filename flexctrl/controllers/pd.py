@@ -26,14 +26,14 @@ class JointPD(Controller):
     def __init__(self, robot: FlexibleBaseRobot, q_des: ArrayLike, K_p: ArrayLike = 10.0,
                  K_d: ArrayLike = 0.5) -> None:
         super().__init__(robot)
-        if robot.nq != robot.nv:
+        if robot.nq - robot.base_nq != robot.n:
             raise InputError("JointPD needs an arm whose joints have nq == nv")
         self.q_des = _checks.vector(q_des, robot.n, "q_des (desired arm joint positions)")
         self.K_p = _checks.positive_semidefinite(K_p, robot.n, "K_p")
         self.K_d = _checks.positive_semidefinite(K_d, robot.n, "K_d")
 
     def compute(self, t: float, state: RobotState) -> ControlOutput:
-        k = self.robot.k
+        k = self.robot.base_nq  # the arm's first coordinate (k, or 7 for a free flyer)
         tau = self.K_p @ (self.q_des - state.q[k:]) - self.K_d @ state.arm_velocity
         return ControlOutput(tau)
 

@@ -106,8 +106,8 @@ class PinocchioPlant(Plant):
     Each call of :meth:`integrate` takes ``ceil((t_end - t_start) / integration_step)``
     equal RK4 steps; a stage's input is the force at the stage's time (from the right
     at the step's start and middle, from the left at its end). Configurations on a Lie
-    group (continuous joints) advance along ``pin.integrate`` (RK4 in local
-    coordinates).
+    group (continuous joints, a free-flyer base) advance along ``pin.integrate`` (RK4
+    in local coordinates; never ``q + v dt``).
 
     For Euclidean configurations the RK4 step runs in C++ (:mod:`flexctrl.native`:
     the same arithmetic around the same Pinocchio ABA, without the Python glue between
@@ -133,7 +133,11 @@ class PinocchioPlant(Plant):
         self._nq = nq
         # u = [F_ext; tau] - K (q - q_rest) - D v  ==  u_in + Kq_rest - KD @ [q; v]
         Kq = np.zeros((nv, nq))
-        Kq[:k, :k] = robot.K_b
+        if robot.free_flyer:  # its spring acts on pin.difference(q_rest, q): see _spring
+            self._K_free = robot.K_b if robot.K_b.any() else None
+        else:
+            Kq[:k, :k] = robot.K_b
+            self._K_free = None
         self._KD = np.hstack([Kq, robot.damping_matrix])
         self._Kq_rest = Kq @ robot.q_rest
         self._core = self._native_core(native)
@@ -196,7 +200,17 @@ class PinocchioPlant(Plant):
             except Exception:
                 return self._core.acceleration(y, *_arrays(f_ext, tau))
         u = np.concatenate((f_ext, tau)) + self._Kq_rest
+        if self._K_free is not None:
+            u = u - self._spring(y[:self._nq])
         return pin.aba(self._model, self._data, y[:self._nq], y[self._nq:], u - self._KD @ y)
+
+    def _spring(self, q: np.ndarray) -> np.ndarray:
+        """A free-flyer base's spring force (nv,): ``K_b`` times the base twist (base
+        frame) from the rest pose to ``q``, zero on the arm."""
+        out = np.zeros(self.robot.nv)
+        k = self.robot.k
+        out[:k] = self._K_free @ pin.difference(self._model, self.robot.q_rest, q)[:k]
+        return out
 
     def integrate(self, t_start: float, t_end: float, tau: np.ndarray,
                   force: ForceProfile) -> None:
@@ -272,12 +286,18 @@ class PinocchioPlant(Plant):
         model, data, nq, KD = self._model, self._data, self._nq, self._KD
         nv = self.robot.nv
 
+        spring = self._spring if getattr(self, "_K_free", None) is not None else None
+
         def accel(z: np.ndarray, u: np.ndarray) -> np.ndarray:
+            if spring is not None:
+                u = u - spring(z[:nq])
             return pin.aba(model, data, z[:nq], z[nq:], u - KD @ z)
 
         def advance(z: np.ndarray, c: float, dz: np.ndarray) -> np.ndarray:
             return np.concatenate((pin.integrate(model, z[:nq], c * dz[:nv]), z[nq:] + c * dz[nv:]))
 
+        if self.robot.free_flyer:
+            return self._rkmk4(y, h, ua, um, ub, accel)
         k1 = np.concatenate((y[nq:], accel(y, ua)))
         y2 = advance(y, 0.5 * h, k1)
         k2 = np.concatenate((y2[nq:], accel(y2, um)))
@@ -286,6 +306,32 @@ class PinocchioPlant(Plant):
         y4 = advance(y, h, k3)
         k4 = np.concatenate((y4[nq:], accel(y4, ub)))
         return advance(y, h / 6.0, k1 + 2.0 * (k2 + k3) + k4)
+
+    def _rkmk4(self, y: np.ndarray, h: float, ua: np.ndarray, um: np.ndarray,
+               ub: np.ndarray, accel) -> np.ndarray:
+        """RK4 of Munthe-Kaas for a free-flyer base (SE(3) is not commutative): the
+        configuration's stages are ``pin.integrate(q, xi)`` and their velocities are
+        mapped back to the tangent at ``q`` through the inverse of
+        ``pin.dIntegrate(q, xi)`` (the dexp^-1 of RKMK), which keeps the step's order 4
+        (without it, the base pose loses two orders and the momentum drifts)."""
+        model, nq, nv = self._model, self._nq, self.robot.nv
+        q0, v0 = y[:nq], y[nq:]
+        arg = pin.ArgumentPosition.ARG1
+
+        def stage(xi: np.ndarray, v: np.ndarray, u: np.ndarray):
+            q = pin.integrate(model, q0, xi)
+            a = accel(np.concatenate((q, v)), u)
+            if not xi.any():
+                return v, a
+            return np.linalg.solve(pin.dIntegrate(model, q0, xi, arg), v), a
+
+        k1, a1 = stage(np.zeros(nv), v0, ua)
+        k2, a2 = stage(0.5 * h * k1, v0 + 0.5 * h * a1, um)
+        k3, a3 = stage(0.5 * h * k2, v0 + 0.5 * h * a2, um)
+        k4, a4 = stage(h * k3, v0 + h * a3, ub)
+        xi = (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        return np.concatenate((pin.integrate(model, q0, xi),
+                               v0 + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)))
 
     def describe(self) -> dict:
         return {"type": "PinocchioPlant", "integrator": "RK4",

@@ -191,10 +191,10 @@ def simulate(
 
     meta = {
         "robot": robot.name, "robot_source": robot.source, "k": robot.k, "n": robot.n,
-        "nq": robot.nq, "nv": robot.nv,
+        "nq": robot.nq, "nv": robot.nv, "base_nq": robot.base_nq,
+        "free_flyer": robot.free_flyer,
         "base_joints": list(robot.base_joint_names), "arm_joints": list(robot.arm_joint_names),
-        "base_units": ["m" if robot.model.joints[j].shortname().startswith("JointModelP")
-                       else "rad" for j in robot.base_joint_ids],
+        "base_units": [robot._base_unit(i, per="") for i in range(robot.k)],
         "duration": n_periods * period, "control_period": period,
         "integration_step": getattr(plant, "integration_step", integration_step),
         "plant": plant.describe(),
@@ -332,8 +332,16 @@ class _Record:
         return Trajectory(
             t=grid[:rows].copy(), q=y[:, :nq].copy(), v=y[:, nq:].copy(),
             tau=self.tau[:rows], f_ext=self.f[:rows], base_acceleration=self.a[:rows],
-            base_deflection=y[:, :k] - robot.base_rest,
+            base_deflection=(_free_flyer_deflection(robot, y[:, :nq]) if robot.free_flyer
+                             else y[:, :k] - robot.base_rest),
             signals=sig, metadata=meta, status=status, message=message, stop_time=stop_time)
+
+
+def _free_flyer_deflection(robot: FlexibleBaseRobot, q: np.ndarray) -> np.ndarray:
+    """A free-flyer base's deflection at each row of ``q``: the base twist (base frame,
+    m and rad) that moves its rest pose to the pose in ``q`` (``pin.difference``)."""
+    return np.array([pin.difference(robot.model, robot.q_rest, row)[:robot.k] for row in q]
+                    ).reshape(len(q), robot.k)
 
 
 def _loop(plant: Plant, controller, force, grid: np.ndarray, inner: dict, bounds: StateBounds,
@@ -344,7 +352,7 @@ def _loop(plant: Plant, controller, force, grid: np.ndarray, inner: dict, bounds
     nq, nv, k, n = robot.nq, robot.nv, robot.k, robot.n
     y_center = np.concatenate((robot.q_rest, np.zeros(nv)))
     y_bound = np.full(nq + nv, np.inf)
-    y_bound[:k] = bounds.max_base_deflection
+    y_bound[:robot.base_nq] = bounds.max_base_deflection
     y_bound[nq:] = bounds.max_speed
     y_log, tau_log, f_log, a_log = record.y, record.tau, record.f, record.a
     n_periods = len(grid) - 1

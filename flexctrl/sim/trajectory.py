@@ -111,8 +111,9 @@ class Trajectory:
                        f"signals are {sorted(self.signals)}")
 
     def arm_q(self) -> np.ndarray:
-        """Arm joint positions (N, nq - k)."""
-        return self.q[:, self.k:]
+        """Arm joint positions (N, nq - k; for a free-flyer base, whose pose takes 7
+        coordinates, the columns after them)."""
+        return self.q[:, self.metadata.get("base_nq", self.k):]
 
     def save(self, path: str | Path) -> Path:
         """Write a compressed ``.npz``: the core arrays, each signal under its own

@@ -57,7 +57,7 @@ class PostureTask(Task):
     def error(self, state: RobotState) -> np.ndarray:
         """:math:`q^{nom} \\ominus q` (n,), rad or m."""
         robot = state.robot
-        k = robot.k
+        k = robot.base_nq  # the arm's first coordinate (k, or 7 for a free flyer)
         if self.nominal is None:
             self.nominal = state.q[k:].copy()
         elif self.nominal.shape != (robot.nq - k,):
@@ -68,7 +68,7 @@ class PostureTask(Task):
             return self.nominal - state.q[k:]
         target = state.q.copy()
         target[k:] = self.nominal
-        return pin.difference(robot.model, state.q, target)[k:]
+        return pin.difference(robot.model, state.q, target)[robot.k:]
 
     def reference(self, state: RobotState, t: float) -> np.ndarray:
         return self.K_p * self.error(state) - self.K_v * state.arm_velocity
