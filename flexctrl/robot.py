@@ -264,6 +264,11 @@ class FlexibleBaseRobot:
                                  and model.joints[ids[0]].shortname() == "JointModelFreeFlyer")
         #: number of base configuration coordinates (k, or 7 for a free-flyer base)
         self.base_nq: int = sum(model.joints[j].nq for j in ids)
+        #: a name for each base velocity coordinate (k): the base joints' names, or for a
+        #: free flyer its name with _x, _y, _z, _rx, _ry, _rz (base-frame twist)
+        self.base_coordinate_names: tuple[str, ...] = (
+            tuple(f"{base_joints[0]}_{c}" for c in ("x", "y", "z", "rx", "ry", "rz"))
+            if self.free_flyer else base_joints)
         self.n: int = model.nv - k
         self.nq: int = model.nq
         self.nv: int = model.nv

@@ -265,7 +265,7 @@ class VSController(Controller):
         force = done[self._force_slot]
         self.vs_reach = level_reach(force.rows, np.concatenate(above) if above else None,
                                     force.metric)
-        axes = [self.robot.base_joint_names[i].removeprefix("flex_") for i in
+        axes = [self.robot.base_coordinate_names[i].removeprefix("flex_") for i in
                 (range(self.robot.k) if self.imposed_force.axes is None
                  else self.imposed_force.axes)]
         weak = [r for r in self.vs_reach if r.index < self.reach_threshold]
