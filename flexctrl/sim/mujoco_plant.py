@@ -21,7 +21,8 @@ Robots it can build: the paper robot (``robot.spec == {'kind': 'paper'}``), robo
 :func:`flexctrl.load_robot` (``kind`` ``'urdf'``) and of
 :func:`flexctrl.mount_on_compliant_base` from a URDF or an example-robot-data name
 (``kind`` ``'mount'``). Not: robots without a spec (a mount of a Pinocchio model, a
-``FlexibleBaseRobot`` made by hand), robots with ``nq != nv`` (continuous joints), and
+``FlexibleBaseRobot`` made by hand), robots with ``nq != nv`` (continuous joints; a
+free-flyer base is built, as MuJoCo's free joint: see below), and
 stiffness or damping matrices that are not diagonal (MuJoCo's springs and dampers act
 per joint).
 
@@ -50,6 +51,14 @@ body serially, each about its axis in the frame the previous ones reached - the 
 flexctrl builds from one-DOF joints. The arm's top-level bodies are attached at the
 mount placement (names prefixed ``arm/``); the locked joints are removed, their bodies
 welded at the locked position (turned about or moved along the joint's axis).
+
+A free-flyer base (``axes=("free",)``, or a URDF ``floating`` joint, which MuJoCo imports
+as a free joint) is MuJoCo's free joint, without spring or damper. Its coordinates differ
+from Pinocchio's and are mapped: qpos holds the quaternion w first (Pinocchio: x y z w),
+and qvel the base's linear velocity in the world frame (Pinocchio: in the base frame; the
+angular velocity is in the base frame in both), so :class:`MujocoPlant` turns the linear
+velocity, its rate (dv_b/dt = R^T dv_w/dt - omega_b x v_b) and the
+base force (MuJoCo's linear dofs take it in the world frame) between the two frames.
 """
 
 from __future__ import annotations
@@ -87,6 +96,9 @@ BASE_AXES = {
     "ry": (mujoco.mjtJoint.mjJNT_HINGE, (0.0, 1.0, 0.0)),
     "rz": (mujoco.mjtJoint.mjJNT_HINGE, (0.0, 0.0, 1.0)),
 }
+
+#: The name of a mounted free-flyer base's MuJoCo free joint (flexctrl's: ``free_flyer``).
+FREE_JOINT_NAME = "free_flyer"
 
 #: Prefix of the arm's names in a mounted robot's model (MuJoCo warns on an empty one).
 ARM_PREFIX = "arm/"
@@ -170,6 +182,11 @@ def _rotation(quat: np.ndarray) -> np.ndarray:
     R = np.zeros(9)
     mujoco.mju_quat2Mat(R, np.asarray(quat, dtype=float))
     return R.reshape(3, 3)
+
+
+def _base_rotation(q: np.ndarray) -> np.ndarray:
+    """A free-flyer base's rotation from flexctrl's q (quaternion x y z w at 3:7)."""
+    return _rotation(np.array([q[6], q[3], q[4], q[5]]))
 
 
 def _weld(joint: mujoco.MjsJoint, position: float) -> None:
@@ -276,7 +293,7 @@ def _mounted_robot_spec(robot: FlexibleBaseRobot) -> mujoco.MjSpec:
     imports it, attached to the base body on its joint chain, as ``robot.spec`` says."""
     spec = robot.spec
     axes = list(spec["axes"])
-    k = len(axes)
+    k = robot.k
     arm = urdf_spec(_read(arm_urdf_path(spec["arm"]), robot))
     for name, position in spec["locked_joints"].items():
         joint = arm.joint(name)
@@ -298,9 +315,15 @@ def _mounted_robot_spec(robot: FlexibleBaseRobot) -> mujoco.MjSpec:
         fullinertia=[inertia[0, 0], inertia[1, 1], inertia[2, 2],
                      inertia[0, 1], inertia[0, 2], inertia[1, 2]],
         explicitinertial=True)
+    if axes == ["free"]:  # a free-flyer base: MuJoCo's free joint, no spring, no damper
+        if np.any(robot.K_b) or np.any(robot.D_b):
+            raise InputError(f"MujocoPlant builds a free-flyer base without spring or damper "
+                             f"only; {robot.name!r} has K_b or D_b != 0")
+        base.add_freejoint(name=FREE_JOINT_NAME)
+        axes = []
     stiffness = _diagonal(spec["base_stiffness"], k, "base_stiffness")
     base_damping = _diagonal(spec["base_damping"], k, "base_damping")
-    for axis, K, D in zip(axes, stiffness, base_damping, strict=True):
+    for axis, K, D in zip(axes, stiffness[:len(axes)], base_damping[:len(axes)], strict=True):
         joint_type, direction = BASE_AXES[axis]
         joint = base.add_joint(name=f"flex_{axis}", type=joint_type, axis=direction)
         no_extras(joint, damping=D, stiffness=K, springref=0.0)
@@ -327,8 +350,10 @@ def check_buildable(robot: FlexibleBaseRobot) -> None:
     if kind not in ("paper", "urdf", "mount"):
         raise InputError(f"MujocoPlant cannot build a robot of kind {kind!r} (it builds "
                          "'paper', 'urdf' and 'mount' robots)")
-    if robot.nq != robot.nv:
-        raise InputError(f"MujocoPlant needs nq == nv (one-DOF joints only); {robot.name!r} "
+    if robot.nq - robot.base_nq != robot.n or (robot.base_nq != robot.k
+                                               and not robot.free_flyer):
+        raise InputError(f"MujocoPlant needs nq == nv (one-DOF joints only, or a free-flyer "
+                         f"base); {robot.name!r} "
                          f"has nq = {robot.nq}, nv = {robot.nv} (a continuous, free or "
                          "spherical joint): MuJoCo's coordinates would differ from flexctrl's")
     for matrix, what in ((robot.K_b, "base stiffness K_b"), (robot.D_b, "base damping D_b"),
@@ -407,7 +432,7 @@ def coordinate_map(robot: FlexibleBaseRobot, model: mujoco.MjModel
         InputError: a joint missing on either side, of another type, or ``nq != nv``.
     """
     pin_model = robot.model
-    if model.nq != model.nv:
+    if model.nq - model.nv != robot.nq - robot.nv:
         raise InputError(f"the MuJoCo model has nq = {model.nq} != nv = {model.nv} (a free "
                          "or ball joint); MujocoPlant needs one-DOF joints only")
     names = joint_names(model)
@@ -420,6 +445,12 @@ def coordinate_map(robot: FlexibleBaseRobot, model: mujoco.MjModel
         name, joint = pin_model.names[jid], pin_model.joints[jid]
         j = names.index(name)
         kind = joint.shortname()
+        if kind == "JointModelFreeFlyer" and model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:
+            # MuJoCo: position, quaternion w x y z; Pinocchio: position, quaternion x y z w
+            adr = model.jnt_qposadr[j]
+            qpos_index[joint.idx_q:joint.idx_q + 7] = adr + np.array([0, 1, 2, 4, 5, 6, 3])
+            dof_index[joint.idx_v:joint.idx_v + 6] = model.jnt_dofadr[j] + np.arange(6)
+            continue
         expected = (mujoco.mjtJoint.mjJNT_SLIDE if kind.startswith("JointModelP")
                     else mujoco.mjtJoint.mjJNT_HINGE if kind.startswith("JointModelR")
                     else None)
@@ -442,7 +473,8 @@ def _check_coefficients(robot: FlexibleBaseRobot, model: mujoco.MjModel,
     stiffness = np.asarray(model.jnt_stiffness, dtype=float).reshape(model.njnt, -1)[:, 0]
     damping = np.asarray(model.dof_damping, dtype=float).reshape(model.nv, -1)[:, 0]
     got = {"base stiffness": stiffness[joint_of_dof[:k]],
-           "base rest position": model.qpos_spring[qpos_index[:k]],
+           "base rest position": (robot.base_rest if robot.free_flyer  # no spring: no rest
+                                  else model.qpos_spring[qpos_index[:k]]),
            "base damping": damping[dof_index[:k]],
            "joint damping": damping[dof_index[k:]],
            "arm joint stiffness": stiffness[joint_of_dof[k:]]}
@@ -542,6 +574,9 @@ class MujocoPlant(Plant):
         data = self.data
         mujoco.mj_resetData(self.model, data)
         data.qpos[self._qpos_index] = q
+        if r.free_flyer:  # MuJoCo's free joint: world-frame linear velocity
+            v = v.copy()
+            v[:3] = _base_rotation(q) @ v[:3]
         data.qvel[self._dof_index] = v
         self._publish()
 
@@ -552,6 +587,8 @@ class MujocoPlant(Plant):
             q, v = data.qpos.copy(), data.qvel.copy()
         else:
             q, v = data.qpos[self._qpos_index], data.qvel[self._dof_index]
+        if self.robot.free_flyer:  # MuJoCo's world-frame linear velocity to the base frame
+            v[:3] = _base_rotation(q).T @ v[:3]
         q.flags.writeable = v.flags.writeable = False
         self._q, self._v = q, v
 
@@ -562,10 +599,24 @@ class MujocoPlant(Plant):
         probe.qpos[:] = data.qpos
         probe.qvel[:] = data.qvel
         probe.time = data.time
-        probe.qfrc_applied[self._base_dofs] = f_ext
+        probe.qfrc_applied[self._base_dofs] = self._base_force(f_ext)
         probe.qfrc_applied[self._arm_dofs] = tau
         mujoco.mj_forward(self.model, probe)
-        return probe.qacc.copy() if self._identity else probe.qacc[self._dof_index]
+        a = probe.qacc.copy() if self._identity else probe.qacc[self._dof_index]
+        if self.robot.free_flyer:
+            # v_b = R^T v_world, so dv_b/dt = R^T dv_world/dt - omega x v_b
+            v = self._v
+            a[:3] = _base_rotation(self._q).T @ a[:3] - np.cross(v[3:6], v[:3])
+        return a
+
+    def _base_force(self, f_ext: np.ndarray) -> np.ndarray:
+        """The base's generalized force in MuJoCo's coordinates: a free joint's linear
+        dofs take the force in the world frame (flexctrl's is in the base frame)."""
+        if not self.robot.free_flyer:
+            return f_ext
+        f = np.array(f_ext, dtype=float)
+        f[:3] = _base_rotation(self._q) @ f[:3]
+        return f
 
     def integrate(self, t_start: float, t_end: float, tau: np.ndarray,
                   force: ForceProfile) -> None:
@@ -581,7 +632,12 @@ class MujocoPlant(Plant):
         data.time = t_start
         forces = [force(t_start + s * h, 1) for s in range(steps)]
         first = forces[0]
-        if all(f is first for f in forces):  # one value for every step (a constant force)
+        if self.robot.free_flyer and any(np.any(f) for f in forces):
+            for f in forces:  # the base force turns with the base: one step at a time
+                self._q = data.qpos[self._qpos_index]
+                qfrc[base] = self._base_force(f)
+                mujoco.mj_step(model, data)
+        elif all(f is first for f in forces):  # one value for every step (a constant force)
             qfrc[base] = first
             mujoco.mj_step(model, data, nstep=steps)
         else:
