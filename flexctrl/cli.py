@@ -300,6 +300,10 @@ def cmd_run(args) -> int:
     scenario = read_scenario(args.scenario)
     name = Path(scenario["source"]).stem
     out = _out_folder(args.out)
+    from .robot_scenario import FREE_FLOATING_CONTROLLERS
+    if scenario["controller"]["type"] in FREE_FLOATING_CONTROLLERS:  # no VS, no push
+        from .free_floating_demo import run_free_floating_scenario
+        return run_free_floating_scenario(scenario, out, name)
     start = time.perf_counter()
     robot = scenario_robot(scenario)
     runs = run_with_references(scenario, robot)

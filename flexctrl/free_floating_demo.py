@@ -138,6 +138,88 @@ def singular_points(robot: FlexibleBaseRobot, traj: Trajectory,
     return out
 
 
+# ------------------------------------------------------------ flexctrl run
+def free_floating_references(scenario, robot: FlexibleBaseRobot, controller
+                             ) -> dict[str, Trajectory]:
+    """A free-floating scenario's run (under its controller type's name) and, on the same
+    robot, start and path, the baseline that ignores the base (``"FixedBaseJacobian"``;
+    the generalized-Jacobian controller instead when the scenario's is that baseline)."""
+    from .robot_scenario import run_scenario
+
+    kind = scenario["controller"]["type"]
+    path = controller.path
+    other, cls = (("GeneralizedJacobian", ffc.GeneralizedJacobianControl)
+                  if isinstance(controller, ffc.FixedBaseJacobianControl)
+                  else ("FixedBaseJacobian", ffc.FixedBaseJacobianControl))
+    reference = cls(robot, path.displacement, path.duration, K_p=controller.K_p,
+                    K_v=controller.K_v, posture_gains=controller.posture_gains)
+    return {kind: run_scenario(scenario, robot, controller=controller),
+            other: run_scenario(scenario, robot, controller=reference)}
+
+
+def free_floating_figure(robot: FlexibleBaseRobot, runs: dict[str, Trajectory],
+                         title: str):
+    """A figure of free-floating runs: (a) the first run's arm joint angles, (b) each
+    run's base attitude change, (c) end-tip error, (d) system momentum change."""
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 2, figsize=(11.0, 7.5), constrained_layout=True)
+    (ax_a, ax_b), (ax_c, ax_d) = axes
+    first = next(iter(runs.values()))
+    for i in range(robot.n):
+        ax_a.plot(first.t, np.degrees(first.arm_q()[:, i]), label=f"joint {i + 1}")
+    ax_a.set(xlabel="time (s)", ylabel="joint angle (deg)",
+             title=f"(a) arm joints, {next(iter(runs))}")
+    ax_a.legend(fontsize=7, ncol=2)
+    for label, traj in runs.items():
+        att = np.linalg.norm(traj.signals[ffc.ATTITUDE], axis=1)
+        err = np.linalg.norm(traj.signals[ffc.TIP_ERROR], axis=1)
+        h = np.array([ff.momentum(robot.state(q, v)) for q, v in
+                      zip(traj.q[::10], traj.v[::10], strict=True)])
+        ax_b.semilogy(traj.t, np.maximum(att, 1e-16), label=label)
+        ax_c.semilogy(traj.t, np.maximum(1e3 * err, 1e-16), label=label)
+        ax_d.semilogy(traj.t[::10], np.maximum(np.abs(h - h[0]).max(axis=1), 1e-18),
+                      label=label)
+    ax_b.set(xlabel="time (s)", ylabel="base attitude change (rad)",
+             title="(b) base attitude |log(R0^T R_b)|")
+    ax_c.set(xlabel="time (s)", ylabel="end-tip error (mm)", title="(c) end-tip error")
+    ax_d.set(xlabel="time (s)", ylabel="momentum change (N s, N m s)",
+             title="(d) system momentum change (largest component)")
+    for ax in (ax_b, ax_c, ax_d):
+        ax.legend(fontsize=8)
+    fig.suptitle(title)
+    return fig
+
+
+def run_free_floating_scenario(scenario, out, name: str) -> int:
+    """``flexctrl run`` of a free-floating scenario: the run and its baseline saved as
+    ``OUT/<name>.npz`` (and ``<name>_<baseline>.npz``), a figure ``OUT/<name>.png``, the
+    figures printed. Exit status 1 if the scenario's run did not complete."""
+    import time
+
+    from .plots import save
+    from .robot_scenario import run_with_references, scenario_robot
+
+    start = time.perf_counter()
+    robot = scenario_robot(scenario)
+    runs = run_with_references(scenario, robot)
+    wall = time.perf_counter() - start
+    labels = list(runs)
+    runs[labels[0]].save(out / f"{name}.npz")
+    runs[labels[1]].save(out / f"{name}_{labels[1]}.npz")
+    save(free_floating_figure(robot, runs, f"{labels[0]} on {robot.name}"), out / f"{name}.png")
+    displacement = runs[labels[0]].metadata["controller"].get("displacement", (1.0, 0, 0))
+    print(f"{name}: {len(runs)} runs of {runs[labels[0]].t[-1]:.2f} s, {wall:.1f} s")
+    for label, traj in runs.items():
+        s = summarize(robot, traj, label, displacement)
+        print(f"  {label}: {s.status}{' (' + traj.message + ')' if traj.message else ''}; "
+              f"base attitude change {s.attitude_change:.3g} rad, final end-tip error "
+              f"{s.tip_error_final:.3g} m, max joint speed {s.max_joint_speed:.3g} rad/s, "
+              f"momentum drift {s.momentum_drift:.2g} (relative)")
+    print(f"  wrote {out / (name + '.npz')}, {out / (name + '.png')}")
+    return 0 if runs[labels[0]].completed else 1
+
+
 def report() -> str:
     """The satellite's figures as text."""
     robot = ff.satellite_panda()

@@ -13,16 +13,20 @@ The tables and their keys:
   3-vector is a diagonal -, ``joint_damping``, ``end_tip_frame``, ``locked_joints``,
   ``package_dirs``, ``gravity``).
   A relative ``arm``, ``urdf`` or ``package_dirs`` path is relative to the TOML file's
-  folder (read as an absolute path, so a saved run reloads from anywhere).
+  folder (read as an absolute path, so a saved run reloads from anywhere); a bare
+  ``urdf`` file name that is not there but is one of flexctrl's ``urdf/`` files is that
+  file. ``axes = ["free"]`` with ``base_stiffness = 0`` is a free-floating base.
 * ``[start]``: ``arm_q`` (rad or m, one value per joint - a continuous joint's angle -
   or Pinocchio's coordinates; the arm's neutral if omitted, see
   :meth:`~flexctrl.FlexibleBaseRobot.arm_configuration`) and ``equilibrium`` (true: the
   base at its static equilibrium under gravity; false: at the springs' rest).
 * ``[push]`` (optional): ``magnitude`` N, ``start`` s, ``duration`` s and
   ``direction`` (k values, along the base coordinates).
-* ``[controller]``: ``type`` (``PIVS``, ``RLVS``, ``PFVS``) and that controller's keyword
-  arguments (``directions``, ``g_b``, ``orientation``, ``vs_axes``,
-  ``base_acceleration``, ...).
+* ``[controller]``: ``type`` (``PIVS``, ``RLVS``, ``PFVS``; for a free-floating robot
+  also ``Reactionless``, ``GeneralizedJacobian``, ``FixedBaseJacobian``,
+  ``SingularityConsistentPath``: :mod:`flexctrl.controllers.free_floating`) and that
+  controller's keyword arguments (``directions``, ``g_b``, ``orientation``, ``vs_axes``,
+  ``base_acceleration``, ...; ``displacement``, ``duration``, ``joints``, ...).
 * ``[run]``: ``duration`` s, ``control_period`` s, ``torque_limits`` (``"urdf"`` or N m),
   ``integration_step`` s (the RK4 step; the control period if omitted: a robot with a
   light wrist may need less, see :meth:`~flexctrl.FlexibleBaseRobot.fastest_mode`).
@@ -39,8 +43,9 @@ from pathlib import Path
 import numpy as np
 
 from .controllers import PFVS, PIVS, RLVS, RigidArm, reference_for
+from .controllers import free_floating as ffc
 from .errors import InputError
-from .loaders import EXAMPLE_ROBOTS, load_robot, mount_on_compliant_base
+from .loaders import EXAMPLE_ROBOTS, load_robot, mount_on_compliant_base, urdf_directory
 from .profiles import Impulse
 from .robot import FlexibleBaseRobot
 from .sim import Trajectory, simulate
@@ -51,6 +56,16 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 CONTROLLERS = {"PIVS": PIVS, "RLVS": RLVS, "PFVS": PFVS}
+#: The free-floating robots' controllers (flexctrl.controllers.free_floating), by the
+#: name a scenario's [controller] type gives; ``flexctrl run`` runs them beside the
+#: fixed-base baseline (see flexctrl.free_floating_demo.run_free_floating_scenario).
+FREE_FLOATING_CONTROLLERS = {
+    "Reactionless": ffc.ReactionlessControl,
+    "GeneralizedJacobian": ffc.GeneralizedJacobianControl,
+    "FixedBaseJacobian": ffc.FixedBaseJacobianControl,
+    "SingularityConsistentPath": ffc.SingularityConsistentPathControl,
+}
+CONTROLLERS.update(FREE_FLOATING_CONTROLLERS)
 TABLES = {"robot", "start", "push", "controller", "run"}
 _MOUNT_KEYS = {"arm", "axes", "base_mass", "base_stiffness", "base_damping", "joint_damping",
                "base_inertia", "end_tip_frame", "locked_joints", "package_dirs", "gravity",
@@ -130,6 +145,14 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "posture_gains": (lambda v: isinstance(v, list) and len(v) == 2 and all(
             _numeric(x) for x in v), "two gains [K, D]"),
         "base_acceleration": _TEXT,
+        # the free-floating controllers' (flexctrl.controllers.free_floating)
+        "displacement": _VECTOR, "duration": _NUMBER, "method": _TEXT,
+        "joints": (lambda v: isinstance(v, list) and all(isinstance(x, int) for x in v),
+                   "a list of arm joint indices (0-based)"),
+        "attitude_gains": (lambda v: isinstance(v, list) and len(v) == 2 and all(
+            _number(x) for x in v), "two gains [K_theta, K_omega]"),
+        "hold_gains": (lambda v: isinstance(v, list) and len(v) == 2 and all(
+            _number(x) for x in v), "two gains [K_p, K_v]"),
     },
 }
 
@@ -229,7 +252,13 @@ def _resolve_paths(path: Path, robot: dict) -> None:
         return str(folder / Path(value).expanduser())  # an absolute value stays as it is
 
     if "urdf" in robot:
-        robot["urdf"] = absolute("urdf", robot["urdf"])
+        value = robot["urdf"]
+        shipped = urdf_directory() / value if isinstance(value, str) else None
+        if (shipped is not None and Path(value).name == value and shipped.is_file()
+                and not (folder / value).is_file()):
+            robot["urdf"] = str(shipped)  # a bare name: a URDF shipped with flexctrl
+        else:
+            robot["urdf"] = absolute("urdf", value)
     elif robot["arm"] not in EXAMPLE_ROBOTS:
         robot["arm"] = absolute("arm", robot["arm"])
     if "package_dirs" in robot:
@@ -262,7 +291,7 @@ def run_scenario(scenario: Mapping, robot: FlexibleBaseRobot | None = None, *,
     scenario's (the references of :func:`run_with_references`)."""
     robot = scenario_robot(scenario) if robot is None else robot
     start = scenario.get("start", {})
-    arm_q = start.get("arm_q", robot.q_rest[robot.k:])
+    arm_q = start.get("arm_q", robot.q_rest[robot.base_nq:])
     q0 = robot.equilibrium(arm_q) if start.get("equilibrium", True) else \
         robot.configuration(arm_q)
     push = scenario.get("push")
@@ -302,6 +331,9 @@ def run_with_references(scenario: Mapping, robot: FlexibleBaseRobot | None = Non
     (:class:`~flexctrl.RigidArm`)."""
     robot = scenario_robot(scenario) if robot is None else robot
     controller = scenario_controller(scenario, robot)
+    if isinstance(controller, ffc.FreeFloatingController):  # no VS: the baselines instead
+        from .free_floating_demo import free_floating_references
+        return free_floating_references(scenario, robot, controller)
     return {"VS": run_scenario(scenario, robot, controller=controller),
             "no VS": run_scenario(scenario, robot, controller=reference_for(controller)),
             "rigid arm": run_scenario(scenario, robot, controller=RigidArm(robot))}
