@@ -544,6 +544,13 @@ class MeshcatView:
         otherwise) times ``exaggeration``."""
         q = traj.q.copy()
         k = self.robot.k
+        if self.robot.free_flyer:  # the base pose scaled along the group from the start
+            model = self.robot.model
+            for row in q:
+                twist = pin.difference(model, traj.q[0], row)
+                twist[k:] = 0.0
+                row[:7] = pin.integrate(model, traj.q[0], exaggeration * twist)[:7]
+            return q
         start = q[0, :k].copy()
         q[:, :k] = start + exaggeration * (q[:, :k] - start)
         return q

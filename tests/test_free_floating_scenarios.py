@@ -33,3 +33,39 @@ def test_flexctrl_run_of_the_planar_benchmark(tmp_path, capsys):
     robot = fc.robot_from_spec(traj.metadata["robot_spec"])
     assert robot.free_floating
     assert (tmp_path / "planar_free_floating.png").stat().st_size > 10_000
+
+
+def test_meshcat_animates_a_free_floating_run(tmp_path):
+    """Meshcat draws a free-flyer run: each frame places the end body where Pinocchio puts
+    it for the sampled configuration, the base pose exaggerated along the group (the
+    twist from the start, times 3, applied by pin.integrate); a saved run exports to a
+    self-contained HTML page."""
+    import pinocchio as pin
+
+    from flexctrl import free_floating as ff
+    from flexctrl.controllers.free_floating import GeneralizedJacobianControl
+    from flexctrl.viz import MeshcatView, export_html
+
+    robot = ff.planar_benchmark()
+    q0 = robot.configuration([0.3, 0.6, 0.6, 0.6])
+    traj = fc.simulate(robot, GeneralizedJacobianControl(robot, (-0.2, 0.0, 0.0), 1.0),
+                       duration=1.0, control_period=1e-3, q0=q0)
+    view = MeshcatView(robot)
+    try:
+        anim = view.animate(traj, exaggeration=3.0, fps=10.0, play=False)
+        node = next(p for p in anim.clips if str(p.lower()).endswith("end_effector_0"))
+        track = anim.clips[node].tracks["position"]
+        data = robot.model.createData()
+        for frame, value in zip(track.frames[::3], track.values[::3], strict=True):
+            i = int(np.searchsorted(traj.t, frame / 10.0 - 1e-12))
+            twist = pin.difference(robot.model, traj.q[0], traj.q[i])
+            twist[6:] = 0.0
+            q = traj.q[i].copy()
+            q[:7] = pin.integrate(robot.model, traj.q[0], 3.0 * twist)[:7]
+            pin.framesForwardKinematics(robot.model, data, q)
+            fid = robot.model.getFrameId("end_effector")
+            np.testing.assert_allclose(value, data.oMf[fid].translation, atol=1e-9)
+    finally:
+        view.close()
+    html = export_html(traj.save(tmp_path / "run.npz"), tmp_path / "run.html")
+    assert html.stat().st_size > 500_000

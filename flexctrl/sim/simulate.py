@@ -193,7 +193,9 @@ def simulate(
         "robot": robot.name, "robot_source": robot.source, "k": robot.k, "n": robot.n,
         "nq": robot.nq, "nv": robot.nv, "base_nq": robot.base_nq,
         "free_flyer": robot.free_flyer,
-        "base_joints": list(robot.base_joint_names), "arm_joints": list(robot.arm_joint_names),
+        # one name per base coordinate (a free flyer's six: free_flyer_x, ...)
+        "base_joints": list(robot.base_coordinate_names),
+        "arm_joints": list(robot.arm_joint_names),
         "base_units": [robot._base_unit(i, per="") for i in range(robot.k)],
         "duration": n_periods * period, "control_period": period,
         "integration_step": getattr(plant, "integration_step", integration_step),
