@@ -263,21 +263,29 @@ def test_lie_group_rk4_keeps_fourth_order(satellite):
     assert 12.0 < e1 / e2 < 20.0, e1 / e2
 
 
-def test_free_flyer_spring_pulls_back(satellite):
-    """A 6 x 6 spring on the free-flyer base acts on pin.difference(rest, q): a small
-    base deflection accelerates the base back, as K delta = -H v_dot at rest."""
-    r = fc.free_floating.free_floating_robot(
-        "panda", base_mass=20.0, base_inertia=[0.5, 0.5, 0.5], base_stiffness=1e4,
+def test_free_flyer_spring_is_conservative():
+    """A 6 x 6 spring on a free-flyer base acts on the base twist d from its rest pose
+    (pin.difference) as the gradient of 1/2 d^T K d: near rest it pulls back as K d, and
+    a free oscillation from a large deflection (0.3 rad, 5 cm) keeps kinetic + spring
+    energy to 1e-6 relative over 1 s (RK4 on SE(3) at 0.5 ms)."""
+    r = ff.free_floating_robot(
+        "panda", base_mass=20.0, base_inertia=[0.5, 0.5, 0.5],
+        base_stiffness=[5e4] * 3 + [5e3] * 3, joint_damping=0.0,
         locked_joints=["panda_finger_joint1", "panda_finger_joint2"])
     assert r.free_flyer and not r.free_floating
-    d = np.array([1e-3, 0, 0, 0, 0, 0])
+    plant = fc.PinocchioPlant(r, 5e-4)
+    d = np.array([1e-6, 0, 0, 0, 0, 0])
     q = r.configuration(np.zeros(7), base=d)
-    plant = fc.PinocchioPlant(r)
     plant.reset(q, np.zeros(r.nv))
     vdot = plant.acceleration(np.zeros(7), np.zeros(6))
-    H = r.state(q).H
-    np.testing.assert_allclose(H @ vdot, -np.concatenate([1e4 * d, np.zeros(7)]),
-                               atol=1e-6)
+    np.testing.assert_allclose(r.state(q).H @ vdot, -np.concatenate([5e4 * d, np.zeros(7)]),
+                               atol=1e-9)
+    q = r.configuration(np.zeros(7), base=[0.05, -0.03, 0.02, 0.3, -0.2, 0.1])
+    plant.reset(q, np.zeros(r.nv))
+    e0 = r.state(q).total_energy
+    plant.integrate(0.0, 1.0, np.zeros(7), lambda t, side: np.zeros(6))
+    e1 = r.state(plant.q, plant.v).total_energy
+    assert e0 > 10.0 and abs(e1 - e0) < 1e-6 * e0, (e0, e1)
 
 
 # ------------------------------------------------------ the planar benchmark

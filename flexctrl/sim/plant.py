@@ -205,11 +205,16 @@ class PinocchioPlant(Plant):
         return pin.aba(self._model, self._data, y[:self._nq], y[self._nq:], u - self._KD @ y)
 
     def _spring(self, q: np.ndarray) -> np.ndarray:
-        """A free-flyer base's spring force (nv,): ``K_b`` times the base twist (base
-        frame) from the rest pose to ``q``, zero on the arm."""
+        """A free-flyer base's spring force (nv,), zero on the arm: the gradient of the
+        potential :math:`U = \\tfrac12 d^T K_b d`, :math:`d` the base twist (base frame)
+        from the rest pose to ``q`` (``pin.difference``), i.e. :math:`J_d^T K_b d` with
+        :math:`J_d` = ``pin.dDifference`` (so the spring is conservative; at rest
+        :math:`J_d = I`)."""
+        model, rest, k = self._model, self.robot.q_rest, self.robot.k
+        d = pin.difference(model, rest, q)[:k]
+        J = pin.dDifference(model, rest, q, pin.ArgumentPosition.ARG1)[:k, :k]
         out = np.zeros(self.robot.nv)
-        k = self.robot.k
-        out[:k] = self._K_free @ pin.difference(self._model, self.robot.q_rest, q)[:k]
+        out[:k] = J.T @ (self._K_free @ d)
         return out
 
     def integrate(self, t_start: float, t_end: float, tau: np.ndarray,
