@@ -103,6 +103,11 @@ def write_urdf(robot: FlexibleBaseRobot, path: str | Path) -> Path:
             "(robot.spec is None): there is no URDF to write it from; build it with "
             "load_robot or mount_on_compliant_base from a URDF file")
     kind = spec.get("kind")
+    if kind == "mount" and robot.free_flyer:
+        raise ModelError(f"write_urdf does not export a free-flyer base (robot {robot.name!r}, "
+                         "axes=('free',)); write the arm's URDF with a 'floating' root joint "
+                         "instead (see urdf/free_floating_planar_4link.urdf) and load it "
+                         "with load_robot")
     if kind == "mount":
         source = _mount_source(robot)
         text = _render(robot, source, mount=True)

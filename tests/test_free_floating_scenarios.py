@@ -69,3 +69,18 @@ def test_meshcat_animates_a_free_floating_run(tmp_path):
         view.close()
     html = export_html(traj.save(tmp_path / "run.npz"), tmp_path / "run.html")
     assert html.stat().st_size > 500_000
+
+
+def test_write_urdf_refuses_a_free_flyer_mount(tmp_path):
+    """A mounted free-flyer base has no URDF export (yet): a clear error, no file; a URDF
+    robot with a floating joint is its own file and is written as it is."""
+    import pytest
+
+    from flexctrl import free_floating as ff
+    from flexctrl.errors import ModelError
+
+    with pytest.raises(ModelError, match="free-flyer"):
+        fc.write_urdf(ff.satellite_panda(), tmp_path / "sat.urdf")
+    assert not (tmp_path / "sat.urdf").exists()
+    written = fc.write_urdf(ff.planar_benchmark(), tmp_path / "planar.urdf")
+    assert fc.load_robot(written).free_floating
