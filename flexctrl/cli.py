@@ -571,7 +571,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "write OUT/<name>.npz and OUT/<name>.png, <name> being the "
                                    "scenario file's stem. Exit status 1 if the run diverged.")
     s.add_argument("scenario", help="a scenario TOML file (see flexctrl/robots/*.toml), or a "
-                                    "shipped one: panda-6dof, panda-xyz")
+                                    "shipped one: panda-6dof, panda-xyz, satellite-panda, "
+                                    "planar-free-floating")
     s.add_argument("--out", default="results", help=_OUT_HELP)
     s.set_defaults(func=cmd_run)
 

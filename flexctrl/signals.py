@@ -65,6 +65,8 @@ END_TIP = "end_tip"
 ARM_COM = "arm_com"
 TAU_COMMAND = "tau_command"
 TORQUE_SATURATED = "torque_saturated"
+BASE_ATTITUDE_ERROR = "base_attitude_error"
+DYNAMIC_SINGULARITY_INDEX = "dynamic_singularity_index"
 
 #: The shape symbols, and what each counts.
 DIMENSIONS = {
@@ -169,6 +171,17 @@ _SPECS = (
                "the controller's torque before saturation (and delay)"),
     SignalSpec(TORQUE_SATURATED, (), "-", "", "(flexctrl)", "simulate (with torque_limits)",
                "number of joints whose torque was clipped at the step"),
+    SignalSpec(BASE_ATTITUDE_ERROR, (3,), "rad", "log(R_0^T R_b)",
+               "(flexctrl; free-floating robots, issue 17)",
+               "the free-floating controllers (flexctrl.controllers.free_floating)",
+               "a free-flyer base's rotation since the run's start (rotation vector, base "
+               "frame)"),
+    SignalSpec(DYNAMIC_SINGULARITY_INDEX, (), "m^3/rad^3", "det J*",
+               "(flexctrl; Umetani and Yoshida's generalized Jacobian J*)",
+               "GeneralizedJacobianControl, ReactionlessControl, "
+               "SingularityConsistentPathControl",
+               "sqrt(det(J* J*^T)) (of J* restricted to the reaction null space for "
+               "ReactionlessControl), or the signed det of the 3 x 3 J* of the SC path"),
 )
 
 #: Every signal a shipped controller, monitor or the simulator logs, by name.

@@ -4,6 +4,7 @@ shape, and check_signals finds what does not fit."""
 
 from __future__ import annotations
 
+import inspect
 import re
 from pathlib import Path
 
@@ -12,7 +13,9 @@ import pytest
 
 import flexctrl as fc
 from flexctrl import controllers, signals
+from flexctrl import free_floating as ff
 from flexctrl.controllers import PAPER_LAW, Controller
+from flexctrl.controllers import free_floating as ffc
 from flexctrl.scenarios import moment_monitor, paper_impulse, paper_initial_configuration
 from flexctrl.signals import SIGNALS, check_signals
 from flexctrl.solvers import ExactLevel, HierarchicalSolver
@@ -112,8 +115,22 @@ def test_every_controller_logs_only_schema_signals_of_the_declared_shape(paper):
         if label.startswith(("PIVS", "RLVS", "PFVS")) and "Perturbed" not in label:
             check_signals(traj, require="vs_figure")
             check_signals(traj, require="vs_metrics")
+    # the free-floating controllers need a free-flyer robot: the planar benchmark
+    planar = ff.planar_benchmark()
+    start = planar.configuration([0.3, 0.6, 0.6, 0.6])
+    for controller in (ffc.GeneralizedJacobianControl(planar, (-0.1, 0, 0), 1.0),
+                       ffc.ReactionlessControl(planar, (-0.1, 0, 0), 1.0),
+                       ffc.FixedBaseJacobianControl(planar, (-0.1, 0, 0), 1.0),
+                       ffc.SingularityConsistentPathControl(planar, (-0.1, 0, 0), 1.0)):
+        traj = fc.simulate(planar, controller, duration=0.03, q0=start)
+        assert traj.completed, (type(controller).__name__, traj.message)
+        report = check_signals(traj, dimensions={"m": 3})
+        assert report.unknown == () and set(report.known) == set(traj.signals)
+        logged.update(traj.signals)
+        covered.add(type(controller))
     shipped = {cls for cls in _classes(Controller)
-               if cls.__module__.startswith("flexctrl.") and not cls.__name__.startswith("_")}
+               if cls.__module__.startswith("flexctrl.") and not cls.__name__.startswith("_")
+               and not inspect.isabstract(cls)}
     assert shipped <= covered, f"controllers without a run here: {shipped - covered}"
     # and the registry has no entry nothing writes (orientation_error: the next test)
     assert logged | {signals.ORIENTATION_ERROR} == set(SIGNALS)

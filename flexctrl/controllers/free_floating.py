@@ -30,17 +30,17 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from .. import _checks
+from .. import _checks, signals
 from ..errors import InputError, ModelError
 from ..solvers.beta import SignedClamp
 from ..state import RobotState
 from .base import Controller, ControlOutput
 
-#: Logged signals (names in the trajectory).
-ATTITUDE = "base_attitude_error"       # rotation vector of the base from its start, rad
-TIP_ERROR = "end_tip_error"            # x_d - x_e, m
-SINGULARITY = "dynamic_singularity_index"  # see each controller
-BETA = "beta"                          # the SC scalar
+#: Logged signals (names in the trajectory; flexctrl.signals describes them).
+ATTITUDE = signals.BASE_ATTITUDE_ERROR  # rotation vector of the base from its start, rad
+TIP_ERROR = signals.END_TIP_ERROR      # x_d - x_e, m (3,)
+SINGULARITY = signals.DYNAMIC_SINGULARITY_INDEX  # see each controller
+BETA = signals.BETA                    # the SC scalar
 
 
 class StraightLine:
