@@ -219,8 +219,9 @@ class RobotState:
                                  f"'predicted', got {base_acceleration!r}")
             # the base row of Eq. (1) with the external force, which the controller
             # cannot know, left out: V_b_dot = a0 + G q_ddot
-            load = self.c_b + robot.D_b @ self.base_velocity + robot.K_b @ (
-                self.base_deflection if robot.free_flyer else q[:k] - robot.base_rest)
+            load = self.c_b + robot.D_b @ self.base_velocity + (
+                self.spring_force if robot.free_flyer
+                else robot.K_b @ (q[:k] - robot.base_rest))
             # one Cholesky solve for both, -H_b^-1 [load, H_bm] (LAPACK's dposv, called
             # directly: numpy's solve costs three times as much at this size)
             rhs = np.empty((k, robot.n + 1))
@@ -395,8 +396,17 @@ class RobotState:
 
     @cached_property
     def spring_force(self) -> np.ndarray:
-        """:math:`K_b \\Delta X_b` (k,), N or N m: the base spring's generalized force."""
-        return self.robot.K_b @ self.base_deflection
+        """:math:`K_b \\Delta X_b` (k,), N or N m: the base spring's generalized force (for
+        a free-flyer base the gradient of :math:`\\tfrac12 \\Delta X_b^T K_b \\Delta X_b`,
+        :math:`J_d^T K_b \\Delta X_b` with :math:`J_d` = ``pin.dDifference``, as the plant
+        applies it)."""
+        r = self.robot
+        if r.free_flyer and not r.K_b.any():
+            return np.zeros(r.k)
+        if r.free_flyer:
+            J = pin.dDifference(r.model, r.q_rest, self.q, pin.ArgumentPosition.ARG1)
+            return J[: r.k, : r.k].T @ (r.K_b @ self.base_deflection)
+        return r.K_b @ self.base_deflection
 
     @cached_property
     def base_damping_force(self) -> np.ndarray:

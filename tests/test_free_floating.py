@@ -332,3 +332,44 @@ def test_planar_yaw_matches_the_dynamic_simulation(planar):
     assert abs(q[7] - np.pi / 2) < 1e-6
     expected = ff.one_joint_yaw_closed_form(r, q[7])
     assert abs(yaw - expected) < 1e-8, yaw - expected
+
+
+def test_state_kernel_serves_the_free_flyer(satellite, rng):
+    """The C++ state kernel (where it is built) and Pinocchio's Python calls give the same
+    state for a free-flyer configuration (q of 14 coordinates, v of 13): the state's
+    arrays to 1e-12."""
+    from flexctrl.state import RobotState
+
+    r = satellite
+    q = r.configuration(ARM_Q, base=rng.uniform(-0.5, 0.5, 6))
+    v, a = rng.uniform(-1, 1, r.nv), rng.uniform(-1, 1, 6)
+    with_kernel = r.state(q, v, a)
+    saved = r.workspace._kernel
+    try:
+        r.workspace._kernel = None  # the Python path
+        python = RobotState(r, q, v, a)
+    finally:
+        r.workspace._kernel = saved
+    for name in ("H", "c", "end_tip_position", "end_tip_velocity", "end_tip_drift",
+                 "end_tip_frame_jacobian", "end_tip_rotation", "end_tip_angular_drift",
+                 "arm_com", "end_tip_bias_acceleration", "arm_bias_torque"):
+        np.testing.assert_allclose(getattr(with_kernel, name), getattr(python, name),
+                                   atol=1e-12, err_msg=name)
+
+
+def test_predicted_base_acceleration_of_a_sprung_free_flyer_is_the_plants():
+    """With a 6 x 6 spring on the free flyer, the state's predicted base acceleration
+    (zero arm acceleration, no external force) is the plant's base v_dot for the torque
+    that gives zero arm acceleration: the controllers' model and the plant agree."""
+    r = ff.free_floating_robot("panda", base_mass=20.0, base_inertia=[0.5, 0.5, 0.5],
+                               base_stiffness=[5e4] * 3 + [5e3] * 3, joint_damping=0.0,
+                               locked_joints=["panda_finger_joint1", "panda_finger_joint2"])
+    q = r.configuration(ARM_Q, base=[0.05, -0.03, 0.02, 0.3, -0.2, 0.1])
+    v = np.linspace(-0.5, 0.5, r.nv)
+    state = r.state(q, v, "predicted")
+    tau = state.H_bm.T @ state.base_acceleration + state.c_m  # Eq. (12) at qdd = 0
+    plant = fc.PinocchioPlant(r)
+    plant.reset(q, v)
+    vdot = plant.acceleration(tau, np.zeros(6))
+    np.testing.assert_allclose(vdot[6:], 0.0, atol=1e-9)
+    np.testing.assert_allclose(vdot[:6], state.base_acceleration, rtol=1e-9, atol=1e-9)
