@@ -23,6 +23,10 @@ def cmd_run(args) -> int:
     scenario = read_scenario(args.scenario)
     name = Path(scenario["source"]).stem
     out = _out_folder(args.out)
+    from ..studies.runfile import FREE_FLOATING_CONTROLLERS
+    if scenario["controller"]["type"] in FREE_FLOATING_CONTROLLERS:  # no VS, no push
+        from ..studies.free_floating import run_free_floating_scenario
+        return run_free_floating_scenario(scenario, out, name)
     start = time.perf_counter()
     robot = scenario_robot(scenario)
     runs = run_with_references(scenario, robot)
@@ -87,7 +91,8 @@ def add_run(sub, help_text: str) -> None:
                                    "write OUT/<name>.npz and OUT/<name>.png, <name> being the "
                                    "scenario file's stem. Exit status 1 if the run diverged.")
     s.add_argument("scenario", help="a scenario TOML file (see flexctrl/robots/*.toml), or a "
-                                    "shipped one: panda-6dof, panda-xyz")
+                                    "shipped one: panda-6dof, panda-xyz, satellite-panda, "
+                                    "planar-free-floating")
     s.add_argument("--out", default="results", help=_OUT_HELP)
     s.set_defaults(func=cmd_run)
 

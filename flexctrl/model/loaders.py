@@ -180,6 +180,15 @@ def load_robot(
             raise ModelError(f"base joint {jn!r} is not in the model; its joints are "
                              f"{list(model.names)[1:]}")
     specs = {j.name: j for j in block.compliant_joints}
+    free_flyer = (len(base_joints) == 1 and model.joints[model.getJointId(
+        base_joints[0])].shortname() == "JointModelFreeFlyer")  # a URDF "floating" joint
+    if free_flyer:  # one stiffness for its six DOF; gravity off unless given
+        if base_stiffness is None and base_joints[0] in specs:
+            base_stiffness = specs[base_joints[0]].stiffness
+        if base_rest is None:
+            base_rest = np.zeros(6)
+        if gravity is None:
+            gravity = np.zeros(3)
     if base_stiffness is None:
         missing = [j for j in base_joints if j not in specs]
         if missing:

@@ -31,6 +31,8 @@ _AXES = {
     "x": (pin.JointModelPX, "flex_x"), "y": (pin.JointModelPY, "flex_y"),
     "z": (pin.JointModelPZ, "flex_z"), "rx": (pin.JointModelRX, "flex_rx"),
     "ry": (pin.JointModelRY, "flex_ry"), "rz": (pin.JointModelRZ, "flex_rz"),
+    # a free-flyer base (nq = 7, nv = 6): alone, see flexctrl.model.free_floating
+    "free": (pin.JointModelFreeFlyer, "free_flyer"),
 }
 
 #: Names the mount adds to the model: one joint per axis and the base body's frame.
@@ -195,8 +197,12 @@ def mount_on_compliant_base(
     ``("x", "y", "z", "rx", "ry", "rz")`` the ry axis turns with rx and the rz axis
     with both, so the three angles are intrinsic x-y-z (roll-pitch-yaw, R = Rx Ry Rz)
     Euler angles of the base, and its translations are along world axes because they
-    come first. Links welded to the arm's root (its fixed base) ride on the compliant
-    base and add to its mass.
+    come first. ``axes=("free",)`` makes the base one Pinocchio ``JointModelFreeFlyer``
+    (k = 6: the base twist in the base frame, linear then angular; nq = 7, the pose as
+    position and quaternion): a free-floating base with ``base_stiffness=0`` (a
+    spacecraft; gravity off unless given), see :mod:`flexctrl.model.free_floating`. Links
+    welded to the arm's root (its fixed base) ride on the compliant base and add to its
+    mass.
 
     The base's joints are called ``flex_x``, ..., ``flex_rz`` and its body
     ``flexible_base`` (:data:`MOUNT_JOINT_NAMES`, :data:`MOUNT_BODY_NAME`), with a
@@ -232,7 +238,7 @@ def mount_on_compliant_base(
         visual_model, collision_model: the arm's geometry when ``arm`` is a model.
         package_dirs: extra folders in which to look for meshes.
         gravity: gravity vector, m/s^2 (Pinocchio's default ``[0, 0, -9.81]`` if
-            omitted).
+            omitted; zero for a free-flyer base, ``axes=("free",)``).
         inertia_tolerance: the largest negative principal inertia of a link accepted as
             round-off (clipped to 0, with a warning), as a fraction of the arm's largest
             principal link inertia (see :func:`check_urdf_bodies`; URDF arms only).
@@ -249,6 +255,11 @@ def mount_on_compliant_base(
         raise ModelError(f"unknown base axes {bad or axes}; choose among {sorted(_AXES)}")
     if len(set(axes)) != len(axes):
         raise ModelError(f"base axes repeat: {axes}")
+    if "free" in axes and axes != ("free",):
+        raise ModelError(f"the free-flyer base axis 'free' stands alone (it has all six "
+                         f"DOF), got {axes}")
+    if axes == ("free",) and gravity is None:
+        gravity = np.zeros(3)  # a free-flyer base: a spacecraft, gravity off unless given
     base_mass = _checks.positive(base_mass, "base_mass")
     inertia_tolerance = _checks.nonnegative(inertia_tolerance, "inertia_tolerance")
     inertia = (np.eye(3) * 0.4 * base_mass * 0.05**2 if base_inertia is None
@@ -328,7 +339,7 @@ def mount_on_compliant_base(
     model.name = base.name
     if gravity is not None:
         model.gravity.linear = _checks.vector(gravity, 3, "gravity")
-    k = len(axes)
+    k = 6 if axes == ("free",) else len(axes)
     if joint_damping is None:
         joint_damping = np.asarray(model.damping[k:])
     spec = None

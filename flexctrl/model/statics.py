@@ -115,6 +115,14 @@ def static_equilibrium(robot: FlexibleBaseRobot, arm_q: ArrayLike, *, tolerance:
                    <= robot.model.upperPositionLimit[robot.model.joints[j].idx_q])]
     if outside:
         raise ModelError(f"arm posture outside its joint limits: {outside} (rad, m)")
+    if robot.free_flyer:  # the rest pose, if nothing loads the base
+        load = pin.computeGeneralizedGravity(model, data, q)[:k]
+        if np.abs(load).max() > 0.0:
+            raise ModelError(
+                f"a free-flyer base under gravity {model.gravity.linear.tolist()} m/s^2 "
+                "has no static equilibrium flexctrl computes (a free-floating one has "
+                "none at all): build it without gravity (the default for axes=('free',))")
+        return q
     lo = robot.model.lowerPositionLimit[:k]
     hi = robot.model.upperPositionLimit[:k]
     scale = 1.0

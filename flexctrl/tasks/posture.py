@@ -49,7 +49,7 @@ class PostureTask(Task):
         """Forget a posture held from an earlier run; with ``state0``, hold its posture."""
         self.nominal = self._given
         if state0 is not None and self.nominal is None:
-            self.nominal = state0.q[state0.robot.k:].copy()
+            self.nominal = state0.q[state0.robot.base_nq:].copy()
 
     def rows(self, state: RobotState) -> np.ndarray:
         return self._eye
@@ -60,7 +60,7 @@ class PostureTask(Task):
     def error(self, state: RobotState) -> np.ndarray:
         """:math:`q^{nom} \\ominus q` (n,), rad or m."""
         robot = state.robot
-        k = robot.k
+        k = robot.base_nq  # the arm's first coordinate (k, or 7 for a free flyer)
         if self.nominal is None:
             self.nominal = state.q[k:].copy()
         elif self.nominal.shape != (robot.nq - k,):
@@ -71,7 +71,7 @@ class PostureTask(Task):
             return self.nominal - state.q[k:]
         target = state.q.copy()
         target[k:] = self.nominal
-        return pin.difference(robot.model, state.q, target)[k:]
+        return pin.difference(robot.model, state.q, target)[robot.k:]
 
     def reference(self, state: RobotState, t: float) -> np.ndarray:
         return self.K_p * self.error(state) - self.K_v * state.arm_velocity
