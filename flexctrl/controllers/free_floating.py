@@ -63,6 +63,9 @@ class StraightLine:
         dp = (30 * s**2 - 60 * s**3 + 30 * s**4) / T if s < 1.0 else 0.0
         ddp = (60 * s - 180 * s**2 + 120 * s**3) / T**2 if s < 1.0 else 0.0
         d = self.displacement
+        if self.start is None:
+            raise InputError("the straight line has no start yet: it is taken at the "
+                             "controller's first state")
         return self.start + p * d, dp * d, ddp * d, p
 
 
@@ -92,7 +95,7 @@ class FreeFloatingController(Controller):
         self.K_v = _checks.nonnegative(K_v, "K_v")
         self.posture_gains = tuple(_checks.nonnegative(g, "posture gain")
                                    for g in posture_gains)
-        self._start: tuple | None = None
+        self._start: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def reset(self, state0: RobotState | None = None) -> None:
         """Forget the last run; with ``state0``, take the start (the end-tip, the base
@@ -112,10 +115,19 @@ class FreeFloatingController(Controller):
                 self.path = StraightLine(self.path.displacement, self.path.duration,
                                          state.end_tip_position)
 
+    @property
+    def origin(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What the run holds from its start: the end-tip position (m), the base
+        rotation and the arm's joints (rad)."""
+        if self._start is None:
+            raise InputError(f"{type(self).__name__} has not started: reset(state0) or "
+                             "step it first")
+        return self._start
+
     def attitude_error(self, state: RobotState) -> np.ndarray:
         """The base's rotation since the start, as a rotation vector in the base frame
         (rad): :math:`\\log(R_0^T R_b)`."""
-        return pin.log3(self._start[1].T @ _base_rotation(state.q))
+        return pin.log3(self.origin[1].T @ _base_rotation(state.q))
 
     def tip_reference(self, t: float, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
         """The end-tip acceleration reference (3,), m/s^2, and the position error, m."""
@@ -127,7 +139,7 @@ class FreeFloatingController(Controller):
         """The posture's joint acceleration, rad/s^2: PD to the start's joints."""
         kp, kv = self.posture_gains
         r = self.robot
-        return kp * (self._start[2] - state.q[r.base_nq:]) - kv * state.arm_velocity
+        return kp * (self.origin[2] - state.q[r.base_nq:]) - kv * state.arm_velocity
 
     def torque(self, state: RobotState, qdd: np.ndarray) -> np.ndarray:
         """:math:`\\tau = H^* \\ddot q + H_{bm}^T a_0 + c_m + D_m \\dot q`, N m."""
@@ -272,15 +284,15 @@ class SingularityConsistentPathControl(FreeFloatingController):
                  beta_max: float = 1e3, hold_gains: tuple[float, float] = (400.0, 40.0),
                  **kwargs) -> None:
         super().__init__(robot, displacement, duration, **kwargs)
-        joints = tuple(int(j) for j in joints)
-        if len(joints) != 3 or len(set(joints)) != 3 or not all(
-                0 <= j < robot.n for j in joints):
+        chosen = tuple(int(j) for j in joints)
+        if len(chosen) != 3 or len(set(chosen)) != 3 or not all(
+                0 <= j < robot.n for j in chosen):
             raise InputError(f"joints must be three distinct arm joints in 0..{robot.n - 1}, "
-                             f"got {joints}")
+                             f"got {chosen}")
         if method not in ("sc", "exact"):
             raise InputError(f"method must be 'sc' or 'exact', got {method!r}")
-        self.joints = joints
-        self.held = tuple(j for j in range(robot.n) if j not in joints)
+        self.joints = chosen
+        self.held = tuple(j for j in range(robot.n) if j not in chosen)
         self.method = method
         self.clamp = SignedClamp(beta_max)
         self.hold_gains = tuple(_checks.nonnegative(g, "hold gain") for g in hold_gains)
@@ -292,7 +304,7 @@ class SingularityConsistentPathControl(FreeFloatingController):
         kp, kv = self.hold_gains
         q = state.q[r.base_nq:]
         qdd = np.zeros(r.n)
-        qdd[held] = kp * (self._start[2][held] - q[held]) - kv * state.arm_velocity[held]
+        qdd[held] = kp * (self.origin[2][held] - q[held]) - kv * state.arm_velocity[held]
         J = self.generalized_jacobian(state)
         ref, err = self.tip_reference(t, state)
         rhs = ref - state.end_tip_bias_acceleration - J[:, held] @ qdd[held]

@@ -125,13 +125,13 @@ def singular_points(robot: FlexibleBaseRobot, traj: Trajectory,
     """The end-tip's world x (m) where :math:`\\det J^*` and the fixed-base
     :math:`\\det J_e` (over ``joints``) change sign along a run."""
     out = {}
-    x, det_star, det_fixed = [], [], []
+    tips, det_star, det_fixed = [], [], []
     for q, v in zip(traj.q, traj.v, strict=True):
         s = robot.state(q, v)
-        x.append(s.end_tip_position[0])
+        tips.append(s.end_tip_position[0])
         det_star.append(ff.dynamic_singularity_index(s, joints=joints))
         det_fixed.append(np.linalg.det(s.end_tip_jacobian[:, list(joints)]))
-    x = np.array(x)
+    x = np.array(tips)
     for name, det in (("generalized", np.array(det_star)), ("fixed_base", np.array(det_fixed))):
         i = np.where(np.diff(np.sign(det)) != 0)[0]
         out[name] = x[i]
