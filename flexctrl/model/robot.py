@@ -29,8 +29,9 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from .. import _checks
-from ..errors import InputError, ModelError
+from ..errors import ModelError
 from .checks import check_body_inertias, check_joint_space_inertia, frame_id
+from .coordinates import arm_configuration
 from .state import RobotState, Workspace
 from .statics import (  # noqa: F401 - their old home
     RK4_SAFETY_FACTOR,
@@ -276,65 +277,16 @@ class FlexibleBaseRobot:
         return _checks.vector(q, self.nq, self._q_name)
 
     def arm_configuration(self, arm: ArrayLike) -> np.ndarray:
-        """The arm's Pinocchio coordinates (nq - k,) from its joint positions.
-
-        Pinocchio stores a continuous (unbounded revolute) joint as ``(cos, sin)`` of its
-        angle (nq = 2, nv = 1), so an arm with continuous joints has more coordinates
-        (nq - k) than joints (n). Both forms are accepted:
-
-        * one value per joint, length n: rad or m, a continuous joint's angle in rad
-          (converted to ``(cos, sin)``);
-        * Pinocchio's coordinates, length nq - k (a ``(cos, sin)`` pair must be on the
-          unit circle).
-
-        Args:
-            arm: the arm joint positions, shape (n,) or (nq - k,).
-
-        Returns:
-            A new (nq - k,) array.
+        """The arm's Pinocchio coordinates (nq - k,) from its joint positions: one value
+        per joint (n,; a continuous joint's angle in rad, converted to Pinocchio's
+        ``(cos, sin)``) or Pinocchio's coordinates (nq - k,); see
+        :func:`flexctrl.model.coordinates.arm_configuration`.
 
         Raises:
             InputError: another length (naming the continuous joints and both accepted
                 lengths), a non-finite value, or a ``(cos, sin)`` pair off the unit circle.
         """
-        nq_arm, n = self.nq - self.base_nq, self.n
-        model = self.model
-        size = np.size(arm) if not isinstance(arm, str) else -1
-        if not self.continuous_joint_names or nq_arm == n or size not in (n, nq_arm):
-            if self.continuous_joint_names and nq_arm != n:
-                shape = np.shape(arm) if not isinstance(arm, str) else repr(arm)
-                raise InputError(
-                    f"arm configuration must have n = {n} values (one per joint, rad or m; "
-                    f"the arm has continuous joints {list(self.continuous_joint_names)}, each "
-                    f"given as its angle in rad) or nq - k = {nq_arm} coordinates (Pinocchio's "
-                    f"form: (cos, sin) for each continuous joint), got shape {shape}")
-            return _checks.vector(arm, nq_arm, "arm configuration")
-        values = _checks.vector(arm, size, "arm configuration")
-        if size == nq_arm:
-            for name in self.continuous_joint_names:
-                i = model.joints[model.getJointId(name)].idx_q - self.base_nq
-                norm = float(np.hypot(values[i], values[i + 1]))
-                if abs(norm - 1.0) > 1e-6:
-                    raise InputError(
-                        f"continuous joint {name!r} is given as (cos, sin) = "
-                        f"{values[i:i + 2].tolist()}, which is not on the unit circle (norm "
-                        f"{norm:.6g}); give its angle instead (n = {n} values, one per joint)")
-            return values
-        if any(model.joints[j].nq != model.joints[j].nv and model.joints[j].nq != 2
-               for j in self.arm_joint_ids):
-            raise InputError(f"arm configuration: the arm has joints that are not given by "
-                             f"one value each; give its nq - k = {nq_arm} coordinates")
-        out = np.empty(nq_arm)
-        for j in self.arm_joint_ids:
-            joint = model.joints[j]
-            if joint.nv == 0:
-                continue
-            iq, iv = joint.idx_q - self.base_nq, joint.idx_v - self.k
-            if joint.nq == 2 and joint.nv == 1:
-                out[iq:iq + 2] = np.cos(values[iv]), np.sin(values[iv])
-            else:
-                out[iq:iq + joint.nq] = values[iv:iv + joint.nv]
-        return out
+        return arm_configuration(self, arm)
 
     def configuration(self, arm: ArrayLike, base: ArrayLike | None = None) -> np.ndarray:
         """A full configuration from arm joint positions and a base deflection.
