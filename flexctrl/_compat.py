@@ -77,6 +77,12 @@ MOVED_NAMES: dict[str, dict[str, str]] = {
         name: "flexctrl.paper.figures" for name in (
             "beta_max_map_figure", "push_map_figure", "outcome_grid", "gross_motion_figure",
             "draw_arm")},
+    "flexctrl.sim.mujoco_plant": {
+        **{name: "flexctrl.sim.mujoco_model" for name in (
+            "BASE_AXES", "ARM_PREFIX", "INTEGRATORS", "strip_geometry", "exact_compiler",
+            "no_extras", "arm_urdf_path", "urdf_spec", "check_buildable",
+            "mounted_robot_model")},
+        "joint_names": "flexctrl.sim.mujoco_coordinates"},
     "flexctrl.studies.engine": {"COLUMNS": "flexctrl.paper.sweeps",
                                 "probe_scheduler": "flexctrl.studies.executors",
                                 "SCHEDULER_TIMEOUT": "flexctrl.studies.executors"},

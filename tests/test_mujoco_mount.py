@@ -28,7 +28,9 @@ import pinocchio as pin
 import pytest
 
 import flexctrl as fc
-from flexctrl.sim.mujoco_plant import full_mass_matrix, joint_names, mounted_robot_model
+from flexctrl.sim.mujoco_coordinates import joint_names
+from flexctrl.sim.mujoco_model import mounted_robot_model
+from tests.mujoco_models import full_mass_matrix
 
 SIX = ("x", "y", "z", "rx", "ry", "rz")
 PANDA_FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]

@@ -1,0 +1,214 @@
+"""The sampled loop that :func:`~flexctrl.sim.simulate` runs (rules 1-4 of
+:mod:`flexctrl.sim.plant`), the run's preallocated record, and the bounds beyond which a
+run counts as diverged."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .. import _checks
+from ..controllers.base import Controller, ControlOutput
+from ..errors import InputError
+from ..model.robot import FlexibleBaseRobot
+from .plant import Plant
+from .signals import TAU_COMMAND, TORQUE_SATURATED
+from .trajectory import Trajectory
+
+
+@dataclass(frozen=True)
+class StateBounds:
+    """Limits beyond which a run counts as diverged and stops.
+
+    Attributes:
+        max_base_deflection: largest allowed :math:`|\\Delta X_b|` per base coordinate,
+            m (rad for a rotational base).
+        max_speed: largest allowed :math:`|v_i|` for every velocity coordinate,
+            m/s or rad/s.
+    """
+
+    max_base_deflection: float = 1.0
+    max_speed: float = 1.0e3
+
+    def __post_init__(self) -> None:
+        _checks.positive(self.max_base_deflection, "max_base_deflection")
+        _checks.positive(self.max_speed, "max_speed")
+
+
+class _Record:
+    """The run's preallocated arrays: one row per control instant (a long run holds no
+    per-step Python objects), logged signals NaN where not logged."""
+
+    def __init__(self, robot: FlexibleBaseRobot, n_samples: int) -> None:
+        self.robot = robot
+        self.n_samples = n_samples
+        self.y = np.empty((n_samples, robot.nq + robot.nv))
+        self.tau = np.empty((n_samples, robot.n))
+        self.f = np.empty((n_samples, robot.k))
+        self.a = np.empty((n_samples, robot.k))
+        self.signals: dict[str, np.ndarray] = {}
+        self._shapes: dict[str, tuple] = {}
+
+    def log(self, i: int, log: dict) -> None:
+        signals, shapes = self.signals, self._shapes
+        for key, val in log.items():
+            series = signals.get(key)
+            if series is None:
+                series = signals[key] = _new_signal(key, val, self.n_samples)
+                shapes[key] = series.shape[1:]
+            kind = type(val)
+            if kind is float or (kind is np.ndarray and val.shape == shapes[key]):
+                series[i] = val  # the usual case, checked in two comparisons
+            else:
+                _log_value(series, key, val, i)
+
+    def trajectory(self, grid, rows: int, meta: dict, status: str, message: str,
+                   stop_time: float | None) -> Trajectory:
+        robot, nq, k = self.robot, self.robot.nq, self.robot.k
+        full = rows == self.n_samples
+        sig = {key: series if full else series[:rows].copy()
+               for key, series in self.signals.items()}
+        y = self.y[:rows]
+        return Trajectory(
+            t=grid[:rows].copy(), q=y[:, :nq].copy(), v=y[:, nq:].copy(),
+            tau=self.tau[:rows], f_ext=self.f[:rows], base_acceleration=self.a[:rows],
+            base_deflection=(_free_flyer_deflection(robot, y[:, :nq]) if robot.free_flyer
+                             else y[:, :k] - robot.base_rest),
+            signals=sig, metadata=meta, status=status, message=message, stop_time=stop_time)
+
+
+def _free_flyer_deflection(robot: FlexibleBaseRobot, q: np.ndarray) -> np.ndarray:
+    """A free-flyer base's deflection at each row of ``q``: the base twist (base frame,
+    m and rad) that moves its rest pose to the pose in ``q`` (``pin.difference``)."""
+    return np.array([pin.difference(robot.model, robot.q_rest, row)[:robot.k] for row in q]
+                    ).reshape(len(q), robot.k)
+
+
+def _loop(plant: Plant, controller, force, grid: np.ndarray, inner: dict, bounds: StateBounds,
+          limits: np.ndarray | None, record: _Record):
+    """The sampled loop (rules 1-4 of :mod:`flexctrl.sim.plant`): returns the status,
+    message, stop time, number of rows recorded and the controller's exception."""
+    robot = plant.robot
+    nq, nv, k, n = robot.nq, robot.nv, robot.k, robot.n
+    y_center = np.concatenate((robot.q_rest, np.zeros(nv)))
+    y_bound = np.full(nq + nv, np.inf)
+    y_bound[:robot.base_nq] = bounds.max_base_deflection
+    y_bound[nq:] = bounds.max_speed
+    y_log, tau_log, f_log, a_log = record.y, record.tau, record.f, record.a
+    n_periods = len(grid) - 1
+
+    tau = np.zeros(n)  # rule 2: zero torque before the first call
+    q, v, y = plant.q, plant.v, plant.y
+    a_meas = plant.acceleration(tau, force(grid[0], -1))[:k]  # rule 4 at t0
+    a_meas.flags.writeable = False
+    # a flexctrl Controller is called through its trusted entry: q, v and the measured
+    # acceleration are finite float64 arrays of the right sizes by construction here
+    step = controller.step if isinstance(controller, Controller) else controller
+    integrate, acceleration = plant.integrate, plant.acceleration
+    times = grid.tolist()  # Python floats: cheaper arithmetic downstream than numpy scalars
+    for i in range(n_periods + 1):
+        t = times[i]
+        if controller is not None:
+            try:
+                out = step(t, q, v, a_meas)  # read-only arrays: the plant's state is safe
+            except Exception as exc:  # keep the run so far; say when and what
+                return ("failed", f"the controller raised {type(exc).__name__}: {exc} at "
+                        f"t = {t:.6g} s", float(t), i, exc)
+            if isinstance(out, ControlOutput):
+                tau_new, log = out.tau, out.log
+            else:
+                tau_new, log = out, None
+            if type(tau_new) is not np.ndarray or tau_new.dtype != np.float64 \
+                    or tau_new.shape != (n,):
+                tau_new = _as_torque(tau_new, n, t)
+            # one float sum catches a NaN or an infinity (an overflow to inf of a finite
+            # torque is told apart by the second test)
+            if not math.isfinite(sum(tau_new.tolist())) and not np.isfinite(tau_new).all():
+                return ("diverged", f"the controller returned a non-finite torque {tau_new} "
+                        f"at t = {t:.6g} s (the run ends before that control step)",
+                        float(t), i, None)
+            if limits is not None:
+                clipped = np.clip(tau_new, -limits, limits)
+                log = {**(log or {}), TAU_COMMAND: tau_new,
+                       TORQUE_SATURATED: float(np.count_nonzero(clipped != tau_new))}
+                tau_new = clipped
+            tau = tau_new
+            if log:
+                record.log(i, log)
+        y_log[i] = y
+        tau_log[i] = tau
+        f_log[i] = force(t, 1)
+        a_log[i] = a_meas
+        if i == n_periods:
+            break
+        t_next = times[i + 1]
+        if i in inner:  # rule 3: pieces that end on the force's breakpoints
+            for ea, eb in itertools.pairwise((t, *inner[i], t_next)):
+                integrate(ea, eb, tau, force)
+        else:
+            integrate(t, t_next, tau, force)
+        q, v, y = plant.q, plant.v, plant.y
+        if not (np.abs(y - y_center) <= y_bound).all():
+            return ("diverged", _divergence_cause(y, y_center, y_bound, robot, tau, t_next,
+                                                  bounds), float(t_next), i + 1, None)
+        a_meas = acceleration(tau, force(t_next, -1))[:k]  # rule 4
+        a_meas.flags.writeable = False
+    return "completed", "", None, n_periods + 1, None
+
+
+def _as_torque(tau: object, n: int, t: float) -> np.ndarray:
+    """A controller's torque as a float64 (n,) array, or an InputError naming it."""
+    if tau is None or np.iscomplexobj(tau):
+        raise InputError(f"controller returned a torque {tau!r}, expected {n} "
+                         f"real numbers (N m) at t = {t:.6g} s")
+    try:
+        tau = np.asarray(tau, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"controller returned a torque {tau!r}, expected {n} "
+                         f"numbers (N m) at t = {t:.6g} s") from None
+    if tau.shape != (n,):
+        raise InputError(f"controller returned a torque of shape {tau.shape}, "
+                         f"expected ({n},) at t = {t:.6g} s")
+    return tau
+
+
+def _new_signal(key: str, value: object, n_samples: int) -> np.ndarray:
+    """The array for a logged signal, one row per sample, shaped by its first value and
+    NaN until logged (preallocated: a long run holds no per-step Python objects)."""
+    shape = np.shape(value)
+    return np.full((n_samples, *shape), np.nan)
+
+
+def _log_value(series: np.ndarray, key: str, value: object, i: int) -> None:
+    """Store a logged ``value`` at sample ``i``; a value whose shape differs from the
+    first one logged under ``key`` is an :class:`InputError`."""
+    if np.shape(value) != series.shape[1:]:
+        raise InputError(f"controller logged {key!r} with changing shapes: "
+                         f"{series.shape[1:]} first, {np.shape(value)} at sample {i}")
+    try:
+        series[i] = value
+    except (TypeError, ValueError):
+        raise InputError(f"controller logged {key!r} = {value!r}, which is not numeric") \
+            from None
+
+
+def _divergence_cause(y, y_center, y_bound, robot, tau, t, bounds) -> str:
+    nq = robot.nq
+    where = f"at t = {t:.4f} s"
+    if not np.all(np.isfinite(tau)):
+        return f"the controller returned a non-finite torque {tau} {where}"
+    if not np.all(np.isfinite(y)):
+        return f"the state became non-finite {where}"
+    excess = np.abs(y - y_center) / y_bound
+    i = int(np.argmax(excess))
+    if i < nq:
+        name = robot.base_joint_names[0] if robot.k == 1 else f"base coordinate {i}"
+        return (f"base deflection of {name} reached {y[i] - y_center[i]:+.4g} "
+                f"(bound {bounds.max_base_deflection:g}) {where}")
+    j = i - nq
+    what = "base" if j < robot.k else f"arm joint {j - robot.k + 1}"
+    return (f"speed of {what} reached {y[i]:+.4g} (bound {bounds.max_speed:g}) {where}")
