@@ -6,7 +6,9 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -53,7 +55,7 @@ class _Record:
         self.signals: dict[str, np.ndarray] = {}
         self._shapes: dict[str, tuple] = {}
 
-    def log(self, i: int, log: dict) -> None:
+    def log(self, i: int, log: Mapping[str, Any]) -> None:
         signals, shapes = self.signals, self._shapes
         for key, val in log.items():
             series = signals.get(key)
@@ -160,7 +162,7 @@ def _loop(plant: Plant, controller, force, grid: np.ndarray, inner: dict, bounds
     return "completed", "", None, n_periods + 1, None
 
 
-def _as_torque(tau: object, n: int, t: float) -> np.ndarray:
+def _as_torque(tau: Any, n: int, t: float) -> np.ndarray:
     """A controller's torque as a float64 (n,) array, or an InputError naming it."""
     if tau is None or np.iscomplexobj(tau):
         raise InputError(f"controller returned a torque {tau!r}, expected {n} "
@@ -176,14 +178,14 @@ def _as_torque(tau: object, n: int, t: float) -> np.ndarray:
     return tau
 
 
-def _new_signal(key: str, value: object, n_samples: int) -> np.ndarray:
+def _new_signal(key: str, value: Any, n_samples: int) -> np.ndarray:
     """The array for a logged signal, one row per sample, shaped by its first value and
     NaN until logged (preallocated: a long run holds no per-step Python objects)."""
     shape = np.shape(value)
     return np.full((n_samples, *shape), np.nan)
 
 
-def _log_value(series: np.ndarray, key: str, value: object, i: int) -> None:
+def _log_value(series: np.ndarray, key: str, value: Any, i: int) -> None:
     """Store a logged ``value`` at sample ``i``; a value whose shape differs from the
     first one logged under ``key`` is an :class:`InputError`."""
     if np.shape(value) != series.shape[1:]:

@@ -220,7 +220,7 @@ def _urdf_robot_spec(robot: FlexibleBaseRobot) -> mujoco.MjSpec:
     """The paper robot or a :func:`flexctrl.load_robot` robot: its URDF as MuJoCo imports
     it, the ``<flexctrl>`` block's springs, the URDF's ``<dynamics damping>`` (as MuJoCo
     reads it) unless the spec overrides them."""
-    spec = robot.spec
+    spec: dict = robot.spec or {}  # check_buildable refused a robot without one
     if spec["kind"] == "paper":
         path, spec = urdf_directory() / PAPER_URDF_NAME, {}
     else:
@@ -235,6 +235,7 @@ def _urdf_robot_spec(robot: FlexibleBaseRobot) -> mujoco.MjSpec:
     missing = [name for name in base if name not in joints]
     if missing:
         raise InputError(f"MuJoCo's import of {str(path)!r} has no joint {missing}")
+    stiffness: np.ndarray | list[float]
     if spec.get("base_stiffness") is None:
         stiffness = [springs[name].stiffness if name in springs else np.nan for name in base]
     else:
@@ -271,7 +272,7 @@ def _arm_index(robot: FlexibleBaseRobot, name: str) -> int:
 def _mounted_robot_spec(robot: FlexibleBaseRobot) -> mujoco.MjSpec:
     """A :func:`flexctrl.mount_on_compliant_base` robot: the arm's URDF as MuJoCo
     imports it, attached to the base body on its joint chain, as ``robot.spec`` says."""
-    spec = robot.spec
+    spec: dict = robot.spec or {}  # check_buildable refused a robot without one
     axes = list(spec["axes"])
     k = robot.k
     arm = urdf_spec(_read(arm_urdf_path(spec["arm"]), robot))
@@ -368,8 +369,8 @@ def mujoco_model(robot: FlexibleBaseRobot, *, timestep: float = 1e-4,
         raise InputError(f"integrator must be one of {sorted(INTEGRATORS)}, got "
                          f"{integrator!r}")
     timestep = _checks.positive(timestep, "timestep")
-    spec = (_mounted_robot_spec(robot) if robot.spec["kind"] == "mount"
-            else _urdf_robot_spec(robot))
+    kind = (robot.spec or {}).get("kind")
+    spec = _mounted_robot_spec(robot) if kind == "mount" else _urdf_robot_spec(robot)
     spec.option.gravity = np.asarray(robot.model.gravity.linear, dtype=float)
     spec.option.timestep = timestep
     spec.option.integrator = INTEGRATORS[integrator]

@@ -183,7 +183,7 @@ def simulate(
         "plant": plant.describe(),
         "t0": t0, "q0": q0.tolist(), "v0": v0.tolist(),
         "external_force": force.describe(),
-        "controller": (controller.describe() if hasattr(controller, "describe")
+        "controller": (describe() if (describe := getattr(controller, "describe", None))
                        else repr(controller)),
         "bounds": asdict(bounds), "wall_time": wall,
         "base_acceleration_measurement": "sampled just before each control instant",
