@@ -337,69 +337,21 @@ class FlexibleBaseRobot:
     def equilibrium(self, arm_q: ArrayLike, *, tolerance: float = 1e-12,
                     max_iterations: int = 50, allow_unstable: bool = False,
                     max_sag: float | None = None) -> np.ndarray:
-        """The configuration at static equilibrium under gravity for an arm posture.
-
-        Solves :math:`K_b (X_b - X_b^{rest}) + C_b(q, 0) = 0` for the base
-        coordinates :math:`X_b` with the arm held at ``arm_q`` (by its joint torques),
-        by Newton's method on :math:`K_b + \\partial C_b / \\partial X_b` (the gravity
-        stiffness of a rotational mount). Without gravity along the base this is the
-        spring's rest.
-
-        The equilibrium must be one the springs can hold: the base stiffness there,
-        :math:`K_b + \\partial C_b / \\partial X_b`, must be positive semi-definite (a
-        soft rotational spring under a heavy arm has an equilibrium, but gravity tips
-        the base over from it), and no translational deflection may exceed ``max_sag``.
-
-        Args:
-            arm_q: arm joint positions (n,) or Pinocchio coordinates (nq - k,), rad or m
-                (see :meth:`arm_configuration`).
-            tolerance: stop when the residual force is below this times the largest
-                static load met (or times 1 N, whichever is larger).
-            max_iterations: Newton iterations before giving up.
-            allow_unstable: return an unstable equilibrium (a negative base stiffness)
-                instead of refusing it.
-            max_sag: the largest translational base deflection accepted, m; the
-                robot's size at the posture (:meth:`size`) if omitted, ``inf`` for any.
-
-        Returns:
-            The full configuration (nq,), base first.
-
-        Raises:
-            ModelError: the spring cannot carry the load (singular stiffness along a
-                loaded axis), Newton does not converge, the equilibrium lies outside the
-                base joints' position limits, it is unstable (naming the negative
-                stiffness, N/m or N m/rad, and the base axis it is mostly on), or it sags
-                more than ``max_sag`` (naming the sag).
-        """
+        """The configuration at static equilibrium under gravity for the arm posture
+        ``arm_q`` (n,) or (nq - k,), rad or m: the base deflected until its springs carry
+        the static load, refused where they cannot hold it (unstable, beyond the base
+        joints' limits, or sagging more than ``max_sag`` m). Returns (nq,), base first.
+        See :func:`flexctrl.model.statics.static_equilibrium` for the method, its
+        arguments and errors."""
         return static_equilibrium(self, arm_q, tolerance=tolerance,
                                   max_iterations=max_iterations,
                                   allow_unstable=allow_unstable, max_sag=max_sag)
 
     def fastest_mode(self, q: ArrayLike | None = None) -> FastestMode:
         """The fastest mode of the free dynamics linearized at rest at ``q`` (the
-        springs' rest with the arm at Pinocchio's neutral if omitted), and the largest
-        fixed RK4 step that integrates it stably, with a safety factor.
-
-        The free dynamics (no torque, no external force) linearized about ``(q, v = 0)``
-        is :math:`\\dot x = A x` with
-
-        .. math::
-
-            A = \\begin{bmatrix} 0 & I \\\\ -H^{-1} K & -H^{-1} D \\end{bmatrix},
-            \\quad K = K_{springs} + \\partial G / \\partial q,
-
-        ``K`` the base springs plus the gravity stiffness, ``D`` the base and joint
-        damping. Its largest eigenvalue magnitude is the rate an explicit integrator
-        must resolve: RK4 is stable for :math:`|\\lambda| h` below about 2.785 on the
-        negative real axis (a damping rate) and 2.828 on the imaginary axis (an
-        oscillation); the recommended step is
-        :data:`RK4_STABILITY_LIMIT` / (:data:`RK4_SAFETY_FACTOR` :math:`|\\lambda|`), a
-        factor of 2 inside the limit. A controller adds its own gains to ``K`` and
-        ``D``, so a closed loop may need a smaller step.
-
-        Returns:
-            A :class:`FastestMode`.
-        """
+        springs' rest if omitted) and the RK4 step that resolves it, a
+        :class:`~flexctrl.model.statics.FastestMode`; see
+        :func:`flexctrl.model.statics.fastest_mode`."""
         return fastest_mode(self, q)
 
     def describe(self) -> str:

@@ -68,9 +68,10 @@ class FastestMode:
         return self.rate * step <= RK4_STABILITY_LIMIT
 
 
-def static_equilibrium(robot: FlexibleBaseRobot, arm_q: ArrayLike, *, tolerance: float = 1e-12,
-                max_iterations: int = 50, allow_unstable: bool = False,
-                max_sag: float | None = None) -> np.ndarray:
+def static_equilibrium(robot: FlexibleBaseRobot, arm_q: ArrayLike, *,
+                       tolerance: float = 1e-12, max_iterations: int = 50,
+                       allow_unstable: bool = False, max_sag: float | None = None
+                       ) -> np.ndarray:
     """The configuration at static equilibrium under gravity for an arm posture.
 
     Solves :math:`K_b (X_b - X_b^{rest}) + C_b(q, 0) = 0` for the base
@@ -86,14 +87,15 @@ def static_equilibrium(robot: FlexibleBaseRobot, arm_q: ArrayLike, *, tolerance:
 
     Args:
         arm_q: arm joint positions (n,) or Pinocchio coordinates (nq - k,), rad or m
-            (see :meth:`arm_configuration`).
+            (see :meth:`FlexibleBaseRobot.arm_configuration`).
         tolerance: stop when the residual force is below this times the largest
             static load met (or times 1 N, whichever is larger).
         max_iterations: Newton iterations before giving up.
         allow_unstable: return an unstable equilibrium (a negative base stiffness)
             instead of refusing it.
-        max_sag: the largest translational base deflection accepted, m; the
-            robot's size at the posture (:meth:`size`) if omitted, ``inf`` for any.
+        max_sag: the largest translational base deflection accepted, m; the robot's
+            size at the posture (:meth:`FlexibleBaseRobot.size`) if omitted, ``inf``
+            for any.
 
     Returns:
         The full configuration (nq,), base first.
