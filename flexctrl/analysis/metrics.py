@@ -141,15 +141,15 @@ class GrossMotionMetrics:
         switch_time: start of Phase II, s (None: never).
         goal_outside_initial_area: the goal is not in the initial RLM area.
         goal_inside_area_at_switch: the goal is in the RLM area at the switch.
-        max_abs_det_A_phase1: largest |det A| during Phase I, kg m^3.
+        max_abs_det_A_phase1: largest ``|det A|`` during Phase I, kg m^3.
         min_det_B_phase1: smallest det B during Phase I, kg m^2.
         overshoot: how far the end-tip went past the goal along x in Phase I, m
             (positive: past it).
         final_error: end-tip distance from the goal at the end, m.
         time_to_goal: first time after which the end-tip stays within 1 mm of the
             goal, s (None: never).
-        peak_deflection_phase2: largest |dx_b| in Phase II, m.
-        peak_deflection: largest |dx_b| of the run, m.
+        peak_deflection_phase2: largest ``|dx_b|`` in Phase II, m.
+        peak_deflection: largest ``|dx_b|`` of the run, m.
     """
 
     name: str

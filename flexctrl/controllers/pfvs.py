@@ -55,8 +55,9 @@ class PFVS(VSController):
         path_tangent: direction of the path (3,) (default: x, the paper's).
         K_p: normal position gain :math:`k_p`, 1/s^2 (default 4e4, as for PIVS).
         K_v: normal velocity gain :math:`k_v`, 1/s (default 300).
-        g_b, f_m_des, v_b_des, vs_axes, vs_method, posture, posture_gains, static_load,
-            vs_damping_ratio, base_acceleration, reach_threshold: as for
+        g_b, f_m_des, v_b_des, vs_axes, vs_method, posture, posture_gains: as for
+            :class:`~flexctrl.controllers.PIVS`.
+        static_load, vs_damping_ratio, base_acceleration, reach_threshold: as for
             :class:`~flexctrl.controllers.PIVS`.
         plane: the directions the end-tip task spans: ``"xy"`` for a planar robot
             (its end-tip never leaves the x-y plane), ``"xyz"`` otherwise (default:

@@ -157,9 +157,10 @@ class _PrioritizedVS(VSController):
                 paper's 20 N s/m); None chooses it at the first state for
                 ``vs_damping_ratio``.
             K_p, K_v: end-tip gains, 1/s^2 and 1/s (the paper's 4e4 and 300).
-            f_m_des, v_b_des, directions, vs_axes, static_load, vs_damping_ratio,
-                base_acceleration: as for the generic constructor, with the paper's
-                defaults (no static load, the measured base acceleration).
+            f_m_des, v_b_des, directions, vs_axes: as for the generic constructor.
+            static_load, vs_damping_ratio, base_acceleration: as for the generic
+                constructor, with the paper's defaults (no static load, the measured
+                base acceleration).
         """
         self = cls.__new__(cls)
         self._paper_law(robot, target, K_p=K_p, K_v=K_v, g_b=g_b, f_m_des=f_m_des,

@@ -50,7 +50,7 @@ def _body_name(model: pin.Model, joint_id: int) -> str:
 _FRAME_PREFERENCE = (pin.FrameType.BODY, pin.FrameType.OP_FRAME, pin.FrameType.FIXED_JOINT,
                      pin.FrameType.JOINT, pin.FrameType.SENSOR)
 
-#: Largest |lambda| h for which RK4 is stable: 2.785 on the negative real axis, 2.828
+#: Largest ``|lambda| h`` for which RK4 is stable: 2.785 on the negative real axis, 2.828
 #: on the imaginary axis; :meth:`FlexibleBaseRobot.fastest_mode` uses the smaller.
 RK4_STABILITY_LIMIT = 2.78
 

@@ -197,7 +197,7 @@ def reproduce(names: Sequence[str] | None = None, out: str | Path = "results",
     return metrics
 
 
-#: Each figure's metrics, written with its files (data: JSON), read into metrics.md.
+#: Each figure's metrics, written with its files (data, as JSON), read into metrics.md.
 METRICS_SUFFIX = ".metrics.json"
 
 

@@ -15,7 +15,7 @@ so the arm imposes no force on the base (to round-off), whatever :math:`\\beta`.
 
 Reading where the paper leaves details open: [5] predates the Singularity-Consistent
 clamp of the present paper; we keep RLVS's solver (beta = 1/det A outside the
-vicinity |1/det A| > beta_max, sign(det A) beta_max inside) so that [5] differs from
+vicinity ``|1/det A| > beta_max``, sign(det A) beta_max inside) so that [5] differs from
 RLVS in the imposed force only. The base is not damped at all: a push leaves it
 ringing with d_b alone.
 """
@@ -42,7 +42,7 @@ class RLMTracking(RLVS):
         target: desired end-tip motion, or a world point (3,) to hold, m.
         K_p: end-tip position gain, 1/s^2 (paper: 4e4).
         K_v: end-tip velocity gain, 1/s (paper: 3e2).
-        beta_max: clamp of |beta|, 1/(kg m^3) for the paper robot (paper: 1e4).
+        beta_max: clamp of ``|beta|``, 1/(kg m^3) for the paper robot (paper: 1e4).
         directions: end-tip directions (``"xy"``).
     """
 

@@ -1,4 +1,4 @@
-"""A switch with hysteresis on the dynamic-singularity measure |det A|, shared by the
+"""A switch with hysteresis on the dynamic-singularity measure ``|det A|``, shared by the
 switching baselines :class:`~flexctrl.controllers.vs_switch_off.VSSwitchOff` ([7]) and
 :class:`~flexctrl.controllers.vs_momentum_switch.VSMomentumSwitch` ([8]).
 
@@ -35,8 +35,8 @@ class Hysteresis:
     on exactly where :math:`d \\ge` ``threshold_off``.
 
     Args:
-        threshold_off: below this |det A| the switch turns off, kg m^3 (> 0).
-        threshold_on: at or above this |det A| it turns on again, kg m^3
+        threshold_off: below this ``|det A|`` the switch turns off, kg m^3 (> 0).
+        threshold_on: at or above this ``|det A|`` it turns on again, kg m^3
             (>= ``threshold_off``; default: ``threshold_off``).
 
     Attributes:
@@ -83,7 +83,7 @@ class Hysteresis:
 class SwitchingMixin:
     """For a :class:`~flexctrl.controllers.vs.VSController` subclass: updates
     :attr:`switch` from :math:`|\\det A|` before each solve, logs ``vs_active`` (1/0)
-    and ``switch_measure`` (the |det A| the decision used, kg m^3), and adds the
+    and ``switch_measure`` (the ``|det A|`` the decision used, kg m^3), and adds the
     switch record to :meth:`describe`."""
 
     switch: Hysteresis

@@ -71,15 +71,15 @@ class VSMomentumSwitch(SwitchingMixin, VSController):
     """VS away from dynamic singularities, momentum conservation near them [8].
 
     Logs, besides RLVS's signals, ``vs_active`` (1: VS, 0: momentum conservation) and
-    ``switch_measure`` (the |det A| the switch used, kg m^3); ``describe()["switch"]``
+    ``switch_measure`` (the ``|det A|`` the switch used, kg m^3); ``describe()["switch"]``
     lists the switch times (s).
 
     Args:
         robot: the controller's model.
         target: desired end-tip motion, or a world point (3,) to hold, m.
-        threshold: switch to momentum conservation when |det A| falls below this,
+        threshold: switch to momentum conservation when ``|det A|`` falls below this,
             kg m^3 (> 0).
-        threshold_on: back to VS when |det A| reaches this, kg m^3 (>= ``threshold``;
+        threshold_on: back to VS when ``|det A|`` reaches this, kg m^3 (>= ``threshold``;
             default ``threshold``: no hysteresis).
         primary: ``"force"`` (RLVS's stack) or ``"end_tip"`` (PIVS's stack).
         K_p, K_v, g_b, f_m_des, v_b_des, beta_max, directions: as for

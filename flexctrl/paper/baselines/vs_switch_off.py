@@ -81,14 +81,14 @@ class VSSwitchOff(SwitchingMixin, PIVS):
     """PIVS with VS switched off while :math:`|\\det A|` is small [7].
 
     Logs, besides PIVS's signals, ``vs_active`` (1: VS on, 0: off) and
-    ``switch_measure`` (the |det A| the switch used, kg m^3); ``describe()["switch"]``
+    ``switch_measure`` (the ``|det A|`` the switch used, kg m^3); ``describe()["switch"]``
     lists the switch times (s).
 
     Args:
         robot: the controller's model.
         target: desired end-tip motion, or a world point (3,) to hold, m.
-        threshold: VS is switched off when |det A| falls below this, kg m^3 (> 0).
-        threshold_on: VS is switched on again when |det A| reaches this, kg m^3
+        threshold: VS is switched off when ``|det A|`` falls below this, kg m^3 (> 0).
+        threshold_on: VS is switched on again when ``|det A|`` reaches this, kg m^3
             (>= ``threshold``; default ``threshold``: no hysteresis).
         K_p, K_v, g_b, f_m_des, v_b_des, beta_max, directions: as for :class:`PIVS`
             (1/s^2, 1/s, N s/m, N, m/s, 1/(kg m^3)).
