@@ -31,6 +31,15 @@ extensions = [
     "sphinx.ext.intersphinx",
     "myst_nb",
 ]
+# MathJax from the package's own copy where sphinx-mathjax-offline is installed (the docs
+# extra installs it), so the equations render without the network; else from its CDN.
+try:
+    import importlib
+
+    importlib.import_module("sphinx-mathjax-offline")
+    extensions.append("sphinx-mathjax-offline")
+except ImportError:
+    pass
 
 # No network: intersphinx stays on for its roles but with no inventories to fetch.
 intersphinx_mapping: dict = {}
@@ -57,6 +66,9 @@ add_module_names = False
 # Cross-references are not checked (nitpicky off): docstrings name numpy, Pinocchio and
 # typing objects that have no inventory here without the network.
 nitpicky = False
+# ... and a short name that two classes share (``q`` of Plant and of PinocchioPlant, which
+# inherits it) is not an error: the link goes to the first. Every other warning is one.
+suppress_warnings = ["ref.python"]
 
 
 def _documented_at_shorter_paths() -> dict[str, list[tuple[str, str]]]:
@@ -96,18 +108,45 @@ def _documented_at_shorter_paths() -> dict[str, list[tuple[str, str]]]:
     return elsewhere, shadowed
 
 
+def _public_bases(app, name, obj, options, bases: list) -> None:
+    """Show a class's public bases: a private base (``_PrioritizedVS``) is replaced by
+    its own bases, its members being shown on the class's page (inherited members)."""
+    i = 0
+    while i < len(bases):
+        if bases[i].__name__.startswith("_"):
+            bases[i:i + 1] = [b for b in bases[i].__bases__ if b not in bases]
+        else:
+            i += 1
+
+
+def setup(app) -> None:
+    app.connect("autodoc-process-bases", _public_bases)
+
+
 _elsewhere, _shadowed = _documented_at_shorter_paths()
 autosummary_context = {"elsewhere": _elsewhere, "shadowed": _shadowed}
 
 # --- notebooks (myst-nb): executed at build time, cached between builds ---
-# The notebooks run in their quick mode (the test suite's: coarser grids, shorter runs,
-# same code) to keep the build short; unset FLEXCTRL_NOTEBOOK_QUICK=0 for the full ones.
-os.environ.setdefault("FLEXCTRL_NOTEBOOK_QUICK", "1")
-if os.environ["FLEXCTRL_NOTEBOOK_QUICK"] in ("", "0"):
-    del os.environ["FLEXCTRL_NOTEBOOK_QUICK"]
+# notebooks/ is outside the source folder: a copy goes to docs/notebooks/ (gitignored),
+# rewritten only when a notebook changed (so Sphinx does not re-read it every build).
+import shutil  # noqa: E402
+
+_NOTEBOOKS = ROOT / "docs" / "notebooks"
+_NOTEBOOKS.mkdir(exist_ok=True)
+for _source in sorted((ROOT / "notebooks").glob("*.ipynb")):
+    _copy = _NOTEBOOKS / _source.name
+    if not _copy.exists() or _copy.read_bytes() != _source.read_bytes():
+        shutil.copyfile(_source, _copy)
+for _copy in _NOTEBOOKS.glob("*.ipynb"):  # a notebook removed from notebooks/
+    if not (ROOT / "notebooks" / _copy.name).exists():
+        _copy.unlink()
+
+# The notebooks run at full size (their default; about 45 s for the five on 2 cores);
+# FLEXCTRL_NOTEBOOK_QUICK=1 in the environment builds them in the test suite's quick mode.
 nb_execution_mode = "cache"
 nb_execution_cache_path = str(ROOT / "docs" / "_build" / ".jupyter_cache")
 nb_execution_timeout = 600
+nb_execution_in_temp = True  # what a notebook writes stays out of docs/
 nb_execution_raise_on_error = True
 nb_execution_show_tb = True
 nb_kernel_rgx_aliases = {".*": "python3"}
