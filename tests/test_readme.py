@@ -29,3 +29,10 @@ def test_readme_quick_start_commands_are_the_ci_commands():
     assert 'pip install -e ".[dev]" && flexctrl reproduce' in text
     assert 'pip install -e ".[dev]" && pytest' in text
     assert 'pip install -e ".[dev]" && pytest' in ci
+
+
+def test_readme_docs_command_is_the_ci_command():
+    docs = ('pip install -e ".[dev,docs]" && '
+            "python -m sphinx -W --keep-going -b html docs docs/_build/html")
+    assert docs in README.read_text()
+    assert docs in (README.parent / ".ci" / "run").read_text()

@@ -1,6 +1,6 @@
-"""The signal schema (flexctrl.sim.signals): the README's table is the registry's, every
-signal a shipped controller, monitor or the simulator logs is in it with the declared
-shape, and check_signals finds what does not fit."""
+"""The signal schema (flexctrl.sim.signals): the docs' table (docs/simulation.md) is the
+registry's, every signal a shipped controller, monitor or the simulator logs is in it with
+the declared shape, and check_signals finds what does not fit."""
 
 from __future__ import annotations
 
@@ -20,17 +20,18 @@ from flexctrl.solvers import ExactLevel, HierarchicalSolver
 from flexctrl.studies.perturb import Perturbed
 from flexctrl.tasks import EndTipTask, PostureTask
 
-README = Path(__file__).resolve().parent.parent / "README.md"
+#: the page that shows the registry's table (it was the README's "Signals" section)
+SIGNALS_PAGE = Path(__file__).resolve().parent.parent / "docs" / "simulation.md"
 
 
-def readme_signals_table() -> str:
-    text = README.read_text()
+def docs_signals_table() -> str:
+    text = SIGNALS_PAGE.read_text()
     section = text.split("\n## Signals\n", 1)[1].split("\n## ", 1)[0]
     return "\n".join(line for line in section.splitlines() if line.startswith("|"))
 
 
-def test_the_readme_table_is_the_registry():
-    assert readme_signals_table() == signals.markdown_table()
+def test_the_docs_table_is_the_registry():
+    assert docs_signals_table() == signals.markdown_table()
 
 
 def test_every_constant_names_its_registry_entry():
@@ -175,7 +176,7 @@ def test_check_signals_reports_unknown_names_and_refuses_wrong_shapes(paper):
 
 
 def test_the_table_lists_every_signal_once():
-    rows = readme_signals_table().splitlines()[2:]
+    rows = docs_signals_table().splitlines()[2:]
     names = [re.match(r"\| `(\w+)` \|", row).group(1) for row in rows]
     assert names == list(SIGNALS)
     assert all(row.count("|") == 7 for row in rows)  # no cell holds a "|"

@@ -289,7 +289,7 @@ def check_signals(traj, *, require: str | Iterable[str] = (),
 
 
 def markdown_table() -> str:
-    """:data:`SIGNALS` as the Markdown table README.md's "Signals" section shows."""
+    """:data:`SIGNALS` as the Markdown table docs/simulation.md's "Signals" section shows."""
     lines = ["| signal | shape per sample | unit | paper | written by | meaning |",
              "|---|---|---|---|---|---|"]
     for spec in _SPECS:
