@@ -153,6 +153,10 @@ nb_kernel_rgx_aliases = {".*": "python3"}
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence"]
 myst_heading_anchors = 3
 
+# Objects are not toctree entries: with them (Sphinx's default) every method of every page
+# enters the navigation tree furo renders on each page, and the build takes twice as long.
+toc_object_entries = False
+
 # --- HTML ---
 html_theme = "furo"
 html_title = f"flexctrl {release}"
