@@ -102,3 +102,16 @@ def test_your_robot_example_runs(tmp_path, monkeypatch, capsys):
     run_page(DOCS / "your_robot.md", tmp_path, monkeypatch)
     assert capsys.readouterr().out.startswith("completed")
     assert (tmp_path / "panda.npz").exists() and (tmp_path / "panda_mounted.urdf").exists()
+
+
+def test_the_renamed_page_lists_every_moved_module_and_name():
+    from flexctrl import _compat
+
+    text = (DOCS / "renamed.md").read_text()
+    rows = set(re.findall(r"^\| `([\w.]+)` \| \{py:\w+\}`([\w.]+)` \|$", text, flags=re.M))
+    expected = set(_compat.MOVED_MODULES.items())
+    for module, names in _compat.MOVED_NAMES.items():
+        for old, where in names.items():
+            target, _, new = where.partition(":")
+            expected.add((f"{module}.{old}", f"{target}.{new or old}"))
+    assert rows == expected
