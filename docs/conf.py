@@ -55,6 +55,8 @@ autodoc_default_options = {"members": True, "show-inheritance": True}
 autodoc_member_order = "bysource"
 autodoc_typehints = "description"
 autodoc_typehints_format = "short"
+# numpy's ArrayLike by its name, not the union it stands for
+autodoc_type_aliases = {"ArrayLike": "numpy.typing.ArrayLike", "Target": "Target", "Force": "Force"}
 autodoc_preserve_defaults = True
 autodoc_warningiserror = True
 napoleon_google_docstring = True
