@@ -51,6 +51,8 @@ templates_path = ["_templates"]
 # --- autodoc / autosummary / napoleon (Google-style docstrings with Args:) ---
 autosummary_generate = True  # stubs into docs/api/generated/ (gitignored), at build time
 autosummary_imported_members = False
+# `python -m flexctrl.cli` runs the command line on import: never imported here
+autosummary_mock_imports = ["flexctrl.cli.__main__"]
 autodoc_default_options = {"members": True, "show-inheritance": True}
 autodoc_member_order = "bysource"
 autodoc_typehints = "description"
@@ -143,7 +145,7 @@ for _copy in _NOTEBOOKS.glob("*.ipynb"):  # a notebook removed from notebooks/
     if not (ROOT / "notebooks" / _copy.name).exists():
         _copy.unlink()
 
-# The notebooks run at full size (their default; about 45 s for the five on 2 cores);
+# The notebooks run at full size (their default; about 45 s for the first five on 2 cores);
 # FLEXCTRL_NOTEBOOK_QUICK=1 in the environment builds them in the test suite's quick mode.
 nb_execution_mode = "cache"
 nb_execution_cache_path = str(ROOT / "docs" / "_build" / ".jupyter_cache")

@@ -65,12 +65,28 @@ MOVED_NAMES: dict[str, dict[str, str]] = {
         "DEFAULT_VS_DAMPING_RATIO": _DEFAULTS, "DEFAULT_REACH_THRESHOLD": _DEFAULTS,
         "default_vs_method": _DEFAULTS, "base_axis_indices": _DEFAULTS,
     },
-    "flexctrl.model.loaders": {"paper_robot": "flexctrl.paper.robot"},
+    "flexctrl.model.loaders": {
+        "paper_robot": "flexctrl.paper.robot",
+        **{name: "flexctrl.model.mounting" for name in (
+            "mount_on_compliant_base", "robot_from_spec", "default_end_tip_frame",
+            "MOUNT_JOINT_NAMES", "MOUNT_BODY_NAME")},
+        **{name: "flexctrl.model.urdf" for name in (
+            "read_flexctrl_block", "check_urdf_bodies", "check_mimic_joints",
+            "CompliantJointSpec", "FlexctrlBlock")}},
     "flexctrl.views.figures": {
         name: "flexctrl.paper.figures" for name in (
             "beta_max_map_figure", "push_map_figure", "outcome_grid", "gross_motion_figure",
             "draw_arm")},
-    "flexctrl.studies.engine": {"COLUMNS": "flexctrl.paper.sweeps"},
+    "flexctrl.studies.engine": {"COLUMNS": "flexctrl.paper.sweeps",
+                                "probe_scheduler": "flexctrl.studies.executors",
+                                "SCHEDULER_TIMEOUT": "flexctrl.studies.executors"},
+    "flexctrl.studies.spec": {"Range": "flexctrl.studies.spec_values"},
+    "flexctrl.studies.arms": {
+        "arms_table": "flexctrl.studies.arms_table",
+        **{name: "flexctrl.studies.arms_run" for name in (
+            "robot_table", "build_robot", "arm_configuration", "posture_angles",
+            "vs_controller", "push_profile", "simulate_runs", "spring_energy",
+            "energy_fraction", "outcome", "run_row")}},
     "flexctrl.studies": {name: "flexctrl.paper.sweeps" for name in (
         "CONTROLLERS", "PARAMETERS", "build_controller", "row_key", "run_row", "simulate_run")},
 }
@@ -84,6 +100,8 @@ def _warn(old: str, new: str) -> None:
 def moved_name(module: str, name: str):
     """The object ``module.name`` was, from where it lives now, with a warning; an
     :class:`AttributeError` for a name that never was (a module's ``__getattr__``)."""
+    if f"{module}.{name}" in MOVED_MODULES:  # an old submodule, as an attribute
+        return importlib.import_module(f"{module}.{name}")
     where = MOVED_NAMES.get(module, {}).get(name)
     if where is None:
         raise AttributeError(f"module {module!r} has no attribute {name!r}")

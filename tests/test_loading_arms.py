@@ -20,10 +20,10 @@ import flexctrl as fc
 from flexctrl.cli import main
 from flexctrl.errors import InputError, ModelError
 from flexctrl.model.loaders import EXAMPLE_ROBOTS, example_robot_urdf
-from flexctrl.model.robot import RK4_SAFETY_FACTOR, RK4_STABILITY_LIMIT
-from flexctrl.studies.runfile import read_scenario, run_scenario, scenario_robot
+from flexctrl.model.statics import RK4_SAFETY_FACTOR, RK4_STABILITY_LIMIT
 from flexctrl.sim import RK4StepWarning
-from flexctrl.views.meshcat import robot_for
+from flexctrl.studies.runfile import read_scenario, run_scenario, scenario_robot
+from flexctrl.views.run_robot import robot_for
 
 FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
 PANDA_ARM = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
@@ -120,7 +120,7 @@ def test_a_round_off_negative_inertia_of_a_negligible_link_is_clipped_with_a_war
         robot = mount(antenna_arm(tmp_path, -3.5e-8), end_tip_frame="antenna")
     body = robot.model.inertias[robot.model.getJointId("j2")]
     assert np.linalg.eigvalsh(body.inertia)[0] > 0.0
-    assert robot.spec["inertia_tolerance"] == fc.loaders.INERTIA_TOLERANCE
+    assert robot.spec["inertia_tolerance"] == fc.model.loaders.INERTIA_TOLERANCE
 
 
 def test_no_tolerance_refuses_it_naming_the_link_the_eigenvalue_and_the_argument(tmp_path):
@@ -325,7 +325,7 @@ def test_a_relative_urdf_path_is_the_toml_file_s(tmp_path, monkeypatch):
     scenario_file = tmp_path / "robot.toml"
     scenario_file.write_text('[robot]\nurdf = "sub/flex.urdf"\n[controller]\ntype = "PIVS"\n'
                              "[run]\nduration = 0.1\n")
-    monkeypatch.chdir(Path(fc.loaders.urdf_directory()))
+    monkeypatch.chdir(Path(fc.model.loaders.urdf_directory()))
     assert read_scenario(scenario_file)["robot"]["urdf"] == str(tmp_path / "sub" / "flex.urdf")
 
 

@@ -4,6 +4,7 @@ the declared shape, and check_signals finds what does not fit."""
 
 from __future__ import annotations
 
+import inspect
 import re
 from pathlib import Path
 
@@ -12,9 +13,11 @@ import pytest
 
 import flexctrl as fc
 from flexctrl import controllers
-from flexctrl.sim import signals
 from flexctrl.controllers import Controller
+from flexctrl.controllers import free_floating as ffc
+from flexctrl.model import free_floating as ff
 from flexctrl.paper.scenarios import moment_monitor, paper_impulse, paper_initial_configuration
+from flexctrl.sim import signals
 from flexctrl.sim.signals import SIGNALS, check_signals
 from flexctrl.solvers import ExactLevel, HierarchicalSolver
 from flexctrl.studies.perturb import Perturbed
@@ -74,10 +77,10 @@ def _runs(robot, q0, x0):
         ("PFVS (paper)", fc.PFVS.paper(robot, x0, g_b=20.0), {}),
         ("PIVS (hierarchical)", fc.PIVS(robot, x0), {}),
         ("PFVS (hierarchical)", fc.PFVS(robot, x0), {}),
-        ("NullSpaceVS", controllers.NullSpaceVS(robot, x0), {}),
-        ("RLMTracking", controllers.RLMTracking(robot, x0), {}),
-        ("VSSwitchOff", controllers.VSSwitchOff(robot, x0, threshold=1e-4), {}),
-        ("VSMomentumSwitch", controllers.VSMomentumSwitch(robot, x0, threshold=1e-4), {}),
+        ("NullSpaceVS", fc.paper.NullSpaceVS(robot, x0), {}),
+        ("RLMTracking", fc.paper.RLMTracking(robot, x0), {}),
+        ("VSSwitchOff", fc.paper.VSSwitchOff(robot, x0, threshold=1e-4), {}),
+        ("VSMomentumSwitch", fc.paper.VSMomentumSwitch(robot, x0, threshold=1e-4), {}),
         ("VSController (no VS)", hand, {}),
         ("PhaseSequence + moment_monitor", phases, {}),
         ("JointPD", controllers.JointPD(robot, q0[robot.k:]), {}),
@@ -114,8 +117,22 @@ def test_every_controller_logs_only_schema_signals_of_the_declared_shape(paper):
         if label.startswith(("PIVS", "RLVS", "PFVS")) and "Perturbed" not in label:
             check_signals(traj, require="vs_figure")
             check_signals(traj, require="vs_metrics")
+    # the free-floating controllers need a free-flyer robot: the planar benchmark
+    planar = ff.planar_benchmark()
+    start = planar.configuration([0.3, 0.6, 0.6, 0.6])
+    for controller in (ffc.GeneralizedJacobianControl(planar, (-0.1, 0, 0), 1.0),
+                       ffc.ReactionlessControl(planar, (-0.1, 0, 0), 1.0),
+                       ffc.FixedBaseJacobianControl(planar, (-0.1, 0, 0), 1.0),
+                       ffc.SingularityConsistentPathControl(planar, (-0.1, 0, 0), 1.0)):
+        traj = fc.simulate(planar, controller, duration=0.03, q0=start)
+        assert traj.completed, (type(controller).__name__, traj.message)
+        report = check_signals(traj, dimensions={"m": 3})
+        assert report.unknown == () and set(report.known) == set(traj.signals)
+        logged.update(traj.signals)
+        covered.add(type(controller))
     shipped = {cls for cls in _classes(Controller)
-               if cls.__module__.startswith("flexctrl.") and not cls.__name__.startswith("_")}
+               if cls.__module__.startswith("flexctrl.") and not cls.__name__.startswith("_")
+               and not inspect.isabstract(cls)}
     assert shipped <= covered, f"controllers without a run here: {shipped - covered}"
     # and the registry has no entry nothing writes (orientation_error: the next test)
     assert logged | {signals.ORIENTATION_ERROR} == set(SIGNALS)
@@ -193,12 +210,12 @@ def test_metrics_and_figures_take_a_run_of_another_loop():
 
     matplotlib.use("Agg")
     mujoco = pytest.importorskip("mujoco")
-    from flexctrl.views import figures as plots
     from flexctrl.analysis import vs_metrics
     from flexctrl.paper.scenarios import VSStudy, study_push
-    from flexctrl.sim.signals import READERS
     from flexctrl.sim import Trajectory
     from flexctrl.sim.mujoco_plant import coordinate_map, mujoco_model
+    from flexctrl.sim.signals import READERS
+    from flexctrl.views import figures as plots
 
     robot = fc.paper.paper_robot()
     study = VSStudy("PFVS", duration=2.0)

@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 import flexctrl as fc
-from flexctrl.model.directions import world_directions
-from flexctrl.errors import InputError
-from flexctrl.paper import rlm
 from flexctrl.analysis.singularity import det_A, det_A_grid, det_A_many
+from flexctrl.errors import InputError
+from flexctrl.model.directions import world_directions
+from flexctrl.paper import rlm
 from flexctrl.solvers.linalg import singularity_measure
 
 FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
@@ -94,7 +94,7 @@ def test_det_A_grid_is_the_robot_state_path(request, which, directions, rng):
 
 def test_many_configurations_in_blocks(paper, rng, monkeypatch):
     # the batched loop runs in blocks of CHUNK configurations; a short last block
-    from flexctrl.paper import singularity
+    from flexctrl.analysis import singularity
 
     arm = random_arm(paper, rng, 23)
     whole = det_A_many(paper, arm)

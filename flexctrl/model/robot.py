@@ -16,13 +16,13 @@ as in Eq. (1) of Hara, Sato and Kanamiya:
 Pinocchio supplies the inertia matrix and the nonlinear terms; URDF has no field
 for the base spring and Pinocchio applies no damping, so :class:`FlexibleBaseRobot`
 keeps ``K_b``, ``D_b`` and ``D_m`` and the simulator applies them. Building one from
-a URDF (and mounting a fixed-base arm on a compliant base) is :mod:`flexctrl.loaders`.
+a URDF is :mod:`flexctrl.model.loaders`, mounting a fixed-base arm on a compliant base
+:mod:`flexctrl.model.mounting`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -30,140 +30,21 @@ from numpy.typing import ArrayLike
 
 from .. import _checks
 from ..errors import InputError, ModelError
+from .checks import check_body_inertias, check_joint_space_inertia, frame_id
 from .state import RobotState, Workspace
-
-
-def _links_of(model: pin.Model, joint_id: int) -> list[str]:
-    """The URDF links that Pinocchio merged into the body of joint ``joint_id``."""
-    return [f.name for f in model.frames
-            if f.type == pin.FrameType.BODY and f.parentJoint == joint_id]
-
-
-def _body_name(model: pin.Model, joint_id: int) -> str:
-    links = _links_of(model, joint_id)
-    return (f"joint {model.names[joint_id]!r}"
-            + (f" (link{'s' if len(links) > 1 else ''} {', '.join(links)})" if links else ""))
-
-
-#: Frame types in the order :func:`frame_id` prefers them when several frames share a
-#: name (a link and a joint of the same name: the link's body frame).
-_FRAME_PREFERENCE = (pin.FrameType.BODY, pin.FrameType.OP_FRAME, pin.FrameType.FIXED_JOINT,
-                     pin.FrameType.JOINT, pin.FrameType.SENSOR)
-
-#: Largest ``|lambda| h`` for which RK4 is stable: 2.785 on the negative real axis, 2.828
-#: on the imaginary axis; :meth:`FlexibleBaseRobot.fastest_mode` uses the smaller.
-RK4_STABILITY_LIMIT = 2.78
-
-#: Safety factor of the integration step :meth:`FlexibleBaseRobot.fastest_mode`
-#: recommends: ``RK4_STABILITY_LIMIT / (RK4_SAFETY_FACTOR * rate)``.
-RK4_SAFETY_FACTOR = 2.0
-
-
-def frame_id(model: pin.Model, name: str) -> int:
-    """The id of the frame ``name``; where several frames share it (URDF keeps links and
-    joints apart, so a link and a joint may have one name), the link's body frame.
-
-    Raises:
-        ModelError: no frame has that name (listing the frames).
-    """
-    for kind in _FRAME_PREFERENCE:
-        if model.existFrame(name, kind):
-            return model.getFrameId(name, kind)
-    raise ModelError(f"frame {name!r} is not in the model; its frames are "
-                     f"{[f.name for f in model.frames]}")
-
-
-def check_body_inertias(model: pin.Model) -> None:
-    """Refuse a body (the links a joint carries) whose mass is negative or not finite, or
-    whose rotational inertia about its centre of mass is not positive semi-definite.
-
-    Raises:
-        ModelError: naming the joint and its links.
-    """
-    for j in range(1, model.njoints):
-        body = model.inertias[j]
-        mass, inertia = float(body.mass), np.asarray(body.inertia)
-        if not (np.isfinite(mass) and np.all(np.isfinite(inertia))
-                and np.all(np.isfinite(body.lever))):
-            raise ModelError(f"{_body_name(model, j)} has a non-finite mass, centre of mass "
-                             "or inertia")
-        if mass < 0.0:
-            raise ModelError(f"{_body_name(model, j)} has a negative mass ({mass:g} kg)")
-        smallest = float(np.linalg.eigvalsh(0.5 * (inertia + inertia.T))[0])
-        if smallest < -1e-12 * max(1.0, float(np.abs(inertia).max())):
-            raise ModelError(f"{_body_name(model, j)} has a rotational inertia that is not "
-                             f"positive semi-definite (smallest eigenvalue {smallest:g} kg m^2)")
-
-
-def check_joint_space_inertia(model: pin.Model, M: np.ndarray, where: str) -> None:
-    """Refuse a joint-space inertia H (Pinocchio's upper triangle ``M``) that is not
-    positive definite: some joint motion moves no mass (a moving leaf body of zero mass
-    and zero inertia, say), so the forward dynamics is singular and gives NaN.
-
-    Raises:
-        ModelError: naming the joints of the motion that moves no mass.
-    """
-    H = np.triu(M) + np.triu(M, 1).T
-    eig, vectors = np.linalg.eigh(H)
-    if eig[0] > 1e-12 * max(float(eig[-1]), 0.0):
-        return
-    mode = np.abs(vectors[:, 0])
-    joints = [j for j in range(1, model.njoints)
-              if model.joints[j].nv
-              and mode[model.joints[j].idx_v:model.joints[j].idx_v + model.joints[j].nv].max()
-              >= 0.3 * mode.max()]
-    raise ModelError(
-        f"the joint-space inertia H is not positive definite at {where} (smallest eigenvalue "
-        f"{eig[0]:.3g}): moving {', '.join(_body_name(model, j) for j in joints)} moves no "
-        "mass, so the dynamics is singular; give the bodies that joint moves a mass and an "
-        "inertia (or make it a fixed joint)")
-
-
-def _max_sag(value: float) -> float:
-    """``max_sag`` as a float > 0 (``inf`` allowed), or an InputError."""
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"max_sag must be a length in m (or inf), got {value!r}") from None
-    if not x > 0.0:
-        raise InputError(f"max_sag must be > 0 m (or inf), got {value!r}")
-    return x
-
-
-@dataclass(frozen=True)
-class FastestMode:
-    """The fastest mode of a robot's free dynamics linearized at rest
-    (:meth:`FlexibleBaseRobot.fastest_mode`).
-
-    Attributes:
-        rate: the largest eigenvalue magnitude :math:`|\\lambda|` of the linearized free
-            dynamics, rad/s (1/s for a damping rate).
-        eigenvalue: that eigenvalue, 1/s (complex: an oscillation; real: a decay).
-        undamped_rate: the largest :math:`\\sqrt{|\\mathrm{eig}(H^{-1} K)|}`, rad/s: the
-            fastest oscillation of springs and gravity alone.
-        damping_rate: the largest :math:`|\\mathrm{eig}(H^{-1} D)|`, 1/s: the fastest decay
-            of the dampers alone.
-        joint: the joint (base or arm) that mode moves most.
-        recommended_step: the RK4 step recommended for it, s:
-            ``RK4_STABILITY_LIMIT / (RK4_SAFETY_FACTOR * rate)`` (``inf`` for no motion).
-    """
-
-    rate: float
-    eigenvalue: complex
-    undamped_rate: float
-    damping_rate: float
-    joint: str
-    recommended_step: float
-
-    def stable_step(self, step: float) -> bool:
-        """Whether RK4 with this step, s, is within its stability limit for the mode."""
-        return self.rate * step <= RK4_STABILITY_LIMIT
+from .statics import (  # noqa: F401 - their old home
+    RK4_SAFETY_FACTOR,
+    RK4_STABILITY_LIMIT,
+    FastestMode,
+    fastest_mode,
+    static_equilibrium,
+)
 
 
 class FlexibleBaseRobot:
     """A Pinocchio model whose first ``k`` velocity coordinates are a compliant base.
 
-    Build one with :func:`paper_robot`, :func:`load_robot` or
+    Build one with :func:`~flexctrl.paper.paper_robot`, :func:`load_robot` or
     :func:`mount_on_compliant_base`; this constructor takes a ready model.
 
     Args:
@@ -242,11 +123,12 @@ class FlexibleBaseRobot:
                 raise ModelError(
                     f"base joint {model.names[jid]!r} has velocity index {jm.idx_v}, expected {k}: "
                     "the base joints must be the root of the tree, listed root first")
-            if jm.nq != jm.nv:
+            if jm.nq != jm.nv and not (jm.shortname() == "JointModelFreeFlyer"
+                                       and len(base_joints) == 1):
                 raise ModelError(
                     f"base joint {model.names[jid]!r} has nq={jm.nq} != nv={jm.nv}; a base "
                     "deflection must be a plain difference of coordinates (use prismatic or "
-                    "revolute base joints)")
+                    "revolute base joints, or a single free-flyer joint)")
             k += jm.nv
         if k >= model.nv:
             raise ModelError(f"the base takes all {model.nv} velocity coordinates: no arm is left")
@@ -256,6 +138,18 @@ class FlexibleBaseRobot:
             j for j in range(1, model.njoints) if j not in ids)
         self.arm_joint_names: tuple[str, ...] = tuple(model.names[j] for j in self.arm_joint_ids)
         self.k: int = k
+        #: whether the base is one Pinocchio JointModelFreeFlyer (nq = 7, nv = 6: the
+        #: base pose as position and quaternion (x, y, z, w), its twist in the base
+        #: frame); see :mod:`flexctrl.model.free_floating`
+        self.free_flyer: bool = (len(ids) == 1
+                                 and model.joints[ids[0]].shortname() == "JointModelFreeFlyer")
+        #: number of base configuration coordinates (k, or 7 for a free-flyer base)
+        self.base_nq: int = sum(model.joints[j].nq for j in ids)
+        #: a name for each base velocity coordinate (k): the base joints' names, or for a
+        #: free flyer its name with _x, _y, _z, _rx, _ry, _rz (base-frame twist)
+        self.base_coordinate_names: tuple[str, ...] = (
+            tuple(f"{base_joints[0]}_{c}" for c in ("x", "y", "z", "rx", "ry", "rz"))
+            if self.free_flyer else base_joints)
         self.n: int = model.nv - k
         self.nq: int = model.nq
         self.nv: int = model.nv
@@ -300,7 +194,14 @@ class FlexibleBaseRobot:
         self.D_m_diagonal = _checks.diagonal_or_none(self.D_m)
         #: configuration at which every spring is relaxed (arm at Pinocchio's neutral)
         self.q_rest = pin.neutral(model)
-        self.q_rest[:k] = self.base_rest
+        if self.free_flyer:  # the rest pose: the identity moved by base_rest (base frame)
+            self.q_rest = pin.integrate(model, self.q_rest,
+                                        np.concatenate([self.base_rest, np.zeros(n)]))
+        else:
+            self.q_rest[:k] = self.base_rest
+        #: whether the base is a free flyer with no spring and no damper (a space robot)
+        self.free_floating: bool = (self.free_flyer and not self.K_b.any()
+                                    and not self.D_b.any())
 
         # Arm = every body outside the base: the subtrees hanging from the base.
         self.arm_root_ids: tuple[int, ...] = tuple(
@@ -333,7 +234,8 @@ class FlexibleBaseRobot:
     @property
     def _q_name(self) -> str:
         """How errors name a configuration: its parts, so that a shape says what it is."""
-        return f"q (configuration: {self.k} base + {self.nq - self.k} arm coordinates)"
+        return (f"q (configuration: {self.base_nq} base + {self.nq - self.base_nq} arm "
+                "coordinates)")
 
     @property
     def data(self) -> pin.Data:
@@ -342,7 +244,6 @@ class FlexibleBaseRobot:
         query (:attr:`RobotState.joint_positions`); a state's own arrays are its copies."""
         return self.workspace.data
 
-    # ------------------------------------------------------------------ states
     def state(self, q: ArrayLike, v: ArrayLike | None = None,
               base_acceleration: ArrayLike | str | None = None) -> RobotState:
         """The split dynamics and kinematics at ``(q, v)``, computed once.
@@ -361,6 +262,7 @@ class FlexibleBaseRobot:
         q = _checks.vector(q, self.nq, self._q_name, copy=False)
         v = (np.zeros(self.nv) if v is None
              else _checks.vector(v, self.nv, "v (velocity)", copy=False))
+        a: np.ndarray | str
         if isinstance(base_acceleration, str):
             a = base_acceleration  # "predicted": checked by RobotState
         else:
@@ -395,7 +297,7 @@ class FlexibleBaseRobot:
             InputError: another length (naming the continuous joints and both accepted
                 lengths), a non-finite value, or a ``(cos, sin)`` pair off the unit circle.
         """
-        nq_arm, n = self.nq - self.k, self.n
+        nq_arm, n = self.nq - self.base_nq, self.n
         model = self.model
         size = np.size(arm) if not isinstance(arm, str) else -1
         if not self.continuous_joint_names or nq_arm == n or size not in (n, nq_arm):
@@ -410,7 +312,7 @@ class FlexibleBaseRobot:
         values = _checks.vector(arm, size, "arm configuration")
         if size == nq_arm:
             for name in self.continuous_joint_names:
-                i = model.joints[model.getJointId(name)].idx_q - self.k
+                i = model.joints[model.getJointId(name)].idx_q - self.base_nq
                 norm = float(np.hypot(values[i], values[i + 1]))
                 if abs(norm - 1.0) > 1e-6:
                     raise InputError(
@@ -427,7 +329,7 @@ class FlexibleBaseRobot:
             joint = model.joints[j]
             if joint.nv == 0:
                 continue
-            iq, iv = joint.idx_q - self.k, joint.idx_v - self.k
+            iq, iv = joint.idx_q - self.base_nq, joint.idx_v - self.k
             if joint.nq == 2 and joint.nv == 1:
                 out[iq:iq + 2] = np.cos(values[iv]), np.sin(values[iv])
             else:
@@ -446,9 +348,12 @@ class FlexibleBaseRobot:
         """
         arm = self.arm_configuration(arm)
         base = np.zeros(self.k) if base is None else _checks.vector(base, self.k, "base deflection")
+        if self.free_flyer:  # the rest pose moved by the twist ``base`` (base frame)
+            return np.concatenate([pin.integrate(self.model, self.q_rest,
+                                                 np.concatenate([base, np.zeros(self.n)])
+                                                 )[:self.base_nq], arm])
         return np.concatenate([self.base_rest + base, arm])
 
-    # ------------------------------------------------------------- statics
     def static_base_load(self, q: ArrayLike) -> np.ndarray:
         """The generalized gravity force on the base coordinates at rest,
         :math:`C_b(q, 0)` (k,), N or N m: the imposed force :math:`F_m` of Eq. (3)
@@ -458,8 +363,9 @@ class FlexibleBaseRobot:
 
     def _base_unit(self, i: int, per: str = "m") -> str:
         """The unit of base coordinate ``i``'s stiffness (``per="m"``) or position."""
-        prismatic = self.model.joints[self.base_joint_ids[i]].shortname().startswith(
-            "JointModelP")
+        prismatic = (i < 3 if self.free_flyer else  # a free flyer: linear, then angular
+                     self.model.joints[self.base_joint_ids[i]].shortname().startswith(
+                         "JointModelP"))
         if per == "m":
             return "N/m" if prismatic else "N m/rad"
         return "m" if prismatic else "rad"
@@ -472,7 +378,7 @@ class FlexibleBaseRobot:
         pin.framesForwardKinematics(self.model, data, q)
         origin = data.oMi[self.base_joint_ids[-1]].translation
         arm = set(self.arm_joint_ids)
-        return float(max([np.linalg.norm(data.oMf[i].translation - origin)
+        return float(max([float(np.linalg.norm(data.oMf[i].translation - origin))
                           for i, f in enumerate(self.model.frames) if f.parentJoint in arm]
                          or [0.0]))
 
@@ -513,70 +419,10 @@ class FlexibleBaseRobot:
                 stiffness, N/m or N m/rad, and the base axis it is mostly on), or it sags
                 more than ``max_sag`` (naming the sag).
         """
-        q = self.configuration(arm_q)
-        _checks.positive(tolerance, "tolerance")
-        model, data, k = self.model, self._aux_data, self.k
-        outside = [(self.model.names[j], float(q[self.model.joints[j].idx_q]))
-                   for j in self.arm_joint_ids if self.model.joints[j].nq == 1 and not (
-                       self.model.lowerPositionLimit[self.model.joints[j].idx_q]
-                       <= q[self.model.joints[j].idx_q]
-                       <= self.model.upperPositionLimit[self.model.joints[j].idx_q])]
-        if outside:
-            raise ModelError(f"arm posture outside its joint limits: {outside} (rad, m)")
-        lo = self.model.lowerPositionLimit[:k]
-        hi = self.model.upperPositionLimit[:k]
-        scale = 1.0
-        for _ in range(int(max_iterations)):
-            load = pin.computeGeneralizedGravity(model, data, q)[:k]
-            residual = self.K_b @ (q[:k] - self.base_rest) + load
-            scale = max(scale, float(np.abs(load).max()))
-            if np.abs(residual).max() <= tolerance * scale:
-                break
-            stiffness = self.K_b + pin.computeGeneralizedGravityDerivatives(
-                model, data, q)[:k, :k]
-            try:
-                step = np.linalg.solve(stiffness, -residual)
-            except np.linalg.LinAlgError:
-                raise ModelError(
-                    f"no static equilibrium: the base stiffness {np.diag(self.K_b).tolist()} "
-                    f"cannot carry the gravity load {load.tolist()} (N, N m) on "
-                    f"{list(self.base_joint_names)}") from None
-            q[:k] += step
-        else:
-            raise ModelError(f"no static equilibrium found in {max_iterations} Newton "
-                             f"iterations (residual {residual.tolist()} N, N m); is the base "
-                             "stiffness positive along every loaded axis?")
-        if not np.all(np.isfinite(q[:k])) or np.any(q[:k] < lo) or np.any(q[:k] > hi):
-            raise ModelError(
-                f"the static equilibrium of the base, {q[:k].tolist()} (m, rad), is outside "
-                f"the base joints' limits [{lo.tolist()}, {hi.tolist()}]: the spring is too "
-                "soft for the robot's weight")
-        if not allow_unstable:
-            stiffness = self.K_b + pin.computeGeneralizedGravityDerivatives(
-                model, data, q)[:k, :k]
-            eig, vectors = np.linalg.eigh(0.5 * (stiffness + stiffness.T))
-            if eig[0] < -1e-9 * max(1.0, float(np.abs(self.K_b).max())):
-                i = int(np.argmax(np.abs(vectors[:, 0])))
-                raise ModelError(
-                    f"the static equilibrium {q[:k].tolist()} (m, rad) of the base is "
-                    f"unstable: its stiffness K_b + dC_b/dX_b has the negative eigenvalue "
-                    f"{eig[0]:.4g} {self._base_unit(i)}, mostly on "
-                    f"{self.base_joint_names[i]!r} ({abs(vectors[i, 0]):.2f} of the mode): "
-                    "gravity tips the base over faster than the springs pull it back; "
-                    "stiffen the springs, or pass allow_unstable=True to get it anyway")
-        limit = self.size(q) if max_sag is None else _max_sag(max_sag)
-        for i in range(k):
-            sag = float(q[i] - self.base_rest[i])
-            if self._base_unit(i, per="") == "m" and abs(sag) > limit:
-                raise ModelError(
-                    f"the static equilibrium deflects {self.base_joint_names[i]!r} by "
-                    f"{sag:.4g} m, more than max_sag = {limit:.4g} m"
-                    + (" (the robot's size)" if max_sag is None else "")
-                    + f": the spring (K_b = {np.diag(self.K_b).tolist()}) is too soft for "
-                    "the robot's weight; stiffen it, or pass a larger max_sag to accept it")
-        return q
+        return static_equilibrium(self, arm_q, tolerance=tolerance,
+                                  max_iterations=max_iterations,
+                                  allow_unstable=allow_unstable, max_sag=max_sag)
 
-    # ------------------------------------------------------------ integration
     def fastest_mode(self, q: ArrayLike | None = None) -> FastestMode:
         """The fastest mode of the free dynamics linearized at rest at ``q`` (the
         springs' rest with the arm at Pinocchio's neutral if omitted), and the largest
@@ -602,30 +448,8 @@ class FlexibleBaseRobot:
         Returns:
             A :class:`FastestMode`.
         """
-        q = self.q_rest if q is None else self.check_configuration(q)
-        model, data, nv = self.model, self._aux_data, self.nv
-        H = pin.crba(model, data, q)
-        H = np.triu(H) + np.triu(H, 1).T
-        K = self.stiffness_matrix + pin.computeGeneralizedGravityDerivatives(model, data, q)
-        D = self.damping_matrix
-        HK, HD = np.linalg.solve(H, K), np.linalg.solve(H, D)
-        A = np.block([[np.zeros((nv, nv)), np.eye(nv)], [-HK, -HD]])
-        eig, vectors = np.linalg.eig(A)
-        i = int(np.argmax(np.abs(eig)))
-        rate = float(np.abs(eig[i]))
-        mode = np.abs(vectors[:nv, i]) + np.abs(vectors[nv:, i])
-        names = list(self.base_joint_names) + [
-            self.model.names[j] for j in self.arm_joint_ids
-            for _ in range(self.model.joints[j].nv)]
-        return FastestMode(
-            rate=rate, eigenvalue=complex(eig[i]),
-            undamped_rate=float(np.sqrt(np.abs(np.linalg.eigvals(HK)).max())),
-            damping_rate=float(np.abs(np.linalg.eigvals(HD)).max()),
-            joint=names[int(np.argmax(mode))],
-            recommended_step=(RK4_STABILITY_LIMIT / (RK4_SAFETY_FACTOR * rate)
-                              if rate > 0.0 else np.inf))
+        return fastest_mode(self, q)
 
-    # ---------------------------------------------------------------- reports
     def describe(self) -> str:
         """A human-readable summary: joints, masses, stiffness and damping."""
         m = self.model

@@ -15,10 +15,12 @@ import math
 import numpy as np
 
 from ... import _checks
+from ...controllers import ControlOutput
 from ...errors import InputError
 from ...model.state import RobotState
 from ...sim.signals import SWITCH_MEASURE, VS_ACTIVE
 from ...solvers.linalg import singularity_measure
+from ...tasks import EndTipTask
 
 
 class Hysteresis:
@@ -87,22 +89,22 @@ class SwitchingMixin:
     switch record to :meth:`describe`."""
 
     switch: Hysteresis
+    end_tip: EndTipTask
 
     def measure(self, state: RobotState) -> float:
         """:math:`|\\det [J_e; H_{bm}]|` at ``state`` (kg m^3 for the paper robot)."""
         return abs(singularity_measure(np.concatenate((self.end_tip.rows(state), state.H_bm))))
 
     def reset(self, state0: RobotState | None = None) -> None:
-        super().reset(state0)
+        super().reset(state0)  # type: ignore[misc]  # the VSController's, by the MRO
         self.switch.reset()
 
-    def compute(self, t: float, state: RobotState):
+    def compute(self, t: float, state: RobotState) -> ControlOutput:
         d = self.measure(state)
         active = self.switch.update(t, d)
-        out = super().compute(t, state)
-        out.log[VS_ACTIVE] = float(active)
-        out.log[SWITCH_MEASURE] = d
-        return out
+        out = super().compute(t, state)  # type: ignore[misc]  # the VSController's
+        return ControlOutput(out.tau, {**out.log, VS_ACTIVE: float(active), SWITCH_MEASURE: d})
 
     def describe(self) -> dict:
-        return {**super().describe(), "switch": self.switch.describe()}
+        return {**super().describe(),  # type: ignore[misc]  # the VSController's
+                "switch": self.switch.describe()}
