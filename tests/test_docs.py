@@ -114,4 +114,4 @@ def test_the_renamed_page_lists_every_moved_module_and_name():
         for old, where in names.items():
             target, _, new = where.partition(":")
             expected.add((f"{module}.{old}", f"{target}.{new or old}"))
-    assert rows == expected
+    assert rows == expected, "run: python docs/make_renamed.py"
