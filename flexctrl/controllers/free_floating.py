@@ -221,7 +221,7 @@ class ReactionlessControl(FreeFloatingController):
 
     Args:
         attitude_gains: :math:`(K_\\theta, K_\\omega)`, 1/s^2 and 1/s.
-        (others as :class:`FreeFloatingController`)
+        robot, displacement, duration, kwargs: as for :class:`FreeFloatingController`.
     """
 
     def __init__(self, robot, displacement: ArrayLike = (0.0, 0.3, 0.0),

@@ -18,7 +18,7 @@ from ..errors import InputError, ModelError
 if TYPE_CHECKING:
     from .robot import FlexibleBaseRobot
 
-#: Largest |lambda| h for which RK4 is stable: 2.785 on the negative real axis, 2.828
+#: Largest ``|lambda| h`` for which RK4 is stable: 2.785 on the negative real axis, 2.828
 #: on the imaginary axis; :meth:`FlexibleBaseRobot.fastest_mode` uses the smaller.
 RK4_STABILITY_LIMIT = 2.78
 
