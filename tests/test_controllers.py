@@ -189,8 +189,9 @@ def test_pivs_with_a_tighter_clamp_behaves_as_the_paper_describes():
 )
 def test_bad_controller_input_is_a_clear_error(robot, cls, kwargs, message):
     x0 = robot.state(paper_initial_configuration(robot)).end_tip_position
+    make = cls.paper if "beta_max" in kwargs else cls  # beta_max is the paper law's clamp
     with pytest.raises(fc.InputError, match=message):
-        cls(robot, x0, **kwargs)
+        make(robot, x0, **kwargs)
 
 
 def test_bad_study_input():

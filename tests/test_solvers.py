@@ -298,7 +298,7 @@ def test_prioritized_measures_are_what_their_names_say(p, data):
 
 @pytest.mark.parametrize("m, n", [(3, 3), (2, 3), (4, 6), (2, 5)])
 def test_classical_priority_measures(m, n, rng):
-    from flexctrl.controllers import ClassicalPrioritySolver
+    from flexctrl.paper.baselines import ClassicalPrioritySolver
 
     for _ in range(10):
         A, r = rng.normal(size=(m, n)), rng.normal(size=m)
