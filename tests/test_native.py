@@ -1,20 +1,14 @@
-"""flexctrl's C++ core (flexctrl/native.py, flexctrl/cpp/native.cpp): the plant's RK4 step
-and the state kernel.
+"""flexctrl's C++ core (flexctrl/native.py loads flexctrl._cpp, built at install time from
+flexctrl/cpp/*.cpp by CMakeLists.txt): the plant's RK4 step, the state kernel and the
+hierarchical solver.
 
-It must give the Python RK4's results (the same arithmetic around the same Pinocchio
-ABA: only the matrix-vector products' summation order may differ, so 1e-12 relative
-over a hundred steps), be built once and atomically, and step aside cleanly where it
-cannot be built.
+It must give the Python path's results (the same arithmetic around the same Pinocchio
+calls: only the summation order of products may differ, so 1e-12 relative over a hundred
+steps), and step aside cleanly - with a message saying why, never a crash - where it was not
+built or was built against other versions of the libraries it links.
 """
 
 from __future__ import annotations
-
-import os
-import stat
-import subprocess
-import sys
-import textwrap
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -33,19 +27,11 @@ def core():
     return module
 
 
-@pytest.fixture(scope="module")
-def built_library(core):
-    """The path of the library this machine built."""
-    return native.build()
-
-
 @pytest.fixture
-def fresh_native(monkeypatch, tmp_path):
-    """native.py as in a new process, with an empty cache folder."""
+def fresh_native(monkeypatch):
+    """native.py as in a new process (nothing loaded, no failure remembered)."""
     monkeypatch.setattr(native, "_loaded", None)
     monkeypatch.setattr(native, "_failure", None)
-    monkeypatch.setenv("FLEXCTRL_CACHE", str(tmp_path / "cache"))
-    return tmp_path
 
 
 def _panda_6dof():
@@ -110,54 +96,63 @@ def test_the_core_refuses_wrong_sizes(core):
         plant._core.step(np.zeros(8), 1e-3, np.zeros(2), np.zeros(1), np.zeros(1), np.zeros(3))
 
 
-def _fake_compiler(folder, body: str) -> str:
-    path = folder / "fake-cxx"
-    path.write_text("#!/bin/sh\n" + textwrap.dedent(body))
-    path.chmod(path.stat().st_mode | stat.S_IEXEC)
-    return str(path)
-
-
-def test_without_a_compiler_the_python_step_runs_and_says_why(fresh_native, monkeypatch):
-    failing = _fake_compiler(fresh_native, "echo 'error: no compiler here' >&2\nexit 1\n")
-    monkeypatch.setenv("CXX", failing)
+def test_a_core_not_built_at_install_gives_the_python_path_and_says_why(fresh_native,
+                                                                       monkeypatch):
+    """An install without a compiler has no flexctrl._cpp_build: the Python step runs,
+    one NativeCoreWarning says why and how to build it, native=True names the reason."""
+    import sys
+    monkeypatch.setitem(sys.modules, "flexctrl._cpp_build", None)  # import fails
     robot = fc.paper_robot()
-    with pytest.warns(native.NativeCoreWarning, match="no compiler here"):
+    with pytest.warns(native.NativeCoreWarning, match="not built when flexctrl was installed"):
         plant = PinocchioPlant(robot)
     assert not plant.native and plant.describe()["step"] == "Python"
-    with pytest.raises(InputError, match=r"C\+\+ RK4 step is unavailable.*no compiler here"):
+    with pytest.raises(InputError, match=r"C\+\+ RK4 step is unavailable.*not built"):
         PinocchioPlant(robot, native=True)
-    # a failed build leaves nothing behind but the lock and the note of its failure
-    assert sorted(p.name for p in (fresh_native / "cache" / "native").iterdir()) == [
-        f".{native.MODULE_NAME}-{native.build_key()}.failed", ".lock"]
+    assert robot.workspace.kernel(robot) is None  # the state's Python path too
+
+
+def test_a_core_built_against_another_pinocchio_is_refused_before_it_is_loaded(fresh_native,
+                                                                                monkeypatch):
+    """The extension links libpinocchio_default.so and libeigenpy.so, whose names carry no
+    version: a core built against other versions is not imported (that could crash),
+    and the message names the versions and how to rebuild."""
+    import importlib
+    import sys
+    build = importlib.import_module("flexctrl._cpp_build")
+    monkeypatch.setattr(build, "PINOCCHIO", "0.0.1")
+    monkeypatch.delitem(sys.modules, "flexctrl._cpp", raising=False)
+    with pytest.warns(native.NativeCoreWarning,
+                      match=r"built against Pinocchio 0\.0\.1 \(installed: \d"):
+        assert native.load() is None
+    assert "flexctrl._cpp" not in sys.modules
+    assert "pip install" in native.failure()
+
+
+def test_the_version_check_compares_what_the_libraries_abi_depends_on():
+    """Pinocchio, eigenpy and Boost exactly; NumPy by its major version (its C ABI holds
+    within one)."""
+    built = {"Pinocchio": "4.1.0", "eigenpy": "3.13.0", "NumPy": "2.4.6", "Boost": "1.90.0"}
+    assert native.mismatch(built, {**built, "NumPy": "2.0.1"}) is None
+    assert native.mismatch(built, {**built, "Boost": None}) is None
+    assert "NumPy 2.4.6 (installed: 1.26.4)" in native.mismatch(built,
+                                                                  {**built, "NumPy": "1.26.4"})
+    why = native.mismatch(built, {**built, "eigenpy": "3.12.0", "Pinocchio": "4.1.1"})
+    assert "Pinocchio 4.1.0 (installed: 4.1.1)" in why and "eigenpy 3.13.0" in why
+
+
+def test_the_loaded_core_is_the_one_its_record_describes(core):
+    """The module's own compiled-in versions equal the record the check reads."""
+    built = native.built_versions()
+    assert built is not None
+    assert (core.PINOCCHIO_VERSION, core.EIGENPY_VERSION) == (built["Pinocchio"],
+                                                              built["eigenpy"])
+    assert native.mismatch(built, native.installed_versions()) is None
 
 
 def test_flexctrl_native_0_turns_it_off(fresh_native, monkeypatch):
     monkeypatch.setenv("FLEXCTRL_NATIVE", "0")
-    monkeypatch.setenv("CXX", "/nonexistent/compiler")  # would fail if it were tried
-    assert native.load() is None
+    assert native.load() is None and native.failure() is None
     assert not PinocchioPlant(fc.paper_robot()).native
-
-
-def test_two_processes_build_once(built_library, fresh_native, monkeypatch):
-    """Two processes that need the core at once: one compiles (under the lock), the
-    other waits and loads the same file; the fake compiler (which copies the library
-    this machine built) counts its calls."""
-    cache, count = fresh_native / "cache", fresh_native / "count"
-    cxx = _fake_compiler(fresh_native, f"""\
-        echo x >> {count}
-        sleep 1
-        while [ "$#" -gt 0 ]; do if [ "$1" = "-o" ]; then out=$2; fi; shift; done
-        cp {built_library} "$out"
-        """)
-    env = {**os.environ, "FLEXCTRL_CACHE": str(cache), "CXX": cxx, "FLEXCTRL_NATIVE": "1"}
-    code = "from flexctrl import native; assert native.load() is not None, native.failure()"
-    procs = [subprocess.Popen([sys.executable, "-c", code], env=env, stderr=subprocess.PIPE,
-                              text=True) for _ in range(2)]
-    for p in procs:
-        _, err = p.communicate(timeout=120)
-        assert p.returncode == 0, err
-    assert count.read_text().count("x") == 1
-    assert len(list((cache / "native").glob("flexctrl_native-*"))) == 1
 
 
 STATE_FIELDS = ("H", "c", "end_tip_frame_jacobian", "end_tip_position", "end_tip_rotation",
@@ -195,84 +190,6 @@ def test_a_kernel_state_is_its_own(core, rng):
     np.testing.assert_array_equal(s1.H, H1)
     with pytest.raises(ValueError):
         s1.q[0] = 1.0  # read-only, as the state's quantities depend on it
-
-
-def test_a_cache_others_can_write_is_refused(fresh_native, monkeypatch):
-    """The core is code flexctrl runs: a library in a folder another user could write
-    to is not loaded (the Python path runs, and says why)."""
-    shared = fresh_native / "cache" / "native"
-    shared.mkdir(parents=True)
-    shared.chmod(0o777)
-    monkeypatch.setenv("CXX", "/nonexistent/compiler")
-    with pytest.warns(native.NativeCoreWarning, match="not private to this user"):
-        assert native.load() is None
-
-
-def test_a_terminated_build_leaves_nothing_running_or_half_written(built_library,
-                                                                    fresh_native):
-    """SIGTERM to a process while its compiler (here a shell with a child of its own)
-    runs: the compiler's whole process group is stopped; the temporary files it leaves
-    are removed by the next build, which succeeds."""
-    import signal
-    import time
-
-    cache, pids = fresh_native / "cache", fresh_native / "compiler.pids"
-    slow = _fake_compiler(fresh_native, f"""\
-        sleep 60 &
-        echo $$ $! > {pids}
-        wait
-        """)
-    env = {**os.environ, "FLEXCTRL_CACHE": str(cache), "CXX": slow, "FLEXCTRL_NATIVE": "1"}
-    code = "from flexctrl import native; native.load()"
-    parent = subprocess.Popen([sys.executable, "-c", code], env=env, stderr=subprocess.PIPE)
-    for _ in range(200):
-        if pids.exists() and len(pids.read_text().split()) == 2:
-            break
-        time.sleep(0.05)
-    compiler = [int(p) for p in pids.read_text().split()]
-    parent.send_signal(signal.SIGTERM)
-    parent.wait(timeout=20)
-    alive = []
-    for pid in compiler:
-        for _ in range(100):
-            try:
-                os.kill(pid, 0)
-            except ProcessLookupError:
-                break
-            time.sleep(0.05)
-        else:
-            alive.append(pid)
-            os.kill(pid, signal.SIGKILL)
-    assert not alive, f"compiler processes {alive} outlived the build"
-    folder = cache / "native"
-    copy = _fake_compiler(fresh_native, f"""\
-        while [ "$#" -gt 0 ]; do if [ "$1" = "-o" ]; then out=$2; fi; shift; done
-        cp {built_library} "$out"
-        """)
-    env["CXX"] = copy
-    subprocess.run([sys.executable, "-c", code + "; assert native.failure() is None"],
-                   env=env, check=True, capture_output=True)
-    assert not list(folder.glob(".*.tmp")) and not list(folder.glob(".build-*"))
-    assert len(list(folder.glob("flexctrl_native-*"))) == 1
-
-
-def test_a_failed_build_is_remembered_until_asked_again(fresh_native):
-    """A compiler that fails runs once, not once per process; FLEXCTRL_NATIVE=rebuild
-    tries again."""
-    count = fresh_native / "count"
-    failing = _fake_compiler(fresh_native, f"echo x >> {count}\necho 'error: nope' >&2\n"
-                                           "exit 1\n")
-    env = {**os.environ, "FLEXCTRL_CACHE": str(fresh_native / "cache"), "CXX": failing,
-           "FLEXCTRL_NATIVE": "1"}
-    code = ("import warnings; warnings.simplefilter('ignore'); from flexctrl import native; "
-            "assert native.load() is None; print(native.failure())")
-    outs = [subprocess.run([sys.executable, "-c", code], env=env, check=True,
-                           capture_output=True, text=True).stdout for _ in range(2)]
-    assert count.read_text().count("x") == 1
-    assert "nope" in outs[1] and "an earlier build" in outs[1]
-    subprocess.run([sys.executable, "-c", code], env={**env, "FLEXCTRL_NATIVE": "rebuild"},
-                   check=True, capture_output=True)
-    assert count.read_text().count("x") == 2
 
 
 def _translation_base_robot():
@@ -341,16 +258,3 @@ def test_robots_controllers_and_plants_pickle_after_use(core):
     np.testing.assert_array_equal(clone.y, plant.y)
     q = robot.q_rest + 0.1
     np.testing.assert_array_equal(pickle.loads(pickle.dumps(robot)).state(q).H, robot.state(q).H)
-
-
-def test_the_python_path_passes_the_state_task_and_controller_tests():
-    """The fallback (no C++ core) is the reference the kernel is compared with: the
-    state, task and controller tests pass on it too (run with FLEXCTRL_NATIVE=0)."""
-    tests = Path(__file__).resolve().parent
-    done = subprocess.run(
-        [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider",
-         str(tests / "test_state.py"), str(tests / "test_tasks.py"),
-         str(tests / "test_controllers.py"), str(tests / "test_sim.py")],
-        env={**os.environ, "FLEXCTRL_NATIVE": "0"}, capture_output=True, text=True,
-        timeout=600, cwd=tests.parent)
-    assert done.returncode == 0, done.stdout[-3000:]

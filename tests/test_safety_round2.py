@@ -1,7 +1,7 @@
 """Issue 19: what replaces a file, who may write a sweep folder, signals at start-up,
-workers that die with their parent, a cache that verifies what it loads, specs checked
-whole before the first run, Dask addresses, booleans, structure of input files, files a
-run file may open, and the wording of pushes the run does not see.
+workers that die with their parent, specs checked whole before the first run, Dask
+addresses, booleans, structure of input files, files a run file may open, and the wording
+of pushes the run does not see.
 
 Tests that start processes bound every wait and kill what they started.
 """
@@ -349,64 +349,6 @@ def test_a_web_server_or_nothing_at_the_scheduler_address_is_named_within_second
                  "--scheduler", f"127.0.0.1:{free}", "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert f"127.0.0.1:{free}" in err and "cannot connect" in err
-
-
-# --------------------------------------------- 5. a cache that verifies its library
-@pytest.fixture(scope="module")
-def built_library() -> Path:
-    from flexctrl import native
-
-    assert native.load() is not None, native.failure()
-    return native.build()
-
-
-def _copying_compiler(folder: Path, library: Path, count: Path) -> str:
-    path = folder / "copy-cxx"
-    path.write_text("#!/bin/sh\n"
-                    f"echo x >> {count}\n"
-                    'while [ "$#" -gt 0 ]; do if [ "$1" = "-o" ]; then out=$2; fi; shift; done\n'
-                    f'cp {library} "$out"\n')
-    path.chmod(0o755)
-    return str(path)
-
-
-LOAD = ("import warnings; warnings.simplefilter('ignore'); from flexctrl import native; "
-        "m = native.load(); print('loaded' if m is not None else native.failure())")
-
-
-def _load_in_a_process(env: dict) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", LOAD], cwd=ROOT, env=env, capture_output=True,
-                          text=True, timeout=300)
-
-
-def test_a_truncated_cached_core_is_rebuilt_not_loaded(tmp_path, built_library):
-    count = tmp_path / "count"
-    env = {**os.environ, "FLEXCTRL_CACHE": str(tmp_path / "cache"), "FLEXCTRL_NATIVE": "1",
-           "CXX": _copying_compiler(tmp_path, built_library, count)}
-    assert _load_in_a_process(env).stdout.strip() == "loaded"
-    [cached] = (tmp_path / "cache" / "native").glob("flexctrl_native-*")
-    with open(cached, "r+b") as f:
-        f.truncate(cached.stat().st_size // 2)
-    second = _load_in_a_process(env)
-    assert second.returncode == 0, f"status {second.returncode}: {second.stderr[-300:]}"
-    assert second.stdout.strip() == "loaded"
-    assert "not the library that was built" in second.stderr and str(cached) in second.stderr
-    assert cached.read_bytes() == built_library.read_bytes()
-    assert count.read_text().count("x") == 2
-    # FLEXCTRL_NATIVE=rebuild builds again although a good library is cached
-    assert _load_in_a_process({**env, "FLEXCTRL_NATIVE": "rebuild"}).stdout.strip() == "loaded"
-    assert count.read_text().count("x") == 3
-
-
-def test_a_compiler_that_writes_nothing_is_a_failed_build(tmp_path):
-    env = {**os.environ, "FLEXCTRL_CACHE": str(tmp_path / "cache"), "FLEXCTRL_NATIVE": "1",
-           "CXX": "/bin/true"}
-    for _ in range(2):  # the second process sees the remembered failure, and no library
-        proc = _load_in_a_process(env)
-        assert proc.returncode == 0, proc.stderr[-300:]
-        assert "/bin/true exited with status 0 but did not write the library: it is empty" \
-            in proc.stdout
-    assert not list((tmp_path / "cache" / "native").glob("flexctrl_native-*"))
 
 
 # ------------------------------------- 6. specs checked whole, counted, before any run

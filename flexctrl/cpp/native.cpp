@@ -1,4 +1,4 @@
-// flexctrl's C++ core (flexctrl/native.py builds it): two hot paths without their
+// flexctrl's C++ core (CMakeLists.txt builds it at install time as flexctrl._cpp): two hot paths without their
 // Python glue, each calling the same Pinocchio algorithms as the Python code does.
 //
 // Rk4Core: the Pinocchio plant's RK4 step, the same arithmetic as
@@ -196,8 +196,11 @@ private:
   Eigen::Matrix<double, 6, Eigen::Dynamic> J6_;
 };
 
-BOOST_PYTHON_MODULE(flexctrl_native) {
+BOOST_PYTHON_MODULE(_cpp) {
   eigenpy::enableEigenPy();
+  // the versions this module was compiled against (flexctrl/native.py checks them first)
+  bp::scope().attr("PINOCCHIO_VERSION") = FLEXCTRL_PINOCCHIO_VERSION;
+  bp::scope().attr("EIGENPY_VERSION") = FLEXCTRL_EIGENPY_VERSION;
   eigenpy::enableEigenPySpecific<Matrix>();
   bp::class_<Rk4Core, boost::noncopyable>(
       "Rk4Core", bp::init<const Model &, const Matrix &, const Vector &>(
