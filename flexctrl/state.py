@@ -71,7 +71,8 @@ class Workspace:
             module = _native.load()
             kernel = None if module is None else module.StateKernel(
                 self.model, robot.end_tip_frame_id, list(robot.base_joint_ids), robot.k,
-                robot.total_mass, robot.arm_mass, robot.D_m)
+                robot.total_mass, robot.arm_mass, robot.D_m, robot.K_b, robot.D_b,
+                np.asarray(robot.base_rest, dtype=float))
             nv = self.model.nv
             sizes = {"H": nv * nv, "c": nv, "J6": 6 * nv, "x": 3, "R": 9, "velocity": 3,
                      "drift": 3, "angular_drift": 3, "com": 3, "Jcom": 3 * nv, "arm_com": 3,
@@ -85,6 +86,10 @@ class Workspace:
                 if size != o:
                     raise ModelError(f"flexctrl's C++ state kernel packs {size} numbers, "
                                      f"its Python reader expects {o}: rebuild the core")
+            # compute_predicted appends the prediction V_b_dot = a0 + G q_ddot
+            k, n = robot.k, robot.n
+            layout["a0"] = slice(o, o + k)
+            layout["G"] = slice(o + k, o + k + k * n)
             self._layout = layout
             J6 = layout["J6"]
             self._eager = (layout["H"], layout["c"], slice(J6.start, J6.start + 3 * nv),
@@ -167,8 +172,10 @@ class RobotState:
         if kernel is not None:
             # one C++ call: the same Pinocchio algorithms as below, packed in one vector
             measured = not isinstance(base_acceleration, str)
-            self._packed = packed = kernel.compute(
-                q, v, base_acceleration if measured else np.zeros(k))
+            predicted = not measured and base_acceleration == "predicted"
+            self._packed = packed = (kernel.compute_predicted(q, v) if predicted else
+                                     kernel.compute(q, v, base_acceleration if measured
+                                                    else np.zeros(k)))
             s_H, s_c, s_J, s_x, s_velocity, s_drift, s_tip, s_arm = workspace._eager
             nv = robot.nv
             H = packed[s_H].reshape(nv, nv)
@@ -177,7 +184,7 @@ class RobotState:
             self.end_tip_position = packed[s_x]
             self.end_tip_velocity = packed[s_velocity]
             self.end_tip_drift = packed[s_drift]
-            if measured:  # the two bias terms of the measured base acceleration
+            if measured or predicted:  # the two bias terms, at the base acceleration used
                 self.end_tip_bias_acceleration = packed[s_tip]
                 self.arm_bias_torque = packed[s_arm]
         else:
@@ -217,6 +224,11 @@ class RobotState:
             if base_acceleration != "predicted":
                 raise ModelError(f"base_acceleration must be an array (measured) or "
                                  f"'predicted', got {base_acceleration!r}")
+            if kernel is not None:  # the prediction below, computed by the kernel
+                layout = workspace._layout
+                self.base_acceleration = packed[layout["a0"]]
+                self.base_acceleration_gain = packed[layout["G"]].reshape(k, robot.n)
+                return
             # the base row of Eq. (1) with the external force, which the controller
             # cannot know, left out: V_b_dot = a0 + G q_ddot
             load = self.c_b + robot.D_b @ self.base_velocity + robot.K_b @ (

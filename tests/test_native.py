@@ -215,8 +215,9 @@ def _translation_base_robot():
                          ids=["paper", "panda-6dof", "translation-joint"])
 def test_the_kernels_bias_terms_and_predicted_path_equal_the_pythons(core, make_robot, rng):
     """With a measured base acceleration (random, not zero) the two bias terms, and with
-    the predicted one every term, from the kernel equal the Python path's (bias sums
-    ordered differently by Eigen and numpy: 1e-14 of their scale)."""
+    the predicted one (computed by the kernel's compute_predicted) every term, equal the
+    Python path's (sums ordered differently by Eigen and numpy, Eigen's Cholesky solve
+    against LAPACK's: 1e-14 of their scale; measured up to 7e-15)."""
     fast, slow = make_robot(), make_robot()
     slow.workspace._kernel = None
     for _ in range(10):
@@ -231,8 +232,10 @@ def test_the_kernels_bias_terms_and_predicted_path_equal_the_pythons(core, make_
                 np.testing.assert_allclose(getattr(x, name), ref, rtol=0,
                                            atol=1e-14 * max(1.0, np.abs(ref).max()),
                                            err_msg=f"{name}, predicted={predicted}")
-            if predicted:
-                np.testing.assert_array_equal(x.base_acceleration_gain, y.base_acceleration_gain)
+            if predicted:  # Eigen's Cholesky solve against LAPACK's dposv
+                ref = y.base_acceleration_gain
+                np.testing.assert_allclose(x.base_acceleration_gain, ref, rtol=0,
+                                           atol=1e-14 * max(1.0, np.abs(ref).max()))
 
 
 def test_robots_controllers_and_plants_pickle_after_use(core):
@@ -258,3 +261,120 @@ def test_robots_controllers_and_plants_pickle_after_use(core):
     np.testing.assert_array_equal(clone.y, plant.y)
     q = robot.q_rest + 0.1
     np.testing.assert_array_equal(pickle.loads(pickle.dumps(robot)).state(q).H, robot.state(q).H)
+
+
+# ------------------------------------------------ the hierarchical solver in C++
+def _python_twin(controller, robot):
+    """The same controller on the Python path: the robot's states without the kernel,
+    the solver without its C++ core."""
+    robot.workspace._kernel = None
+    object.__setattr__(controller.solver, "_native", False)
+    return controller
+
+
+def _default_controllers(robot):
+    """The generic defaults: PFVS and PIVS with the hierarchical stack (posture level,
+    damped VS level, predicted base acceleration)."""
+    if robot.n == 3:  # the paper robot, holding its initial end-tip point
+        from flexctrl.scenarios import paper_initial_configuration
+        q0 = paper_initial_configuration(robot)
+        x0 = robot.state(q0).end_tip_position
+        return q0, {"PFVS": fc.PFVS(robot, x0, (1.0, 0.0, 0.0)), "PIVS": fc.PIVS(robot, x0)}
+    q0 = robot.equilibrium([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    return q0, {"PFVS": fc.PFVS(robot), "PIVS": fc.PIVS(robot, directions="xyz")}
+
+
+@pytest.mark.parametrize("make_robot", [fc.paper_robot, _panda_6dof], ids=["paper", "panda-6dof"])
+@pytest.mark.parametrize("name", ["PFVS", "PIVS"])
+def test_the_compiled_default_stack_equals_the_python_stack_per_step(core, make_robot, name, rng):
+    """One control step at seeded states, compiled (state kernel with the prediction,
+    C++ hierarchical solver) and Python (the reference): torque, qdd_ref and every
+    logged signal agree to 1e-12 of their scale. The two differ only in summation order
+    and in the SVD's algorithm (Eigen's Jacobi against LAPACK's dgesdd), whose singular
+    values agree to round-off; measured differences are below 1e-14 relative."""
+    import warnings
+    fast_robot, slow_robot = make_robot(), make_robot()
+    q0, fast_all = _default_controllers(fast_robot)
+    _, slow_all = _default_controllers(slow_robot)
+    fast, slow = fast_all[name], _python_twin(slow_all[name], slow_robot)
+    assert type(fast.solver).__name__ == "HierarchicalSolver" and fast.solver._core() is not None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the reach warning of the 6-DOF mount
+        for c in (fast, slow):  # latch targets and gains at the same first state
+            c.reset()
+            c(0.0, q0, np.zeros(fast_robot.nv), None)
+    for i in range(40):
+        q = q0 + np.r_[rng.normal(0, 1e-3, fast_robot.k), rng.normal(0, 0.3, fast_robot.n)]
+        v = rng.normal(0, 0.5, fast_robot.nv)
+        a, b = fast(1e-3 * i, q, v, None), slow(1e-3 * i, q, v, None)
+        scale = max(1.0, np.abs(b.tau).max())
+        np.testing.assert_allclose(a.tau, b.tau, rtol=0, atol=1e-12 * scale)
+        assert a.log.keys() == b.log.keys()
+        for key, ref in b.log.items():
+            ref = np.asarray(ref, dtype=float)
+            np.testing.assert_allclose(np.asarray(a.log[key], dtype=float), ref, rtol=0,
+                                       atol=1e-12 * max(1.0, np.abs(ref).max()), err_msg=key)
+
+
+@pytest.mark.parametrize("make_robot", [fc.paper_robot, _panda_6dof], ids=["paper", "panda-6dof"])
+def test_the_compiled_solver_stays_finite_and_equal_at_singularities(core, make_robot):
+    """At a singular arm (stretched out: the end-tip rows lose rank) and with a level
+    whose projected rows vanish, the C++ solver with the damped levels of the defaults
+    gives what the Python solver gives: finite, the same ranks, indices and fractions met
+    (1e-12 of the solution's scale; an undamped level there is ill-posed on both paths,
+    its answer set by round-off, and is not compared)."""
+    from flexctrl.solvers import DampedLevel, ExactLevel, HierarchicalSolver
+    from flexctrl.tasks.task import TaskRows, identity_rows
+    robot = make_robot()
+    q = robot.q_rest.copy()  # every arm joint at 0: the stretched arm
+    state = robot.state(q, np.ones(robot.nv), "predicted")
+    n, k = robot.n, robot.k
+    J = state.end_tip_jacobian
+    zeros = np.zeros(robot.k)
+    stacks = [
+        [TaskRows("hand", J, np.zeros(3), np.ones(3)),
+         TaskRows("vs", state.H_bm, state.c_b, zeros, None, np.eye(k)),
+         TaskRows("posture", identity_rows(n), np.zeros(n), np.ones(n))],
+        [TaskRows("hand", J, np.zeros(3), np.ones(3)),
+         TaskRows("again", 2.0 * J, np.zeros(3), np.ones(3)),  # nothing left of it
+         TaskRows("posture", identity_rows(n), np.zeros(n), np.ones(n))],
+    ]
+    for methods in [(ExactLevel(), DampedLevel(0.3), ExactLevel()),
+                    (ExactLevel(), DampedLevel(1.0), ExactLevel())]:
+        solver = HierarchicalSolver(methods)
+        for rows in stacks:
+            a, b = solver.solve(rows), solver.solve(rows, native=False)
+            assert np.isfinite(a.qdd).all()
+            scale = max(1.0, np.abs(b.qdd).max())
+            np.testing.assert_allclose(a.qdd, b.qdd, rtol=0, atol=1e-12 * scale)
+            np.testing.assert_allclose(a.measures, b.measures, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(a.scales, b.scales, rtol=0, atol=1e-12)
+
+
+def test_the_compiled_solver_leaves_errors_to_the_python_path(core):
+    """Sizes the C++ solver cannot take (here a level of another width) go to the Python
+    path, whose InputError names the task; a Singularity-Consistent level with more rows
+    than coordinates left too."""
+    from flexctrl.solvers import ExactLevel, HierarchicalSolver, SingularityConsistentLevel
+    from flexctrl.tasks.task import TaskRows
+    solver = HierarchicalSolver((ExactLevel(), ExactLevel()))
+    rows = [TaskRows("a", np.eye(2, 3), np.zeros(2), np.ones(2)),
+            TaskRows("wide", np.eye(2, 4), np.zeros(2), np.ones(2))]
+    with pytest.raises(InputError, match="'wide' has 4 columns"):
+        solver.solve(rows)
+    sc = HierarchicalSolver((ExactLevel(), SingularityConsistentLevel()))
+    rows = [TaskRows("a", np.eye(2, 3), np.zeros(2), np.ones(2)),
+            TaskRows("b", np.ones((2, 3)), np.zeros(2), np.ones(2))]
+    with pytest.raises(InputError, match="at most as many rows"):
+        sc.solve(rows)
+
+
+def test_a_pickled_solver_makes_its_core_again(core):
+    import pickle
+
+    from flexctrl.solvers import DampedLevel, ExactLevel, HierarchicalSolver
+    solver = HierarchicalSolver((ExactLevel(), DampedLevel(0.3)))
+    assert solver._core() is not None
+    clone = pickle.loads(pickle.dumps(solver))
+    assert clone == solver and "_native" not in clone.__dict__
+    assert clone._core() is not None

@@ -1,5 +1,6 @@
-// flexctrl's C++ core (CMakeLists.txt builds it at install time as flexctrl._cpp): two hot paths without their
-// Python glue, each calling the same Pinocchio algorithms as the Python code does.
+// flexctrl's C++ core (CMakeLists.txt builds it at install time as flexctrl._cpp): hot
+// paths without their Python glue, each calling the same Pinocchio algorithms as the
+// Python code does (the hierarchical solver is in hierarchy.cpp).
 //
 // Rk4Core: the Pinocchio plant's RK4 step, the same arithmetic as
 // PinocchioPlant._rk4_vector in flexctrl/sim/plant.py around Pinocchio's ABA.
@@ -19,6 +20,9 @@
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/compute-all-terms.hpp>
 #include <pinocchio/algorithm/frames.hpp>
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
 
 #include <boost/python.hpp>
 #include <eigenpy/eigenpy.hpp>
@@ -118,9 +122,11 @@ class StateKernel {
 public:
   // k: the number of base coordinates (the base joints' velocity dimensions summed)
   StateKernel(const Model &model, std::size_t frame, const bp::list &base_joints,
-              Eigen::Index k, double total_mass, double arm_mass, const Matrix &D_m)
+              Eigen::Index k, double total_mass, double arm_mass, const Matrix &D_m,
+              const Matrix &K_b, const Matrix &D_b, const Vector &base_rest)
       : model_(model), data_(model_), frame_(frame), total_mass_(total_mass),
-        arm_mass_(arm_mass), D_m_(D_m), k_(k), J6_(6, model.nv) {
+        arm_mass_(arm_mass), D_m_(D_m), K_b_(K_b), D_b_(D_b), base_rest_(base_rest), k_(k),
+        J6_(6, model.nv) {
     if (frame >= static_cast<std::size_t>(model_.nframes))
       throw std::invalid_argument("frame index out of range");
     for (bp::ssize_t i = 0; i < bp::len(base_joints); ++i) {
@@ -133,6 +139,9 @@ public:
       throw std::invalid_argument("k must count the base coordinates (1 <= k < nv)");
     if (D_m.rows() != model.nv - k_ || D_m.cols() != model.nv - k_)
       throw std::invalid_argument("D_m must be n x n (n = nv - k)");
+    if (K_b.rows() != k_ || K_b.cols() != k_ || D_b.rows() != k_ || D_b.cols() != k_ ||
+        base_rest.size() != k_)
+      throw std::invalid_argument("K_b and D_b must be k x k and base_rest of size k");
     J6_.setZero();
   }
 
@@ -142,13 +151,40 @@ public:
 
   // a_b: the base acceleration (k,) the two bias terms at the end use.
   Vector compute(const ConstRef &q, const ConstRef &v, const ConstRef &a_b) {
+    return compute_(q, v, a_b, false);
+  }
+
+  // The same with the predicted base acceleration (RobotState's "predicted"): the base
+  // row of Eq. (1) without the external force, V_b_dot = a0 + G q_ddot,
+  // a0 = -H_b^-1 (C_b + D_b V_b + K_b (q_b - q_b_rest)), G = -H_b^-1 H_bm (one Cholesky
+  // solve for both, as the Python path's dposv; LU where H_b is not positive definite);
+  // the bias terms use a0, and a0 (k) and G (k x n, row-major) follow them.
+  Vector compute_predicted(const ConstRef &q, const ConstRef &v) {
+    return compute_(q, v, Vector::Zero(k_), true);
+  }
+
+private:
+  Vector compute_(const ConstRef &q, const ConstRef &v, const ConstRef &a_given, bool predict) {
     const Eigen::Index nv = model_.nv, k = k_, n = nv - k_;
-    if (q.size() != model_.nq || v.size() != nv || a_b.size() != k)
+    if (q.size() != model_.nq || v.size() != nv || a_given.size() != k)
       throw std::invalid_argument("wrong sizes: q (nq), v (nv), base acceleration (k)");
     pinocchio::computeAllTerms(model_, data_, q, v);
     data_.M.triangularView<Eigen::StrictlyLower>() =
         data_.M.transpose().triangularView<Eigen::StrictlyLower>();
-    Vector out(size(nv) + n);
+    Vector a_b = a_given;
+    Matrix G;
+    if (predict) {
+      Eigen::MatrixXd rhs(k, n + 1);
+      rhs.col(0) = data_.nle.head(k) + D_b_ * v.head(k) + K_b_ * (q.head(k) - base_rest_);
+      rhs.rightCols(n) = data_.M.topRightCorner(k, n);
+      const Eigen::MatrixXd H_b = data_.M.topLeftCorner(k, k);
+      Eigen::LLT<Eigen::MatrixXd> llt(H_b);
+      const Eigen::MatrixXd sol = llt.info() == Eigen::Success ? Eigen::MatrixXd(llt.solve(rhs))
+                                                               : Eigen::MatrixXd(H_b.partialPivLu().solve(rhs));
+      a_b = -sol.col(0);
+      G = -sol.rightCols(n);
+    }
+    Vector out(size(nv) + n + (predict ? k + k * n : 0));
     Eigen::Index o = 0;
     auto put = [&out, &o](const auto &block) {  // row-major, as numpy reads it
       Eigen::Map<Matrix>(out.data() + o, block.rows(), block.cols()) = block;
@@ -182,19 +218,25 @@ public:
     put(drift.linear() + J6_.topLeftCorner(3, k) * a_b);
     // arm torque at zero arm acceleration, Eq. (12): H_bm^T V_b_dot + D_m q_dot + c_m
     put(data_.M.topRightCorner(k, n).transpose() * a_b + D_m_ * v.tail(n) + data_.nle.tail(n));
+    if (predict) {
+      put(a_b);
+      put(G);
+    }
     return out;
   }
 
-private:
   Model model_;
   Data data_;
   std::size_t frame_;
   std::vector<std::size_t> base_;
   double total_mass_, arm_mass_;
-  Matrix D_m_;
+  Matrix D_m_, K_b_, D_b_;
+  Vector base_rest_;
   Eigen::Index k_;
   Eigen::Matrix<double, 6, Eigen::Dynamic> J6_;
 };
+
+void register_hierarchy();  // hierarchy.cpp
 
 BOOST_PYTHON_MODULE(_cpp) {
   eigenpy::enableEigenPy();
@@ -210,7 +252,10 @@ BOOST_PYTHON_MODULE(_cpp) {
   bp::class_<StateKernel, boost::noncopyable>(
       "StateKernel",
       bp::init<const Model &, std::size_t, const bp::list &, Eigen::Index, double, double,
-               const Matrix &>(bp::args("self", "model", "frame", "base_joints", "k",
-                                        "total_mass", "arm_mass", "D_m")))
-      .def("compute", &StateKernel::compute, bp::args("self", "q", "v", "a_b"));
+               const Matrix &, const Matrix &, const Matrix &, const Vector &>(
+          bp::args("self", "model", "frame", "base_joints", "k", "total_mass", "arm_mass",
+                   "D_m", "K_b", "D_b", "base_rest")))
+      .def("compute", &StateKernel::compute, bp::args("self", "q", "v", "a_b"))
+      .def("compute_predicted", &StateKernel::compute_predicted, bp::args("self", "q", "v"));
+  register_hierarchy();
 }

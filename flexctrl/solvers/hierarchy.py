@@ -43,6 +43,7 @@ import numpy as np
 from scipy.linalg import lapack
 
 from .. import _checks
+from .. import native as _native
 from ..errors import InputError
 from ..tasks.task import TaskRows, identity_rows
 from .linalg import gram_determinant
@@ -274,6 +275,23 @@ class HierarchicalSolver:
             raise InputError("a hierarchical solver needs at least one level")
         _checks.nonnegative(self.rcond, "rcond")
 
+    def __getstate__(self) -> dict:  # the C++ solver is made again on use
+        return {"methods": self.methods, "rcond": self.rcond}
+
+    def _core(self):
+        """The C++ solver of this stack (flexctrl's C++ core), or None: made on first use
+        (None where the core is unavailable or a level's method is another class)."""
+        core = self.__dict__.get("_native")
+        if core is None:
+            module = _native.load()
+            core = False
+            if module is not None and all(type(m) in _KINDS for m in self.methods):
+                kinds = [_KINDS[type(m)] for m in self.methods]
+                params = [float(getattr(m, _PARAMS[type(m)])) for m in self.methods]
+                core = module.HierarchySolver(kinds, params, float(self.rcond))
+            object.__setattr__(self, "_native", core)
+        return core or None
+
     def check_sizes(self, rows: Sequence[int], n: int, names: Sequence[str]) -> None:
         """Refuse, before any run, a stack that cannot be solved as asked: a level
         with more rows than joints, or a Singularity-Consistent level with more rows
@@ -292,8 +310,31 @@ class HierarchicalSolver:
                     f"needs m <= {left}; use a DampedLevel (least squares) or fewer rows")
             left = max(0, left - m)
 
-    def solve(self, tasks: Sequence[TaskRows]) -> SolverResult:
-        """Solve the levels in order; see the module docstring."""
+    def solve(self, tasks: Sequence[TaskRows], *, native: bool = True) -> SolverResult:
+        """Solve the levels in order; see the module docstring.
+
+        Where flexctrl's C++ core is available the whole solve is one call of its
+        ``HierarchySolver`` (the same arithmetic; results equal to round-off); with
+        ``native=False``, or ``FLEXCTRL_NATIVE=0``, it runs in Python (the reference)."""
+        core = self.__dict__.get("_native")
+        if core is None:
+            core = self._core()
+        if core and native:
+            n = tasks[0].rows.shape[1]
+            try:
+                packed = core.solve(tasks, identity_rows(n))
+            except (ValueError, TypeError):
+                pass  # sizes it cannot solve: the Python path names the task
+            else:
+                L = len(tasks)
+                out = packed.tolist()
+                return SolverResult(qdd=packed[:n], beta=out[n + 2 * L],
+                                    clamped=out[n + 2 * L + 1] != 0.0, tasks=tasks,
+                                    rcond=self.rcond, measures=tuple(out[n:n + L]),
+                                    scales=tuple(out[n + L:n + 2 * L]))
+        return self._solve_python(tasks)
+
+    def _solve_python(self, tasks: Sequence[TaskRows]) -> SolverResult:
         if len(tasks) != len(self.methods):
             raise InputError(f"{len(tasks)} task levels for {len(self.methods)} solver levels")
         n = tasks[0].rows.shape[1]
@@ -364,6 +405,11 @@ class HierarchicalSolver:
                 N = Vt[rank:].T  # ker M (a weight W is invertible)
                 B = N if B is None else B @ N
         return qdd
+
+
+#: the C++ solver's code for each level method, and the parameter it takes
+_KINDS = {ExactLevel: 0, SingularityConsistentLevel: 1, DampedLevel: 2}
+_PARAMS = {ExactLevel: "rcond", SingularityConsistentLevel: "mu_min", DampedLevel: "damping"}
 
 
 def _fraction_met(M: np.ndarray, e: np.ndarray, dy: np.ndarray) -> float:
