@@ -90,6 +90,9 @@ class Workspace:
             k, n = robot.k, robot.n
             layout["a0"] = slice(o, o + k)
             layout["G"] = slice(o + k, o + k + k * n)
+            o += k + k * n
+            layout["J_gen"] = slice(o, o + 3 * n)
+            layout["H_gen"] = slice(o + 3 * n, o + 3 * n + n * n)
             self._layout = layout
             J6 = layout["J6"]
             self._eager = (layout["H"], layout["c"], slice(J6.start, J6.start + 3 * nv),
@@ -228,6 +231,8 @@ class RobotState:
                 layout = workspace._layout
                 self.base_acceleration = packed[layout["a0"]]
                 self.base_acceleration_gain = packed[layout["G"]].reshape(k, robot.n)
+                self.end_tip_generalized_jacobian = packed[layout["J_gen"]].reshape(3, robot.n)
+                self.predicted_arm_inertia = packed[layout["H_gen"]].reshape(robot.n, robot.n)
                 return
             # the base row of Eq. (1) with the external force, which the controller
             # cannot know, left out: V_b_dot = a0 + G q_ddot
@@ -249,6 +254,13 @@ class RobotState:
                 base_acceleration.flags.writeable = False
             self.base_acceleration = base_acceleration
             self.base_acceleration_gain = None
+
+    #: With the predicted base acceleration, where the C++ kernel computed them (else
+    #: None): the end-tip's generalized Jacobian :math:`J_e + J_{eb} G` (3 x n) and the
+    #: arm's inertia under the prediction :math:`H_m + H_{bm}^T G` (n x n), with which
+    #: Eq. (12) is :math:`\tau = (H_m + H_{bm}^T G)\ddot q^{ref} +` :attr:`arm_bias_torque`.
+    end_tip_generalized_jacobian: np.ndarray | None = None
+    predicted_arm_inertia: np.ndarray | None = None
 
     def base_acceleration_of(self, qdd: np.ndarray) -> np.ndarray:
         """The base acceleration :math:`\\dot V_b` (k,) that the controller assumes when

@@ -31,6 +31,9 @@ def computed_torque(state: RobotState, qdd_ref: np.ndarray) -> np.ndarray:
     """
     if state.base_acceleration_gain is None:  # measured: H_m qdd + the bias at qdd = 0
         return state.H_m @ qdd_ref + state.arm_bias_torque
+    inertia = state.predicted_arm_inertia  # H_m + H_bm^T G, where the C++ kernel ran
+    if inertia is not None:
+        return inertia @ qdd_ref + state.arm_bias_torque
     robot = state.robot
     d = robot.D_m_diagonal
     damping = d * state.arm_velocity if d is not None else robot.D_m @ state.arm_velocity

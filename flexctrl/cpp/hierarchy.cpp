@@ -109,9 +109,9 @@ Eigen::Index rank_of(const Vector &s, double rcond) {
 }
 
 struct Svd {
-  Mat U;     // m x m
+  Mat U;     // m x min(m, r): the corrections use only these columns of the full U
   Vector s;  // min(m, r), descending
-  Mat Vt;    // r x r
+  Mat Vt;    // r x r (the null space of M is its last rows)
 };
 
 Svd svd(const Mat &M) {
@@ -122,7 +122,7 @@ Svd svd(const Mat &M) {
     out.Vt = Mat::Identity(M.cols(), M.cols());
     return out;
   }
-  Eigen::JacobiSVD<Mat> dec(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::JacobiSVD<Mat> dec(M, Eigen::ComputeThinU | Eigen::ComputeFullV);
   out.U = dec.matrixU();
   out.s = dec.singularValues();
   out.Vt = dec.matrixV().transpose();

@@ -158,7 +158,8 @@ public:
   // row of Eq. (1) without the external force, V_b_dot = a0 + G q_ddot,
   // a0 = -H_b^-1 (C_b + D_b V_b + K_b (q_b - q_b_rest)), G = -H_b^-1 H_bm (one Cholesky
   // solve for both, as the Python path's dposv; LU where H_b is not positive definite);
-  // the bias terms use a0, and a0 (k) and G (k x n, row-major) follow them.
+  // the bias terms use a0, and a0 (k), G (k x n, row-major), J_e + J_eb G (3 x n) and
+  // H_m + H_bm^T G (n x n) follow them.
   Vector compute_predicted(const ConstRef &q, const ConstRef &v) {
     return compute_(q, v, Vector::Zero(k_), true);
   }
@@ -184,7 +185,7 @@ private:
       a_b = -sol.col(0);
       G = -sol.rightCols(n);
     }
-    Vector out(size(nv) + n + (predict ? k + k * n : 0));
+    Vector out(size(nv) + n + (predict ? k + k * n + 3 * n + n * n : 0));
     Eigen::Index o = 0;
     auto put = [&out, &o](const auto &block) {  // row-major, as numpy reads it
       Eigen::Map<Matrix>(out.data() + o, block.rows(), block.cols()) = block;
@@ -221,6 +222,11 @@ private:
     if (predict) {
       put(a_b);
       put(G);
+      // what the tasks and Eq. (12) use of the prediction: the end-tip's generalized
+      // Jacobian J_e + J_eb G (3 x n) and the arm's inertia under it, H_m + H_bm^T G
+      // (n x n: Eq. (12) is then tau = (H_m + H_bm^T G) q_ddot + the arm bias at a0)
+      put(J6_.block(0, k, 3, n) + J6_.topLeftCorner(3, k) * G);
+      put(data_.M.bottomRightCorner(n, n) + data_.M.topRightCorner(k, n).transpose() * G);
     }
     return out;
   }

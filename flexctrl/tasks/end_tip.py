@@ -85,8 +85,11 @@ class EndTipTask(Task):
         if gain is None:
             return self._select(state.end_tip_jacobian)
         # a predicted base acceleration a0 + G qdd moves the end-tip too:
-        # the generalized Jacobian J_e + J_eb G
-        return self._select(state.end_tip_jacobian + state.end_tip_base_jacobian @ gain)
+        # the generalized Jacobian J_e + J_eb G (the C++ state kernel's, where it ran)
+        J = state.end_tip_generalized_jacobian
+        if J is None:
+            J = state.end_tip_jacobian + state.end_tip_base_jacobian @ gain
+        return self._select(J)
 
     def drift(self, state: RobotState) -> np.ndarray:
         return self._select(state.end_tip_bias_acceleration)
