@@ -22,14 +22,22 @@ from flexctrl.sim.plant import PinocchioPlant
 
 @pytest.fixture(scope="module")
 def core():
+    """The compiled core. An install without a compiler (or FLEXCTRL_NATIVE=0) has none:
+    its tests are skipped there, unless FLEXCTRL_REQUIRE_NATIVE is set (CI sets it, so
+    that there they fail instead)."""
+    import os
     module = native.load()
-    assert module is not None, f"the C++ core must build on the test machine: {native.failure()}"
+    if module is None and not os.environ.get("FLEXCTRL_REQUIRE_NATIVE"):
+        pytest.skip(f"the C++ core is unavailable: {native.failure() or 'FLEXCTRL_NATIVE=0'}")
+    assert module is not None, f"the C++ core must be built on the test machine: {native.failure()}"
     return module
 
 
 @pytest.fixture
 def fresh_native(monkeypatch):
-    """native.py as in a new process (nothing loaded, no failure remembered)."""
+    """native.py as in a new process (nothing loaded, no failure remembered), the core
+    not switched off."""
+    monkeypatch.setenv("FLEXCTRL_NATIVE", "1")
     monkeypatch.setattr(native, "_loaded", None)
     monkeypatch.setattr(native, "_failure", None)
 
@@ -111,7 +119,8 @@ def test_a_core_not_built_at_install_gives_the_python_path_and_says_why(fresh_na
     assert robot.workspace.kernel(robot) is None  # the state's Python path too
 
 
-def test_a_core_built_against_another_pinocchio_is_refused_before_it_is_loaded(fresh_native,
+def test_a_core_built_against_another_pinocchio_is_refused_before_it_is_loaded(core,
+                                                                                fresh_native,
                                                                                 monkeypatch):
     """The extension links libpinocchio_default.so and libeigenpy.so, whose names carry no
     version: a core built against other versions is not imported (that could crash),
@@ -150,9 +159,13 @@ def test_the_loaded_core_is_the_one_its_record_describes(core):
 
 
 def test_flexctrl_native_0_turns_it_off(fresh_native, monkeypatch):
+    """FLEXCTRL_NATIVE=0 chooses the Python path without a warning."""
+    import warnings
     monkeypatch.setenv("FLEXCTRL_NATIVE", "0")
-    assert native.load() is None and native.failure() is None
-    assert not PinocchioPlant(fc.paper_robot()).native
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", native.NativeCoreWarning)
+        assert native.load() is None and native.failure() is None
+        assert not PinocchioPlant(fc.paper_robot()).native
 
 
 STATE_FIELDS = ("H", "c", "end_tip_frame_jacobian", "end_tip_position", "end_tip_rotation",
