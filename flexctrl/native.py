@@ -43,8 +43,8 @@ _failure: str | None = None
 
 #: how to build the core again against what is installed now
 REBUILD = ('reinstall flexctrl with a C++ compiler to build it against the installed ones: '
-           'pip install --no-build-isolation -e . (needs scikit-build-core and '
-           'cmeel-urdfdom-headers), or pip install --force-reinstall -e .')
+           'pip install --no-build-isolation -e . (needs scikit-build-core, cmeel-eigen and '
+           'cmeel-urdfdom-headers installed), or pip install --force-reinstall -e .')
 
 
 def enabled() -> bool:
