@@ -71,28 +71,22 @@ class Workspace:
             module = _native.load()
             kernel = None if module is None else module.StateKernel(
                 self.model, robot.end_tip_frame_id, list(robot.base_joint_ids), robot.k,
-                robot.total_mass, robot.arm_mass, robot.D_m, robot.K_b, robot.D_b,
-                np.asarray(robot.base_rest, dtype=float))
+                robot.total_mass, robot.arm_mass, robot.D_m, robot.K_b, robot.D_b, robot.base_rest)
             nv = self.model.nv
+            k, n = robot.k, robot.n  # compute_predicted appends a0 .. H_gen to compute's
             sizes = {"H": nv * nv, "c": nv, "J6": 6 * nv, "x": 3, "R": 9, "velocity": 3,
                      "drift": 3, "angular_drift": 3, "com": 3, "Jcom": 3 * nv, "arm_com": 3,
-                     "tip_bias": 3, "arm_bias": robot.n}
+                     "tip_bias": 3, "arm_bias": n, "a0": k, "G": k * n, "J_gen": 3 * n,
+                     "H_gen": n * n}
             layout, o = {}, 0
             for name, size in sizes.items():
                 layout[name] = slice(o, o + size)
                 o += size
             if kernel is not None:  # the C++ layout must be this one
-                size = kernel.compute(robot.q_rest, np.zeros(nv), np.zeros(robot.k)).size
-                if size != o:
-                    raise ModelError(f"flexctrl's C++ state kernel packs {size} numbers, "
-                                     f"its Python reader expects {o}: rebuild the core")
-            # compute_predicted appends the prediction V_b_dot = a0 + G q_ddot
-            k, n = robot.k, robot.n
-            layout["a0"] = slice(o, o + k)
-            layout["G"] = slice(o + k, o + k + k * n)
-            o += k + k * n
-            layout["J_gen"] = slice(o, o + 3 * n)
-            layout["H_gen"] = slice(o + 3 * n, o + 3 * n + n * n)
+                size = kernel.compute(robot.q_rest, np.zeros(nv), np.zeros(k)).size
+                if size != layout["arm_bias"].stop:
+                    raise ModelError(f"flexctrl's C++ state kernel packs {size} numbers, its "
+                                     f"Python reader expects {layout['arm_bias'].stop}: rebuild")
             self._layout = layout
             J6 = layout["J6"]
             self._eager = (layout["H"], layout["c"], slice(J6.start, J6.start + 3 * nv),
@@ -176,9 +170,8 @@ class RobotState:
             # one C++ call: the same Pinocchio algorithms as below, packed in one vector
             measured = not isinstance(base_acceleration, str)
             predicted = not measured and base_acceleration == "predicted"
-            self._packed = packed = (kernel.compute_predicted(q, v) if predicted else
-                                     kernel.compute(q, v, base_acceleration if measured
-                                                    else np.zeros(k)))
+            self._packed = packed = kernel.compute_predicted(q, v) if predicted else \
+                kernel.compute(q, v, base_acceleration if measured else np.zeros(k))
             s_H, s_c, s_J, s_x, s_velocity, s_drift, s_tip, s_arm = workspace._eager
             nv = robot.nv
             H = packed[s_H].reshape(nv, nv)
@@ -228,11 +221,11 @@ class RobotState:
                 raise ModelError(f"base_acceleration must be an array (measured) or "
                                  f"'predicted', got {base_acceleration!r}")
             if kernel is not None:  # the prediction below, computed by the kernel
-                layout = workspace._layout
-                self.base_acceleration = packed[layout["a0"]]
-                self.base_acceleration_gain = packed[layout["G"]].reshape(k, robot.n)
-                self.end_tip_generalized_jacobian = packed[layout["J_gen"]].reshape(3, robot.n)
-                self.predicted_arm_inertia = packed[layout["H_gen"]].reshape(robot.n, robot.n)
+                at, n = workspace._layout, robot.n
+                self.base_acceleration, self.base_acceleration_gain = packed[at["a0"]], \
+                    packed[at["G"]].reshape(k, n)
+                self.end_tip_generalized_jacobian = packed[at["J_gen"]].reshape(3, n)
+                self.predicted_arm_inertia = packed[at["H_gen"]].reshape(n, n)
                 return
             # the base row of Eq. (1) with the external force, which the controller
             # cannot know, left out: V_b_dot = a0 + G q_ddot
@@ -255,10 +248,7 @@ class RobotState:
             self.base_acceleration = base_acceleration
             self.base_acceleration_gain = None
 
-    #: With the predicted base acceleration, where the C++ kernel computed them (else
-    #: None): the end-tip's generalized Jacobian :math:`J_e + J_{eb} G` (3 x n) and the
-    #: arm's inertia under the prediction :math:`H_m + H_{bm}^T G` (n x n), with which
-    #: Eq. (12) is :math:`\tau = (H_m + H_{bm}^T G)\ddot q^{ref} +` :attr:`arm_bias_torque`.
+    #: C++ kernel, predicted base acceleration (else None): J_e + J_eb G, H_m + H_bm^T G.
     end_tip_generalized_jacobian: np.ndarray | None = None
     predicted_arm_inertia: np.ndarray | None = None
 
