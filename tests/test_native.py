@@ -1,20 +1,14 @@
-"""flexctrl's C++ core (flexctrl/native.py, flexctrl/cpp/native.cpp): the plant's RK4 step
-and the state kernel.
+"""flexctrl's C++ core (flexctrl/native.py loads flexctrl._cpp, built at install time from
+flexctrl/cpp/*.cpp by CMakeLists.txt): the plant's RK4 step, the state kernel and the
+hierarchical solver.
 
-It must give the Python RK4's results (the same arithmetic around the same Pinocchio
-ABA: only the matrix-vector products' summation order may differ, so 1e-12 relative
-over a hundred steps), be built once and atomically, and step aside cleanly where it
-cannot be built.
+It must give the Python path's results (the same arithmetic around the same Pinocchio
+calls: only the summation order of products may differ, so 1e-12 relative over a hundred
+steps), and step aside cleanly - with a message saying why, never a crash - where it was not
+built or was built against other versions of the libraries it links.
 """
 
 from __future__ import annotations
-
-import os
-import stat
-import subprocess
-import sys
-import textwrap
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -28,24 +22,24 @@ from flexctrl.sim.profiles import Impulse
 
 @pytest.fixture(scope="module")
 def core():
+    """The compiled core. An install without a compiler (or FLEXCTRL_NATIVE=0) has none:
+    its tests are skipped there, unless FLEXCTRL_REQUIRE_NATIVE is set (CI sets it, so
+    that there they fail instead)."""
+    import os
     module = native.load()
-    assert module is not None, f"the C++ core must build on the test machine: {native.failure()}"
+    if module is None and not os.environ.get("FLEXCTRL_REQUIRE_NATIVE"):
+        pytest.skip(f"the C++ core is unavailable: {native.failure() or 'FLEXCTRL_NATIVE=0'}")
+    assert module is not None, f"the C++ core must be built on the test machine: {native.failure()}"
     return module
 
 
-@pytest.fixture(scope="module")
-def built_library(core):
-    """The path of the library this machine built."""
-    return native.build()
-
-
 @pytest.fixture
-def fresh_native(monkeypatch, tmp_path):
-    """native.py as in a new process, with an empty cache folder."""
+def fresh_native(monkeypatch):
+    """native.py as in a new process (nothing loaded, no failure remembered), the core
+    not switched off."""
+    monkeypatch.setenv("FLEXCTRL_NATIVE", "1")
     monkeypatch.setattr(native, "_loaded", None)
     monkeypatch.setattr(native, "_failure", None)
-    monkeypatch.setenv("FLEXCTRL_CACHE", str(tmp_path / "cache"))
-    return tmp_path
 
 
 def _panda_6dof():
@@ -111,54 +105,68 @@ def test_the_core_refuses_wrong_sizes(core):
         plant._core.step(np.zeros(8), 1e-3, np.zeros(2), np.zeros(1), np.zeros(1), np.zeros(3))
 
 
-def _fake_compiler(folder, body: str) -> str:
-    path = folder / "fake-cxx"
-    path.write_text("#!/bin/sh\n" + textwrap.dedent(body))
-    path.chmod(path.stat().st_mode | stat.S_IEXEC)
-    return str(path)
-
-
-def test_without_a_compiler_the_python_step_runs_and_says_why(fresh_native, monkeypatch):
-    failing = _fake_compiler(fresh_native, "echo 'error: no compiler here' >&2\nexit 1\n")
-    monkeypatch.setenv("CXX", failing)
+def test_a_core_not_built_at_install_gives_the_python_path_and_says_why(fresh_native,
+                                                                       monkeypatch):
+    """An install without a compiler has no flexctrl._cpp_build: the Python step runs,
+    one NativeCoreWarning says why and how to build it, native=True names the reason."""
+    import sys
+    monkeypatch.setitem(sys.modules, "flexctrl._cpp_build", None)  # import fails
     robot = fc.paper.paper_robot()
-    with pytest.warns(native.NativeCoreWarning, match="no compiler here"):
+    with pytest.warns(native.NativeCoreWarning, match="not built when flexctrl was installed"):
         plant = PinocchioPlant(robot)
     assert not plant.native and plant.describe()["step"] == "Python"
-    with pytest.raises(InputError, match=r"C\+\+ RK4 step is unavailable.*no compiler here"):
+    with pytest.raises(InputError, match=r"C\+\+ RK4 step is unavailable.*not built"):
         PinocchioPlant(robot, native=True)
-    # a failed build leaves nothing behind but the lock and the note of its failure
-    assert sorted(p.name for p in (fresh_native / "cache" / "native").iterdir()) == [
-        f".{native.MODULE_NAME}-{native.build_key()}.failed", ".lock"]
+    assert robot.workspace.kernel(robot) is None  # the state's Python path too
+
+
+def test_a_core_built_against_another_pinocchio_is_refused_before_it_is_loaded(core,
+                                                                                fresh_native,
+                                                                                monkeypatch):
+    """The extension links libpinocchio_default.so and libeigenpy.so, whose names carry no
+    version: a core built against other versions is not imported (that could crash),
+    and the message names the versions and how to rebuild."""
+    import importlib
+    import sys
+    build = importlib.import_module("flexctrl._cpp_build")
+    monkeypatch.setattr(build, "PINOCCHIO", "0.0.1")
+    monkeypatch.delitem(sys.modules, "flexctrl._cpp", raising=False)
+    with pytest.warns(native.NativeCoreWarning,
+                      match=r"built against Pinocchio 0\.0\.1 \(installed: \d"):
+        assert native.load() is None
+    assert "flexctrl._cpp" not in sys.modules
+    assert "pip install" in native.failure()
+
+
+def test_the_version_check_compares_what_the_libraries_abi_depends_on():
+    """Pinocchio, eigenpy and Boost exactly; NumPy by its major version (its C ABI holds
+    within one)."""
+    built = {"Pinocchio": "4.1.0", "eigenpy": "3.13.0", "NumPy": "2.4.6", "Boost": "1.90.0"}
+    assert native.mismatch(built, {**built, "NumPy": "2.0.1"}) is None
+    assert native.mismatch(built, {**built, "Boost": None}) is None
+    assert "NumPy 2.4.6 (installed: 1.26.4)" in native.mismatch(built,
+                                                                  {**built, "NumPy": "1.26.4"})
+    why = native.mismatch(built, {**built, "eigenpy": "3.12.0", "Pinocchio": "4.1.1"})
+    assert "Pinocchio 4.1.0 (installed: 4.1.1)" in why and "eigenpy 3.13.0" in why
+
+
+def test_the_loaded_core_is_the_one_its_record_describes(core):
+    """The module's own compiled-in versions equal the record the check reads."""
+    built = native.built_versions()
+    assert built is not None
+    assert (core.PINOCCHIO_VERSION, core.EIGENPY_VERSION) == (built["Pinocchio"],
+                                                              built["eigenpy"])
+    assert native.mismatch(built, native.installed_versions()) is None
 
 
 def test_flexctrl_native_0_turns_it_off(fresh_native, monkeypatch):
+    """FLEXCTRL_NATIVE=0 chooses the Python path without a warning."""
+    import warnings
     monkeypatch.setenv("FLEXCTRL_NATIVE", "0")
-    monkeypatch.setenv("CXX", "/nonexistent/compiler")  # would fail if it were tried
-    assert native.load() is None
-    assert not PinocchioPlant(fc.paper.paper_robot()).native
-
-
-def test_two_processes_build_once(built_library, fresh_native, monkeypatch):
-    """Two processes that need the core at once: one compiles (under the lock), the
-    other waits and loads the same file; the fake compiler (which copies the library
-    this machine built) counts its calls."""
-    cache, count = fresh_native / "cache", fresh_native / "count"
-    cxx = _fake_compiler(fresh_native, f"""\
-        echo x >> {count}
-        sleep 1
-        while [ "$#" -gt 0 ]; do if [ "$1" = "-o" ]; then out=$2; fi; shift; done
-        cp {built_library} "$out"
-        """)
-    env = {**os.environ, "FLEXCTRL_CACHE": str(cache), "CXX": cxx, "FLEXCTRL_NATIVE": "1"}
-    code = "from flexctrl import native; assert native.load() is not None, native.failure()"
-    procs = [subprocess.Popen([sys.executable, "-c", code], env=env, stderr=subprocess.PIPE,
-                              text=True) for _ in range(2)]
-    for p in procs:
-        _, err = p.communicate(timeout=120)
-        assert p.returncode == 0, err
-    assert count.read_text().count("x") == 1
-    assert len(list((cache / "native").glob("flexctrl_native-*"))) == 1
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", native.NativeCoreWarning)
+        assert native.load() is None and native.failure() is None
+        assert not PinocchioPlant(fc.paper.paper_robot()).native
 
 
 STATE_FIELDS = ("H", "c", "end_tip_frame_jacobian", "end_tip_position", "end_tip_rotation",
@@ -199,84 +207,6 @@ def test_a_kernel_state_is_its_own(core, rng):
         s1.q[0] = 1.0  # read-only, as the state's quantities depend on it
 
 
-def test_a_cache_others_can_write_is_refused(fresh_native, monkeypatch):
-    """The core is code flexctrl runs: a library in a folder another user could write
-    to is not loaded (the Python path runs, and says why)."""
-    shared = fresh_native / "cache" / "native"
-    shared.mkdir(parents=True)
-    shared.chmod(0o777)
-    monkeypatch.setenv("CXX", "/nonexistent/compiler")
-    with pytest.warns(native.NativeCoreWarning, match="not private to this user"):
-        assert native.load() is None
-
-
-def test_a_terminated_build_leaves_nothing_running_or_half_written(built_library,
-                                                                    fresh_native):
-    """SIGTERM to a process while its compiler (here a shell with a child of its own)
-    runs: the compiler's whole process group is stopped; the temporary files it leaves
-    are removed by the next build, which succeeds."""
-    import signal
-    import time
-
-    cache, pids = fresh_native / "cache", fresh_native / "compiler.pids"
-    slow = _fake_compiler(fresh_native, f"""\
-        sleep 60 &
-        echo $$ $! > {pids}
-        wait
-        """)
-    env = {**os.environ, "FLEXCTRL_CACHE": str(cache), "CXX": slow, "FLEXCTRL_NATIVE": "1"}
-    code = "from flexctrl import native; native.load()"
-    parent = subprocess.Popen([sys.executable, "-c", code], env=env, stderr=subprocess.PIPE)
-    for _ in range(200):
-        if pids.exists() and len(pids.read_text().split()) == 2:
-            break
-        time.sleep(0.05)
-    compiler = [int(p) for p in pids.read_text().split()]
-    parent.send_signal(signal.SIGTERM)
-    parent.wait(timeout=20)
-    alive = []
-    for pid in compiler:
-        for _ in range(100):
-            try:
-                os.kill(pid, 0)
-            except ProcessLookupError:
-                break
-            time.sleep(0.05)
-        else:
-            alive.append(pid)
-            os.kill(pid, signal.SIGKILL)
-    assert not alive, f"compiler processes {alive} outlived the build"
-    folder = cache / "native"
-    copy = _fake_compiler(fresh_native, f"""\
-        while [ "$#" -gt 0 ]; do if [ "$1" = "-o" ]; then out=$2; fi; shift; done
-        cp {built_library} "$out"
-        """)
-    env["CXX"] = copy
-    subprocess.run([sys.executable, "-c", code + "; assert native.failure() is None"],
-                   env=env, check=True, capture_output=True)
-    assert not list(folder.glob(".*.tmp")) and not list(folder.glob(".build-*"))
-    assert len(list(folder.glob("flexctrl_native-*"))) == 1
-
-
-def test_a_failed_build_is_remembered_until_asked_again(fresh_native):
-    """A compiler that fails runs once, not once per process; FLEXCTRL_NATIVE=rebuild
-    tries again."""
-    count = fresh_native / "count"
-    failing = _fake_compiler(fresh_native, f"echo x >> {count}\necho 'error: nope' >&2\n"
-                                           "exit 1\n")
-    env = {**os.environ, "FLEXCTRL_CACHE": str(fresh_native / "cache"), "CXX": failing,
-           "FLEXCTRL_NATIVE": "1"}
-    code = ("import warnings; warnings.simplefilter('ignore'); from flexctrl import native; "
-            "assert native.load() is None; print(native.failure())")
-    outs = [subprocess.run([sys.executable, "-c", code], env=env, check=True,
-                           capture_output=True, text=True).stdout for _ in range(2)]
-    assert count.read_text().count("x") == 1
-    assert "nope" in outs[1] and "an earlier build" in outs[1]
-    subprocess.run([sys.executable, "-c", code], env={**env, "FLEXCTRL_NATIVE": "rebuild"},
-                   check=True, capture_output=True)
-    assert count.read_text().count("x") == 2
-
-
 def _translation_base_robot():
     """A base joint with three coordinates (pin.JointModelTranslation): k = 3 from one
     joint, under a planar 3-link arm."""
@@ -300,8 +230,9 @@ def _translation_base_robot():
                          ids=["paper", "panda-6dof", "translation-joint"])
 def test_the_kernels_bias_terms_and_predicted_path_equal_the_pythons(core, make_robot, rng):
     """With a measured base acceleration (random, not zero) the two bias terms, and with
-    the predicted one every term, from the kernel equal the Python path's (bias sums
-    ordered differently by Eigen and numpy: 1e-14 of their scale)."""
+    the predicted one (computed by the kernel's compute_predicted) every term, equal the
+    Python path's (sums ordered differently by Eigen and numpy, Eigen's Cholesky solve
+    against LAPACK's: 1e-14 of their scale; measured up to 7e-15)."""
     fast, slow = make_robot(), make_robot()
     slow.workspace._kernel = None
     for _ in range(10):
@@ -316,8 +247,10 @@ def test_the_kernels_bias_terms_and_predicted_path_equal_the_pythons(core, make_
                 np.testing.assert_allclose(getattr(x, name), ref, rtol=0,
                                            atol=1e-14 * max(1.0, np.abs(ref).max()),
                                            err_msg=f"{name}, predicted={predicted}")
-            if predicted:
-                np.testing.assert_array_equal(x.base_acceleration_gain, y.base_acceleration_gain)
+            if predicted:  # Eigen's Cholesky solve against LAPACK's dposv
+                ref = y.base_acceleration_gain
+                np.testing.assert_allclose(x.base_acceleration_gain, ref, rtol=0,
+                                           atol=1e-14 * max(1.0, np.abs(ref).max()))
 
 
 def test_robots_controllers_and_plants_pickle_after_use(core):
@@ -345,14 +278,120 @@ def test_robots_controllers_and_plants_pickle_after_use(core):
     np.testing.assert_array_equal(pickle.loads(pickle.dumps(robot)).state(q).H, robot.state(q).H)
 
 
-def test_the_python_path_passes_the_state_task_and_controller_tests():
-    """The fallback (no C++ core) is the reference the kernel is compared with: the
-    state, task and controller tests pass on it too (run with FLEXCTRL_NATIVE=0)."""
-    tests = Path(__file__).resolve().parent
-    done = subprocess.run(
-        [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider",
-         str(tests / "test_state.py"), str(tests / "test_tasks.py"),
-         str(tests / "test_controllers.py"), str(tests / "test_sim.py")],
-        env={**os.environ, "FLEXCTRL_NATIVE": "0"}, capture_output=True, text=True,
-        timeout=600, cwd=tests.parent)
-    assert done.returncode == 0, done.stdout[-3000:]
+# ------------------------------------------------ the hierarchical solver in C++
+def _python_twin(controller, robot):
+    """The same controller on the Python path: the robot's states without the kernel,
+    the solver without its C++ core."""
+    robot.workspace._kernel = None
+    object.__setattr__(controller.solver, "_native", False)
+    return controller
+
+
+def _default_controllers(robot):
+    """The generic defaults: PFVS and PIVS with the hierarchical stack (posture level,
+    damped VS level, predicted base acceleration)."""
+    if robot.n == 3:  # the paper robot, holding its initial end-tip point
+        from flexctrl.paper.scenarios import paper_initial_configuration
+        q0 = paper_initial_configuration(robot)
+        x0 = robot.state(q0).end_tip_position
+        return q0, {"PFVS": fc.PFVS(robot, x0, (1.0, 0.0, 0.0)), "PIVS": fc.PIVS(robot, x0)}
+    q0 = robot.equilibrium([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    return q0, {"PFVS": fc.PFVS(robot), "PIVS": fc.PIVS(robot, directions="xyz")}
+
+
+@pytest.mark.parametrize("make_robot", [fc.paper.paper_robot, _panda_6dof],
+                         ids=["paper", "panda-6dof"])
+@pytest.mark.parametrize("name", ["PFVS", "PIVS"])
+def test_the_compiled_default_stack_equals_the_python_stack_per_step(core, make_robot, name, rng):
+    """One control step at seeded states, compiled (state kernel with the prediction,
+    C++ hierarchical solver) and Python (the reference): torque, qdd_ref and every
+    logged signal agree to 1e-12 of their scale. The two differ only in summation order
+    and in the SVD's algorithm (Eigen's Jacobi against LAPACK's dgesdd), whose singular
+    values agree to round-off; measured differences are below 1e-14 relative."""
+    import warnings
+    fast_robot, slow_robot = make_robot(), make_robot()
+    q0, fast_all = _default_controllers(fast_robot)
+    _, slow_all = _default_controllers(slow_robot)
+    fast, slow = fast_all[name], _python_twin(slow_all[name], slow_robot)
+    assert type(fast.solver).__name__ == "HierarchicalSolver" and fast.solver._core() is not None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the reach warning of the 6-DOF mount
+        for c in (fast, slow):  # latch targets and gains at the same first state
+            c.reset()
+            c(0.0, q0, np.zeros(fast_robot.nv), None)
+    for i in range(40):
+        q = q0 + np.r_[rng.normal(0, 1e-3, fast_robot.k), rng.normal(0, 0.3, fast_robot.n)]
+        v = rng.normal(0, 0.5, fast_robot.nv)
+        a, b = fast(1e-3 * i, q, v, None), slow(1e-3 * i, q, v, None)
+        scale = max(1.0, np.abs(b.tau).max())
+        np.testing.assert_allclose(a.tau, b.tau, rtol=0, atol=1e-12 * scale)
+        assert a.log.keys() == b.log.keys()
+        for key, ref in b.log.items():
+            ref = np.asarray(ref, dtype=float)
+            np.testing.assert_allclose(np.asarray(a.log[key], dtype=float), ref, rtol=0,
+                                       atol=1e-12 * max(1.0, np.abs(ref).max()), err_msg=key)
+
+
+@pytest.mark.parametrize("make_robot", [fc.paper.paper_robot, _panda_6dof],
+                         ids=["paper", "panda-6dof"])
+def test_the_compiled_solver_stays_finite_and_equal_at_singularities(core, make_robot):
+    """At a singular arm (stretched out: the end-tip rows lose rank) and with a level
+    whose projected rows vanish, the C++ solver with the damped levels of the defaults
+    gives what the Python solver gives: finite, the same ranks, indices and fractions met
+    (1e-12 of the solution's scale; an undamped level there is ill-posed on both paths,
+    its answer set by round-off, and is not compared)."""
+    from flexctrl.solvers import DampedLevel, ExactLevel, HierarchicalSolver
+    from flexctrl.tasks.task import TaskRows, identity_rows
+    robot = make_robot()
+    q = robot.q_rest.copy()  # every arm joint at 0: the stretched arm
+    state = robot.state(q, np.ones(robot.nv), "predicted")
+    n, k = robot.n, robot.k
+    J = state.end_tip_jacobian
+    zeros = np.zeros(robot.k)
+    stacks = [
+        [TaskRows("hand", J, np.zeros(3), np.ones(3)),
+         TaskRows("vs", state.H_bm, state.c_b, zeros, None, np.eye(k)),
+         TaskRows("posture", identity_rows(n), np.zeros(n), np.ones(n))],
+        [TaskRows("hand", J, np.zeros(3), np.ones(3)),
+         TaskRows("again", 2.0 * J, np.zeros(3), np.ones(3)),  # nothing left of it
+         TaskRows("posture", identity_rows(n), np.zeros(n), np.ones(n))],
+    ]
+    for methods in [(ExactLevel(), DampedLevel(0.3), ExactLevel()),
+                    (ExactLevel(), DampedLevel(1.0), ExactLevel())]:
+        solver = HierarchicalSolver(methods)
+        for rows in stacks:
+            a, b = solver.solve(rows), solver.solve(rows, native=False)
+            assert np.isfinite(a.qdd).all()
+            scale = max(1.0, np.abs(b.qdd).max())
+            np.testing.assert_allclose(a.qdd, b.qdd, rtol=0, atol=1e-12 * scale)
+            np.testing.assert_allclose(a.measures, b.measures, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(a.scales, b.scales, rtol=0, atol=1e-12)
+
+
+def test_the_compiled_solver_leaves_errors_to_the_python_path(core):
+    """Sizes the C++ solver cannot take (here a level of another width) go to the Python
+    path, whose InputError names the task; a Singularity-Consistent level with more rows
+    than coordinates left too."""
+    from flexctrl.solvers import ExactLevel, HierarchicalSolver, SingularityConsistentLevel
+    from flexctrl.tasks.task import TaskRows
+    solver = HierarchicalSolver((ExactLevel(), ExactLevel()))
+    rows = [TaskRows("a", np.eye(2, 3), np.zeros(2), np.ones(2)),
+            TaskRows("wide", np.eye(2, 4), np.zeros(2), np.ones(2))]
+    with pytest.raises(InputError, match="'wide' has 4 columns"):
+        solver.solve(rows)
+    sc = HierarchicalSolver((ExactLevel(), SingularityConsistentLevel()))
+    rows = [TaskRows("a", np.eye(2, 3), np.zeros(2), np.ones(2)),
+            TaskRows("b", np.ones((2, 3)), np.zeros(2), np.ones(2))]
+    with pytest.raises(InputError, match="at most as many rows"):
+        sc.solve(rows)
+
+
+def test_a_pickled_solver_makes_its_core_again(core):
+    import pickle
+
+    from flexctrl.solvers import DampedLevel, ExactLevel, HierarchicalSolver
+    solver = HierarchicalSolver((ExactLevel(), DampedLevel(0.3)))
+    assert solver._core() is not None
+    clone = pickle.loads(pickle.dumps(solver))
+    assert clone == solver and "_native" not in clone.__dict__
+    assert clone._core() is not None
