@@ -32,7 +32,7 @@ from .. import _checks
 from ..errors import ModelError
 from .checks import check_body_inertias, check_joint_space_inertia, frame_id
 from .coordinates import arm_configuration
-from .state import RobotState, Workspace
+from .state import RobotState
 from .statics import (  # noqa: F401 - their old home
     RK4_SAFETY_FACTOR,
     RK4_STABILITY_LIMIT,
@@ -40,6 +40,7 @@ from .statics import (  # noqa: F401 - their old home
     fastest_mode,
     static_equilibrium,
 )
+from .workspace import Workspace
 
 
 class FlexibleBaseRobot:
