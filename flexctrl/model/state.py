@@ -172,10 +172,12 @@ class RobotState:
             self.base_acceleration = -sol[:, 0]
             self.base_acceleration_gain = -sol[:, 1:]
         else:
-            if base_acceleration.flags.writeable:  # the caller's buffer may change later
-                base_acceleration = base_acceleration.copy()
-                base_acceleration.flags.writeable = False
-            self.base_acceleration = base_acceleration
+            assert not isinstance(base_acceleration, str), "a mode string was handled above"
+            measured_now: np.ndarray = base_acceleration
+            if measured_now.flags.writeable:  # the caller's buffer may change later
+                measured_now = measured_now.copy()
+                measured_now.flags.writeable = False
+            self.base_acceleration = measured_now
             self.base_acceleration_gain = None
 
     #: C++ kernel, predicted base acceleration (else None): J_e + J_eb G, H_m + H_bm^T G.

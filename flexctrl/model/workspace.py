@@ -3,7 +3,7 @@ state kernel that fills it in one call when the compiled core is installed."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -41,7 +41,7 @@ class Workspace:
         self.model = model
         self.data = model.createData()
         self.holder: RobotState | None = None
-        self._kernel: object | None = False  # False: not looked for yet
+        self._kernel: Any = False  # False: not looked for yet; None: none (Python path)
 
     def reset(self) -> None:
         """Forget the kernel and the data's holder (after the model was changed)."""
@@ -53,7 +53,7 @@ class Workspace:
         return {"model": self.model}
 
     def __setstate__(self, state: dict) -> None:
-        self.__init__(state["model"])
+        Workspace.__init__(self, state["model"])
 
     def kernel(self, robot: FlexibleBaseRobot):
         """The C++ state kernel of ``robot`` and its output's layout, or None."""

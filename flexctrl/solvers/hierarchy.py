@@ -363,7 +363,8 @@ class HierarchicalSolver:
         for j in range(i, len(tasks)):
             task, method = tasks[j], self.methods[j]
             if B is not None and B.shape[1] == 0:
-                if measures is not None:  # no joint left: met as far as the final qdd meets it
+                # no joint left: met as far as the final qdd meets it
+                if measures is not None and scales is not None:
                     measures.append(0.0)
                     scales.append(None)
                 continue
@@ -373,7 +374,7 @@ class HierarchicalSolver:
                     A is identity_rows(A.shape[0]):
                 # the usual lowest level, a posture on every joint: M = B, M^+ = B^T
                 qdd = qdd + B @ (B.T @ e)
-                if measures is not None:
+                if measures is not None and scales is not None:
                     measures.append(1.0)
                     scales.append(1.0)
                 continue
@@ -397,7 +398,7 @@ class HierarchicalSolver:
                 dy, _ = method.correction(U, s, Vt, e_w, mu)
             qdd = qdd + (dy if B is None else B @ dy)
             rank = _rank(s, self.rcond)
-            if measures is not None:
+            if measures is not None and scales is not None:
                 measures.append(mu)
                 exact = not method.gives_up and rank == M.shape[0] <= M.shape[1]
                 scales.append(1.0 if exact else _fraction_met(M_w, e_w, dy))
@@ -431,16 +432,18 @@ def stack_level(rows: Sequence[TaskRows], name: str | None = None) -> TaskRows:
     errors = [r.error for r in rows]
     metrics = [r.metric for r in rows]
     metric = None
-    if all(m is not None for m in metrics):
-        sizes = [m.shape[0] for m in metrics]
+    given = [m for m in metrics if m is not None]
+    if len(given) == len(metrics):
+        sizes = [m.shape[0] for m in given]
         metric = np.zeros((sum(sizes), sum(sizes)))
         at = 0
-        for m, size in zip(metrics, sizes, strict=True):
+        for m, size in zip(given, sizes, strict=True):
             metric[at:at + size, at:at + size] = m
             at += size
     return TaskRows(name or "+".join(r.name for r in rows),
                     np.concatenate([r.rows for r in rows]),
                     np.concatenate([r.drift for r in rows]),
                     np.concatenate([r.reference for r in rows]),
-                    None if any(e is None for e in errors) else np.concatenate(errors),
+                    None if any(e is None for e in errors)
+                    else np.concatenate([e for e in errors if e is not None]),
                     metric)
