@@ -92,13 +92,17 @@ class RobotState:
         self.q = q
         self.v = v
 
+        predicted = False  # the kernel computed the predicted base acceleration
         kernel = workspace._kernel
         if kernel is False:
             kernel = workspace.kernel(robot)
         if kernel is not None:
             # one C++ call: the same Pinocchio algorithms as below, packed in one vector
             measured = not isinstance(base_acceleration, str)
-            predicted = not measured and base_acceleration == "predicted"
+            # the kernel's prediction uses K_b (q_b - rest); a free flyer's spring is the
+            # gradient of its pin.difference (spring_force): predicted in Python below
+            predicted = (not measured and base_acceleration == "predicted"
+                         and not robot.free_flyer)
             self._packed = packed = kernel.compute_predicted(q, v) if predicted else \
                 kernel.compute(q, v, base_acceleration if measured else np.zeros(k))
             s_H, s_c, s_J, s_x, s_velocity, s_drift, s_tip, s_arm = workspace._eager
@@ -149,7 +153,7 @@ class RobotState:
             if base_acceleration != "predicted":
                 raise ModelError(f"base_acceleration must be an array (measured) or "
                                  f"'predicted', got {base_acceleration!r}")
-            if kernel is not None:  # the prediction below, computed by the kernel
+            if kernel is not None and predicted:  # the prediction below, by the kernel
                 at, n = workspace._layout, robot.n
                 self.base_acceleration, self.base_acceleration_gain = packed[at["a0"]], \
                     packed[at["G"]].reshape(k, n)
