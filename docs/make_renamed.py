@@ -19,7 +19,10 @@ paths and names still work for one release, each with a `DeprecationWarning` tha
 one (`flexctrl._compat`: `MOVED_MODULES`, `MOVED_NAMES`; `python docs/make_renamed.py` writes
 this page from them and `tests/test_docs.py` keeps the two equal). The paper's laws are now
 constructors: `PIVS(robot, beta_max=..., **PAPER_LAW)` is `PIVS.paper(robot, **PAPER_GAINS)`
-(`from flexctrl.paper import PAPER_GAINS`; the old spelling still works, with a warning).
+(`from flexctrl.paper import PAPER_GAINS`; the old spelling still works, with a warning), and
+`PFVS(robot, posture=None)` (which selected Eq. (15)'s `B^+`) is `PFVS.paper(robot, ...)`.
+One name per argument: PFVS's end-tip directions are `directions`, as for PIVS and RLVS
+(`plane=` still works, with a warning).
 """
 
 

@@ -144,3 +144,13 @@ def test_old_module_paths_and_names_still_import_with_a_warning():
         warnings.simplefilter("error")
         with pytest.raises(AttributeError, match="no attribute 'no_such_name'"):
             fc.no_such_name  # noqa: B018 - a name that never was is no deprecation
+
+
+def test_one_name_for_the_end_tip_directions(robot, x0):
+    # PFVS's end-tip directions are `directions`, as PIVS's; `plane` (its old name) warns
+    new = fc.PFVS(robot, x0, directions="xy")
+    with pytest.warns(DeprecationWarning, match=r"PFVS\(directions=\.\.\.\)"):
+        old = fc.PFVS(robot, x0, plane="xy")
+    assert new.end_tip.dimension == old.end_tip.dimension == 2
+    with pytest.raises(InputError, match="not both"):
+        fc.PFVS(robot, x0, directions="xy", plane="xy")

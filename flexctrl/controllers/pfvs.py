@@ -33,6 +33,21 @@ from .prioritized import Force, end_tip_task, imposed_force_task
 from .vs import VSController
 
 
+def _directions(robot: FlexibleBaseRobot, directions: str | ArrayLike | None,
+                plane: str | ArrayLike | None) -> str | ArrayLike:
+    """PFVS's end-tip directions: ``directions``, or ``plane`` (its old name, with a
+    warning), or the robot's default."""
+    if plane is not None:
+        if directions is not None:
+            raise InputError("PFVS: give directions (plane is its old name), not both")
+        warnings.warn("PFVS(plane=...) is now PFVS(directions=...), as for PIVS and RLVS; "
+                      "the old name goes in the next release", DeprecationWarning, stacklevel=3)
+        directions = plane
+    if directions is None:
+        return "xy" if is_planar(robot) else "xyz"
+    return directions
+
+
 class PFVS(VSController):
     """Path-following VS, Eq. (15): the end-tip task normal to a straight path and the
     imposed force. Motion along the path is free, so :math:`f_m^{des}` can shift the
@@ -59,16 +74,18 @@ class PFVS(VSController):
             :class:`~flexctrl.controllers.PIVS`.
         static_load, vs_damping_ratio, base_acceleration, reach_threshold: as for
             :class:`~flexctrl.controllers.PIVS`.
-        plane: the directions the end-tip task spans: ``"xy"`` for a planar robot
-            (its end-tip never leaves the x-y plane), ``"xyz"`` otherwise (default:
-            chosen so).
+        directions: the directions the end-tip task spans (the path's plane or space):
+            ``"xy"`` for a planar robot (its end-tip never leaves the x-y plane),
+            ``"xyz"`` otherwise (default: chosen so); the same argument as PIVS's.
+        plane: deprecated: the old name of ``directions``.
     """
 
     def __init__(self, robot: FlexibleBaseRobot, path_point: ArrayLike | None = None,
                  path_tangent: ArrayLike = (1.0, 0.0, 0.0), *,
                  K_p: ArrayLike = DEFAULT_K_P, K_v: ArrayLike = DEFAULT_K_V,
                  g_b: ArrayLike | None = None, f_m_des: Force = None,
-                 v_b_des: ArrayLike | None = None, plane: str | ArrayLike | None = None,
+                 v_b_des: ArrayLike | None = None,
+                 directions: str | ArrayLike | None = None,
                  vs_axes: Sequence[str | int] | None = None,
                  posture: ArrayLike | Literal["auto"] | None = "auto",
                  posture_gains: tuple[ArrayLike, ArrayLike] = DEFAULT_POSTURE_GAINS,
@@ -77,9 +94,9 @@ class PFVS(VSController):
                  vs_method: SingularityConsistentLevel | DampedLevel | None = None,
                  base_acceleration: BaseAcceleration = "predicted",
                  reach_threshold: float = DEFAULT_REACH_THRESHOLD,
-                 damping: float | None = None, rank_threshold: float | None = None) -> None:
-        if plane is None:
-            plane = "xy" if is_planar(robot) else "xyz"
+                 damping: float | None = None, rank_threshold: float | None = None,
+                 plane: str | ArrayLike | None = None) -> None:
+        plane = _directions(robot, directions, plane)
         path = PathFollowingTask(path_point, path_tangent, K_p=K_p, K_v=K_v, plane=plane)
         posture_tasks = posture_level(robot, path.dimension, posture, posture_gains)
         if (posture is None and vs_method is None) or damping or rank_threshold is not None:
@@ -128,19 +145,21 @@ class PFVS(VSController):
               path_tangent: ArrayLike = (1.0, 0.0, 0.0), *, g_b: ArrayLike | None = None,
               K_p: ArrayLike = DEFAULT_K_P, K_v: ArrayLike = DEFAULT_K_V,
               f_m_des: Force = None, v_b_des: ArrayLike | None = None,
-              plane: str | ArrayLike | None = None,
+              directions: str | ArrayLike | None = None,
               vs_axes: Sequence[str | int] | None = None,
               static_load: ArrayLike | Literal["initial"] | None = None,
               vs_damping_ratio: float = DEFAULT_VS_DAMPING_RATIO,
               damping: float = 0.0, rank_threshold: float = 1e-12,
-              base_acceleration: BaseAcceleration = "measured") -> PFVS:
+              base_acceleration: BaseAcceleration = "measured",
+              plane: str | ArrayLike | None = None) -> PFVS:
         """Eq. (15) as the paper prints it: the path's normal rows and the imposed force
         at equal priority, :math:`\\ddot q^{ref} = B^+ r`
         (:class:`~flexctrl.solvers.StackedPseudoinverse`); the measured base
         acceleration, no static load, no posture level.
 
         Args:
-            robot, path_point, path_tangent, K_p, K_v, plane: as for the constructor.
+            robot, path_point, path_tangent, K_p, K_v, directions, plane: as for the
+                constructor.
             g_b: inertial damping, N s/m (the paper's 20); None chooses it at the first
                 state for ``vs_damping_ratio``.
             f_m_des, v_b_des, vs_axes, static_load, vs_damping_ratio, base_acceleration:
@@ -148,8 +167,7 @@ class PFVS(VSController):
             damping, rank_threshold: regularization of :math:`B^+` (dimensionless; see
                 :class:`~flexctrl.solvers.StackedPseudoinverse`).
         """
-        if plane is None:
-            plane = "xy" if is_planar(robot) else "xyz"
+        plane = _directions(robot, directions, plane)
         path = PathFollowingTask(path_point, path_tangent, K_p=K_p, K_v=K_v, plane=plane)
         self = cls.__new__(cls)
         self._paper_law(robot, path, path_point, plane, g_b=g_b, f_m_des=f_m_des,
