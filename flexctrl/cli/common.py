@@ -79,19 +79,31 @@ def check_signals() -> None:
         raise KeyboardInterrupt
 
 
+def _note_stop_signal(signum: int, frame: object) -> None:
+    """A stop signal inside :func:`signals_deferred`: noted, delivered after the block."""
+    _caught.append(signum)
+
+
 @contextlib.contextmanager
 def signals_deferred() -> Iterator[None]:
-    """Hold back the stop signals during the block (imports that catch BaseException),
-    then deliver any that arrived; in the main thread, where Python handles signals."""
-    if (threading.current_thread() is not threading.main_thread()
-            or not hasattr(signal, "pthread_sigmask")):
+    """Hold back the stop signals during the block (imports that catch BaseException, or
+    whose C extensions abort on an exception raised inside them - nanobind's enum
+    creation in trimesh's manifold3d does), then deliver any that arrived, in the main
+    thread, where Python handles signals.
+
+    The Python-level handler is swapped for one that only notes the signal: a mask
+    (``pthread_sigmask``) would hold it back from the main thread only, and a signal
+    taken by another thread (a BLAS or a library's worker) still runs the Python handler
+    in the main thread at its next bytecode."""
+    if threading.current_thread() is not threading.main_thread():
         yield
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    previous = {s: signal.signal(s, _note_stop_signal) for s in STOP_SIGNALS}
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)  # pending ones arrive here
+        for s, handler in previous.items():
+            signal.signal(s, handler)
         check_signals()
 
 
