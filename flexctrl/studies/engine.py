@@ -2,7 +2,7 @@
 a Dask cluster, with a progress bar, restartable.
 
 * Rows are appended to ``DIR/results.csv`` (and flushed) as each run finishes, keyed
-  by :func:`~flexctrl.studies.scenario.row_key`; a restarted sweep with the same
+  by the scenario kind's ``row_key``; a restarted sweep with the same
   ``out`` skips the keys already there (a torn last line is dropped and re-run).
 * When every run is done the file is rewritten in spec order, so the finished
   file is the same whichever executor ran it and in whatever order runs finished.

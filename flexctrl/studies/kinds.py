@@ -29,7 +29,7 @@ class ScenarioKind:
 
     Attributes:
         name: ``"paper"`` or ``"robot"``.
-        parameters: name -> :class:`~flexctrl.studies.scenario.Parameter`, CSV order.
+        parameters: name -> :class:`~flexctrl.studies.parameters.Parameter`, CSV order.
         outcome_columns: the outcome columns, CSV order.
         coerce: ``(name, value)`` -> the checked value, or an :class:`InputError`.
         complete: a parameter set -> every parameter (checked).

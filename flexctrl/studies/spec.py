@@ -35,7 +35,7 @@ Format (every table but ``[sweep]`` optional)::
     x_log = false
 
 Runs are the product cases x grid x samples, in that order, each completed with the
-defaults of the scenario's parameters: :data:`~flexctrl.studies.scenario.PARAMETERS`
+defaults of the scenario's parameters: :data:`flexctrl.paper.sweeps.PARAMETERS`
 (the paper robot) or :data:`~flexctrl.studies.arms.PARAMETERS` (any arm on a mount:
 ``scenario = "robot"``, or a spec that sets ``arm``, ``mount``, ...;
 :mod:`~flexctrl.studies.kinds`).

@@ -42,7 +42,8 @@ class Range:
 
 _POSITIVE, _NONNEGATIVE, _FINITE = Range(0.0, True), Range(0.0), Range()
 #: The range of every numeric parameter of
-#: :data:`~flexctrl.studies.scenario.PARAMETERS` (a new one is at least finite).
+#: :data:`flexctrl.paper.sweeps.PARAMETERS` or :data:`flexctrl.studies.arms.PARAMETERS` (a new
+#: one is at least finite).
 RANGES: dict[str, Range] = {
     "K_p": _NONNEGATIVE, "K_v": _NONNEGATIVE, "g_b": _NONNEGATIVE, "beta_max": _POSITIVE,
     "threshold": _NONNEGATIVE, "hysteresis": Range(1.0), "min_singular_value": _NONNEGATIVE,
