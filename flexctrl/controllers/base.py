@@ -7,7 +7,7 @@ import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Literal, Protocol
 
 import numpy as np
 
@@ -23,6 +23,40 @@ if TYPE_CHECKING:
     from ..model.robot import FlexibleBaseRobot
 
 
+class LogLayout:
+    """Where each signal of a :class:`PackedLog` sits in its vector: ``where[name]`` is an
+    index (a scalar signal) or a slice (a vector signal). One layout serves every step
+    of a run (the simulator's record recognizes it by identity)."""
+
+    __slots__ = ("names", "size", "where")
+
+    def __init__(self, where: Mapping[str, int | slice], size: int) -> None:
+        self.where = dict(where)
+        self.names = tuple(self.where)
+        self.size = int(size)
+
+
+class PackedLog(Mapping):
+    """A step's logged signals as one vector and its :class:`LogLayout`: a read-only
+    mapping (name -> float or array view), which the simulator stores as one row."""
+
+    __slots__ = ("layout", "vector")
+
+    def __init__(self, layout: LogLayout, vector: np.ndarray) -> None:
+        self.layout = layout
+        self.vector = vector
+
+    def __getitem__(self, key: str) -> float | np.ndarray:
+        where = self.layout.where[key]
+        return float(self.vector[where]) if isinstance(where, int) else self.vector[where]
+
+    def __iter__(self):
+        return iter(self.layout.names)
+
+    def __len__(self) -> int:
+        return len(self.layout.names)
+
+
 @dataclass
 class ControlOutput:
     """One control step's result.
@@ -30,11 +64,19 @@ class ControlOutput:
     Attributes:
         tau: joint torque :math:`\\tau` (n,), N m, held until the next step.
         log: signals to record in the trajectory at this step (name -> scalar or
-            array of fixed shape), e.g. ``det_A`` or ``beta``.
+            array of fixed shape), e.g. ``det_A`` or ``beta``: a dict, or a
+            :class:`PackedLog` (the compiled step's, stored as one row).
     """
 
     tau: np.ndarray
     log: Mapping[str, float | np.ndarray] = field(default_factory=dict)
+
+
+class CompiledControl(Protocol):
+    """What :meth:`Controller.compile` returns: the steps after a run's first."""
+
+    def step(self, q: np.ndarray, v: np.ndarray,
+             base_acceleration: np.ndarray | None) -> ControlOutput: ...
 
 
 class Controller(ABC):
@@ -69,6 +111,8 @@ class Controller(ABC):
         self.base_acceleration = base_acceleration
         self._checked_feedthrough = False
         self._fresh = True
+        self._compiled: CompiledControl | None = None
+        self._compile_pending = True
 
     def reset(self, state0: RobotState | None = None) -> None:
         """Forget the last run (the simulator calls ``reset()`` before each run).
@@ -79,6 +123,8 @@ class Controller(ABC):
         ``reset(state)`` with its own state: the one place where that happens."""
         self._checked_feedthrough = False
         self._fresh = state0 is None
+        self._compiled = None
+        self._compile_pending = True
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray,
                  base_acceleration: np.ndarray) -> ControlOutput:
@@ -117,11 +163,14 @@ class Controller(ABC):
         finiteness every period - which saves the checks' microseconds per step. Read-only
         ``q`` and ``v`` are kept by the step's :class:`RobotState` without a copy, so a
         caller must not change them afterwards (the simulator's never change)."""
+        compiled = self._compiled
+        if compiled is not None:
+            return compiled.step(q, v, base_acceleration)
         if self.base_acceleration == "predicted":
             state = RobotState(self.robot, q, v, "predicted", copy=False)
             if self._fresh:
                 self.reset(state)
-            return self.compute(t, state)
+            return self._first_compiled(self.compute(t, state))
         assert base_acceleration is not None, "the measured base acceleration is given"
         state = RobotState(self.robot, q, v, base_acceleration, copy=False)
         if self._fresh:
@@ -135,7 +184,21 @@ class Controller(ABC):
                     f"acceleration, whose one-period feedback through Eq. (12) has gain "
                     f"{gain:.3g} >= 1 here: the loop is unstable; pass "
                     "base_acceleration='predicted'", FeedthroughWarning, stacklevel=2)
-        return self.compute(t, state)
+        return self._first_compiled(self.compute(t, state))
+
+    def _first_compiled(self, out: ControlOutput) -> ControlOutput:
+        if self._compile_pending:  # the run's first step has latched what it takes
+            self._compile_pending = False
+            self._compiled = self.compile()
+        return out
+
+    def compile(self) -> CompiledControl | None:
+        """A compiled version of this controller's steps, made after a run's first step
+        (when every parameter taken from the start is latched) and used for the rest of
+        the run: an object whose ``step(q, v, base_acceleration)`` returns the
+        :class:`ControlOutput` that :meth:`compute` would. None (the default): every
+        step runs :meth:`compute`."""
+        return None
 
     @abstractmethod
     def compute(self, t: float, state: RobotState) -> ControlOutput:

@@ -176,6 +176,11 @@ class PFVS(VSController):
                         rank_threshold=rank_threshold, base_acceleration=base_acceleration)
         return self
 
+    def _compiled_det_b(self):
+        """``det_B`` of [path rows; force rows], as :meth:`extra_log` (the hierarchical
+        stack; the paper's law is not compiled)."""
+        return False if isinstance(self.solver, StackedPseudoinverse) else self._path
+
     def extra_log(self, state: RobotState, result) -> dict:
         if isinstance(self.solver, StackedPseudoinverse):
             return {DET_B: result.gram_root}

@@ -50,6 +50,7 @@ from ..tasks import EndTipOrientationTask, EndTipTask, ImposedForceTask, Task
 from .base import Controller, ControlOutput
 from .computed_torque import computed_torque
 from .defaults import DEFAULT_REACH_THRESHOLD, BaseAcceleration
+from .fused import CompiledStep, compile_step
 from .level import Level
 
 #: a level given as bare tasks, for a solver of the paper's laws
@@ -158,11 +159,27 @@ class VSController(Controller):
         self._det_a_3 = (imposed_force is not None and robot.n == 3
                          and end_tip.dimension == 2 and imposed_force.dimension == 1)
 
+    #: run the steps after a run's first in C++ where the stack allows
+    #: (:mod:`flexctrl.controllers.fused`; the same arithmetic, agreeing to round-off);
+    #: False keeps every step on the Python path (the reference)
+    compiled_step: bool = True
+
     @property
     def task_rows(self) -> dict:
         """This step's rows of each task of the stack (task -> TaskRows); empty before
         the first step."""
+        compiled = self._compiled
+        if isinstance(compiled, CompiledStep) and compiled.last is not None:  # it made none
+            t, q, v, a = compiled.last
+            compiled.last = None
+            self._evaluate(RobotState(self.robot, q, v, "predicted" if
+                                      self.base_acceleration == "predicted" else a), t)
         return dict(zip(self.tasks, self._done, strict=True)) if self._done else {}
+
+    def compile(self) -> CompiledStep | None:
+        """The compiled step (:func:`~flexctrl.controllers.fused.compile_step`), unless
+        :attr:`compiled_step` is False."""
+        return compile_step(self) if self.compiled_step else None
 
     def _check_sizes(self) -> None:
         """Refuse a stack that cannot be solved as asked, naming its rows and joints."""
@@ -287,6 +304,12 @@ class VSController(Controller):
     def extra_log(self, state: RobotState, result) -> dict:
         """Controller-specific signals (PFVS adds ``det_B``)."""
         return {}
+
+    def _compiled_det_b(self) -> Task | bool | None:
+        """For the compiled step: the task whose rows, with the imposed force's, give
+        ``det_B`` (:math:`\\sqrt{\\det(B B^T)}`), None for no ``det_B``, False where
+        :meth:`extra_log` logs what the compiled step does not."""
+        return None if type(self).extra_log is VSController.extra_log else False
 
     def describe(self) -> dict:
         solver: dict[str, object] = {"type": type(self.solver).__name__}

@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from .. import _checks
-from ..controllers.base import Controller, ControlOutput
+from ..controllers.base import Controller, ControlOutput, LogLayout, PackedLog
 from ..errors import InputError
 from ..model.robot import FlexibleBaseRobot
 from .plant import Plant
@@ -54,8 +54,22 @@ class _Record:
         self.a = np.empty((n_samples, robot.k))
         self.signals: dict[str, np.ndarray] = {}
         self._shapes: dict[str, tuple] = {}
+        # the rows logged as a PackedLog of one layout: one array row per step, split
+        # into the signals when the trajectory is made
+        self._layout: LogLayout | None = None
+        self._packed: np.ndarray | None = None
+        self._packed_rows: np.ndarray | None = None
 
     def log(self, i: int, log: Mapping[str, Any]) -> None:
+        if type(log) is PackedLog:
+            if log.layout is not self._layout and self._layout is None:
+                self._layout = log.layout
+                self._packed = np.empty((self.n_samples, log.layout.size))
+                self._packed_rows = np.zeros(self.n_samples, dtype=bool)
+            if log.layout is self._layout and log.vector.shape == (log.layout.size,):
+                self._packed[i] = log.vector  # type: ignore[index]
+                self._packed_rows[i] = True  # type: ignore[index]
+                return
         signals, shapes = self.signals, self._shapes
         for key, val in log.items():
             series = signals.get(key)
@@ -68,8 +82,30 @@ class _Record:
             else:
                 _log_value(series, key, val, i)
 
+    def _unpack(self) -> None:
+        """Move the packed rows into the signals (NaN where a signal was not logged)."""
+        layout, packed, rows = self._layout, self._packed, self._packed_rows
+        if layout is None or packed is None or rows is None:
+            return
+        self._layout = self._packed = self._packed_rows = None
+        if not rows.any():
+            return
+        block = packed[rows]
+        for name in layout.names:
+            where = layout.where[name]
+            values = block[:, where]
+            series = self.signals.get(name)
+            if series is None:
+                series = self.signals[name] = _new_signal(name, values[0], self.n_samples)
+                self._shapes[name] = series.shape[1:]
+            elif series.shape[1:] != values.shape[1:]:
+                raise InputError(f"controller logged {name!r} with changing shapes: "
+                                 f"{series.shape[1:]} and {values.shape[1:]}")
+            series[rows] = values
+
     def trajectory(self, grid, rows: int, meta: dict, status: str, message: str,
                    stop_time: float | None) -> Trajectory:
+        self._unpack()
         robot, nq, k = self.robot, self.robot.nq, self.robot.k
         full = rows == self.n_samples
         sig = {key: series if full else series[:rows].copy()

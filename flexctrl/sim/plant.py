@@ -183,6 +183,7 @@ class PinocchioPlant(Plant):
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         r = self.robot
+        self._end = None
         self._y = np.concatenate((r.check_configuration(q),
                                   _checks.vector(v, r.nv, "v (velocity)")))
         self._views()
@@ -192,8 +193,19 @@ class PinocchioPlant(Plant):
         """The state ``[q; v]`` (nq + nv,), read-only."""
         return self._y
 
+    #: (tau, f_ext, v_dot) at the end of the last one-piece C++ step, or None
+    _end: tuple | None = None
+
     def acceleration(self, tau: np.ndarray, f_ext: np.ndarray) -> np.ndarray:
         y = self._y
+        end = self._end
+        if end is not None:
+            try:
+                same = end[0] == tau.tolist() and end[1] == f_ext.tolist()
+            except AttributeError:  # not arrays: computed below
+                same = False
+            if same:  # computed with the step, at this state, from the same inputs
+                return end[2]
         if self._core is not None:
             try:
                 return self._core.acceleration(y, f_ext, tau)
@@ -224,11 +236,18 @@ class PinocchioPlant(Plant):
             h = t_end - t_start
             fa, fm, fb = force(t_start, 1), force(t_start + 0.5 * h, 1), force(t_end, -1)
             try:
-                self._y = core.step(self._y, h, fa, fm, fb, tau)
+                out = core.step_measured(self._y, h, fa, fm, fb, tau)
             except Exception:  # e.g. a profile that returns lists: as the Python step does
-                self._y = core.step(self._y, h, *_arrays(fa, fm, fb, tau))
+                fa, fm, fb, tau = _arrays(fa, fm, fb, tau)
+                out = core.step_measured(self._y, h, fa, fm, fb, tau)
+            # the step's end acceleration under (tau, fb) came with it: what the
+            # simulator's accelerometer reads next (acceleration() returns it)
+            at = self._nq + self.robot.nv
+            self._y = out[:at]
+            self._end = (tau.tolist(), fb.tolist(), out[at:])
             self._views()
             return
+        self._end = None
         Kq_rest, rk4 = self._Kq_rest, self._rk4
         y = self._y
         steps = max(1, math.ceil((t_end - t_start) / self.integration_step - 1e-9))

@@ -128,6 +128,17 @@ class EndTipTask(Task):
         ref, err = self._reference_and_error(state, t)
         return TaskRows(self.name, self.rows(state), self.drift(state), ref, err)
 
+    def compiled_spec(self) -> dict | None:
+        """``{"kind": "end_tip", S, point, K_p, K_v}`` while the task holds a fixed point
+        with diagonal gains (a moving target's reference needs Python)."""
+        if type(self).reference is not EndTipTask.reference or \
+                type(self).evaluate is not EndTipTask.evaluate:
+            return None  # a subclass with its own arithmetic
+        if self._hold is None or self._kp is None or self._kv is None:
+            return None
+        return {"kind": "end_tip", "S": self.selection, "point": self._hold,
+                "K_p": self._kp, "K_v": self._kv}
+
     def describe(self) -> dict:
         return {"type": type(self).__name__, "name": self.name,
                 "directions": self.selection.tolist(), "K_p": self.K_p.tolist(),

@@ -185,6 +185,24 @@ class ImposedForceTask(Task):
         return TaskRows(self.name, self.rows(state), self.drift(state), ref, None,
                         self.metric())
 
+    def compiled_spec(self) -> dict | None:
+        """``{"kind": "imposed_force", axes, G_b, diagonal, v_b_des, static_load,
+        metric}`` once G_b and the static load are latched, with a zero F_m^des (a
+        desired force profile needs Python)."""
+        if type(self.f_m_des) is not Zero:
+            return None
+        if self.damping_ratio is not None and self._gain_pending:
+            return None
+        if self._static_given is not None and self.static_load is None:
+            return None
+        load = None
+        if self.static_load is not None:
+            load = self.static_load if self.axes is None else self.static_load[self.axes]
+        return {"kind": "imposed_force",
+                "axes": list(range(self.k)) if self.axes is None else self.axes.tolist(),
+                "G_b": self.G_b, "diagonal": self._g is not None, "v_b_des": self.v_b_des,
+                "static_load": load, "metric": self.metric()}
+
     def describe(self) -> dict:
         pending = self.damping_ratio is not None and self._gain_pending
         return {"type": "ImposedForceTask", "name": self.name,

@@ -81,6 +81,13 @@ class PostureTask(Task):
         return TaskRows(self.name, self._eye, np.zeros(self.dimension),
                         self.K_p * err - self.K_v * state.arm_velocity, err)
 
+    def compiled_spec(self) -> dict | None:
+        """``{"kind": "posture", nominal, K_p, K_v}`` once the posture is known (the
+        compiled step runs on Euclidean joints only; it checks that itself)."""
+        if self.nominal is None or self.nominal.shape != (self.dimension,):
+            return None
+        return {"kind": "posture", "nominal": self.nominal, "K_p": self.K_p, "K_v": self.K_v}
+
     def describe(self) -> dict:
         return {"type": type(self).__name__, "name": self.name, "K_p": self.K_p.tolist(),
                 "K_v": self.K_v.tolist(),

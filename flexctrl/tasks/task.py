@@ -97,6 +97,13 @@ class Task(ABC):
         """Rows, drift and reference at ``state`` and ``t``."""
         return TaskRows(self.name, self.rows(state), self.drift(state), self.reference(state, t))
 
+    def compiled_spec(self) -> dict | None:
+        """What the compiled VS step (:mod:`flexctrl.controllers.fused`) needs to evaluate
+        this task in C++: its kind and its parameters as latched now (after the run's
+        first state), or None where its per-step arithmetic needs Python (the default:
+        a task of a user's own runs on the Python path)."""
+        return None
+
     def describe(self) -> dict:
         """A JSON-serializable description for result metadata."""
         return {"type": type(self).__name__, "name": self.name}

@@ -1,0 +1,148 @@
+"""The compiled VS step: a generic VS controller's whole control period in one call of
+flexctrl's C++ core (``VSStack``, ``cpp/stack.cpp``).
+
+A :class:`~flexctrl.controllers.VSController` with a
+:class:`~flexctrl.solvers.HierarchicalSolver` spends most of a step in Python glue: the
+:class:`~flexctrl.model.state.RobotState`, each task's rows, drift and reference, the
+levels' stacking, the torque of Eq. (12) and the logs. Once its first step has run in
+Python (where every task latches its target, static load and gain, the reach is checked
+and the measured base acceleration's feedthrough is checked), the controller hands the
+rest of the run to :func:`compile_step`: the same arithmetic, statement by statement,
+in C++, so that the two paths agree to round-off (``tests/test_controllers_fused.py``
+checks 1e-12 per step). It applies where every task says how
+(:meth:`~flexctrl.tasks.Task.compiled_spec`: an end-tip task holding a fixed point, an
+imposed-force task without a desired-force profile, a posture) on a robot with
+Euclidean joints that is not a free flyer, and where the C++ core is available
+(``FLEXCTRL_NATIVE=0`` turns it off). Anything else runs the Python step, as before.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .. import native as _native
+from ..sim.signals import (
+    BETA,
+    CLAMPED,
+    DET_A,
+    DET_B,
+    END_TIP_ERROR,
+    F_M_REF,
+    LEVEL_INDEX,
+    LEVEL_SCALE,
+    QDD_REF,
+)
+from ..solvers import HierarchicalSolver
+from .base import ControlOutput, LogLayout, PackedLog
+
+if TYPE_CHECKING:
+    from .vs import VSController
+
+
+
+class CompiledStep:
+    """One control period of ``controller`` in C++: ``step(q, v, a_b)`` returns the same
+    torque and signals as the controller's Python step, the signals as a
+    :class:`~flexctrl.controllers.base.PackedLog` of the C++ step's vector."""
+
+    def __init__(self, controller: VSController, core, n_levels: int, log_det_a: bool,
+                 log_det_b: bool, error_size: int, force_size: int) -> None:
+        self.controller = controller
+        self._core = core
+        self._predicted = controller.base_acceleration == "predicted"
+        self._zeros = np.zeros(controller.robot.k)
+        n, L = controller.robot.n, n_levels
+        at = 2 * n + 2 * L  # [tau, qdd, measures, scales] then beta, clamped, ...
+        error = slice(at + 2, at + 2 + error_size)
+        force = slice(error.stop, error.stop + force_size)
+        where: dict[str, int | slice] = {  # in the order of VSController.compute's log
+            BETA: at, CLAMPED: at + 1, END_TIP_ERROR: error, QDD_REF: slice(n, 2 * n)}
+        if log_det_a:
+            where[DET_A] = force.stop
+        where[F_M_REF] = force
+        where[LEVEL_INDEX] = slice(2 * n, 2 * n + L)
+        where[LEVEL_SCALE] = slice(2 * n + L, at)
+        if log_det_b:
+            where[DET_B] = force.stop + 1
+        self.layout = LogLayout(where, force.stop + 2)
+        self._tau = slice(0, n)
+        self.last: tuple | None = None
+
+    def step(self, q: np.ndarray, v: np.ndarray, base_acceleration: np.ndarray | None
+             ) -> ControlOutput:
+        a = self._zeros if self._predicted or base_acceleration is None else base_acceleration
+        self.last = (0.0, q, v, base_acceleration)  # for VSController.task_rows
+        out = self._core.step(q, v, a)
+        return ControlOutput(out[self._tau], PackedLog(self.layout, out))
+
+
+def compile_step(controller: VSController) -> CompiledStep | None:
+    """The compiled step of ``controller`` with its tasks' parameters as latched now (call
+    it after the run's first step), or None where it does not apply (see the module
+    docstring)."""
+    from .vs import VSController
+
+    robot = controller.robot
+    solver = controller.solver
+    if not isinstance(solver, HierarchicalSolver) or solver._core() is None:
+        return None
+    if type(controller).compute is not VSController.compute:
+        return None  # a subclass with its own step
+    det_b = controller._compiled_det_b()
+    if det_b is False:
+        return None  # logs of its own (extra_log) that the compiled step does not make
+    if not robot.is_euclidean or robot.free_flyer or controller.imposed_force is None \
+            or controller._orientation is not None:
+        return None
+    module = _native.load()
+    kernel = robot.workspace.kernel(robot)
+    if module is None or kernel is None:
+        return None
+    given = [task.compiled_spec() for task in controller.tasks]
+    end_tip_spec = controller.end_tip.compiled_spec()
+    specs = [spec for spec in given if spec is not None and spec["kind"] in _ADD]
+    codes = solver.native_codes()
+    if len(specs) != len(given) or end_tip_spec is None or codes is None:
+        return None  # a task whose step needs Python, or a level the core does not know
+    core = module.VSStack(kernel, controller.base_acceleration == "predicted", *codes,
+                          float(solver.rcond))
+    slot = 0
+    for level, tasks in enumerate(controller.levels):
+        for _ in tasks:
+            spec = specs[slot]
+            slot += 1
+            _ADD[spec["kind"]](core, level, spec)
+    slots = controller._slot
+    end_tip = controller._end_tip_slot
+    S, point = end_tip_spec["S"], end_tip_spec["point"]
+    det_b_path = -1 if det_b is None or isinstance(det_b, bool) else slots[det_b]
+    core.set_logs(-1 if end_tip is None else end_tip, _f(S), _f(point), slots[
+        controller.imposed_force], bool(controller._log_det_a), det_b_path)
+    return CompiledStep(controller, core, len(controller.levels), bool(controller._log_det_a),
+                        det_b is not None, controller.end_tip.dimension,
+                        controller.imposed_force.dimension)
+
+
+def _f(x) -> np.ndarray:
+    return np.ascontiguousarray(x, dtype=float)
+
+
+def _end_tip(core, level: int, spec: dict) -> None:
+    core.add_end_tip(level, _f(spec["S"]), _f(spec["point"]), _f(spec["K_p"]), _f(spec["K_v"]))
+
+
+def _imposed_force(core, level: int, spec: dict) -> None:
+    load, metric = spec["static_load"], spec["metric"]
+    core.add_imposed_force(level, list(spec["axes"]), _f(spec["G_b"]), bool(spec["diagonal"]),
+                           _f(spec["v_b_des"]), _f(np.zeros(0) if load is None else load),
+                           _f(np.zeros((0, 0)) if metric is None else metric))
+
+
+def _posture(core, level: int, spec: dict) -> None:
+    core.add_posture(level, _f(spec["nominal"]), _f(spec["K_p"]), _f(spec["K_v"]))
+
+
+#: the task kinds the C++ step evaluates (Task.compiled_spec()["kind"])
+_ADD = {"end_tip": _end_tip, "imposed_force": _imposed_force, "posture": _posture}
