@@ -13,8 +13,13 @@ are noisy, so read the ratios of one run, not the absolute figures):
 * the Franka Panda on the 6-DOF mount with the PIVS defaults (``directions="xyz"``):
   one control step and the 6 s run of the tests (50 N push) [targets: step <= 35 us,
   >= 15x real time, on the machine of the README's dated figures];
-* each of them again on the Python path (the state kernel, the C++ hierarchical solver
-  and the plant's C++ RK4 step off, as with ``FLEXCTRL_NATIVE=0``), beside it.
+* each of them again on the Python path (the compiled VS step, the state kernel, the C++
+  hierarchical solver and the plant's C++ RK4 step off, as with ``FLEXCTRL_NATIVE=0``),
+  beside it.
+
+The compiled path's default controllers run their steps after the first in one C++ call
+(:mod:`flexctrl.controllers.fused`); the paper's law (StackedPseudoinverse) is not compiled:
+its step is the Python of ``PFVS.paper`` on the C++ state kernel.
 """
 
 from __future__ import annotations
@@ -39,8 +44,11 @@ from bench_your_robot import ARM, panda_on_6dof_mount
 
 
 def python_path(robot: fc.FlexibleBaseRobot, controller) -> None:
-    """Switch ``robot``'s states and ``controller``'s hierarchical solver to Python."""
+    """Switch ``robot``'s states, ``controller``'s compiled step and its hierarchical
+    solver to Python."""
     robot.workspace._kernel = None
+    if hasattr(controller, "compiled_step"):
+        controller.compiled_step = False
     solver = getattr(controller, "solver", None)
     if isinstance(solver, HierarchicalSolver):
         object.__setattr__(solver, "_native", False)

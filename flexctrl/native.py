@@ -1,13 +1,16 @@
 """flexctrl's C++ core: the hot paths of a control period without their Python glue.
 
 * ``Rk4Core``, the RK4 step of :class:`~flexctrl.sim.plant.PinocchioPlant` (the same
-  arithmetic around the same Pinocchio ABA).
+  arithmetic around the same Pinocchio ABA), with the acceleration at the step's end.
 * ``StateKernel``, what :class:`~flexctrl.state.RobotState` reads from Pinocchio at one
   state (``computeAllTerms``, the end-tip frame's Jacobian, placement and classical
   acceleration, the centres of mass) in one call, packed into one vector.
 * ``HierarchySolver``, the per-step work of
   :class:`~flexctrl.solvers.HierarchicalSolver` (the levels' solves, metrics, indices
   and fractions met), used by it where available.
+* ``VSStack``, a generic VS controller's whole control period (the state, the tasks, the
+  hierarchical solve, Eq. (12) and the logs) in one call, used after a run's first step
+  where every task allows (:mod:`flexctrl.controllers.fused`).
 
 They live in ``cpp/*.cpp`` and are compiled when flexctrl is installed (``pip install``:
 scikit-build-core runs ``CMakeLists.txt``, which links the extension ``flexctrl._cpp``

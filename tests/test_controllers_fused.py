@@ -266,3 +266,21 @@ def test_the_plant_step_brings_the_acceleration_it_ends_at(panda6, rng):
                                   other.acceleration(tau + 1.0, f))
     np.testing.assert_array_equal(plant.acceleration(tau, f + 1.0),
                                   other.acceleration(tau, f + 1.0))
+
+
+def test_a_controller_pickles_and_copies_without_its_compiled_step(panda3, rng):
+    """The compiled step holds C++ objects: a pickled or copied controller drops it and
+    compiles again after its next step, giving the same torque."""
+    import copy
+    import pickle
+
+    c = _started(_stacks(panda3)["PIVS"], panda3, True)
+    assert c._compiled is not None
+    q = _q0(panda3) + rng.normal(0, 0.01, panda3.nq)
+    v = rng.normal(0, 0.1, panda3.nv)
+    expected = c.step(0.0, q, v, None).tau
+    for twin in (pickle.loads(pickle.dumps(c)), copy.deepcopy(c)):
+        assert twin._compiled is None
+        _close(twin.step(0.0, q, v, None).tau, expected, "tau, Python step")
+        assert twin._compiled is not None
+        _close(twin.step(0.0, q, v, None).tau, expected, "tau, compiled again")

@@ -114,6 +114,14 @@ class Controller(ABC):
         self._compiled: CompiledControl | None = None
         self._compile_pending = True
 
+    def __getstate__(self) -> dict:
+        """Pickled (or copied) without a compiled step, which is made again after the
+        next step (it holds C++ objects)."""
+        state = self.__dict__.copy()
+        state["_compiled"] = None
+        state["_compile_pending"] = True
+        return state
+
     def reset(self, state0: RobotState | None = None) -> None:
         """Forget the last run (the simulator calls ``reset()`` before each run).
 
