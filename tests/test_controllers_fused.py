@@ -81,6 +81,10 @@ def _stacks(robot):
         "RLVS": lambda: fc.RLVS(robot, directions="xyz" if robot.n > 3 else "xy"),
         "PIVS measured": lambda: fc.PIVS(robot, directions="xyz" if robot.n > 3 else "xy",
                                          base_acceleration="measured"),
+        # the references VS is compared with: the stack without VS, the arm held rigid
+        "no VS": lambda: fc.reference_for(fc.PIVS(
+            robot, directions="xyz" if robot.n > 3 else "xy")),
+        "rigid arm": lambda: fc.RigidArm(robot),
     }
     return makes
 
@@ -108,7 +112,8 @@ def _close(a, b, what):
 
 
 @pytest.mark.parametrize("robot_name", ["paper", "panda3", "panda6"])
-@pytest.mark.parametrize("law", ["PIVS", "PFVS", "RLVS", "PIVS measured"])
+@pytest.mark.parametrize("law", ["PIVS", "PFVS", "RLVS", "PIVS measured", "no VS",
+                                 "rigid arm"])
 def test_the_compiled_step_equals_the_python_step(robot_name, law, request, rng):
     robot = request.getfixturevalue(robot_name)
     make = _stacks(robot)[law]

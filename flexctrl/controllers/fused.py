@@ -48,7 +48,7 @@ class CompiledStep:
     :class:`~flexctrl.controllers.base.PackedLog` of the C++ step's vector."""
 
     def __init__(self, controller: VSController, core, n_levels: int, log_det_a: bool,
-                 log_det_b: bool, error_size: int, force_size: int) -> None:
+                 log_det_b: bool, error_size: int, force_size: int | None) -> None:
         self.controller = controller
         self._core = core
         self._predicted = controller.base_acceleration == "predicted"
@@ -56,12 +56,13 @@ class CompiledStep:
         n, L = controller.robot.n, n_levels
         at = 2 * n + 2 * L  # [tau, qdd, measures, scales] then beta, clamped, ...
         error = slice(at + 2, at + 2 + error_size)
-        force = slice(error.stop, error.stop + force_size)
+        force = slice(error.stop, error.stop + (force_size or 0))  # none without VS
         where: dict[str, int | slice] = {  # in the order of VSController.compute's log
             BETA: at, CLAMPED: at + 1, END_TIP_ERROR: error, QDD_REF: slice(n, 2 * n)}
         if log_det_a:
             where[DET_A] = force.stop
-        where[F_M_REF] = force
+        if force_size is not None:
+            where[F_M_REF] = force
         where[LEVEL_INDEX] = slice(2 * n, 2 * n + L)
         where[LEVEL_SCALE] = slice(2 * n + L, at)
         if log_det_b:
@@ -93,8 +94,7 @@ def compile_step(controller: VSController) -> CompiledStep | None:
     det_b = controller._compiled_det_b()
     if det_b is False:
         return None  # logs of its own (extra_log) that the compiled step does not make
-    if not robot.is_euclidean or robot.free_flyer or controller.imposed_force is None \
-            or controller._orientation is not None:
+    if not robot.is_euclidean or robot.free_flyer or controller._orientation is not None:
         return None
     module = _native.load()
     kernel = robot.workspace.kernel(robot)
@@ -118,11 +118,13 @@ def compile_step(controller: VSController) -> CompiledStep | None:
     end_tip = controller._end_tip_slot
     S, point = end_tip_spec["S"], end_tip_spec["point"]
     det_b_path = -1 if det_b is None or isinstance(det_b, bool) else slots[det_b]
-    core.set_logs(-1 if end_tip is None else end_tip, _f(S), _f(point), slots[
-        controller.imposed_force], bool(controller._log_det_a), det_b_path)
-    return CompiledStep(controller, core, len(controller.levels), bool(controller._log_det_a),
-                        det_b is not None, controller.end_tip.dimension,
-                        controller.imposed_force.dimension)
+    force = controller.imposed_force
+    log_det_a = force is not None and bool(controller._log_det_a)
+    core.set_logs(-1 if end_tip is None else end_tip, _f(S), _f(point),
+                  -1 if force is None else slots[force], log_det_a, det_b_path)
+    return CompiledStep(controller, core, len(controller.levels), log_det_a,
+                        det_b_path >= 0, controller.end_tip.dimension,
+                        None if force is None else force.dimension)
 
 
 def _f(x) -> np.ndarray:

@@ -10,8 +10,8 @@
 // the two paths agree to round-off (tests/test_controllers_fused.py).
 //
 // step(q, v, a_b) returns [tau (n), qdd (n), measures (L), scales (L), beta, clamped,
-// end-tip error (m_e), F_m^ref (m_f), det_A, det_B] (det_A and det_B NaN where not
-// logged; a_b is ignored for a predicted base acceleration).
+// end-tip error (m_e), F_m^ref (m_f, 0 without VS), det_A, det_B] (det_A and det_B
+// NaN where not logged; a_b is ignored for a predicted base acceleration).
 
 #include "hierarchy.hpp"
 #include "state_kernel.hpp"
@@ -137,13 +137,15 @@ public:
   }
 
   // What is logged: the end-tip task of end_tip_error and det_A (a task of the stack,
-  // or -1 with the extra end-tip task given here), the imposed-force task, whether det_A
+  // or -1 with the extra end-tip task given here), the imposed-force task (-1: none, a
+  // stack without VS; then neither F_m^ref nor det_A nor det_B), whether det_A
   // (det [J_e; H_bm], the paper's 3 x 3 a . (b x c) included) and det_B (the gram root
   // of [path rows; force rows], path the task index) are logged.
   void set_logs(int end_tip, const Matrix &S, const Vector &point, int force, bool det_a,
                 int det_b_path) {
     const Eigen::Index count = static_cast<Eigen::Index>(tasks_.size());
-    if (end_tip >= count || force < 0 || force >= count || det_b_path >= count)
+    if (end_tip >= count || force >= count || det_b_path >= count ||
+        (force < 0 && (det_a || det_b_path >= 0)))
       throw std::invalid_argument("log task index out of range");
     if (end_tip < 0 && (S.cols() != 3 || point.size() != 3))
       throw std::invalid_argument("the logged end-tip task: S (m x 3), point (3)");
@@ -195,7 +197,8 @@ public:
     const Eigen::Index L = static_cast<Eigen::Index>(levels_.size());
     const Vector qdd = solved.head(n);
 
-    const Rows &force = rows[log_force_];
+    const Rows none;  // a stack without VS (the references it is compared with)
+    const Rows &force = log_force_ >= 0 ? rows[log_force_] : none;
     Rows tip;
     if (log_end_tip_ < 0) {
       Task t{END_TIP};
