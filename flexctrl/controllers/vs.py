@@ -160,8 +160,11 @@ class VSController(Controller):
                          and end_tip.dimension == 2 and imposed_force.dimension == 1)
 
     #: run the steps after a run's first in C++ where the stack allows
-    #: (:mod:`flexctrl.controllers.fused`; the same arithmetic, agreeing to round-off);
-    #: False keeps every step on the Python path (the reference)
+    #: (:mod:`flexctrl.controllers.fused`; the same arithmetic, agreeing to round-off).
+    #: The compiled step holds the tasks' parameters as they were after that first step
+    #: (targets, gains, G_b, static load, posture): a task changed during a run is seen
+    #: after the next ``reset()`` (each run's start). False keeps every step on the
+    #: Python path (the reference), which reads the tasks anew at every step.
     compiled_step: bool = True
 
     @property
