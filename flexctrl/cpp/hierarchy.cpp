@@ -7,6 +7,7 @@
 // raise ValueError; the Python caller then runs its own path, which names the task.
 
 #include "hierarchy.hpp"
+#include "python_levels.hpp"
 
 #include <boost/python.hpp>
 #include <eigenpy/eigenpy.hpp>
@@ -74,7 +75,7 @@ private:
 class HierarchySolver {
 public:
   HierarchySolver(const bp::list &kinds, const bp::list &params, double rcond)
-      : core_(methods(kinds, params), rcond) {}
+      : core_(flexctrl::methods_from_python(kinds, params), rcond) {}
 
   Vector solve(const bp::object &tasks, const bp::object &identity) {
     PyObject *seq = tasks.ptr();
@@ -105,20 +106,6 @@ public:
   }
 
 private:
-  static std::vector<Method> methods(const bp::list &kinds, const bp::list &params) {
-    const bp::ssize_t L = bp::len(kinds);
-    if (L < 1 || bp::len(params) != L)
-      throw std::invalid_argument("one kind and one parameter per level, at least one level");
-    std::vector<Method> out;
-    for (bp::ssize_t i = 0; i < L; ++i) {
-      const int kind = bp::extract<int>(kinds[i]);
-      if (kind < flexctrl::EXACT || kind > flexctrl::DAMPED)
-        throw std::invalid_argument("unknown level kind");
-      out.push_back({static_cast<flexctrl::Kind>(kind), bp::extract<double>(params[i])});
-    }
-    return out;
-  }
-
   flexctrl::Hierarchy core_;
 };
 

@@ -14,6 +14,7 @@
 // NaN where not logged; a_b is ignored for a predicted base acceleration).
 
 #include "hierarchy.hpp"
+#include "python_levels.hpp"
 #include "state_kernel.hpp"
 
 #include <eigenpy/eigenpy.hpp>
@@ -85,7 +86,8 @@ public:
   // kernel: the robot's StateKernel (copied); kinds, params, rcond: the solver's levels
   VSStack(const StateKernel &kernel, bool predicted, const bp::list &kinds,
           const bp::list &params, double rcond)
-      : kernel_(kernel), predicted_(predicted), hierarchy_(methods(kinds, params), rcond),
+      : kernel_(kernel), predicted_(predicted),
+        hierarchy_(flexctrl::methods_from_python(kinds, params), rcond),
         levels_(hierarchy_.size()) {}
 
   void add_end_tip(int level, const Matrix &S, const Vector &point, const Vector &kp,
@@ -235,20 +237,6 @@ public:
   }
 
 private:
-  static std::vector<flexctrl::Method> methods(const bp::list &kinds, const bp::list &params) {
-    const bp::ssize_t L = bp::len(kinds);
-    if (L < 1 || bp::len(params) != L)
-      throw std::invalid_argument("one kind and one parameter per level, at least one level");
-    std::vector<flexctrl::Method> out;
-    for (bp::ssize_t i = 0; i < L; ++i) {
-      const int kind = bp::extract<int>(kinds[i]);
-      if (kind < flexctrl::EXACT || kind > flexctrl::DAMPED)
-        throw std::invalid_argument("unknown level kind");
-      out.push_back({static_cast<flexctrl::Kind>(kind), bp::extract<double>(params[i])});
-    }
-    return out;
-  }
-
   void add(int level, Task task) {
     if (level < 0 || level >= static_cast<int>(levels_.size()))
       throw std::invalid_argument("level index out of range");
@@ -258,7 +246,7 @@ private:
 
   // the Python task's evaluate(), on the kernel's state
   Rows evaluate(const Task &t, const Mat &J, const ConstRef &q, const ConstRef &v) const {
-    const Eigen::Index k = kernel_.k(), n = kernel_.n();
+    const Eigen::Index n = kernel_.n();
     Rows r;
     switch (t.kind) {
       case END_TIP: {  // EndTipTask: S J, S (J_dot q_dot + J_eb a), K_p S e_x - K_v S v_e
@@ -293,7 +281,6 @@ private:
         break;
       }
     }
-    (void)k;
     return r;
   }
 
