@@ -102,6 +102,9 @@ class Controller(ABC):
             measured choice is unstable and the first step warns.
     """
 
+    _compiled: CompiledControl | None = None  # see compile()
+    _compile_pending = True
+
     def __init__(self, robot: FlexibleBaseRobot, *,
                  base_acceleration: Literal["measured", "predicted"] = "measured") -> None:
         if base_acceleration not in ("measured", "predicted"):
@@ -111,7 +114,7 @@ class Controller(ABC):
         self.base_acceleration = base_acceleration
         self._checked_feedthrough = False
         self._fresh = True
-        self._compiled: CompiledControl | None = None
+        self._compiled = None
         self._compile_pending = True
 
     def __getstate__(self) -> dict:
@@ -197,7 +200,10 @@ class Controller(ABC):
     def _first_compiled(self, out: ControlOutput) -> ControlOutput:
         if self._compile_pending:  # the run's first step has latched what it takes
             self._compile_pending = False
-            self._compiled = self.compile()
+            try:
+                self._compiled = self.compile()
+            except (ValueError, TypeError):  # what the C++ core refuses runs in Python
+                self._compiled = None
         return out
 
     def compile(self) -> CompiledControl | None:

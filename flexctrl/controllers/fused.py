@@ -34,7 +34,10 @@ from ..sim.signals import (
     LEVEL_SCALE,
     QDD_REF,
 )
+from ..errors import InputError
 from ..solvers import HierarchicalSolver
+from ..solvers.linalg import gram_root, singularity_measure
+from ..tasks.task import same_arithmetic
 from .base import ControlOutput, LogLayout, PackedLog
 
 if TYPE_CHECKING:
@@ -48,7 +51,9 @@ class CompiledStep:
     :class:`~flexctrl.controllers.base.PackedLog` of the C++ step's vector."""
 
     def __init__(self, controller: VSController, core, n_levels: int, log_det_a: bool,
-                 log_det_b: bool, error_size: int, force_size: int | None) -> None:
+                 log_det_b: bool, error_size: int, force_size: int | None,
+                 det_a_shape: tuple[int, int] | None = None,
+                 det_b_shape: tuple[int, int] | None = None) -> None:
         self.controller = controller
         self._core = core
         self._predicted = controller.base_acceleration == "predicted"
@@ -67,15 +72,38 @@ class CompiledStep:
         where[LEVEL_SCALE] = slice(2 * n + L, at)
         if log_det_b:
             where[DET_B] = force.stop + 1
-        self.layout = LogLayout(where, force.stop + 2)
+        # det_A, det_B without a closed form: their matrices follow, and Python computes
+        # them with the Python step's own functions (LAPACK's LU)
+        at = force.stop + 2
+        self._det_a_matrix = self._det_b_matrix = None
+        if det_a_shape is not None:
+            self._det_a_matrix = (force.stop, slice(at, at + det_a_shape[0] * det_a_shape[1]),
+                                  det_a_shape)
+            at += det_a_shape[0] * det_a_shape[1]
+        if det_b_shape is not None:
+            self._det_b_matrix = (force.stop + 1,
+                                  slice(at, at + det_b_shape[0] * det_b_shape[1]), det_b_shape)
+            at += det_b_shape[0] * det_b_shape[1]
+        self.layout = LogLayout(where, at)
         self._tau = slice(0, n)
         self.last: tuple | None = None
 
     def step(self, q: np.ndarray, v: np.ndarray, base_acceleration: np.ndarray | None
              ) -> ControlOutput:
-        a = self._zeros if self._predicted or base_acceleration is None else base_acceleration
+        if self._predicted:
+            a = self._zeros
+        elif base_acceleration is None:
+            raise InputError(f"{self.controller.name} uses the measured base acceleration: "
+                             "give it (k,), m/s^2 or rad/s^2")
+        else:
+            a = base_acceleration
         self.last = (0.0, q, v, base_acceleration)  # for VSController.task_rows
         out = self._core.step(q, v, a)
+        for det in (self._det_a_matrix, self._det_b_matrix):
+            if det is not None:
+                i, where, shape = det
+                measure = singularity_measure if det is self._det_a_matrix else gram_root
+                out[i] = measure(out[where].reshape(shape))
         return ControlOutput(out[self._tau], PackedLog(self.layout, out))
 
 
@@ -87,9 +115,10 @@ def compile_step(controller: VSController) -> CompiledStep | None:
 
     robot = controller.robot
     solver = controller.solver
-    if not isinstance(solver, HierarchicalSolver) or solver._core() is None:
+    if not isinstance(solver, HierarchicalSolver) or solver._core() is None or \
+            type(solver).solve is not HierarchicalSolver.solve:
         return None
-    if type(controller).compute is not VSController.compute:
+    if not same_arithmetic(controller, VSController, ("step", "compute", "_evaluate")):
         return None  # a subclass with its own step
     det_b = controller._compiled_det_b()
     if det_b is False:
@@ -120,11 +149,26 @@ def compile_step(controller: VSController) -> CompiledStep | None:
     det_b_path = -1 if det_b is None or isinstance(det_b, bool) else slots[det_b]
     force = controller.imposed_force
     log_det_a = force is not None and bool(controller._log_det_a)
+    n, m_e = robot.n, controller.end_tip.dimension
+    a_shape = (m_e + force.dimension, n) if log_det_a and force is not None else None
+    b_shape = None
+    if det_b_path >= 0 and force is not None:
+        b_shape = (controller.tasks[det_b_path].dimension + force.dimension, n)
+    a_matrix = a_shape is not None and not _closed_form(*a_shape)
+    b_matrix = b_shape is not None and not _closed_form(*b_shape)
     core.set_logs(-1 if end_tip is None else end_tip, _f(S), _f(point),
-                  -1 if force is None else slots[force], log_det_a, det_b_path)
+                  -1 if force is None else slots[force], log_det_a, a_matrix, det_b_path,
+                  b_matrix)
     return CompiledStep(controller, core, len(controller.levels), log_det_a,
-                        det_b_path >= 0, controller.end_tip.dimension,
-                        None if force is None else force.dimension)
+                        det_b_path >= 0, m_e, None if force is None else force.dimension,
+                        a_shape if a_matrix else None, b_shape if b_matrix else None)
+
+
+def _closed_form(m: int, n: int) -> bool:
+    """Whether :func:`~flexctrl.solvers.linalg.singularity_measure` and
+    :func:`~flexctrl.solvers.linalg.gram_root` of an m x n matrix take a closed form
+    (the C++ step computes those alike) rather than LAPACK's LU."""
+    return n <= 3 if m == n else min(m, n) <= 2
 
 
 def _f(x) -> np.ndarray:

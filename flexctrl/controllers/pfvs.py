@@ -179,7 +179,10 @@ class PFVS(VSController):
     def _compiled_det_b(self):
         """``det_B`` of [path rows; force rows], as :meth:`extra_log` (the hierarchical
         stack; the paper's law is not compiled)."""
-        return False if isinstance(self.solver, StackedPseudoinverse) else self._path
+        if isinstance(self.solver, StackedPseudoinverse) or \
+                type(self).extra_log is not PFVS.extra_log:
+            return False
+        return self._path
 
     def extra_log(self, state: RobotState, result) -> dict:
         if isinstance(self.solver, StackedPseudoinverse):

@@ -164,7 +164,8 @@ class VSController(Controller):
     #: The compiled step holds the tasks' parameters as they were after that first step
     #: (targets, gains, G_b, static load, posture): a task changed during a run is seen
     #: after the next ``reset()`` (each run's start). False keeps every step on the
-    #: Python path (the reference), which reads the tasks anew at every step.
+    #: Python path (the reference), which reads the tasks anew at every step; setting it
+    #: takes effect at the next ``reset()`` too.
     compiled_step: bool = True
 
     @property

@@ -11,7 +11,8 @@
 //
 // step(q, v, a_b) returns [tau (n), qdd (n), measures (L), scales (L), beta, clamped,
 // end-tip error (m_e), F_m^ref (m_f, 0 without VS), det_A, det_B] (det_A and det_B
-// NaN where not logged; a_b is ignored for a predicted base acceleration).
+// NaN where not logged), then the matrices of det_A and det_B where Python computes
+// them (set_logs); a_b is ignored for a predicted base acceleration.
 
 #include "hierarchy.hpp"
 #include "python_levels.hpp"
@@ -142,13 +143,24 @@ public:
   // or -1 with the extra end-tip task given here), the imposed-force task (-1: none, a
   // stack without VS; then neither F_m^ref nor det_A nor det_B), whether det_A
   // (det [J_e; H_bm], the paper's 3 x 3 a . (b x c) included) and det_B (the gram root
-  // of [path rows; force rows], path the task index) are logged.
+  // of [path rows; force rows], path the task index, -1: none) are logged. With
+  // det_a_matrix (det_b_matrix) the step appends that matrix (row-major) instead of its
+  // measure, which Python then computes as its own step does (LAPACK's LU where it has
+  // no closed form: Eigen's would differ by the round-off the matrix's conditioning
+  // amplifies).
   void set_logs(int end_tip, const Matrix &S, const Vector &point, int force, bool det_a,
-                int det_b_path) {
+                bool det_a_matrix, int det_b_path, bool det_b_matrix) {
     const Eigen::Index count = static_cast<Eigen::Index>(tasks_.size());
+    if (count == 0) throw std::invalid_argument("add the tasks before set_logs");
+    for (const std::vector<std::size_t> &members : levels_)
+      if (members.empty()) throw std::invalid_argument("every level needs a task");
     if (end_tip >= count || force >= count || det_b_path >= count ||
         (force < 0 && (det_a || det_b_path >= 0)))
       throw std::invalid_argument("log task index out of range");
+    if (end_tip >= 0 && tasks_[end_tip].kind != END_TIP)
+      throw std::invalid_argument("the logged end-tip task must be an end-tip task");
+    if (force >= 0 && tasks_[force].kind != IMPOSED_FORCE)
+      throw std::invalid_argument("the logged imposed-force task must be one");
     if (end_tip < 0 && (S.cols() != 3 || point.size() != 3))
       throw std::invalid_argument("the logged end-tip task: S (m x 3), point (3)");
     log_end_tip_ = end_tip;
@@ -156,10 +168,14 @@ public:
     log_point_ = point;
     log_force_ = force;
     det_a_ = det_a;
+    det_a_matrix_ = det_a && det_a_matrix;
     det_b_ = det_b_path;
+    det_b_matrix_ = det_b_path >= 0 && det_b_matrix;
+    configured_ = true;
   }
 
   Vector step(const ConstRef &q, const ConstRef &v, const ConstRef &a_b) {
+    if (!configured_) throw std::invalid_argument("call set_logs before step");
     const Eigen::Index k = kernel_.k(), n = kernel_.n();
     if (predicted_)
       kernel_.evaluate(q, v, Vector::Zero(k), true);
@@ -211,7 +227,18 @@ public:
     }
     const Rows &end_tip = log_end_tip_ < 0 ? tip : rows[log_end_tip_];
     const Eigen::Index me = end_tip.error.size(), mf = force.reference.size();
-    Vector out(2 * n + 2 * L + 2 + me + mf + 2);
+    Mat A, B;  // [end-tip rows; force rows] of det_A, [path rows; force rows] of det_B
+    if (det_a_) {
+      A.resize(end_tip.A.rows() + force.A.rows(), n);
+      A << end_tip.A, force.A;
+    }
+    if (det_b_ >= 0) {
+      const Rows &path = rows[det_b_];
+      B.resize(path.A.rows() + force.A.rows(), n);
+      B << path.A, force.A;
+    }
+    const Eigen::Index head = 2 * n + 2 * L + 2 + me + mf + 2;
+    Vector out(head + (det_a_matrix_ ? A.size() : 0) + (det_b_matrix_ ? B.size() : 0));
     // Eq. (12): tau = (H_m [+ H_bm^T G]) qdd + the arm's bias at the base acceleration used
     out.head(n) = kernel_.arm_inertia() * qdd + kernel_.arm_bias();
     out.segment(n, n) = qdd;
@@ -220,19 +247,14 @@ public:
     out.segment(o, me) = end_tip.error;
     out.segment(o + me, mf) = force.reference;
     o += me + mf;
-    out[o] = kNaN;
-    out[o + 1] = kNaN;
-    if (det_a_) {
-      Mat A(end_tip.A.rows() + force.A.rows(), n);
-      A << end_tip.A, force.A;
-      out[o] = singularity_measure(A);
+    out[o] = det_a_ && !det_a_matrix_ ? singularity_measure(A) : kNaN;
+    out[o + 1] = det_b_ >= 0 && !det_b_matrix_ ? gram_root(B) : kNaN;
+    Eigen::Index at = head;
+    if (det_a_matrix_) {
+      Eigen::Map<Matrix>(out.data() + at, A.rows(), A.cols()) = A;
+      at += A.size();
     }
-    if (det_b_ >= 0) {
-      const Rows &path = rows[det_b_];
-      Mat B(path.A.rows() + force.A.rows(), n);
-      B << path.A, force.A;
-      out[o + 1] = gram_root(B);
-    }
+    if (det_b_matrix_) Eigen::Map<Matrix>(out.data() + at, B.rows(), B.cols()) = B;
     return out;
   }
 
@@ -240,6 +262,7 @@ private:
   void add(int level, Task task) {
     if (level < 0 || level >= static_cast<int>(levels_.size()))
       throw std::invalid_argument("level index out of range");
+    configured_ = false;  // the logs' task indices are set after the last task
     levels_[level].push_back(tasks_.size());
     tasks_.push_back(std::move(task));
   }
@@ -289,10 +312,10 @@ private:
   flexctrl::Hierarchy hierarchy_;
   std::vector<Task> tasks_;
   std::vector<std::vector<std::size_t>> levels_;
-  int log_end_tip_ = -1, log_force_ = 0, det_b_ = -1;
+  int log_end_tip_ = -1, log_force_ = -1, det_b_ = -1;
   Mat log_S_;
   Vector log_point_;
-  bool det_a_ = false;
+  bool det_a_ = false, det_a_matrix_ = false, det_b_matrix_ = false, configured_ = false;
 };
 
 }  // namespace
@@ -308,6 +331,7 @@ void register_stack() {
       .def("add_posture", &VSStack::add_posture,
            bp::args("self", "level", "nominal", "kp", "kv"))
       .def("set_logs", &VSStack::set_logs,
-           bp::args("self", "end_tip", "S", "point", "force", "det_a", "det_b_path"))
+           bp::args("self", "end_tip", "S", "point", "force", "det_a", "det_a_matrix",
+                    "det_b_path", "det_b_matrix"))
       .def("step", &VSStack::step, bp::args("self", "q", "v", "a_b"));
 }

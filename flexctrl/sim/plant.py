@@ -205,7 +205,7 @@ class PinocchioPlant(Plant):
             except AttributeError:  # not arrays: computed below
                 same = False
             if same:  # computed with the step, at this state, from the same inputs
-                return end[2]
+                return end[2].copy()  # the caller's to change
         if self._core is not None:
             try:
                 return self._core.acceleration(y, f_ext, tau)

@@ -9,7 +9,11 @@ from .. import _checks
 from ..model.directions import world_directions
 from ..model.state import RobotState
 from .targets import EndTipTarget, HoldPosition
-from .task import Task, TaskRows
+from .task import Task, TaskRows, same_arithmetic
+
+#: what the step calls (the compiled step reproduces these)
+_STEP_METHODS = ("rows", "drift", "error", "reference", "_reference_and_error", "_select",
+                 "evaluate")
 
 
 def _axis_slice(S: np.ndarray) -> slice | None:
@@ -131,8 +135,7 @@ class EndTipTask(Task):
     def compiled_spec(self) -> dict | None:
         """``{"kind": "end_tip", S, point, K_p, K_v}`` while the task holds a fixed point
         with diagonal gains (a moving target's reference needs Python)."""
-        if type(self).reference is not EndTipTask.reference or \
-                type(self).evaluate is not EndTipTask.evaluate:
+        if not same_arithmetic(self, EndTipTask, _STEP_METHODS):
             return None  # a subclass with its own arithmetic
         if self._hold is None or self._kp is None or self._kv is None:
             return None

@@ -11,7 +11,7 @@ from .. import _checks
 from ..errors import InputError
 from ..model.state import RobotState
 from ..sim.profiles import TimeProfile, Zero, as_profile
-from .task import Task, TaskRows
+from .task import Task, TaskRows, same_arithmetic
 
 
 class ImposedForceTask(Task):
@@ -189,6 +189,9 @@ class ImposedForceTask(Task):
         """``{"kind": "imposed_force", axes, G_b, diagonal, v_b_des, static_load,
         metric}`` once G_b and the static load are latched, with a zero F_m^des (a
         desired force profile needs Python)."""
+        if not same_arithmetic(self, ImposedForceTask, ("rows", "drift", "reference",
+                                                         "metric", "evaluate")):
+            return None  # a subclass with its own arithmetic
         if type(self.f_m_des) is not Zero:
             return None
         if self.damping_ratio is not None and self._gain_pending:
@@ -196,7 +199,7 @@ class ImposedForceTask(Task):
         if self._static_given is not None and self.static_load is None:
             return None
         load = None
-        if self.static_load is not None:
+        if self._static_given is not None and self.static_load is not None:
             load = self.static_load if self.axes is None else self.static_load[self.axes]
         return {"kind": "imposed_force",
                 "axes": list(range(self.k)) if self.axes is None else self.axes.tolist(),

@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike
 from .. import _checks
 from ..errors import InputError
 from ..model.state import RobotState
-from .task import Task, TaskRows, identity_rows
+from .task import Task, TaskRows, identity_rows, same_arithmetic
 
 
 class PostureTask(Task):
@@ -84,6 +84,9 @@ class PostureTask(Task):
     def compiled_spec(self) -> dict | None:
         """``{"kind": "posture", nominal, K_p, K_v}`` once the posture is known (the
         compiled step runs on Euclidean joints only; it checks that itself)."""
+        if not same_arithmetic(self, PostureTask, ("rows", "drift", "error", "reference",
+                                                    "evaluate")):
+            return None  # a subclass with its own arithmetic
         if self.nominal is None or self.nominal.shape != (self.dimension,):
             return None
         return {"kind": "posture", "nominal": self.nominal, "K_p": self.K_p, "K_v": self.K_v}

@@ -29,6 +29,14 @@ def identity_rows(n: int) -> np.ndarray:
     return eye
 
 
+def same_arithmetic(task: object, base: type, methods: tuple[str, ...]) -> bool:
+    """Whether ``task``'s class takes every one of ``methods`` from ``base`` unchanged: a
+    subclass that overrides one of them has its own arithmetic, which a compiled step
+    written for ``base`` (:meth:`Task.compiled_spec`) does not reproduce."""
+    cls = type(task)
+    return all(getattr(cls, name) is getattr(base, name) for name in methods)
+
+
 class TaskRows(NamedTuple):
     """One task evaluated at one state and time.
 
