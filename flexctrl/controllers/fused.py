@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .. import native as _native
+from ..errors import InputError
 from ..sim.signals import (
     BETA,
     CLAMPED,
@@ -34,7 +35,6 @@ from ..sim.signals import (
     LEVEL_SCALE,
     QDD_REF,
 )
-from ..errors import InputError
 from ..solvers import HierarchicalSolver
 from ..solvers.linalg import gram_root, singularity_measure
 from ..tasks.task import same_arithmetic
