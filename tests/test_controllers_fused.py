@@ -102,13 +102,37 @@ def _started(make, robot, compiled: bool):
     return c
 
 
-def _close(a, b, what):
+#: closed-form determinants (a Gram matrix of two rows, a 3 x 3 triple product) are products
+#: that cancel near a singularity: the two paths' products of the same rows differ by an ulp,
+#: which the cancellation amplifies by the Gram matrix's condition number; 1e-9 allows
+#: conditions up to 1e6, more than these states near the start reach. (Without a closed form
+#: both paths compute them from the same rows with the same function: exactly equal.)
+DETERMINANTS = {"det_A": 1e-9, "det_B": 1e-9}
+
+
+def _close(a, b, what, rtol=1e-12):
+    """Equal to ``rtol`` of the signal's own size (NaN where the other is NaN)."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     assert a.shape == b.shape, what
-    scale = max(1.0, float(np.nanmax(np.abs(b))) if b.size and np.isfinite(b).any() else 1.0)
+    finite = b[np.isfinite(b)]
+    scale = float(np.abs(finite).max()) if finite.size else 0.0
     np.testing.assert_array_equal(np.isnan(a), np.isnan(b), err_msg=what)
     np.testing.assert_allclose(np.nan_to_num(a), np.nan_to_num(b), rtol=0,
-                               atol=1e-12 * scale, err_msg=what)
+                               atol=rtol * scale, err_msg=what)
+
+
+def _same_steps(fast, slow, robot, rng, n=5):
+    """The two controllers' steps at ``n`` seeded states about the start."""
+    q0 = _q0(robot)
+    for _ in range(n):  # deflected, moving, accelerating
+        q = q0 + np.r_[rng.normal(0, 1e-3, robot.k), rng.normal(0, 0.05, robot.n)]
+        v = rng.normal(0, 0.1, robot.nv)
+        a = rng.normal(0, 0.5, robot.k)
+        out_f, out_s = fast.step(0.1, q, v, a), slow.step(0.1, q, v, a)
+        _close(out_f.tau, out_s.tau, "tau")
+        assert list(out_f.log) == list(out_s.log), "the same signals, in the same order"
+        for key in out_s.log:
+            _close(out_f.log[key], out_s.log[key], key, DETERMINANTS.get(key, 1e-12))
 
 
 @pytest.mark.parametrize("robot_name", ["paper", "panda3", "panda6"])
@@ -120,16 +144,62 @@ def test_the_compiled_step_equals_the_python_step(robot_name, law, request, rng)
     fast, slow = _started(make, robot, True), _started(make, robot, False)
     assert fast._compiled is not None, "the default stacks are compiled"
     assert slow._compiled is None
-    q0 = _q0(robot)
-    for _ in range(5):  # seeded states about the start: deflected, moving, accelerating
-        q = q0 + np.r_[rng.normal(0, 1e-3, robot.k), rng.normal(0, 0.05, robot.n)]
-        v = rng.normal(0, 0.1, robot.nv)
-        a = rng.normal(0, 0.5, robot.k)
-        out_f, out_s = fast.step(0.1, q, v, a), slow.step(0.1, q, v, a)
-        _close(out_f.tau, out_s.tau, "tau")
-        assert list(out_f.log) == list(out_s.log), "the same signals, in the same order"
-        for key in out_s.log:
-            _close(out_f.log[key], out_s.log[key], key)
+    _same_steps(fast, slow, robot, rng)
+
+
+def _stacks_of_every_kind(robot):
+    """Stacks beyond the defaults, with what each task kind takes: a full G_b, a desired
+    base velocity, a given static load, a subset of axes with a singular G_b (no metric),
+    tasks stacked in one level, a Singularity-Consistent level, two imposed-force tasks in
+    one level (one G_b from a damping ratio), a path in 3-D."""
+    k, n = robot.k, robot.n
+    hand = lambda: fc.EndTipTask(None, K_p=4e4, K_v=300.0, directions="xyz")  # noqa: E731
+    posture = lambda: fc.PostureTask(n, K_p=100.0, K_v=20.0)  # noqa: E731
+    G = np.array([[30.0, 5.0, 0.0], [5.0, 20.0, 2.0], [0.0, 2.0, 25.0]])
+    full = fc.ImposedForceTask(G, k=k, v_b_des=[0.01, 0.0, -0.02],
+                               static_load=np.linspace(-5.0, 5.0, k))
+    subset = fc.ImposedForceTask(np.diag([20.0, 0.0]), k=k, axes=[0, 2])
+    both = [fc.ImposedForceTask(20.0, k=k, axes=[0]),
+            fc.ImposedForceTask(None, k=k, axes=[1, 2], damping_ratio=1.0)]
+    path = fc.PathFollowingTask(None, (1.0, 1.0, 0.0), K_p=4e4, K_v=300.0, plane="xyz")
+
+    def vs(levels, end_tip, force, **kw):
+        return lambda: fc.VSController(robot, levels(), end_tip=end_tip, imposed_force=force,
+                                       name="mine", **kw)
+    out = {}
+    h = hand()
+    out["full G_b, v_b_des, static load"] = vs(
+        lambda: [fc.Level(h), fc.Level(full, fc.DampedLevel(0.3)), fc.Level(posture())],
+        h, full, base_acceleration="predicted")
+    h2 = hand()
+    out["axes subset, singular G_b, measured"] = vs(
+        lambda: [fc.Level(h2), fc.Level(subset, fc.DampedLevel(0.3)), fc.Level(posture())],
+        h2, subset, base_acceleration="measured")
+    h3, f3 = hand(), fc.ImposedForceTask(20.0, k=k)
+    out["hand and VS in one level"] = vs(
+        lambda: [fc.Level([h3, f3], fc.DampedLevel(0.3)), fc.Level(posture())], h3, f3,
+        base_acceleration="predicted")
+    h4, f4 = hand(), fc.ImposedForceTask(20.0, k=k)
+    out["Singularity-Consistent level"] = vs(
+        lambda: [fc.Level(h4), fc.Level(f4, fc.SingularityConsistentLevel(0.05)),
+                 fc.Level(posture())], h4, f4, base_acceleration="predicted")
+    h5 = hand()
+    out["two VS tasks in one level"] = vs(
+        lambda: [fc.Level(h5), fc.Level(both, fc.DampedLevel(0.3)), fc.Level(posture())],
+        h5, both[1], base_acceleration="predicted")
+    h6, f6 = hand(), fc.ImposedForceTask(20.0, k=k)
+    out["a path in 3-D"] = vs(
+        lambda: [fc.Level(path), fc.Level(f6, fc.DampedLevel(0.3)), fc.Level(posture())],
+        h6, f6, base_acceleration="predicted")
+    return out
+
+
+@pytest.mark.parametrize("case", list(_stacks_of_every_kind(_panda(("x", "y", "z")))))
+def test_every_task_parameter_compiles_to_the_python_step(case, panda3, rng):
+    make = _stacks_of_every_kind(panda3)[case]
+    fast, slow = _started(make, panda3, True), _started(make, panda3, False)
+    assert fast._compiled is not None
+    _same_steps(fast, slow, panda3, rng)
 
 
 def test_a_compiled_run_is_the_python_run(panda6):
@@ -154,6 +224,12 @@ def test_a_compiled_run_is_the_python_run(panda6):
     for key, series in slow.signals.items():
         assert fast.signals[key].shape == series.shape, key
         np.testing.assert_array_equal(np.isnan(fast.signals[key]), np.isnan(series), key)
+        # round-off grown over 6000 steps; level_scale (the fraction of a level met) is
+        # ill-conditioned where a level's residual is near zero: 1e-6 of each signal's size
+        finite = np.isfinite(series)
+        if finite.any():
+            np.testing.assert_allclose(fast.signals[key][finite], series[finite], rtol=0,
+                                       atol=1e-6 * np.abs(series[finite]).max(), err_msg=key)
     # the base deflection of this run is of order 1e-3 m; round-off of 1e-16 per step
     np.testing.assert_allclose(fast.base_deflection, slow.base_deflection, rtol=0, atol=1e-12)
     np.testing.assert_allclose(fast.tau, slow.tau, rtol=0, atol=1e-8 * np.abs(slow.tau).max())
@@ -262,9 +338,8 @@ def test_the_plant_step_brings_the_acceleration_it_ends_at(panda6, rng):
     tau = rng.normal(0, 1.0, panda6.n)
     plant.reset(q, v)
     plant.integrate(0.0, 1e-3, tau, push)
-    other.reset(plant.q, plant.v)
+    other.reset(plant.q, plant.v)  # the same state, nothing cached
     f = push(1e-3, -1)
-    other._end = None
     np.testing.assert_array_equal(plant.acceleration(tau, f), other.acceleration(tau, f))
     assert plant._end is not None
     np.testing.assert_array_equal(plant.acceleration(tau + 1.0, f),
@@ -289,3 +364,91 @@ def test_a_controller_pickles_and_copies_without_its_compiled_step(panda3, rng):
         _close(twin.step(0.0, q, v, None).tau, expected, "tau, Python step")
         assert twin._compiled is not None
         _close(twin.step(0.0, q, v, None).tau, expected, "tau, compiled again")
+
+
+def test_a_subclass_runs_the_python_step(panda3, rng):
+    """A subclass of a task, of the controller or of the solver has arithmetic of its own,
+    which the compiled step does not reproduce: it runs the Python step."""
+    from flexctrl.paper.baselines.switching import Hysteresis
+    from flexctrl.paper.baselines.vs_momentum_switch import SwitchedImposedForce
+
+    class Doubled(fc.EndTipTask):
+        def rows(self, state):
+            return 2.0 * super().rows(state)
+
+    class Mine(fc.VSController):
+        def _evaluate(self, state, t):
+            return super()._evaluate(state, t)
+
+    class HalfSolver(fc.HierarchicalSolver):
+        def solve(self, tasks, *, native=True):
+            return super().solve(tasks, native=native)
+
+    class Logging(fc.PFVS):
+        def extra_log(self, state, result):
+            return {**super().extra_log(state, result), "mine": 1.0}
+
+    k, n = panda3.k, panda3.n
+    methods = (fc.ExactLevel(), fc.DampedLevel(0.3), fc.ExactLevel())
+
+    def stack(hand, force, cls=fc.VSController, solver=None):
+        levels = [fc.Level(hand), fc.Level(force, fc.DampedLevel(0.3)),
+                  fc.Level(fc.PostureTask(n, K_p=100.0, K_v=20.0))]
+        if solver is None:
+            return cls(panda3, levels, end_tip=hand, imposed_force=force, name="mine",
+                       base_acceleration="predicted")
+        tasks = [lv.tasks for lv in levels]
+        return cls(panda3, tasks, solver, end_tip=hand, imposed_force=force, name="mine",
+                   base_acceleration="predicted")
+
+    hand = lambda: fc.EndTipTask(None, K_p=4e4, K_v=300.0, directions="xyz")  # noqa: E731
+    cases = {
+        "task": lambda: stack(Doubled(None, K_p=4e4, K_v=300.0, directions="xyz"),
+                              fc.ImposedForceTask(20.0, k=k)),
+        "imposed-force task": lambda: stack(hand(), SwitchedImposedForce(
+            fc.ImposedForceTask(20.0, k=k), Hysteresis(1e-3))),
+        "controller": lambda: stack(hand(), fc.ImposedForceTask(20.0, k=k), cls=Mine),
+        "solver": lambda: stack(hand(), fc.ImposedForceTask(20.0, k=k),
+                                solver=HalfSolver(methods)),
+        "extra_log": lambda: Logging(panda3),
+    }
+    for name, make in cases.items():
+        c = _started(make, panda3, True)
+        assert c._compiled is None, name
+    control = _started(lambda: stack(hand(), fc.ImposedForceTask(20.0, k=k)), panda3, True)
+    assert control._compiled is not None  # the same stack of the library's own classes
+
+
+def test_the_cpp_step_refuses_to_run_unconfigured(core, panda3):
+    """The C++ object on its own: a step before its logs are set is an error, not a crash."""
+    kernel = panda3.workspace.kernel(panda3)
+    stack = core.VSStack(kernel, True, [0], [1e-10], 1e-10)
+    q, v = _q0(panda3), np.zeros(panda3.nv)
+    with pytest.raises(ValueError, match="set_logs"):
+        stack.step(q, v, np.zeros(panda3.k))
+    with pytest.raises(ValueError, match="tasks"):
+        stack.set_logs(-1, np.eye(3), np.zeros(3), -1, False, False, -1, False)
+    stack.add_posture(0, q[panda3.k:], np.full(panda3.n, 100.0), np.full(panda3.n, 20.0))
+    stack.set_logs(-1, np.eye(3), np.zeros(3), -1, False, False, -1, False)
+    assert np.isfinite(stack.step(q, v, np.zeros(panda3.k))[:panda3.n]).all()
+
+
+def test_the_cached_acceleration_is_dropped_when_the_state_moves(panda6, rng):
+    """After reset, or a step in several pieces, the plant computes the acceleration afresh."""
+    plant = PinocchioPlant(panda6, 1e-3, native=True)
+    fresh = PinocchioPlant(panda6, 1e-3, native=True)
+    q, v = _q0(panda6), rng.normal(0, 0.1, panda6.nv)
+    tau, f = rng.normal(0, 1.0, panda6.n), np.zeros(panda6.k)
+    push = fc.Impulse(1.0, 5.0, 0.1, direction=np.eye(panda6.k)[0])  # zero until 5 s
+    plant.reset(q, v)
+    plant.integrate(0.0, 1e-3, tau, push)
+    assert plant._end is not None
+    plant.reset(q, 2.0 * v)
+    assert plant._end is None
+    fresh.reset(q, 2.0 * v)
+    np.testing.assert_array_equal(plant.acceleration(tau, f), fresh.acceleration(tau, f))
+    plant.integrate(0.0, 3e-3, tau, push)  # three RK4 steps: no cached end
+    assert plant._end is None
+    a = plant.acceleration(tau, f)
+    a += 1.0  # the caller's copy
+    np.testing.assert_array_equal(plant.acceleration(tau, f) + 1.0, a)
