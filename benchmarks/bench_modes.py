@@ -16,6 +16,12 @@ late pole is printed too) (50 N, or 12.5 N on the light mount, for
 ratios and their relative differences, the slowest base mode of the arm held rigid
 (``RigidArm``) beside it, and the largest difference over all cases; the issue's bar is
 20 %.
+
+With ``--least-squares 2 1 0.7 0.5 0.4 0.3`` it instead linearizes every 6-DOF start of the
+spec (the VS rows solved in least squares) under PIVS and PFVS with each VS damping given,
+and prints, per damping, the slowest mode's decay rate (any mode, the self-motion's
+included) in the worst start, and which start that is: the criterion the least-squares
+default ``DEFAULT_VS_DAMPING_LEAST_SQUARES`` was chosen by (20 s).
 """
 
 from __future__ import annotations
@@ -79,6 +85,40 @@ def case(arm: str, seed: int, controller: str, duration: float,
             "weak share": share < 0.2, "after": after}
 
 
+#: The 6-DOF mount of each arm in the shipped spec.
+MOUNT_6DOF = {arm: mount.replace("xyz", "6dof") for arm, mount in MOUNT.items()}
+
+
+def least_squares_scan(dampings: list[float], arm_names: list[str]) -> None:
+    """Per VS damping, the slowest mode's decay in the worst 6-DOF start (see the
+    module docstring)."""
+    worst: dict[float, tuple[float, str]] = {}
+    print("| start | " + " | ".join(f"decay at {lam:g} [1/s]" for lam in dampings) + " |")
+    print("|---|" + "---|" * len(dampings))
+    for arm in arm_names:
+        for seed in (0, 1, 2):
+            p = arms.complete({"arm": arm, "mount": MOUNT_6DOF[arm], "posture_seed": seed})
+            robot = arms_run.build_robot(p)
+            q0 = robot.equilibrium(arms_run.arm_configuration(
+                robot, arms_run.posture_angles(robot, p)))
+            for controller in ("PIVS", "PFVS"):
+                name = f"{arms.ARMS[arm].label} {seed} {controller}"
+                cells = []
+                for lam in dampings:
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore", VSReachWarning)
+                        modes = closed_loop_modes(robot, _controller(robot, controller, lam), q0)
+                    decay = modes.modes[0].decay_rate
+                    cells.append(f"{decay:.3g}")
+                    if lam not in worst or decay < worst[lam][0]:
+                        worst[lam] = (decay, name)
+                print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
+    print()
+    for lam in dampings:
+        decay, name = worst[lam]
+        print(f"damping {lam:g}: worst slowest-mode decay {decay:.3g} 1/s ({name})")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--arms", nargs="+", default=list(MOUNT), choices=list(MOUNT))
@@ -86,7 +126,14 @@ def main() -> None:
     parser.add_argument("--vs-damping", type=float, default=None,
                         help="the VS level's DampedLevel damping instead of the defaults "
                              "(1.0: the defaults before the closed-loop modes chose 0.3)")
+    parser.add_argument("--least-squares", type=float, nargs="+", default=None,
+                        metavar="DAMPING",
+                        help="scan these VS dampings on the 6-DOF starts instead (the "
+                             "criterion of the least-squares default)")
     args = parser.parse_args()
+    if args.least_squares:
+        least_squares_scan(args.least_squares, args.arms)
+        return
     start = time.perf_counter()
     print("| arm | posture | controller | axis | frequency modes / fit [rad/s] | damping "
           "ratio modes / fit | rigid arm's | differences (frequency, damping) | the run's "

@@ -136,3 +136,34 @@ def test_bad_arguments_are_named(panda_xyz):
     with pytest.raises(InputError, match="integration_step applies to the default plant"):
         closed_loop_modes(panda_xyz, fc.RigidArm(panda_xyz), q0, plant=plant,
                           integration_step=1e-4)
+
+
+def test_the_least_squares_vs_damping_is_the_best_worst_case_on_6dof_mounts():
+    # Where the VS rows are solved in least squares (6 base axes, 3 joints left by the
+    # hand), the default lambda is chosen by the closed loop's modes as the one whose
+    # slowest mode (self-motion included) decays fastest in the worst start. Of the arms
+    # spec's 6-DOF starts, the UR10's and the Kinova Jaco2's perturbed posture 2 under
+    # PIVS are the worst at lambda 0.5 and 1.0; on those two the default must beat both
+    # neighbours, and every mode must decay.
+    from flexctrl.controllers import DEFAULT_VS_DAMPING_LEAST_SQUARES
+    from flexctrl.solvers import DampedLevel
+    from flexctrl.studies import arms, arms_run
+
+    worst: dict[float, float] = {}
+    for arm, mount in (("ur10", "6dof-heavy"), ("kinova", "6dof-light")):
+        p = arms.complete({"arm": arm, "mount": mount, "posture_seed": 2})
+        robot = arms_run.build_robot(p)
+        q0 = robot.equilibrium(arms_run.arm_configuration(robot, arms_run.posture_angles(robot, p)))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", VSReachWarning)
+            default = fc.PIVS(robot, directions="xyz")
+            assert default.solver.methods[1] == DampedLevel(DEFAULT_VS_DAMPING_LEAST_SQUARES)
+            for lam in (1.0, DEFAULT_VS_DAMPING_LEAST_SQUARES, 0.5):
+                controller = (default if lam == DEFAULT_VS_DAMPING_LEAST_SQUARES else
+                              fc.PIVS(robot, directions="xyz", vs_method=DampedLevel(lam)))
+                modes = closed_loop_modes(robot, controller, q0)
+                if lam == DEFAULT_VS_DAMPING_LEAST_SQUARES:
+                    assert modes.stable
+                worst[lam] = min(worst.get(lam, math.inf), modes.modes[0].decay_rate)
+    chosen = worst[DEFAULT_VS_DAMPING_LEAST_SQUARES]
+    assert chosen > worst[1.0] and chosen > worst[0.5], worst

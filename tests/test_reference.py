@@ -167,11 +167,13 @@ def test_too_many_vs_axes_for_the_arm_points_to_vs_axes():
 
 def test_the_vs_levels_default_damping_follows_the_stacks_shape(panda_xyz):
     # x-y-z: 3 VS rows in the 4 joints the hand leaves -> 0.3; a 6-DOF mount: 6 rows in 4
-    # (least squares) -> 1.0, where 0.3 let the self-motion grow in the arms sweep
+    # (least squares) -> 0.7, the best worst case of the 6-DOF starts by the closed
+    # loop's modes (0.3 lets the self-motion grow; tests/test_modes.py checks the choice)
     six = panda(("x", "y", "z", "rx", "ry", "rz"))
     assert fc.PIVS(panda_xyz, directions="xyz").solver.methods[1].damping == 0.3
     assert fc.PFVS(panda_xyz).solver.methods[1].damping == 0.3
-    assert fc.PIVS(six, directions="xyz").solver.methods[1].damping == 1.0
+    assert fc.PIVS(six, directions="xyz").solver.methods[1].damping == 0.7
+    assert fc.PFVS(six).solver.methods[1].damping == 0.7
     assert fc.PIVS(six, directions="xyz", vs_axes=("x", "ry")).solver.methods[1].damping == 0.3
 
 

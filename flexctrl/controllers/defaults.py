@@ -47,10 +47,21 @@ DEFAULT_POSTURE_GAINS = (100.0, 20.0)
 DEFAULT_VS_DAMPING = 0.3
 #: ... and where they cannot (more VS rows than joints left: least squares, as on a
 #: 6-DOF mount). Then the VS level takes every self-motion direction, and the posture
-#: level keeps only lambda^2/(sigma^2 + lambda^2) of each: with 0.3 the arms sweep saw
-#: late growth on 6-DOF mounts (the UR10 with PIVS, the xArm7 and the Kinova Jaco2 with
-#: PFVS); with 1.0 none.
-DEFAULT_VS_DAMPING_LEAST_SQUARES = 1.0
+#: level keeps only lambda^2/(sigma^2 + lambda^2) of each, so lambda trades the base
+#: modes' damping (lower is more) against the self-motion's (higher is more), and too
+#: low a lambda loses the loop. Chosen with :func:`flexctrl.analysis.closed_loop_modes`
+#: as the lambda whose slowest mode (any mode, the self-motion's included) decays
+#: fastest in the worst of the 24 6-DOF starts of the shipped ``arms`` spec (four arms,
+#: three postures, PIVS and PFVS): decay rate 0.00, 0.40, 0.45, 0.36, 0.09 1/s at
+#: lambda = 2, 1, 0.7, 0.5, 0.4, and growing modes at 0.3 (the UR10 with PIVS, the
+#: xArm7, the Panda and the Kinova Jaco2 with PFVS). The worst start at 0.5 and below is
+#: the UR10 with PIVS, whose hand leaves VS one base direction it can reach at all (reach
+#: index 0.07): pushing the base along it takes large joint motion, and below 0.7 that
+#: motion's own dynamics take the damping back. On the 96 6-DOF cases of the ``arms``
+#: sweep 0.7 leaves fewer axes worse than the rigid arm (8 cases against 15 with 1.0)
+#: and meets the 3x late-energy bar more often (83 / 76 of 96 against no VS / the rigid
+#: arm, against 76 / 66 with 1.0).
+DEFAULT_VS_DAMPING_LEAST_SQUARES = 0.7
 
 
 def default_vs_method(robot: FlexibleBaseRobot, rows_above: int, vs_rows: int) -> DampedLevel:

@@ -207,7 +207,7 @@ class PIVS(_PrioritizedVS):
         vs_axes: base coordinates the VS task acts on (names such as ``"x"``, ``"rz"``
             or base joint names, or indices); all by default.
         vs_method: how the VS level is solved: ``DampedLevel(damping)`` (default:
-            damping 0.3 where the VS rows fit in the joints the hand leaves, 1.0 where
+            damping 0.3 where the VS rows fit in the joints the hand leaves, 0.7 where
             they do not, :func:`~flexctrl.controllers.default_vs_method`) or
             ``SingularityConsistentLevel(mu_min)`` (the Singularity-Consistent method
             on the scale-free index of :mod:`flexctrl.solvers.hierarchy`).
