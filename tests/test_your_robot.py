@@ -196,7 +196,8 @@ def test_pivs_on_the_6dof_mount_completes_holds_the_hand_and_damps_x_and_ry(runs
     early, late = rms(pivs, 2.5, 4.0), rms(pivs, 4.5, 6.0)
     assert np.all(late < early)  # decays on every axis
     ratio = rms(ref, 2.5, 4.0) / early
-    # measured per axis (x, y, z, rx, ry, rz): 5.8, 2.6, 0.5, 4.9, 16.3, 5.7
+    # measured per axis (x, y, z, rx, ry, rz): 7.7, 3.2, 0.47, 6.2, 19, 8.1 (5.8, 2.6, 0.5,
+    # 4.9, 16.3, 5.7 with the earlier least-squares damping 1.0)
     assert ratio[0] > 5.0 and ratio[4] > 5.0
 
 
