@@ -176,6 +176,14 @@ class PFVS(VSController):
                         rank_threshold=rank_threshold, base_acceleration=base_acceleration)
         return self
 
+    def _compiled_det_b(self):
+        """``det_B`` of [path rows; force rows], as :meth:`extra_log` (the hierarchical
+        stack; the paper's law is not compiled)."""
+        if isinstance(self.solver, StackedPseudoinverse) or \
+                type(self).extra_log is not PFVS.extra_log:
+            return False
+        return self._path
+
     def extra_log(self, state: RobotState, result) -> dict:
         if isinstance(self.solver, StackedPseudoinverse):
             return {DET_B: result.gram_root}

@@ -9,7 +9,11 @@ from .. import _checks
 from ..model.directions import world_directions
 from ..model.state import RobotState
 from .targets import EndTipTarget, HoldPosition
-from .task import Task, TaskRows
+from .task import Task, TaskRows, same_arithmetic
+
+#: what the step calls (the compiled step reproduces these)
+_STEP_METHODS = ("rows", "drift", "error", "reference", "_reference_and_error", "_select",
+                 "evaluate")
 
 
 def _axis_slice(S: np.ndarray) -> slice | None:
@@ -127,6 +131,16 @@ class EndTipTask(Task):
         """Rows, drift, reference and the position error :math:`S(x_e^{des} - x_e)`."""
         ref, err = self._reference_and_error(state, t)
         return TaskRows(self.name, self.rows(state), self.drift(state), ref, err)
+
+    def compiled_spec(self) -> dict | None:
+        """``{"kind": "end_tip", S, point, K_p, K_v}`` while the task holds a fixed point
+        with diagonal gains (a moving target's reference needs Python)."""
+        if not same_arithmetic(self, EndTipTask, _STEP_METHODS):
+            return None  # a subclass with its own arithmetic
+        if self._hold is None or self._kp is None or self._kv is None:
+            return None
+        return {"kind": "end_tip", "S": self.selection, "point": self._hold,
+                "K_p": self._kp, "K_v": self._kv}
 
     def describe(self) -> dict:
         return {"type": type(self).__name__, "name": self.name,

@@ -29,6 +29,14 @@ def identity_rows(n: int) -> np.ndarray:
     return eye
 
 
+def same_arithmetic(task: object, base: type, methods: tuple[str, ...]) -> bool:
+    """Whether ``task``'s class takes every one of ``methods`` from ``base`` unchanged: a
+    subclass that overrides one of them has its own arithmetic, which a compiled step
+    written for ``base`` (:meth:`Task.compiled_spec`) does not reproduce."""
+    cls = type(task)
+    return all(getattr(cls, name) is getattr(base, name) for name in methods)
+
+
 class TaskRows(NamedTuple):
     """One task evaluated at one state and time.
 
@@ -96,6 +104,13 @@ class Task(ABC):
     def evaluate(self, state: RobotState, t: float) -> TaskRows:
         """Rows, drift and reference at ``state`` and ``t``."""
         return TaskRows(self.name, self.rows(state), self.drift(state), self.reference(state, t))
+
+    def compiled_spec(self) -> dict | None:
+        """What the compiled VS step (:mod:`flexctrl.controllers.fused`) needs to evaluate
+        this task in C++: its kind and its parameters as latched now (after the run's
+        first state), or None where its per-step arithmetic needs Python (the default:
+        a task of a user's own runs on the Python path)."""
+        return None
 
     def describe(self) -> dict:
         """A JSON-serializable description for result metadata."""
