@@ -44,7 +44,6 @@ if TYPE_CHECKING:
     from .vs import VSController
 
 
-
 class CompiledStep:
     """One control period of ``controller`` in C++: ``step(q, v, a_b)`` returns the same
     torque and signals as the controller's Python step, the signals as a
@@ -75,15 +74,13 @@ class CompiledStep:
         # det_A, det_B without a closed form: their matrices follow, and Python computes
         # them with the Python step's own functions (LAPACK's LU)
         at = force.stop + 2
-        self._det_a_matrix = self._det_b_matrix = None
-        if det_a_shape is not None:
-            self._det_a_matrix = (force.stop, slice(at, at + det_a_shape[0] * det_a_shape[1]),
-                                  det_a_shape)
-            at += det_a_shape[0] * det_a_shape[1]
-        if det_b_shape is not None:
-            self._det_b_matrix = (force.stop + 1,
-                                  slice(at, at + det_b_shape[0] * det_b_shape[1]), det_b_shape)
-            at += det_b_shape[0] * det_b_shape[1]
+        self._python_dets = []  # (where its value goes, its matrix, shape, measure)
+        for i, shape, measure in ((force.stop, det_a_shape, singularity_measure),
+                                  (force.stop + 1, det_b_shape, gram_root)):
+            if shape is not None:
+                size = shape[0] * shape[1]
+                self._python_dets.append((i, slice(at, at + size), shape, measure))
+                at += size
         self.layout = LogLayout(where, at)
         self._tau = slice(0, n)
         self.last: tuple | None = None
@@ -99,11 +96,8 @@ class CompiledStep:
             a = base_acceleration
         self.last = (0.0, q, v, base_acceleration)  # for VSController.task_rows
         out = self._core.step(q, v, a)
-        for det in (self._det_a_matrix, self._det_b_matrix):
-            if det is not None:
-                i, where, shape = det
-                measure = singularity_measure if det is self._det_a_matrix else gram_root
-                out[i] = measure(out[where].reshape(shape))
+        for i, where, shape, measure in self._python_dets:
+            out[i] = measure(out[where].reshape(shape))
         return ControlOutput(out[self._tau], PackedLog(self.layout, out))
 
 

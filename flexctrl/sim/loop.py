@@ -62,7 +62,7 @@ class _Record:
 
     def log(self, i: int, log: Mapping[str, Any]) -> None:
         if type(log) is PackedLog:
-            if log.layout is not self._layout and self._layout is None:
+            if self._layout is None:  # the run's first packed row sets the layout
                 self._layout = log.layout
                 self._packed = np.empty((self.n_samples, log.layout.size))
                 self._packed_rows = np.zeros(self.n_samples, dtype=bool)
