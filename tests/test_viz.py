@@ -34,12 +34,22 @@ needs_browser = pytest.mark.skipif(
 def screenshot(target: str, out: Path, budget_ms: int = 3000, size=(800, 600)) -> np.ndarray:
     """Render ``target`` (URL or file) in headless Chromium; the PNG as RGB floats."""
     assert CHROMIUM is not None, "FLEXCTRL_REQUIRE_BROWSER is set but Chromium is missing"
-    cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-           "--no-first-run", "--disable-background-networking", "--disable-component-update",
-           "--disable-sync", f"--user-data-dir={out.parent / ('chrome-' + out.stem)}",
-           f"--window-size={size[0]},{size[1]}", f"--virtual-time-budget={budget_ms}",
-           f"--screenshot={out}", target]
-    subprocess.run(cmd, check=True, capture_output=True, timeout=120)
+    # One more try, with a fresh profile, if Chromium hangs: a headless Chromium on a loaded
+    # machine has hung past 120 s once in CI (the page renders in 10-20 s here); a page
+    # that does not draw still fails, in the pixel checks, on both tries.
+    for attempt in (1, 2):
+        profile = out.parent / f"chrome-{out.stem}-{attempt}"
+        cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+               "--no-first-run", "--disable-background-networking",
+               "--disable-component-update", "--disable-sync", f"--user-data-dir={profile}",
+               f"--window-size={size[0]},{size[1]}", f"--virtual-time-budget={budget_ms}",
+               f"--screenshot={out}", target]
+        try:
+            subprocess.run(cmd, check=True, capture_output=True, timeout=120)
+            break
+        except subprocess.TimeoutExpired:
+            if attempt == 2:
+                raise
     return mpimg.imread(out)[..., :3]
 
 
