@@ -1,0 +1,313 @@
+// VSStack: one control step of a generic VS controller (flexctrl.controllers.VSController
+// with a HierarchicalSolver) in one call - the state (StateKernel), the tasks' rows,
+// drifts and references, the hierarchical solve (Hierarchy), the computed torque of
+// Eq. (12) and the logged signals - for the tasks whose per-step arithmetic needs
+// nothing but the state: an end-tip task holding a fixed point with diagonal gains
+// (EndTipTask, PathFollowingTask), an imposed-force task with a constant F_m^des = 0
+// (ImposedForceTask), a posture on Euclidean joints (PostureTask). Each task's
+// parameters are those it latched at the run's first state (flexctrl/controllers/fused.py
+// reads them); the arithmetic is that of the Python tasks, statement by statement, so
+// the two paths agree to round-off (tests/test_controllers_fused.py).
+//
+// step(q, v, a_b) returns [tau (n), qdd (n), measures (L), scales (L), beta, clamped,
+// end-tip error (m_e), F_m^ref (m_f, 0 without VS), det_A, det_B] (det_A and det_B
+// NaN where not logged), then the matrices of det_A and det_B where Python computes
+// them (set_logs); a_b is ignored for a predicted base acceleration.
+#pragma once
+
+#include "hierarchy.hpp"
+#include "python_levels.hpp"
+#include "state_kernel.hpp"
+
+#include <cmath>
+#include <optional>
+#include <stdexcept>
+#include <vector>
+
+namespace flexctrl {
+
+enum TaskKind { END_TIP = 0, IMPOSED_FORCE = 1, POSTURE = 2 };
+
+struct Task {
+  TaskKind kind;
+  // end tip: selection S (m x 3), held point (3), diagonal K_p, K_v (m)
+  Mat S;
+  Vector point, kp, kv;
+  // imposed force: base axes (m), G_b (m x m; diagonal g where diagonal), v_b^des (m),
+  // static load (m, empty: none), metric (m x m, empty: none)
+  std::vector<Eigen::Index> axes;
+  Mat G;
+  Vector g, v_des, load;
+  std::optional<Mat> metric;
+  // posture: nominal (n), K_p, K_v (n)
+  Vector nominal;
+  Eigen::Index dimension = 0;
+};
+
+// One task evaluated: rows (m x n), rhs = reference - drift, its reference and error.
+struct Rows {
+  Mat A;
+  Vector rhs, reference, error;
+};
+
+inline double determinant(const Mat &A) {  // as flexctrl.solvers.linalg.determinant
+  const Eigen::Index n = A.rows();
+  if (n == 1) return A(0, 0);
+  if (n == 2) return A(0, 0) * A(1, 1) - A(0, 1) * A(1, 0);
+  if (n == 3) {  // a . (b x c)
+    const double x0 = A(1, 1) * A(2, 2) - A(1, 2) * A(2, 1);
+    const double x1 = A(1, 2) * A(2, 0) - A(1, 0) * A(2, 2);
+    const double x2 = A(1, 0) * A(2, 1) - A(1, 1) * A(2, 0);
+    return A(0, 0) * x0 + A(0, 1) * x1 + A(0, 2) * x2;
+  }
+  return A.partialPivLu().determinant();
+}
+
+inline double gram_root(const Mat &A) {  // as linalg.gram_root: sqrt(det(A A^T)), A^T A if tall
+  if (A.rows() == A.cols()) return std::abs(determinant(A));
+  return std::sqrt(std::max(
+      flexctrl::gram_determinant(A.rows() < A.cols() ? A : Mat(A.transpose())), 0.0));
+}
+
+inline double singularity_measure(const Mat &A) {  // as linalg.singularity_measure
+  return A.rows() == A.cols() ? determinant(A) : gram_root(A);
+}
+
+class VSStack {
+
+public:
+  // kernel: the robot's StateKernel (copied); kinds, params, rcond: the solver's levels
+  VSStack(const StateKernel &kernel, bool predicted, const bp::list &kinds,
+          const bp::list &params, double rcond)
+      : kernel_(kernel), predicted_(predicted),
+        hierarchy_(flexctrl::methods_from_python(kinds, params), rcond),
+        levels_(hierarchy_.size()) {}
+
+  void add_end_tip(int level, const Matrix &S, const Vector &point, const Vector &kp,
+                   const Vector &kv) {
+    if (S.cols() != 3 || point.size() != 3 || kp.size() != S.rows() || kv.size() != S.rows())
+      throw std::invalid_argument("end tip: S (m x 3), point (3), K_p and K_v (m)");
+    Task t{END_TIP};
+    t.S = S;
+    t.point = point;
+    t.kp = kp;
+    t.kv = kv;
+    t.dimension = S.rows();
+    add(level, std::move(t));
+  }
+
+  void add_imposed_force(int level, const bp::list &axes, const Matrix &G, bool diagonal,
+                         const Vector &v_des, const Vector &load, const Matrix &metric) {
+    Task t{IMPOSED_FORCE};
+    for (bp::ssize_t i = 0; i < bp::len(axes); ++i) {
+      const Eigen::Index a = bp::extract<Eigen::Index>(axes[i]);
+      if (a < 0 || a >= kernel_.k()) throw std::invalid_argument("base axis out of range");
+      t.axes.push_back(a);
+    }
+    const Eigen::Index m = static_cast<Eigen::Index>(t.axes.size());
+    if (G.rows() != m || G.cols() != m || v_des.size() != m ||
+        (load.size() != 0 && load.size() != m) ||
+        (metric.size() != 0 && (metric.rows() != m || metric.cols() != m)))
+      throw std::invalid_argument("imposed force: G_b (m x m), v_b_des (m), load (m or 0), "
+                                  "metric (m x m or 0 x 0)");
+    t.G = G;
+    if (diagonal) t.g = G.diagonal();
+    t.v_des = v_des;
+    t.load = load;
+    if (metric.size() != 0) t.metric = Mat(metric);
+    t.dimension = m;
+    add(level, std::move(t));
+  }
+
+  void add_posture(int level, const Vector &nominal, const Vector &kp, const Vector &kv) {
+    const Eigen::Index n = kernel_.n();
+    if (nominal.size() != n || kp.size() != n || kv.size() != n)
+      throw std::invalid_argument("posture: nominal, K_p and K_v of the arm's size n");
+    Task t{POSTURE};
+    t.nominal = nominal;
+    t.kp = kp;
+    t.kv = kv;
+    t.dimension = n;
+    add(level, std::move(t));
+  }
+
+  // What is logged: the end-tip task of end_tip_error and det_A (a task of the stack,
+  // or -1 with the extra end-tip task given here), the imposed-force task (-1: none, a
+  // stack without VS; then neither F_m^ref nor det_A nor det_B), whether det_A
+  // (det [J_e; H_bm], the paper's 3 x 3 a . (b x c) included) and det_B (the gram root
+  // of [path rows; force rows], path the task index, -1: none) are logged. With
+  // det_a_matrix (det_b_matrix) the step appends that matrix (row-major) instead of its
+  // measure, which Python then computes as its own step does (LAPACK's LU where it has
+  // no closed form: Eigen's would differ by the round-off the matrix's conditioning
+  // amplifies).
+  void set_logs(int end_tip, const Matrix &S, const Vector &point, int force, bool det_a,
+                bool det_a_matrix, int det_b_path, bool det_b_matrix) {
+    const Eigen::Index count = static_cast<Eigen::Index>(tasks_.size());
+    if (count == 0) throw std::invalid_argument("add the tasks before set_logs");
+    for (const std::vector<std::size_t> &members : levels_)
+      if (members.empty()) throw std::invalid_argument("every level needs a task");
+    if (end_tip >= count || force >= count || det_b_path >= count ||
+        (force < 0 && (det_a || det_b_path >= 0)))
+      throw std::invalid_argument("log task index out of range");
+    if (end_tip >= 0 && tasks_[end_tip].kind != END_TIP)
+      throw std::invalid_argument("the logged end-tip task must be an end-tip task");
+    if (force >= 0 && tasks_[force].kind != IMPOSED_FORCE)
+      throw std::invalid_argument("the logged imposed-force task must be one");
+    if (end_tip < 0 && (S.cols() != 3 || point.size() != 3))
+      throw std::invalid_argument("the logged end-tip task: S (m x 3), point (3)");
+    log_end_tip_ = end_tip;
+    log_S_ = S;
+    log_point_ = point;
+    log_force_ = force;
+    det_a_ = det_a;
+    det_a_matrix_ = det_a && det_a_matrix;
+    det_b_ = det_b_path;
+    det_b_matrix_ = det_b_path >= 0 && det_b_matrix;
+    configured_ = true;
+  }
+
+  Vector step(const ConstRef &q, const ConstRef &v, const ConstRef &a_b) {
+    if (!configured_) throw std::invalid_argument("call set_logs before step");
+    const Eigen::Index k = kernel_.k(), n = kernel_.n();
+    if (predicted_)
+      kernel_.evaluate(q, v, Vector::Zero(k), true);
+    else
+      kernel_.evaluate(q, v, a_b, false);
+    const Mat J = kernel_.end_tip_rows();
+    std::vector<Rows> rows(tasks_.size());
+    for (std::size_t i = 0; i < tasks_.size(); ++i) rows[i] = evaluate(tasks_[i], J, q, v);
+
+    std::vector<flexctrl::Level> levels;
+    levels.reserve(levels_.size());
+    for (const std::vector<std::size_t> &members : levels_) {
+      if (members.size() == 1) {
+        const std::size_t i = members[0];
+        levels.push_back({rows[i].A, rows[i].rhs, tasks_[i].metric, tasks_[i].kind == POSTURE});
+        continue;
+      }
+      Eigen::Index m = 0;
+      bool weighted = true;
+      for (const std::size_t i : members) {
+        m += tasks_[i].dimension;
+        weighted = weighted && tasks_[i].metric.has_value();
+      }
+      flexctrl::Level level{Mat(m, n), Vector(m), std::nullopt, false};
+      if (weighted) level.metric = Mat::Zero(m, m);
+      Eigen::Index at = 0;
+      for (const std::size_t i : members) {
+        const Eigen::Index d = tasks_[i].dimension;
+        level.A.middleRows(at, d) = rows[i].A;
+        level.rhs.segment(at, d) = rows[i].rhs;
+        if (weighted) level.metric->block(at, at, d, d) = *tasks_[i].metric;
+        at += d;
+      }
+      levels.push_back(std::move(level));
+    }
+    const Vector solved = hierarchy_.solve(levels);
+    const Eigen::Index L = static_cast<Eigen::Index>(levels_.size());
+    const Vector qdd = solved.head(n);
+
+    const Rows none;  // a stack without VS (the references it is compared with)
+    const Rows &force = log_force_ >= 0 ? rows[log_force_] : none;
+    Rows tip;
+    if (log_end_tip_ < 0) {
+      Task t{END_TIP};
+      t.S = log_S_;
+      t.point = log_point_;
+      t.kp = t.kv = Vector::Zero(log_S_.rows());
+      tip = evaluate(t, J, q, v);
+    }
+    const Rows &end_tip = log_end_tip_ < 0 ? tip : rows[log_end_tip_];
+    const Eigen::Index me = end_tip.error.size(), mf = force.reference.size();
+    Mat A, B;  // [end-tip rows; force rows] of det_A, [path rows; force rows] of det_B
+    if (det_a_) {
+      A.resize(end_tip.A.rows() + force.A.rows(), n);
+      A << end_tip.A, force.A;
+    }
+    if (det_b_ >= 0) {
+      const Rows &path = rows[det_b_];
+      B.resize(path.A.rows() + force.A.rows(), n);
+      B << path.A, force.A;
+    }
+    const Eigen::Index head = 2 * n + 2 * L + 2 + me + mf + 2;
+    Vector out(head + (det_a_matrix_ ? A.size() : 0) + (det_b_matrix_ ? B.size() : 0));
+    // Eq. (12): tau = (H_m [+ H_bm^T G]) qdd + the arm's bias at the base acceleration used
+    out.head(n) = kernel_.arm_inertia() * qdd + kernel_.arm_bias();
+    out.segment(n, n) = qdd;
+    out.segment(2 * n, 2 * L + 2) = solved.tail(2 * L + 2);
+    Eigen::Index o = 2 * n + 2 * L + 2;
+    out.segment(o, me) = end_tip.error;
+    out.segment(o + me, mf) = force.reference;
+    o += me + mf;
+    out[o] = det_a_ && !det_a_matrix_ ? singularity_measure(A) : kNaN;
+    out[o + 1] = det_b_ >= 0 && !det_b_matrix_ ? gram_root(B) : kNaN;
+    Eigen::Index at = head;
+    if (det_a_matrix_) {
+      Eigen::Map<Matrix>(out.data() + at, A.rows(), A.cols()) = A;
+      at += A.size();
+    }
+    if (det_b_matrix_) Eigen::Map<Matrix>(out.data() + at, B.rows(), B.cols()) = B;
+    return out;
+  }
+
+private:
+  void add(int level, Task task) {
+    if (level < 0 || level >= static_cast<int>(levels_.size()))
+      throw std::invalid_argument("level index out of range");
+    configured_ = false;  // the logs' task indices are set after the last task
+    levels_[level].push_back(tasks_.size());
+    tasks_.push_back(std::move(task));
+  }
+
+  // the Python task's evaluate(), on the kernel's state
+  Rows evaluate(const Task &t, const Mat &J, const ConstRef &q, const ConstRef &v) const {
+    const Eigen::Index n = kernel_.n();
+    Rows r;
+    switch (t.kind) {
+      case END_TIP: {  // EndTipTask: S J, S (J_dot q_dot + J_eb a), K_p S e_x - K_v S v_e
+        r.A = t.S * J;
+        const Vector drift = t.S * kernel_.tip_bias();
+        r.error = t.S * (t.point - kernel_.position());
+        r.reference = t.kp.cwiseProduct(r.error) - t.kv.cwiseProduct(t.S * kernel_.velocity());
+        r.rhs = r.reference - drift;
+        break;
+      }
+      case IMPOSED_FORCE: {  // ImposedForceTask: H_bm, C_b, G_b (V_b - V_b^des) + F^st
+        const Eigen::Index m = t.dimension;
+        const Matrix H_bm = kernel_.coupling();
+        r.A.resize(m, n);
+        Vector drift(m), dv(m);
+        for (Eigen::Index i = 0; i < m; ++i) {
+          const Eigen::Index a = t.axes[i];
+          r.A.row(i) = H_bm.row(a);
+          drift[i] = kernel_.c()[a];
+          dv[i] = v[a] - t.v_des[i];
+        }
+        r.reference = t.g.size() ? Vector(t.g.cwiseProduct(dv)) : Vector(t.G * dv);
+        if (t.load.size()) r.reference += t.load;
+        r.rhs = r.reference - drift;
+        break;
+      }
+      case POSTURE: {  // PostureTask: I, 0, K_p (q_nom - q) - K_v q_dot
+        r.A = Mat::Identity(n, n);
+        r.error = t.nominal - q.tail(n);
+        r.reference = t.kp.cwiseProduct(r.error) - t.kv.cwiseProduct(v.tail(n));
+        r.rhs = r.reference;
+        break;
+      }
+    }
+    return r;
+  }
+
+  StateKernel kernel_;
+  bool predicted_;
+  flexctrl::Hierarchy hierarchy_;
+  std::vector<Task> tasks_;
+  std::vector<std::vector<std::size_t>> levels_;
+  int log_end_tip_ = -1, log_force_ = -1, det_b_ = -1;
+  Mat log_S_;
+  Vector log_point_;
+  bool det_a_ = false, det_a_matrix_ = false, det_b_matrix_ = false, configured_ = false;
+};
+
+}  // namespace flexctrl
