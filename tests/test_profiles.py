@@ -46,3 +46,37 @@ def test_sum_and_conversions():
         fc.Zero(1) + fc.Zero(2)
     with pytest.raises(fc.InputError, match="impulse duration"):
         fc.Impulse(duration=0.0)
+
+
+def _profiles():
+    """One of each profile kind whose ``sample`` is its own (not the per-time loop)."""
+    imp = fc.Impulse(2.0, 0.5, 0.25, direction=(1.0, -1.0))
+    pwc = fc.PiecewiseConstant([0.0, 0.3, 1.0], [[1.0, 2.0], [-0.5, 0.0], [0.0, 3.0]])
+    return {"impulse": imp, "piecewise": pwc, "zero": fc.Zero(2),
+            "constant": fc.Constant([0.1, -0.2]), "sum": imp + pwc + fc.Constant([1e-3, 0.0])}
+
+
+@pytest.mark.parametrize("kind", list(_profiles()))
+@pytest.mark.parametrize("side", [1, -1])
+def test_sample_is_the_calls_bit_for_bit(kind, side):
+    """``sample(times, side)`` is row for row ``p(t, side)``, exactly: the compiled loop
+    (flexctrl/sim/compiled_loop.py) feeds the samples to the plant instead of the calls,
+    and its trajectory must be the Python loop's bit for bit. The times include every
+    breakpoint (where the side matters), times just beside them and seeded random ones."""
+    p = _profiles()[kind]
+    rng = np.random.default_rng(7)
+    edges = np.array(p.breakpoints or (0.5,))
+    times = np.concatenate((edges, np.nextafter(edges, -np.inf), np.nextafter(edges, np.inf),
+                            rng.uniform(-0.5, 1.5, 50), [-1.0, 0.0, 2.0]))
+    expected = np.array([p(float(t), side) for t in times])
+    got = p.sample(times, side)
+    assert got.shape == (times.size, p.size)
+    np.testing.assert_array_equal(got, expected)
+    assert p.sample([], side).shape == (0, p.size)
+
+
+def test_sample_of_any_profile_is_its_calls():
+    """The default ``sample`` (a function of time) calls the profile once per time."""
+    p = fc.FromFunction(lambda t: [np.sin(t), t], 2)
+    times = np.linspace(0.0, 1.0, 7)
+    np.testing.assert_array_equal(p.sample(times), [[np.sin(t), t] for t in times])

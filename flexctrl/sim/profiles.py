@@ -38,8 +38,11 @@ class TimeProfile(ABC):
         must not be modified."""
 
     def sample(self, times: ArrayLike, side: int = 1) -> np.ndarray:
-        """Values at many times, shape ``(len(times), size)``."""
-        return np.array([self(float(t), side) for t in np.asarray(times, dtype=float)])
+        """Values at many times, shape ``(len(times), size)``: row ``i`` equal, bit for
+        bit, to ``self(times[i], side)`` (profiles that can, such as the piecewise
+        constant ones, compute them without a Python call per time)."""
+        t = np.asarray(times, dtype=float).reshape(-1)
+        return np.array([self(float(x), side) for x in t]).reshape(t.size, self.size)
 
     def describe(self) -> dict:
         """A JSON-serializable description, stored with simulation results."""
@@ -77,6 +80,9 @@ class Zero(TimeProfile):
     def __call__(self, t: float, side: int = 1) -> np.ndarray:
         return self._zero
 
+    def sample(self, times: ArrayLike, side: int = 1) -> np.ndarray:
+        return np.zeros((np.asarray(times, dtype=float).size, self.size))
+
     def describe(self) -> dict:
         return {"type": "Zero", "size": self.size}
 
@@ -91,6 +97,9 @@ class Constant(TimeProfile):
 
     def __call__(self, t: float, side: int = 1) -> np.ndarray:
         return self._value
+
+    def sample(self, times: ArrayLike, side: int = 1) -> np.ndarray:
+        return np.tile(self._value, (np.asarray(times, dtype=float).size, 1))
 
     def describe(self) -> dict:
         return {"type": "Constant", "value": self._value.tolist()}
@@ -151,6 +160,14 @@ class Impulse(TimeProfile):
             on = self.start < t <= self.end
         return self._on if on else self._off
 
+    def sample(self, times: ArrayLike, side: int = 1) -> np.ndarray:
+        t = np.asarray(times, dtype=float).reshape(-1)
+        if side >= 0:
+            on = (self.start <= t) & (t < self.end)
+        else:
+            on = (self.start < t) & (t <= self.end)
+        return np.where(on[:, None], self._on, self._off)
+
     def describe(self) -> dict:
         return {"type": "Impulse", "magnitude": self.magnitude, "start": self.start,
                 "duration": self.duration, "direction": self.direction.tolist()}
@@ -187,6 +204,16 @@ class PiecewiseConstant(TimeProfile):
                 out = vi
             else:
                 break
+        return out
+
+    def sample(self, times: ArrayLike, side: int = 1) -> np.ndarray:
+        t = np.asarray(times, dtype=float).reshape(-1)
+        out = np.tile(self._zero, (t.size, 1))
+        # the last switching time passed (at it: from the right only), as __call__ reads it
+        passed = np.searchsorted(np.asarray(self.times), t, side="right" if side >= 0
+                                 else "left")
+        for i, value in enumerate(self._values):
+            out[passed == i + 1] = value
         return out
 
     def describe(self) -> dict:
@@ -256,6 +283,10 @@ class Sum(TimeProfile):
 
     def __call__(self, t: float, side: int = 1) -> np.ndarray:
         return sum((p(t, side) for p in self.terms), np.zeros(self.size))
+
+    def sample(self, times: ArrayLike, side: int = 1) -> np.ndarray:
+        n = np.asarray(times, dtype=float).size
+        return sum((p.sample(times, side) for p in self.terms), np.zeros((n, self.size)))
 
     def describe(self) -> dict:
         return {"type": "Sum", "terms": [p.describe() for p in self.terms]}
