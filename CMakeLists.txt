@@ -62,7 +62,7 @@ list(GET _versions 3 FLEXCTRL_BOOST_VERSION)
 
 python_add_library(_cpp MODULE WITH_SOABI
                    flexctrl/cpp/native.cpp flexctrl/cpp/hierarchy.cpp
-                   flexctrl/cpp/stack.cpp)
+                   flexctrl/cpp/stack.cpp flexctrl/cpp/loop.cpp)
 target_link_libraries(_cpp PRIVATE pinocchio::pinocchio_default eigenpy::eigenpy)
 target_compile_definitions(_cpp PRIVATE
   FLEXCTRL_PINOCCHIO_VERSION="${FLEXCTRL_PINOCCHIO_VERSION}"

@@ -100,6 +100,20 @@ class CompiledStep:
             out[i] = measure(out[where].reshape(shape))
         return ControlOutput(out[self._tau], PackedLog(self.layout, out))
 
+    @property
+    def native_stack(self):
+        """The C++ step (``VSStack``) that :func:`flexctrl.sim.compiled_loop` drives for
+        many periods at once; its rows go through :meth:`finish` and :attr:`layout`."""
+        return self._core
+
+    def finish(self, rows: np.ndarray) -> np.ndarray:
+        """The C++ step's vectors of several periods (one per row, changed in place),
+        completed as :meth:`step` completes one: det_A and det_B where Python computes
+        them."""
+        for i, where, shape, measure in self._python_dets:
+            rows[:, i] = [measure(row.reshape(shape)) for row in rows[:, where]]
+        return rows
+
 
 def compile_step(controller: VSController) -> CompiledStep | None:
     """The compiled step of ``controller`` with its tasks' parameters as latched now (call

@@ -17,6 +17,7 @@ from .. import _checks
 from ..controllers.base import Controller, ControlOutput, LogLayout, PackedLog
 from ..errors import InputError
 from ..model.robot import FlexibleBaseRobot
+from .compiled_loop import compiled_periods, native_stack
 from .plant import Plant
 from .signals import TAU_COMMAND, TORQUE_SATURATED
 from .trajectory import Trajectory
@@ -81,6 +82,18 @@ class _Record:
                 series[i] = val  # the usual case, checked in two comparisons
             else:
                 _log_value(series, key, val, i)
+
+    def log_rows(self, i: int, layout: LogLayout, block: np.ndarray) -> None:
+        """Rows ``i, i + 1, ...`` logged as the vectors of one layout (one per row of
+        ``block``), as :meth:`log` stores one."""
+        if self._layout is None:
+            self.log(i, PackedLog(layout, block[0]))
+        if layout is self._layout and block.shape[1:] == (layout.size,):
+            self._packed[i:i + len(block)] = block  # type: ignore[index]
+            self._packed_rows[i:i + len(block)] = True  # type: ignore[index]
+            return
+        for r, row in enumerate(block):
+            self.log(i + r, PackedLog(layout, row))
 
     def _unpack(self) -> None:
         """Move the packed rows into the signals (NaN where a signal was not logged)."""
@@ -148,7 +161,23 @@ def _loop(plant: Plant, controller, force, grid: np.ndarray, inner: dict, bounds
     step = controller.step if isinstance(controller, Controller) else controller
     integrate, acceleration = plant.integrate, plant.acceleration
     times = grid.tolist()  # Python floats: cheaper arithmetic downstream than numpy scalars
-    for i in range(n_periods + 1):
+    fast = compiled_periods(plant, controller, grid, inner, limits, y_center, y_bound) \
+        if isinstance(controller, Controller) else None
+    i, python_next = 0, False
+    while i <= n_periods:
+        if fast is not None and i < n_periods and not python_next:
+            j = fast.stretch(i)
+            compiled, stack = native_stack(controller) if j > i else (None, None)
+            if stack is not None:  # periods i .. j - 1 in one C++ call
+                done, _, a_end = fast.run(stack, compiled, i, j, y, a_meas, force, record)
+                if done:
+                    i += done
+                    q, v, y = plant.q, plant.v, plant.y
+                    a_meas = a_end
+                    a_meas.flags.writeable = False
+                python_next = i < j  # it stopped before a period that Python reports
+                continue
+        python_next = False
         t = times[i]
         if controller is not None:
             try:
@@ -195,6 +224,7 @@ def _loop(plant: Plant, controller, force, grid: np.ndarray, inner: dict, bounds
                                                   bounds), float(t_next), i + 1, None)
         a_meas = acceleration(tau, force(t_next, -1))[:k]  # rule 4
         a_meas.flags.writeable = False
+        i += 1
     return "completed", "", None, n_periods + 1, None
 
 

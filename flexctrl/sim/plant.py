@@ -193,6 +193,13 @@ class PinocchioPlant(Plant):
         """The state ``[q; v]`` (nq + nv,), read-only."""
         return self._y
 
+    def _set_state(self, y: np.ndarray) -> None:
+        """Take the state ``y`` (nq + nv,) reached outside :meth:`integrate` (by the C++
+        loop of :mod:`flexctrl.sim.compiled_loop`, which drives this plant's C++ step)."""
+        self._end = None
+        self._y = y
+        self._views()
+
     #: (tau, f_ext, v_dot) at the end of the last one-piece C++ step, or None
     _end: tuple | None = None
 

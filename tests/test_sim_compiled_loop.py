@@ -1,0 +1,182 @@
+"""Many control periods in one C++ call (flexctrl/sim/compiled_loop.py, cpp/loop.cpp).
+
+Specification:
+
+* a run whose controller's step is compiled, on the Pinocchio plant's C++ step, is the
+  run of the Python loop bit for bit: every array of the trajectory (state, torque,
+  force, measured base acceleration, every logged signal) and its status. The C++ loop
+  makes the same calls on the same numbers in the same order, so no tolerance is due;
+* it runs the stretches between the force's breakpoints (the periods cut at a
+  breakpoint, and the first step, stay in Python), with a measured or a predicted base
+  acceleration, on a 1-coordinate and a 6-coordinate base;
+* a run that ends early (a state out of bounds) ends at the same period with the same
+  message, because the C++ loop stops before that period and the Python loop reports it;
+* it steps aside where it does not apply (torque limits, a plant of another kind, a
+  controller without a compiled step), with the same results.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+
+import numpy as np
+import pytest
+
+import flexctrl as fc
+from flexctrl import native
+from flexctrl.sim import compiled_loop
+from flexctrl.sim.plant import PinocchioPlant
+
+FIELDS = ("t", "q", "v", "tau", "f_ext", "base_acceleration", "base_deflection")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def core():
+    """The C++ core (skipped without it, unless FLEXCTRL_REQUIRE_NATIVE is set)."""
+    module = native.load()
+    if module is None and not os.environ.get("FLEXCTRL_REQUIRE_NATIVE"):
+        pytest.skip(f"the C++ core is unavailable: {native.failure() or 'FLEXCTRL_NATIVE=0'}")
+    assert module is not None, native.failure()
+    return module
+
+
+@pytest.fixture
+def calls(monkeypatch):
+    """Counts the stretches run in C++ (and the periods in them)."""
+    seen = []
+    run = compiled_loop.CompiledPeriods.run
+
+    def counted(self, stack, compiled, i, j, *args):
+        done = run(self, stack, compiled, i, j, *args)
+        seen.append((i, j, done[0]))
+        return done
+
+    monkeypatch.setattr(compiled_loop.CompiledPeriods, "run", counted)
+    return seen
+
+
+def _both(monkeypatch, robot, make_controller, **kwargs):
+    """The same run with the C++ loop on and off (a fresh controller each)."""
+    out = []
+    for enabled in (True, False):
+        monkeypatch.setattr(compiled_loop, "ENABLED", enabled)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # reach / feedthrough warnings of the set-ups
+            out.append(fc.simulate(robot, make_controller(), **kwargs))
+    return out
+
+
+def _assert_same(a: fc.Trajectory, b: fc.Trajectory) -> None:
+    assert (a.status, a.message, a.stop_time) == (b.status, b.message, b.stop_time)
+    for name in FIELDS:
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert list(a.signals) == list(b.signals)
+    for key in a.signals:
+        np.testing.assert_array_equal(a.signals[key], b.signals[key], err_msg=key)
+
+
+@pytest.fixture(scope="module")
+def paper():
+    robot = fc.paper.paper_robot()
+    q0 = fc.paper.scenarios.paper_initial_configuration(robot)
+    return robot, q0, robot.state(q0).end_tip_position
+
+
+@pytest.mark.parametrize("law", ["PFVS predicted", "PIVS measured", "hand posture"])
+def test_a_paper_robot_run_is_the_python_loop_bit_for_bit(monkeypatch, calls, paper, law):
+    robot, q0, x0 = paper
+    make = {"PFVS predicted": lambda: fc.PFVS(robot, x0, (1.0, 0.0, 0.0)),
+            "PIVS measured": lambda: fc.PIVS(robot, base_acceleration="measured"),
+            "hand posture": lambda: fc.HandPosture(robot)}[law]
+    # a push whose edges fall inside periods (0.3004 s, 0.3504 s): cut periods in Python;
+    # and a smooth force, which differs at a period's start, middle and end
+    push = fc.Impulse(3.0, 0.3004, 0.05) + fc.FromFunction(lambda t: 0.5 * np.sin(40 * t), 1)
+    a, b = _both(monkeypatch, robot, make, duration=1.0, q0=q0, external_force=push)
+    _assert_same(a, b)
+    assert a.status == "completed"
+    # C++ ran three stretches (after the first step, between and after the edges) and
+    # all but the first step and the two cut periods and the last instant
+    assert [(i, j) for i, j, _ in calls] == [(1, 300), (301, 350), (351, 1000)]
+    assert all(done == j - i for i, j, done in calls)
+
+
+def _panda6() -> fc.FlexibleBaseRobot:
+    return fc.mount_on_compliant_base(
+        "panda", axes=("x", "y", "z", "rx", "ry", "rz"), base_mass=20.0,
+        base_stiffness=[5e4] * 3 + [5e3] * 3, base_damping=[50.0] * 3 + [5.0] * 3,
+        base_inertia=0.5 * np.eye(3), joint_damping=0.1, end_tip_frame="panda_hand_tcp",
+        locked_joints=["panda_finger_joint1", "panda_finger_joint2"])
+
+
+@pytest.fixture(scope="module")
+def panda6():
+    robot = _panda6()
+    return robot, robot.equilibrium([0.0, -0.4, 0.0, -2.2, 0.0, 1.9, 0.8])
+
+
+def test_the_panda_6dof_benchmark_run_is_the_python_loop_bit_for_bit(monkeypatch, calls,
+                                                                      panda6):
+    """The run of benchmarks/bench_generic_stack.py (PIVS defaults, 50 N push along x)."""
+    robot, q0 = panda6
+    push = fc.Impulse(50.0, 0.5, 0.05, direction=[1.0, 0, 0, 0, 0, 0])
+    a, b = _both(monkeypatch, robot, lambda: fc.PIVS(robot, directions="xyz"),
+                 duration=1.0, q0=q0, external_force=push)
+    _assert_same(a, b)
+    # the push's edges fall on control instants: no period is cut, so one stretch runs
+    # every period but the first
+    assert a.status == "completed" and calls == [(1, 1000, 999)]
+
+
+def test_a_run_out_of_bounds_ends_at_the_same_period_with_the_same_message(
+        monkeypatch, calls, paper):
+    """A push that moves the base past a 0.1 mm bound: the C++ loop stops before the
+    period that leaves the bounds, which the Python loop runs again and reports."""
+    robot, q0, _ = paper
+    bounds = fc.StateBounds(max_base_deflection=1e-4)
+    a, b = _both(monkeypatch, robot, lambda: fc.HandPosture(robot), duration=1.0, q0=q0,
+                 external_force=fc.Impulse(30.0, 0.2, 0.05), bounds=bounds)
+    _assert_same(a, b)
+    assert a.status == "diverged" and "base deflection" in a.message
+    ((i, j, done),) = calls  # one stretch (the push's edges are control instants)
+    assert 200 < i + done < j  # it stopped after the push began, before the end
+    assert a.stop_time == pytest.approx(1e-3 * (i + done + 1))  # Python ran that period
+
+
+def test_it_steps_aside_where_it_does_not_apply(monkeypatch, calls, paper):
+    robot, q0, _ = paper
+    push = fc.Impulse(3.0, 0.2, 0.05)
+
+    class Plant(PinocchioPlant):
+        """A plant subclass (it may integrate otherwise)."""
+
+    cases = {"torque limits": {"torque_limits": 1e3},
+             "plant subclass": {"plant": Plant(robot)},
+             "Python plant": {"plant": PinocchioPlant(robot, native=False)}}
+    for name, extra in cases.items():
+        a, b = _both(monkeypatch, robot, lambda: fc.HandPosture(robot), duration=0.3, q0=q0,
+                     external_force=push, **extra)
+        _assert_same(a, b)
+        assert calls == [], name
+    monkeypatch.setattr(compiled_loop, "ENABLED", True)
+    controller = fc.HandPosture(robot)
+    controller.compiled_step = False  # its Python step: no compiled step to drive
+    fc.simulate(robot, controller, duration=0.3, q0=q0, external_force=push)
+    assert calls == []
+
+
+def test_the_cpp_loop_refuses_wrong_sizes(core, paper):
+    robot, q0, _ = paper
+    controller = fc.HandPosture(robot)
+    fc.simulate(robot, controller, duration=0.002, q0=q0)
+    stack = controller._compiled.native_stack
+    plant = PinocchioPlant(robot)
+    y = np.concatenate((q0, np.zeros(robot.nv)))
+    f = np.zeros((3, 1))
+    times = np.arange(5) * 1e-3
+    with pytest.raises((ValueError, RuntimeError), match="run_periods"):
+        core.run_periods(stack, plant._core, times, 0, 3, y[:-1], np.zeros(1), f, f, f,
+                         y, np.ones_like(y))
+    with pytest.raises((ValueError, RuntimeError), match="run_periods"):
+        core.run_periods(stack, plant._core, times, 0, 5, y, np.zeros(1), f, f, f,
+                         y, np.ones_like(y))
