@@ -15,11 +15,14 @@ are noisy, so read the ratios of one run, not the absolute figures):
   >= 15x real time, on the machine of the README's dated figures];
 * each of them again on the Python path (the compiled VS step, the state kernel, the C++
   hierarchical solver and the plant's C++ RK4 step off, as with ``FLEXCTRL_NATIVE=0``),
-  beside it.
+  beside it; and the default controllers with their compiled step in the Python loop
+  (``flexctrl.sim.compiled_loop.ENABLED = False``: one Python iteration per period).
 
 The compiled path's default controllers run their steps after the first in one C++ call
-(:mod:`flexctrl.controllers.fused`); the paper's law (StackedPseudoinverse) is not compiled:
-its step is the Python of ``PFVS.paper`` on the C++ state kernel.
+(:mod:`flexctrl.controllers.fused`), and the loop runs the stretches of periods between the
+push's edges in one C++ call (:mod:`flexctrl.sim.compiled_loop`); the paper's law
+(StackedPseudoinverse) is not compiled: its step is the Python of ``PFVS.paper`` on the C++
+state kernel.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ import pinocchio as pin
 import flexctrl as fc
 from flexctrl import native
 from flexctrl.paper.scenarios import VSStudy, paper_initial_configuration, study_push
+from flexctrl.sim import compiled_loop
 from flexctrl.sim.plant import PinocchioPlant
 from flexctrl.solvers import HierarchicalSolver
 
@@ -76,9 +80,10 @@ def panda_run(compiled: bool) -> tuple:
     return robot, controller, robot.equilibrium(ARM), push
 
 
-def run_once(setup: tuple, compiled: bool, duration: float = 6.0) -> float:
-    """Real-time factor of one run."""
+def run_once(setup: tuple, compiled: bool, duration: float = 6.0, loop: bool = True) -> float:
+    """Real-time factor of one run (``loop``: stretches of periods in C++ where they can)."""
     robot, controller, q0, push = setup
+    compiled_loop.ENABLED = loop
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the 6-DOF mount's reach warning
         traj = fc.simulate(robot, controller, duration=duration, q0=q0, external_force=push,
@@ -103,12 +108,15 @@ def main() -> None:
     for compiled in (True, False):
         path = "compiled" if compiled else "Python"
         for name, setup in paper_runs(compiled).items():
-            setups[f"Fig. 6, {name}, {path}"] = (setup, compiled)
-        setups[f"Panda 6-DOF PIVS, {path}"] = (panda_run(compiled), compiled)
+            setups[f"Fig. 6, {name}, {path}"] = (setup, compiled, True)
+        setups[f"Panda 6-DOF PIVS, {path}"] = (panda_run(compiled), compiled, True)
+    setups["Fig. 6, default PFVS, Python loop"] = (paper_runs(True)["default PFVS"], True, False)
+    setups["Panda 6-DOF PIVS, Python loop"] = (panda_run(True), True, False)
     factors = {name: [] for name in setups}
     for _ in range(args.repeats):
-        for name, (setup, compiled) in setups.items():
-            factors[name].append(run_once(setup, compiled))
+        for name, (setup, compiled, loop) in setups.items():
+            factors[name].append(run_once(setup, compiled, loop=loop))
+    compiled_loop.ENABLED = True
     med = {name: float(np.median(f)) for name, f in factors.items()}
     for name, f in factors.items():
         print(f"{name:40s} real-time factor median {med[name]:6.1f}x (best {max(f):6.1f}x)")
@@ -122,6 +130,9 @@ def main() -> None:
     for name in ("Fig. 6, paper law", "Fig. 6, default PFVS", "Panda 6-DOF PIVS"):
         speedup = med[name + ", compiled"] / med[name + ", Python"]
         print(f"{name:22s} compiled / Python: {speedup:.1f}x")
+    for name in ("Fig. 6, default PFVS", "Panda 6-DOF PIVS"):
+        speedup = med[name + ", compiled"] / med[name + ", Python loop"]
+        print(f"{name:22s} compiled / compiled step in the Python loop: {speedup:.2f}x")
 
     # one control step of the Panda's PIVS, as in bench_your_robot.py
     cases = {}
