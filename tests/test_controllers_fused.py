@@ -18,6 +18,7 @@ from __future__ import annotations
 import os
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import flexctrl as fc
@@ -66,10 +67,30 @@ def paper():
     return fc.paper.paper_robot()
 
 
+@pytest.fixture(scope="module")
+def kinova6():
+    """The Kinova Jaco2 of the arms sweep on its 6-DOF mount: three continuous joints,
+    each (cos, sin) in q (nq = 15, nv = 12)."""
+    from flexctrl.studies import arms_run
+    robot = arms_run.build_robot({"arm": "kinova", "end_tip_frame": None,
+                                  "mount": "6dof-light", "gravity": 9.81})
+    assert not robot.is_euclidean
+    return robot
+
+
 def _q0(robot):
     if robot.n == 3:
         return fc.paper.paper_initial_configuration(robot)
+    if not robot.is_euclidean:  # the Kinova, at the sweep's documented posture
+        from flexctrl.studies import arms_run
+        from flexctrl.studies.arms import ARMS
+        return robot.equilibrium(arms_run.arm_configuration(robot, ARMS["kinova"].posture))
     return robot.equilibrium(PANDA_ARM)
+
+
+def _moved(robot, q0, dv):
+    """q0 moved by dv (nv,): along the joints' group where they are not Euclidean."""
+    return q0 + dv if robot.is_euclidean else pin.integrate(robot.model, q0, dv)
 
 
 def _stacks(robot):
@@ -125,7 +146,7 @@ def _same_steps(fast, slow, robot, rng, n=5):
     """The two controllers' steps at ``n`` seeded states about the start."""
     q0 = _q0(robot)
     for _ in range(n):  # deflected, moving, accelerating
-        q = q0 + np.r_[rng.normal(0, 1e-3, robot.k), rng.normal(0, 0.05, robot.n)]
+        q = _moved(robot, q0, np.r_[rng.normal(0, 1e-3, robot.k), rng.normal(0, 0.05, robot.n)])
         v = rng.normal(0, 0.1, robot.nv)
         a = rng.normal(0, 0.5, robot.k)
         out_f, out_s = fast.step(0.1, q, v, a), slow.step(0.1, q, v, a)
@@ -135,7 +156,7 @@ def _same_steps(fast, slow, robot, rng, n=5):
             _close(out_f.log[key], out_s.log[key], key, DETERMINANTS.get(key, 1e-12))
 
 
-@pytest.mark.parametrize("robot_name", ["paper", "panda3", "panda6"])
+@pytest.mark.parametrize("robot_name", ["paper", "panda3", "panda6", "kinova6"])
 @pytest.mark.parametrize("law", ["PIVS", "PFVS", "RLVS", "PIVS measured", "no VS",
                                  "rigid arm"])
 def test_the_compiled_step_equals_the_python_step(robot_name, law, request, rng):

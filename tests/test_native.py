@@ -73,6 +73,51 @@ def test_the_cpp_step_equals_the_python_step(core, make_robot, rng):
         np.testing.assert_allclose(a_fast, a_slow, rtol=0, atol=1e-12 * np.abs(a_slow).max())
 
 
+def _continuous_paper_robot(tmp_path) -> fc.FlexibleBaseRobot:
+    """The paper robot with joint 3 continuous: (cos, sin) in q, so nq = 5, nv = 4."""
+    from .conftest import PAPER_URDF
+    path = tmp_path / "continuous.urdf"
+    path.write_text(PAPER_URDF.read_text().replace(
+        '<joint name="joint3" type="revolute">', '<joint name="joint3" type="continuous">'))
+    return fc.load_robot(path)
+
+
+def test_the_cpp_step_on_a_lie_group_equals_the_python_step(core, tmp_path, rng):
+    """Continuous joints: RK4 in local coordinates, each stage's configuration advanced
+    along pinocchio::integrate, in C++ as in PinocchioPlant._rk4_lie. The same calls in
+    the same order (only KD y's summation order may differ), so 1e-12 relative over 100
+    steps; and the configuration stays on the group (cos^2 + sin^2 = 1 to round-off)."""
+    import pinocchio as pin
+    robot = _continuous_paper_robot(tmp_path)
+    assert not robot.is_euclidean
+    fast, slow = PinocchioPlant(robot, 1e-3, native=True), PinocchioPlant(robot, 1e-3, native=False)
+    assert fast.native and not slow.native
+    push = Impulse(3.0, 0.0203, 0.0305)
+    for _ in range(3):
+        q = pin.integrate(robot.model, robot.q_rest, rng.normal(0, 0.5, robot.nv))
+        v = rng.normal(0, 0.5, robot.nv)
+        tau = rng.normal(0, 1.0, robot.n)
+        fast.reset(q, v)
+        slow.reset(q, v)
+        for i in range(100):
+            for plant in (fast, slow):
+                plant.integrate(i * 1e-3, (i + 1) * 1e-3, tau, push)
+        np.testing.assert_allclose(fast.y, slow.y, rtol=0, atol=1e-12 * np.abs(slow.y).max())
+        assert abs(np.hypot(fast.q[3], fast.q[4]) - 1.0) < 1e-12
+        f = push(0.1, -1)
+        a_fast, a_slow = fast.acceleration(tau, f), slow.acceleration(tau, f)
+        np.testing.assert_allclose(a_fast, a_slow, rtol=0, atol=1e-12 * np.abs(a_slow).max())
+
+
+def test_a_free_flyer_keeps_the_python_step(core):
+    """A free-flyer base's spring (on pin.difference) and its RKMK step are Python's."""
+    from flexctrl.model import free_floating
+    robot = free_floating.planar_benchmark()
+    assert robot.free_flyer and not PinocchioPlant(robot).native
+    with pytest.raises(InputError, match="free-flyer"):
+        PinocchioPlant(robot, native=True)
+
+
 def test_several_steps_per_piece_equal_the_python_step(core, rng):
     robot = fc.paper.paper_robot()
     fast = PinocchioPlant(robot, 2.5e-4, native=True)

@@ -180,3 +180,21 @@ def test_the_cpp_loop_refuses_wrong_sizes(core, paper):
     with pytest.raises((ValueError, RuntimeError), match="run_periods"):
         core.run_periods(stack, plant._core, times, 0, 5, y, np.zeros(1), f, f, f,
                          y, np.ones_like(y))
+
+
+def test_a_robot_with_continuous_joints_runs_in_cpp_bit_for_bit(monkeypatch, calls, tmp_path):
+    """The paper robot with joint 3 continuous ((cos, sin) in q): the plant's C++ step
+    on the group and the compiled step (its posture's error along pin.difference)."""
+    from .conftest import PAPER_URDF
+    path = tmp_path / "continuous.urdf"
+    path.write_text(PAPER_URDF.read_text().replace(
+        '<joint name="joint3" type="revolute">', '<joint name="joint3" type="continuous">'))
+    robot = fc.load_robot(path)
+    assert not robot.is_euclidean
+    q0 = robot.q_rest.copy()
+    q0[1:3] = np.pi / 4  # joints 1 and 2; joint 3 at (cos, sin) of 0
+    a, b = _both(monkeypatch, robot, lambda: fc.PIVS(robot), duration=0.5, q0=q0,
+                 external_force=fc.Impulse(3.0, 0.1, 0.05))
+    _assert_same(a, b)
+    assert a.status == "completed" and calls == [(1, 500, 499)]
+    np.testing.assert_allclose(np.hypot(a.q[:, 3], a.q[:, 4]), 1.0, atol=1e-12)

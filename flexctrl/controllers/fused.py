@@ -11,8 +11,8 @@ rest of the run to :func:`compile_step`: the same arithmetic, statement by state
 in C++, so that the two paths agree to round-off (``tests/test_controllers_fused.py``
 checks 1e-12 per step). It applies where every task says how
 (:meth:`~flexctrl.tasks.Task.compiled_spec`: an end-tip task holding a fixed point, an
-imposed-force task without a desired-force profile, a posture) on a robot with
-Euclidean joints that is not a free flyer, and where the C++ core is available
+imposed-force task without a desired-force profile, a posture) on a robot that is
+not a free flyer (continuous joints included), and where the C++ core is available
 (``FLEXCTRL_NATIVE=0`` turns it off). Anything else runs the Python step, as before.
 """
 
@@ -131,7 +131,7 @@ def compile_step(controller: VSController) -> CompiledStep | None:
     det_b = controller._compiled_det_b()
     if det_b is False:
         return None  # logs of its own (extra_log) that the compiled step does not make
-    if not robot.is_euclidean or robot.free_flyer or controller._orientation is not None:
+    if robot.free_flyer or controller._orientation is not None:
         return None
     module = _native.load()
     kernel = robot.workspace.kernel(robot)

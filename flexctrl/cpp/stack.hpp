@@ -19,6 +19,8 @@
 #include "python_levels.hpp"
 #include "state_kernel.hpp"
 
+#include <pinocchio/algorithm/joint-configuration.hpp>
+
 #include <cmath>
 #include <optional>
 #include <stdexcept>
@@ -119,10 +121,11 @@ public:
     add(level, std::move(t));
   }
 
+  // nominal: the arm's coordinates (nq - k: (cos, sin) for a continuous joint)
   void add_posture(int level, const Vector &nominal, const Vector &kp, const Vector &kv) {
     const Eigen::Index n = kernel_.n();
-    if (nominal.size() != n || kp.size() != n || kv.size() != n)
-      throw std::invalid_argument("posture: nominal, K_p and K_v of the arm's size n");
+    if (nominal.size() != kernel_.model().nq - kernel_.k() || kp.size() != n || kv.size() != n)
+      throw std::invalid_argument("posture: nominal (nq - k), K_p and K_v (the arm's n)");
     Task t{POSTURE};
     t.nominal = nominal;
     t.kp = kp;
@@ -290,7 +293,14 @@ private:
       }
       case POSTURE: {  // PostureTask: I, 0, K_p (q_nom - q) - K_v q_dot
         r.A = Mat::Identity(n, n);
-        r.error = t.nominal - q.tail(n);
+        const Model &model = kernel_.model();
+        if (model.nq == model.nv) {
+          r.error = t.nominal - q.tail(n);
+        } else {  // q_nom (-) q along the joints' group: pinocchio::difference
+          Vector target = q;
+          target.tail(t.nominal.size()) = t.nominal;
+          r.error = pinocchio::difference(model, q, target).tail(n);
+        }
         r.reference = t.kp.cwiseProduct(r.error) - t.kv.cwiseProduct(v.tail(n));
         r.rhs = r.reference;
         break;

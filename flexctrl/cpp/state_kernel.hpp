@@ -141,6 +141,7 @@ public:
   // what evaluate() computed (the fused VS step reads these)
   Eigen::Index k() const { return k_; }
   Eigen::Index n() const { return model_.nv - k_; }
+  const Model &model() const { return model_; }
   bool predicted() const { return predicted_; }
   const Eigen::MatrixXd &H() const { return data_.M; }
   const Eigen::VectorXd &c() const { return data_.nle; }

@@ -109,10 +109,10 @@ class PinocchioPlant(Plant):
     group (continuous joints, a free-flyer base) advance along ``pin.integrate`` (RK4
     in local coordinates; never ``q + v dt``).
 
-    For Euclidean configurations the RK4 step runs in C++ (:mod:`flexctrl.native`:
-    the same arithmetic around the same Pinocchio ABA, without the Python glue between
-    its calls), built once per machine on first use; where it cannot be built, or with
-    ``native=False``, the same step runs in Python (results equal to round-off).
+    Unless the base is a free flyer, the RK4 step runs in C++ (:mod:`flexctrl.native`:
+    the same arithmetic around the same Pinocchio ABA and ``integrate``, without the
+    Python glue between their calls); without the C++ core, or with ``native=False``,
+    the same step runs in Python (results equal to round-off).
 
     Args:
         robot: the robot.
@@ -147,10 +147,10 @@ class PinocchioPlant(Plant):
     def _native_core(self, native: bool | None):
         if native is False:
             return None
-        if not self.robot.is_euclidean:
+        if self.robot.free_flyer:
             if native:
-                raise InputError("native=True: the C++ RK4 step handles Euclidean "
-                                 "configurations only (this robot has Lie-group joints)")
+                raise InputError("native=True: the C++ RK4 step does not take a free-flyer "
+                                 "base (its spring and its RKMK step are Python's)")
             return None
         module = _native.load()
         if module is None:

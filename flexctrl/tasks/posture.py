@@ -82,12 +82,13 @@ class PostureTask(Task):
                         self.K_p * err - self.K_v * state.arm_velocity, err)
 
     def compiled_spec(self) -> dict | None:
-        """``{"kind": "posture", nominal, K_p, K_v}`` once the posture is known (the
-        compiled step runs on Euclidean joints only; it checks that itself)."""
+        """``{"kind": "posture", nominal, K_p, K_v}`` once the posture is known
+        (``nominal``: the arm's coordinates, nq - k; the compiled step takes the
+        difference along the joints' group where they are not Euclidean)."""
         if not same_arithmetic(self, PostureTask, ("rows", "drift", "error", "reference",
                                                     "evaluate")):
             return None  # a subclass with its own arithmetic
-        if self.nominal is None or self.nominal.shape != (self.dimension,):
+        if self.nominal is None or self.nominal.ndim != 1:
             return None
         return {"kind": "posture", "nominal": self.nominal, "K_p": self.K_p, "K_v": self.K_v}
 
