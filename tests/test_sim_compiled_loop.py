@@ -198,3 +198,54 @@ def test_a_robot_with_continuous_joints_runs_in_cpp_bit_for_bit(monkeypatch, cal
     _assert_same(a, b)
     assert a.status == "completed" and calls == [(1, 500, 499)]
     np.testing.assert_allclose(np.hypot(a.q[:, 3], a.q[:, 4]), 1.0, atol=1e-12)
+
+
+def test_ctrl_c_stops_a_long_cpp_stretch_and_other_threads_run(monkeypatch, calls, paper):
+    """A 600 s run is one C++ stretch of 600 000 periods (about 10-30 s here). The loop
+    releases the GIL while it computes - a thread counting meanwhile must advance - and
+    takes it back every 200 periods for Python's signal handlers: Ctrl-C (here
+    _thread.interrupt_main, the same flag SIGINT sets) must end the run with
+    KeyboardInterrupt in well under a second after it, not at the stretch's end. The
+    bound, 5 s after the interrupt, leaves room for a loaded machine; the run itself
+    would take several times longer."""
+    import _thread
+    import threading
+    import time
+
+    robot, q0, x0 = paper
+    ticks = []
+    stop = threading.Event()
+
+    def count():
+        while not stop.is_set():
+            ticks.append(time.perf_counter())
+            time.sleep(0.01)
+
+    def interrupt():
+        time.sleep(1.0)
+        ticks_at.append(len(ticks))
+        _thread.interrupt_main()
+
+    ticks_at: list[int] = []
+    entered = []
+    run = compiled_loop.CompiledPeriods.run
+
+    def entering(self, *args):
+        entered.append(args[2:4])  # (i, j)
+        return run(self, *args)
+
+    monkeypatch.setattr(compiled_loop.CompiledPeriods, "run", entering)
+    counter = threading.Thread(target=count, daemon=True)
+    timer = threading.Thread(target=interrupt, daemon=True)
+    controller = fc.PFVS(robot, x0, (1.0, 0.0, 0.0))
+    start = time.perf_counter()
+    counter.start()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        fc.simulate(robot, controller, duration=600.0, q0=q0, max_samples=10**6)
+    elapsed = time.perf_counter() - start
+    stop.set()
+    assert entered == [(1, 600000)] and calls == [], "interrupted inside the C++ stretch"
+    assert elapsed < 6.0
+    # the counter ran while the C++ loop held no GIL (0.01 s ticks over about 1 s)
+    assert ticks_at and ticks_at[0] > 20

@@ -8,12 +8,18 @@
 // bounds. The loop stops *before* a period that would end the run (a non-finite torque,
 // a state out of bounds, an exception of the step): Python runs that period again with
 // the same calls and says what happened, so a run's messages are written in one place.
+//
+// The loop releases the GIL while it computes (other Python threads - a Meshcat server, a
+// Dask worker's heartbeat - keep running) and takes it back every kSignalPeriods periods
+// to let Python handle a signal: Ctrl-C raises KeyboardInterrupt within milliseconds, as it
+// would between the Python loop's periods.
 
 #include "rk4.hpp"
 #include "stack.hpp"
 
 #include <eigenpy/eigenpy.hpp>
 
+#include <algorithm>
 #include <exception>
 #include <stdexcept>
 
@@ -25,6 +31,20 @@ using flexctrl::Matrix;
 using flexctrl::Rk4Core;
 using flexctrl::Vector;
 using flexctrl::VSStack;
+
+constexpr Eigen::Index kSignalPeriods = 200;
+
+// Releases the GIL for its lifetime (taken back on every exit, exceptions included).
+class WithoutGil {
+public:
+  WithoutGil() : state_(PyEval_SaveThread()) {}
+  ~WithoutGil() { PyEval_RestoreThread(state_); }
+  WithoutGil(const WithoutGil &) = delete;
+  WithoutGil &operator=(const WithoutGil &) = delete;
+
+private:
+  PyThreadState *state_;
+};
 
 // Periods i0 <= i < i1 (times: the run's grid; row j of fa, fm, fb belongs to period
 // i0 + j) from the state y0 and the measured base acceleration a0 at t_{i0}. Returns
@@ -45,29 +65,47 @@ bp::tuple run_periods(VSStack &stack, Rk4Core &plant, const Vector &times, int i
   Matrix Y(P, nq + nv), TAU(P, n), A(P, k), LOG;
   Vector y = y0, a = a0;
   Eigen::Index done = 0;
-  for (; done < P; ++done) {
-    const Eigen::Index i = i0 + done;
-    Vector out;
-    try {
-      out = stack.step(ConstRef(y.head(nq)), ConstRef(y.tail(nv)), ConstRef(a));
-    } catch (const std::exception &) {
-      break;  // Python's own call raises it again and reports it
+  bool stopped = false;
+  while (done < P && !stopped) {
+    {
+      const WithoutGil unlocked;
+      const Eigen::Index until = std::min(P, done + kSignalPeriods);
+      for (; done < until; ++done) {
+        const Eigen::Index i = i0 + done;
+        Vector out;
+        try {
+          out = stack.step(ConstRef(y.head(nq)), ConstRef(y.tail(nv)), ConstRef(a));
+        } catch (const std::exception &) {
+          stopped = true;  // Python's own call raises it again and reports it
+          break;
+        }
+        if (!out.head(n).allFinite()) {
+          stopped = true;
+          break;
+        }
+        if (done == 0) LOG.resize(P, out.size());
+        if (out.size() != LOG.cols()) {  // cannot happen: one layout per stack
+          stopped = true;
+          break;
+        }
+        Y.row(done) = y.transpose();
+        TAU.row(done) = out.head(n).transpose();
+        A.row(done) = a.transpose();
+        LOG.row(done) = out.transpose();
+        const double h = times[i + 1] - times[i];
+        const Vector next = plant.step_measured(y, h, ConstRef(fa.row(done).transpose()),
+                                                ConstRef(fm.row(done).transpose()),
+                                                ConstRef(fb.row(done).transpose()),
+                                                ConstRef(out.head(n)));
+        if (!((next.head(nq + nv) - y_center).array().abs() <= y_bound.array()).all()) {
+          stopped = true;
+          break;
+        }
+        y = next.head(nq + nv);
+        a = next.segment(nq + nv, k);  // v_dot's base rows, as the Python loop's [:k]
+      }
     }
-    if (!out.head(n).allFinite()) break;
-    if (done == 0) LOG.resize(P, out.size());
-    if (out.size() != LOG.cols()) break;  // cannot happen: one layout per stack
-    Y.row(done) = y.transpose();
-    TAU.row(done) = out.head(n).transpose();
-    A.row(done) = a.transpose();
-    LOG.row(done) = out.transpose();
-    const double h = times[i + 1] - times[i];
-    const Vector next = plant.step_measured(y, h, ConstRef(fa.row(done).transpose()),
-                                            ConstRef(fm.row(done).transpose()),
-                                            ConstRef(fb.row(done).transpose()),
-                                            ConstRef(out.head(n)));
-    if (!((next.head(nq + nv) - y_center).array().abs() <= y_bound.array()).all()) break;
-    y = next.head(nq + nv);
-    a = next.segment(nq + nv, k);  // v_dot's base rows, as the Python loop's [:k]
+    if (PyErr_CheckSignals() != 0) bp::throw_error_already_set();  // e.g. KeyboardInterrupt
   }
   return bp::make_tuple(static_cast<long>(done), Y, TAU, A, LOG, y, a);
 }
