@@ -1,4 +1,5 @@
-"""Shared fixtures: the paper robot and its variants, and seeded random states."""
+"""Shared fixtures: the paper robot and its variants, seeded random states, the Panda on
+the 6-DOF mount of the benchmarks, and the C++ core (or a skip)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,29 @@ import flexctrl as fc
 from flexctrl.model.loaders import PAPER_URDF_NAME, urdf_directory
 
 PAPER_URDF = urdf_directory() / PAPER_URDF_NAME
+
+
+def require_native_core():
+    """The compiled core, or a skip where it was not built (an install without a
+    compiler, FLEXCTRL_NATIVE=0); with FLEXCTRL_REQUIRE_NATIVE set (CI) a failure."""
+    import os
+
+    from flexctrl import native
+    module = native.load()
+    if module is None and not os.environ.get("FLEXCTRL_REQUIRE_NATIVE"):
+        pytest.skip(f"the C++ core is unavailable: {native.failure() or 'FLEXCTRL_NATIVE=0'}")
+    assert module is not None, f"the C++ core must be built here: {native.failure()}"
+    return module
+
+
+def panda_6dof_mount() -> fc.FlexibleBaseRobot:
+    """The Franka Panda (fingers locked, the hand's TCP) on the 6-DOF mount of the README
+    and the benchmarks: 20 kg, 5e4 N/m, 5e3 N m/rad, 50 N s/m, 5 N m s/rad, 0.5 kg m^2."""
+    return fc.mount_on_compliant_base(
+        "panda", axes=("x", "y", "z", "rx", "ry", "rz"), base_mass=20.0,
+        base_stiffness=[5e4] * 3 + [5e3] * 3, base_damping=[50.0] * 3 + [5.0] * 3,
+        base_inertia=0.5 * np.eye(3), joint_damping=0.1, end_tip_frame="panda_hand_tcp",
+        locked_joints=["panda_finger_joint1", "panda_finger_joint2"])
 
 
 @pytest.fixture(scope="session")

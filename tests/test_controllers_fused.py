@@ -15,8 +15,6 @@ Specification:
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -27,15 +25,13 @@ from flexctrl.controllers.base import LogLayout, PackedLog
 from flexctrl.sim.plant import PinocchioPlant
 from flexctrl.tasks import QuinticSegment
 
+from .conftest import require_native_core
+
 
 @pytest.fixture(scope="module", autouse=True)
 def core():
     """The C++ core (skipped without it, unless FLEXCTRL_REQUIRE_NATIVE is set)."""
-    module = native.load()
-    if module is None and not os.environ.get("FLEXCTRL_REQUIRE_NATIVE"):
-        pytest.skip(f"the C++ core is unavailable: {native.failure() or 'FLEXCTRL_NATIVE=0'}")
-    assert module is not None, native.failure()
-    return module
+    return require_native_core()
 
 
 def _panda(axes=("x", "y", "z", "rx", "ry", "rz")) -> fc.FlexibleBaseRobot:

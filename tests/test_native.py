@@ -19,6 +19,8 @@ from flexctrl.errors import InputError
 from flexctrl.sim.plant import PinocchioPlant
 from flexctrl.sim.profiles import Impulse
 
+from .conftest import panda_6dof_mount
+
 
 @pytest.fixture(scope="module")
 def core():
@@ -42,12 +44,7 @@ def fresh_native(monkeypatch):
     monkeypatch.setattr(native, "_failure", None)
 
 
-def _panda_6dof():
-    return fc.mount_on_compliant_base(
-        "panda", axes=("x", "y", "z", "rx", "ry", "rz"), base_mass=20.0,
-        base_stiffness=[5e4] * 3 + [5e3] * 3, base_damping=[50.0] * 3 + [5.0] * 3,
-        base_inertia=0.5 * np.eye(3), joint_damping=0.1, end_tip_frame="panda_hand_tcp",
-        locked_joints=["panda_finger_joint1", "panda_finger_joint2"])
+_panda_6dof = panda_6dof_mount
 
 
 @pytest.mark.parametrize("make_robot", [fc.paper.paper_robot, _panda_6dof],

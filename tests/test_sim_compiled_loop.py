@@ -17,16 +17,16 @@ Specification:
 
 from __future__ import annotations
 
-import os
 import warnings
 
 import numpy as np
 import pytest
 
 import flexctrl as fc
-from flexctrl import native
 from flexctrl.sim import compiled_loop
 from flexctrl.sim.plant import PinocchioPlant
+
+from .conftest import panda_6dof_mount, require_native_core
 
 FIELDS = ("t", "q", "v", "tau", "f_ext", "base_acceleration", "base_deflection")
 
@@ -34,11 +34,7 @@ FIELDS = ("t", "q", "v", "tau", "f_ext", "base_acceleration", "base_deflection")
 @pytest.fixture(scope="module", autouse=True)
 def core():
     """The C++ core (skipped without it, unless FLEXCTRL_REQUIRE_NATIVE is set)."""
-    module = native.load()
-    if module is None and not os.environ.get("FLEXCTRL_REQUIRE_NATIVE"):
-        pytest.skip(f"the C++ core is unavailable: {native.failure() or 'FLEXCTRL_NATIVE=0'}")
-    assert module is not None, native.failure()
-    return module
+    return require_native_core()
 
 
 @pytest.fixture
@@ -101,17 +97,9 @@ def test_a_paper_robot_run_is_the_python_loop_bit_for_bit(monkeypatch, calls, pa
     assert all(done == j - i for i, j, done in calls)
 
 
-def _panda6() -> fc.FlexibleBaseRobot:
-    return fc.mount_on_compliant_base(
-        "panda", axes=("x", "y", "z", "rx", "ry", "rz"), base_mass=20.0,
-        base_stiffness=[5e4] * 3 + [5e3] * 3, base_damping=[50.0] * 3 + [5.0] * 3,
-        base_inertia=0.5 * np.eye(3), joint_damping=0.1, end_tip_frame="panda_hand_tcp",
-        locked_joints=["panda_finger_joint1", "panda_finger_joint2"])
-
-
 @pytest.fixture(scope="module")
 def panda6():
-    robot = _panda6()
+    robot = panda_6dof_mount()
     return robot, robot.equilibrium([0.0, -0.4, 0.0, -2.2, 0.0, 1.9, 0.8])
 
 
