@@ -80,3 +80,21 @@ def test_sample_of_any_profile_is_its_calls():
     p = fc.FromFunction(lambda t: [np.sin(t), t], 2)
     times = np.linspace(0.0, 1.0, 7)
     np.testing.assert_array_equal(p.sample(times), [[np.sin(t), t] for t in times])
+
+
+def test_a_subclass_that_changes_the_values_samples_through_its_calls():
+    """A subclass of a built-in profile that overrides ``__call__`` only: ``sample`` must
+    follow its calls (not the parent's vectorized values), and it no longer says its
+    samples may be taken ahead; a plain built-in (and a sum of them) does, a function of
+    the user's does not."""
+    class Ramped(fc.Impulse):
+        def __call__(self, t, side=1):
+            return super().__call__(t, side) * (1.0 + t)
+
+    p = Ramped(2.0, 0.5, 0.25)
+    times = np.linspace(0.0, 1.0, 41)
+    np.testing.assert_array_equal(p.sample(times), [p(float(t)) for t in times])
+    assert p.sample(times).max() > 2.0  # the ramp, not the parent's 2.0
+    assert not p.samples_exactly() and not (p + fc.Zero(1)).samples_exactly()
+    assert all(q.samples_exactly() for q in _profiles().values())
+    assert not fc.FromFunction(lambda t: [t], 1).samples_exactly()

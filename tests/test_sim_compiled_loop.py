@@ -72,6 +72,18 @@ def _assert_same(a: fc.Trajectory, b: fc.Trajectory) -> None:
         np.testing.assert_array_equal(a.signals[key], b.signals[key], err_msg=key)
 
 
+class Sine(fc.TimeProfile):
+    """0.5 sin(40 t) N: smooth, a pure function of time (it may be sampled ahead)."""
+
+    size = 1
+
+    def __call__(self, t: float, side: int = 1) -> np.ndarray:
+        return np.array([0.5 * np.sin(40.0 * t)])
+
+    def samples_exactly(self) -> bool:
+        return True
+
+
 @pytest.fixture(scope="module")
 def paper():
     robot = fc.paper.paper_robot()
@@ -87,7 +99,7 @@ def test_a_paper_robot_run_is_the_python_loop_bit_for_bit(monkeypatch, calls, pa
             "hand posture": lambda: fc.HandPosture(robot)}[law]
     # a push whose edges fall inside periods (0.3004 s, 0.3504 s): cut periods in Python;
     # and a smooth force, which differs at a period's start, middle and end
-    push = fc.Impulse(3.0, 0.3004, 0.05) + fc.FromFunction(lambda t: 0.5 * np.sin(40 * t), 1)
+    push = fc.Impulse(3.0, 0.3004, 0.05) + Sine()
     a, b = _both(monkeypatch, robot, make, duration=1.0, q0=q0, external_force=push)
     _assert_same(a, b)
     assert a.status == "completed"
@@ -153,6 +165,92 @@ def test_it_steps_aside_where_it_does_not_apply(monkeypatch, calls, paper):
     assert calls == []
 
 
+def test_forces_and_steps_of_the_users_own_keep_the_python_loop(monkeypatch, calls, paper):
+    """Where the C++ loop would not make the Python loop's calls, it is not used: a force
+    that is a function of the user's (it may keep state, draw noise or fail at a time the
+    run never reaches, so it is called time by time), a built-in profile whose __call__ a
+    subclass changed, a step set on the controller instance, a compiled step of another
+    class. Each run equals the Python loop's, and no stretch runs in C++."""
+    robot, q0, _ = paper
+    from flexctrl.controllers.fused import CompiledStep
+
+    class Ramped(fc.Impulse):
+        def __call__(self, t, side=1):
+            return super().__call__(t, side) * (1.0 + 10.0 * max(t - self.start, 0.0))
+
+    class Stepper(CompiledStep):
+        def step(self, q, v, base_acceleration):
+            out = super().step(q, v, base_acceleration)
+            return fc.ControlOutput(out.tau + 1e-3, out.log)
+
+    def own_step():
+        c = fc.HandPosture(robot)
+        step = c.step
+        c.step = lambda t, q, v, a: fc.ControlOutput(step(t, q, v, a).tau + 1e-3, None)
+        return c
+
+    def own_compiled():
+        c = fc.HandPosture(robot)
+        compile_ = c.compile
+
+        def compile():
+            made = compile_()
+            made.__class__ = Stepper
+            return made
+
+        c.compile = compile
+        return c
+
+    push = fc.Impulse(3.0, 0.1, 0.05)
+    cases = {"user function": (lambda: fc.HandPosture(robot),
+                               fc.FromFunction(lambda t: [0.5 * np.sin(40.0 * t)], 1)),
+             "subclassed profile": (lambda: fc.HandPosture(robot), Ramped(3.0, 0.1, 0.05)),
+             "step on the instance": (own_step, push),
+             "compiled step subclass": (own_compiled, push)}
+    for name, (make, force) in cases.items():
+        a, b = _both(monkeypatch, robot, make, duration=0.3, q0=q0, external_force=force)
+        _assert_same(a, b)
+        assert calls == [], name
+    # and the cases did differ from the plain run (the overrides took effect)
+    monkeypatch.setattr(compiled_loop, "ENABLED", True)
+    plain = fc.simulate(robot, fc.HandPosture(robot), duration=0.3, q0=q0, external_force=push)
+    assert not np.array_equal(plain.tau, a.tau)
+
+
+def test_long_stretches_run_in_chunks_of_max_periods(monkeypatch, calls, paper):
+    """MAX_PERIODS bounds one C++ call (the force samples taken ahead, the result blocks):
+    at 7, a 0.1 s run is 15 calls, and the same trajectory."""
+    robot, q0, x0 = paper
+    monkeypatch.setattr(compiled_loop, "MAX_PERIODS", 7)
+    a, b = _both(monkeypatch, robot, lambda: fc.PFVS(robot, x0, (1.0, 0.0, 0.0)),
+                 duration=0.1, q0=q0, external_force=fc.Impulse(3.0, 0.02, 0.05))
+    _assert_same(a, b)
+    assert calls[0] == (1, 8, 7) and calls[-1][1] == 100 and len(calls) == 15
+    assert all(j - i <= 7 and done == j - i for i, j, done in calls)
+
+
+def test_determinants_computed_in_python_are_those_of_the_python_loop(monkeypatch, calls):
+    """On the Panda's x-y-z mount PIVS logs det_A of a 6 x 7 stack, which has no closed
+    form: the compiled step returns its matrix and Python computes it for each row of a
+    stretch (CompiledStep.finish) as its own step does."""
+    robot = fc.mount_on_compliant_base(
+        "panda", axes=("x", "y", "z"), base_mass=20.0, base_stiffness=5e4, base_damping=50.0,
+        joint_damping=0.1, end_tip_frame="panda_hand_tcp",
+        locked_joints=["panda_finger_joint1", "panda_finger_joint2"])
+    q0 = robot.equilibrium([0.0, -0.4, 0.0, -2.2, 0.0, 1.9, 0.8])
+    made = []
+
+    def make():
+        made.append(fc.PIVS(robot, directions="xyz"))
+        return made[-1]
+
+    a, b = _both(monkeypatch, robot, make, duration=0.5, q0=q0,
+                 external_force=fc.Impulse(50.0, 0.1, 0.05, direction=[1.0, 0, 0]))
+    _assert_same(a, b)
+    assert made[0]._compiled._python_dets, "det_A is Python's here"
+    assert calls == [(1, 500, 499)] and np.isfinite(a.signals["det_A"]).all()
+
+
 def test_the_cpp_loop_refuses_wrong_sizes(core, paper):
     robot, q0, _ = paper
     controller = fc.HandPosture(robot)
@@ -189,20 +287,22 @@ def test_a_robot_with_continuous_joints_runs_in_cpp_bit_for_bit(monkeypatch, cal
 
 
 def test_ctrl_c_stops_a_long_cpp_stretch_and_other_threads_run(monkeypatch, calls, paper):
-    """A 600 s run is one C++ stretch of 600 000 periods (about 10-30 s here). The loop
-    releases the GIL while it computes - a thread counting meanwhile must advance - and
-    takes it back every 200 periods for Python's signal handlers: Ctrl-C (here
-    _thread.interrupt_main, the same flag SIGINT sets) must end the run with
-    KeyboardInterrupt in well under a second after it, not at the stretch's end. The
-    bound, 5 s after the interrupt, leaves room for a loaded machine; the run itself
-    would take several times longer."""
+    """One C++ stretch of 300 000 periods (MAX_PERIODS raised for it; about 5-15 s here).
+    The loop releases the GIL while it computes - a thread counting meanwhile must
+    advance about every 10 ms - and takes it back every 200 periods for Python's signal
+    handlers: Ctrl-C (here _thread.interrupt_main, the flag SIGINT sets), 0.2 s into the
+    stretch, must end the run with KeyboardInterrupt from inside it (the stretch never
+    returns) within 1.5 s, not at the stretch's end; 1.5 s leaves room for a loaded
+    machine against the 5 ms a chunk of 200 periods takes."""
     import _thread
     import threading
     import time
 
     robot, q0, x0 = paper
-    ticks = []
+    monkeypatch.setattr(compiled_loop, "MAX_PERIODS", 10**6)
+    ticks: list[float] = []
     stop = threading.Event()
+    fired: list[float] = []
 
     def count():
         while not stop.is_set():
@@ -210,30 +310,28 @@ def test_ctrl_c_stops_a_long_cpp_stretch_and_other_threads_run(monkeypatch, call
             time.sleep(0.01)
 
     def interrupt():
-        time.sleep(1.0)
-        ticks_at.append(len(ticks))
+        time.sleep(0.2)
+        fired.append(time.perf_counter())
         _thread.interrupt_main()
 
-    ticks_at: list[int] = []
     entered = []
     run = compiled_loop.CompiledPeriods.run
 
     def entering(self, *args):
         entered.append(args[2:4])  # (i, j)
+        threading.Thread(target=interrupt, daemon=True).start()
         return run(self, *args)
 
     monkeypatch.setattr(compiled_loop.CompiledPeriods, "run", entering)
     counter = threading.Thread(target=count, daemon=True)
-    timer = threading.Thread(target=interrupt, daemon=True)
     controller = fc.PFVS(robot, x0, (1.0, 0.0, 0.0))
-    start = time.perf_counter()
     counter.start()
-    timer.start()
     with pytest.raises(KeyboardInterrupt):
-        fc.simulate(robot, controller, duration=600.0, q0=q0, max_samples=10**6)
-    elapsed = time.perf_counter() - start
+        fc.simulate(robot, controller, duration=300.0, q0=q0)
+    raised = time.perf_counter()
     stop.set()
-    assert entered == [(1, 600000)] and calls == [], "interrupted inside the C++ stretch"
-    assert elapsed < 6.0
-    # the counter ran while the C++ loop held no GIL (0.01 s ticks over about 1 s)
-    assert ticks_at and ticks_at[0] > 20
+    assert entered == [(1, 300000)] and calls == [], "interrupted inside the C++ stretch"
+    assert fired and raised - fired[0] < 1.5
+    # the counter ran while the C++ loop computed (ticks 0.01 s apart over 0.2 s and more)
+    during = [t for t in ticks if fired[0] - 0.2 <= t <= fired[0]]
+    assert len(during) >= 5

@@ -56,12 +56,13 @@ bp::tuple run_periods(VSStack &stack, Rk4Core &plant, const Vector &times, int i
   const Eigen::Index nq = plant.nq(), nv = plant.nv(), k = a0.size(), n = nv - k;
   const Eigen::Index P = i1 - i0;
   if (i0 < 0 || P < 0 || i1 >= times.size() || y0.size() != nq + nv || k <= 0 || n <= 0 ||
+      k != stack.k() || n != stack.n() ||
       fa.rows() != P || fm.rows() != P || fb.rows() != P || fa.cols() != k ||
       fm.cols() != k || fb.cols() != k || y_center.size() != nq + nv ||
       y_bound.size() != nq + nv)
     throw std::invalid_argument(
         "run_periods: times (> i1), y0, y_center, y_bound (nq + nv), a0 (k), "
-        "fa, fm, fb (i1 - i0 rows, k columns)");
+        "fa, fm, fb (i1 - i0 rows, k columns); the stack and the plant of one robot");
   Matrix Y(P, nq + nv), TAU(P, n), A(P, k), LOG;
   Vector y = y0, a = a0;
   Eigen::Index done = 0;

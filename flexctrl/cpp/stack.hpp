@@ -4,7 +4,8 @@
 // Eq. (12) and the logged signals - for the tasks whose per-step arithmetic needs
 // nothing but the state: an end-tip task holding a fixed point with diagonal gains
 // (EndTipTask, PathFollowingTask), an imposed-force task with a constant F_m^des = 0
-// (ImposedForceTask), a posture on Euclidean joints (PostureTask). Each task's
+// (ImposedForceTask), a posture (PostureTask; along pinocchio::difference on joints of a Lie
+// group, such as continuous ones). Each task's
 // parameters are those it latched at the run's first state (flexctrl/controllers/fused.py
 // reads them); the arithmetic is that of the Python tasks, statement by statement, so
 // the two paths agree to round-off (tests/test_controllers_fused.py).
@@ -41,7 +42,7 @@ struct Task {
   Mat G;
   Vector g, v_des, load;
   std::optional<Mat> metric;
-  // posture: nominal (n), K_p, K_v (n)
+  // posture: nominal (the arm's nq - k coordinates), K_p, K_v (n)
   Vector nominal;
   Eigen::Index dimension = 0;
 };
@@ -84,6 +85,9 @@ public:
       : kernel_(kernel), predicted_(predicted),
         hierarchy_(flexctrl::methods_from_python(kinds, params), rcond),
         levels_(hierarchy_.size()) {}
+
+  Eigen::Index k() const { return kernel_.k(); }
+  Eigen::Index n() const { return kernel_.n(); }
 
   void add_end_tip(int level, const Matrix &S, const Vector &point, const Vector &kp,
                    const Vector &kv) {

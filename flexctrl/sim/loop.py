@@ -161,8 +161,7 @@ def _loop(plant: Plant, controller, force, grid: np.ndarray, inner: dict, bounds
     step = controller.step if isinstance(controller, Controller) else controller
     integrate, acceleration = plant.integrate, plant.acceleration
     times = grid.tolist()  # Python floats: cheaper arithmetic downstream than numpy scalars
-    fast = compiled_periods(plant, controller, grid, inner, limits, y_center, y_bound) \
-        if isinstance(controller, Controller) else None
+    fast = compiled_periods(plant, controller, force, grid, inner, limits, y_center, y_bound)
     i, python_next = 0, False
     while i <= n_periods:
         if fast is not None and i < n_periods and not python_next:

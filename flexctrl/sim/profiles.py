@@ -44,6 +44,16 @@ class TimeProfile(ABC):
         t = np.asarray(times, dtype=float).reshape(-1)
         return np.array([self(float(x), side) for x in t]).reshape(t.size, self.size)
 
+    def samples_exactly(self) -> bool:
+        """Whether the values are a pure function of time that :meth:`sample` gives bit for
+        bit, so that a caller may sample ahead of the times it reaches: the simulator's C++
+        loop (:mod:`flexctrl.sim.compiled_loop`) does, and otherwise calls the profile as
+        the Python loop does, time by time. False by default (a function of the user's may
+        keep state, draw noise or fail late); the piecewise-constant profiles of this
+        module, unchanged by a subclass, say True. A subclass may say True when its
+        values depend on ``(t, side)`` alone."""
+        return False
+
     def describe(self) -> dict:
         """A JSON-serializable description, stored with simulation results."""
         return {"type": type(self).__name__}
@@ -70,6 +80,13 @@ def _readonly(x: np.ndarray) -> np.ndarray:
     return x
 
 
+def _own(profile: TimeProfile, cls: type[TimeProfile]) -> bool:
+    """Whether ``profile`` evaluates as ``cls`` does: a subclass that changes ``__call__``
+    (or ``sample``) gets the per-time ``sample`` of :class:`TimeProfile`, which calls it."""
+    kind = type(profile)
+    return kind.__call__ is cls.__call__ and kind.sample is cls.sample
+
+
 class Zero(TimeProfile):
     """Identically zero, of length ``size``."""
 
@@ -81,7 +98,12 @@ class Zero(TimeProfile):
         return self._zero
 
     def sample(self, times: ArrayLike, side: int = 1) -> np.ndarray:
+        if not _own(self, Zero):
+            return TimeProfile.sample(self, times, side)
         return np.zeros((np.asarray(times, dtype=float).size, self.size))
+
+    def samples_exactly(self) -> bool:
+        return _own(self, Zero)
 
     def describe(self) -> dict:
         return {"type": "Zero", "size": self.size}
@@ -99,7 +121,12 @@ class Constant(TimeProfile):
         return self._value
 
     def sample(self, times: ArrayLike, side: int = 1) -> np.ndarray:
+        if not _own(self, Constant):
+            return TimeProfile.sample(self, times, side)
         return np.tile(self._value, (np.asarray(times, dtype=float).size, 1))
+
+    def samples_exactly(self) -> bool:
+        return _own(self, Constant)
 
     def describe(self) -> dict:
         return {"type": "Constant", "value": self._value.tolist()}
@@ -161,12 +188,17 @@ class Impulse(TimeProfile):
         return self._on if on else self._off
 
     def sample(self, times: ArrayLike, side: int = 1) -> np.ndarray:
+        if not _own(self, Impulse):
+            return TimeProfile.sample(self, times, side)
         t = np.asarray(times, dtype=float).reshape(-1)
         if side >= 0:
             on = (self.start <= t) & (t < self.end)
         else:
             on = (self.start < t) & (t <= self.end)
         return np.where(on[:, None], self._on, self._off)
+
+    def samples_exactly(self) -> bool:
+        return _own(self, Impulse)
 
     def describe(self) -> dict:
         return {"type": "Impulse", "magnitude": self.magnitude, "start": self.start,
@@ -207,14 +239,17 @@ class PiecewiseConstant(TimeProfile):
         return out
 
     def sample(self, times: ArrayLike, side: int = 1) -> np.ndarray:
+        if not _own(self, PiecewiseConstant):
+            return TimeProfile.sample(self, times, side)
         t = np.asarray(times, dtype=float).reshape(-1)
-        out = np.tile(self._zero, (t.size, 1))
-        # the last switching time passed (at it: from the right only), as __call__ reads it
+        # the number of switching times passed (at one: from the right only), as __call__
+        # reads them; 0 before the first, whose value is zero
         passed = np.searchsorted(np.asarray(self.times), t, side="right" if side >= 0
                                  else "left")
-        for i, value in enumerate(self._values):
-            out[passed == i + 1] = value
-        return out
+        return np.vstack([self._zero, *self._values])[passed]
+
+    def samples_exactly(self) -> bool:
+        return _own(self, PiecewiseConstant)
 
     def describe(self) -> dict:
         return {"type": "PiecewiseConstant", "times": list(self.times),
@@ -285,8 +320,13 @@ class Sum(TimeProfile):
         return sum((p(t, side) for p in self.terms), np.zeros(self.size))
 
     def sample(self, times: ArrayLike, side: int = 1) -> np.ndarray:
+        if not _own(self, Sum):
+            return TimeProfile.sample(self, times, side)
         n = np.asarray(times, dtype=float).size
         return sum((p.sample(times, side) for p in self.terms), np.zeros((n, self.size)))
+
+    def samples_exactly(self) -> bool:
+        return _own(self, Sum) and all(p.samples_exactly() for p in self.terms)
 
     def describe(self) -> dict:
         return {"type": "Sum", "terms": [p.describe() for p in self.terms]}
