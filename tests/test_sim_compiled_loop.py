@@ -259,13 +259,19 @@ def test_the_cpp_loop_refuses_wrong_sizes(core, paper):
     plant = PinocchioPlant(robot)
     y = np.concatenate((q0, np.zeros(robot.nv)))
     f = np.zeros((3, 1))
-    times = np.arange(5) * 1e-3
+    times = np.arange(4) * 1e-3  # three periods
+    done = core.run_periods(stack, plant._core, times, y, np.zeros(1), f, f, f, y,
+                            np.ones_like(y))[0]
+    assert done == 3  # the sizes below differ from these in one argument each
     with pytest.raises((ValueError, RuntimeError), match="run_periods"):
-        core.run_periods(stack, plant._core, times, 0, 3, y[:-1], np.zeros(1), f, f, f,
-                         y, np.ones_like(y))
+        core.run_periods(stack, plant._core, times, y[:-1], np.zeros(1), f, f, f, y,
+                         np.ones_like(y))
     with pytest.raises((ValueError, RuntimeError), match="run_periods"):
-        core.run_periods(stack, plant._core, times, 0, 5, y, np.zeros(1), f, f, f,
-                         y, np.ones_like(y))
+        core.run_periods(stack, plant._core, times[:-1], y, np.zeros(1), f, f, f, y,
+                         np.ones_like(y))
+    with pytest.raises((ValueError, RuntimeError), match="run_periods"):
+        core.run_periods(stack, plant._core, times, y, np.zeros(2), f, f, f, y,
+                         np.ones_like(y))
 
 
 def test_a_robot_with_continuous_joints_runs_in_cpp_bit_for_bit(monkeypatch, calls, tmp_path):

@@ -46,23 +46,23 @@ private:
   PyThreadState *state_;
 };
 
-// Periods i0 <= i < i1 (times: the run's grid; row j of fa, fm, fb belongs to period
-// i0 + j) from the state y0 and the measured base acceleration a0 at t_{i0}. Returns
-// (done, Y, TAU, A, LOG, y, a): the periods run, their rows (the first `done` of each
-// block), and the state and base acceleration at t_{i0 + done}.
-bp::tuple run_periods(VSStack &stack, Rk4Core &plant, const Vector &times, int i0, int i1,
-                      const Vector &y0, const Vector &a0, const Matrix &fa, const Matrix &fm,
-                      const Matrix &fb, const Vector &y_center, const Vector &y_bound) {
+// The P = times.size() - 1 periods between the control instants `times` (row j of fa, fm,
+// fb belongs to period j) from the state y0 and the measured base acceleration a0 at
+// times[0]. Returns (done, Y, TAU, A, LOG, y, a): the periods run, their rows (the first
+// `done` of each block), and the state and base acceleration at times[done].
+bp::tuple run_periods(VSStack &stack, Rk4Core &plant, const Vector &times, const Vector &y0,
+                      const Vector &a0, const Matrix &fa, const Matrix &fm, const Matrix &fb,
+                      const Vector &y_center, const Vector &y_bound) {
   const Eigen::Index nq = plant.nq(), nv = plant.nv(), k = a0.size(), n = nv - k;
-  const Eigen::Index P = i1 - i0;
-  if (i0 < 0 || P < 0 || i1 >= times.size() || y0.size() != nq + nv || k <= 0 || n <= 0 ||
+  const Eigen::Index P = times.size() - 1;
+  if (P < 0 || y0.size() != nq + nv || k <= 0 || n <= 0 ||
       k != stack.k() || n != stack.n() ||
       fa.rows() != P || fm.rows() != P || fb.rows() != P || fa.cols() != k ||
       fm.cols() != k || fb.cols() != k || y_center.size() != nq + nv ||
       y_bound.size() != nq + nv)
     throw std::invalid_argument(
-        "run_periods: times (> i1), y0, y_center, y_bound (nq + nv), a0 (k), "
-        "fa, fm, fb (i1 - i0 rows, k columns); the stack and the plant of one robot");
+        "run_periods: times (P + 1 instants), y0, y_center, y_bound (nq + nv), a0 (k), "
+        "fa, fm, fb (P rows, k columns); the stack and the plant of one robot");
   Matrix Y(P, nq + nv), TAU(P, n), A(P, k), LOG;
   Vector y = y0, a = a0;
   Eigen::Index done = 0;
@@ -72,7 +72,7 @@ bp::tuple run_periods(VSStack &stack, Rk4Core &plant, const Vector &times, int i
       const WithoutGil unlocked;
       const Eigen::Index until = std::min(P, done + kSignalPeriods);
       for (; done < until; ++done) {
-        const Eigen::Index i = i0 + done;
+        const Eigen::Index i = done;
         Vector out;
         try {
           out = stack.step(ConstRef(y.head(nq)), ConstRef(y.tail(nv)), ConstRef(a));
@@ -115,6 +115,6 @@ bp::tuple run_periods(VSStack &stack, Rk4Core &plant, const Vector &times, int i
 
 void register_loop() {
   bp::def("run_periods", &run_periods,
-          bp::args("stack", "plant", "times", "i0", "i1", "y0", "a0", "fa", "fm", "fb",
-                   "y_center", "y_bound"));
+          bp::args("stack", "plant", "times", "y0", "a0", "fa", "fm", "fb", "y_center",
+                   "y_bound"));
 }

@@ -78,8 +78,8 @@ class CompiledPeriods:
         fm = force.sample(t + 0.5 * h, 1)  # t_start + 0.5 * h, as PinocchioPlant.integrate
         fb = force.sample(self.times[i + 1:j + 1], -1)
         done, Y, TAU, A, LOG, y_end, a_end = self._run(
-            stack, plant._core, self.times[i:j + 1], 0, j - i, y, a, fa, fm, fb,
-            self.y_center, self.y_bound)
+            stack, plant._core, self.times[i:j + 1], y, a, fa, fm, fb, self.y_center,
+            self.y_bound)
         if done:
             stop, rows = i + done, j - i
             # eigenpy returns a one-column or one-row matrix as a vector: hence the reshapes
