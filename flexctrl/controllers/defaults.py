@@ -75,6 +75,15 @@ def default_vs_method(robot: FlexibleBaseRobot, rows_above: int, vs_rows: int) -
 #: (:class:`VSReachWarning`): along it, at most 5 % of the base force per unit joint
 #: acceleration that the arm could exert with those tasks free.
 DEFAULT_REACH_THRESHOLD = 0.05
+#: PIVS's default ``hand_tolerance``, m: where the held end-tip blocks a base direction
+#: (reach index below ``DEFAULT_REACH_THRESHOLD``) and the VS rows fit in the joints the
+#: end-tip leaves, the end-tip yields by at most this along the one world direction
+#: that reaches the blocked mode (:class:`~flexctrl.tasks.YieldingEndTipTask`). Half a
+#: millimetre: on the shipped ``arms`` spec's x-y-z mounts it takes the blocked mode
+#: from about the mount's own damping ratio (0.02-0.03) to a mode whose spring energy
+#: is below 0.04 % of its peak 1.5 s after the push in most cases (docs/studies.md), and
+#: it keeps twice that margin inside the 1 mm that "holding the hand" is measured by.
+DEFAULT_HAND_TOLERANCE = 5.0e-4
 
 
 def base_axis_indices(robot: FlexibleBaseRobot, axes: Sequence[str | int] | str | None

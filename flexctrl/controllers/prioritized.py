@@ -7,14 +7,24 @@ import warnings
 from collections.abc import Callable, Sequence
 from typing import Literal, TypeVar
 
+import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
 from ..model.robot import FlexibleBaseRobot
 from ..sim.profiles import TimeProfile
 from ..solvers import DampedLevel, SingularityConsistentLevel, SingularityConsistentSolver
-from ..tasks import EndTipOrientationTask, EndTipTarget, EndTipTask, ImposedForceTask, Task
+from ..tasks import (
+    EndTipOrientationTask,
+    EndTipTarget,
+    EndTipTask,
+    HoldPosition,
+    ImposedForceTask,
+    Task,
+    YieldingEndTipTask,
+)
 from .defaults import (
+    DEFAULT_HAND_TOLERANCE,
     DEFAULT_K_P,
     DEFAULT_K_V,
     DEFAULT_POSTURE_GAINS,
@@ -77,6 +87,7 @@ class _PrioritizedVS(VSController):
                  vs_damping_ratio: float = DEFAULT_VS_DAMPING_RATIO,
                  base_acceleration: BaseAcceleration = "predicted",
                  reach_threshold: float = DEFAULT_REACH_THRESHOLD,
+                 hand_tolerance: float | None = DEFAULT_HAND_TOLERANCE,
                  beta_max: float | None = None) -> None:
         if beta_max is not None:  # the old spelling of the paper's law (one release)
             self._deprecated_paper_law(robot, target, locals())
@@ -84,6 +95,10 @@ class _PrioritizedVS(VSController):
         end_tip = end_tip_task(robot, target, K_p, K_v, directions)
         force = imposed_force_task(robot, g_b, f_m_des, v_b_des, vs_axes, static_load,
                                    vs_damping_ratio)
+        if self._yields(robot, end_tip, force, target, orientation, hand_tolerance):
+            assert hand_tolerance is not None
+            end_tip = YieldingEndTipTask(force, hand_tolerance, target, K_p=K_p, K_v=K_v,
+                                         reach_threshold=reach_threshold)
         hand: list[Task] = [end_tip]
         if orientation is not None and orientation is not False:
             hand.append(EndTipOrientationTask(None if orientation is True else orientation,
@@ -98,6 +113,29 @@ class _PrioritizedVS(VSController):
         levels += [Level(t) for t in posture_level(robot, rows_first, posture, posture_gains)]
         super().__init__(robot, levels, end_tip=end_tip, imposed_force=force, name=self.label,
                          base_acceleration=base_acceleration, reach_threshold=reach_threshold)
+
+    def _yields(self, robot: FlexibleBaseRobot, end_tip: EndTipTask,
+                force: ImposedForceTask, target: Target, orientation,
+                hand_tolerance: float | None) -> bool:
+        """Whether the end-tip task may yield (:class:`YieldingEndTipTask`): PIVS with
+        a ``hand_tolerance``, the end-tip held at a point in x, y and z alone, and VS
+        rows that fit in the joints it leaves (where they do not, least squares leaves
+        directions out whatever the end-tip does). Whether it does yield is decided at
+        the first state, by the VS rows' reach."""
+        if hand_tolerance is None or not self.end_tip_first:
+            return False
+        hand_tolerance = float(hand_tolerance)
+        if not np.isfinite(hand_tolerance) or hand_tolerance <= 0.0:
+            raise InputError(f"hand_tolerance must be a positive length in m or None, got "
+                             f"{hand_tolerance!r}")
+        if end_tip.selection.shape != (3, 3) or not np.array_equal(end_tip.selection,
+                                                                    np.eye(3)):
+            return False
+        if orientation is not None and orientation is not False:
+            return False
+        if isinstance(target, EndTipTarget) and not isinstance(target, HoldPosition):
+            return False
+        return force.dimension <= robot.n - 3
 
     def _deprecated_paper_law(self, robot, target, args: dict) -> None:
         hand_only = args["orientation"] is None or args["orientation"] is False
@@ -225,6 +263,14 @@ class PIVS(_PrioritizedVS):
         reach_threshold: warn (:class:`~flexctrl.controllers.VSReachWarning`) at the
             first state for base directions whose reach index is below this
             (dimensionless, default 0.05; see :class:`~flexctrl.controllers.VSController`).
+        hand_tolerance: m, or None to hold the end-tip exactly. Where the held end-tip
+            blocks a base direction (its reach index below ``reach_threshold`` at the
+            first state) and the VS rows fit in the joints the end-tip leaves, the
+            end-tip yields by at most this along the one world direction that reaches
+            that base mode (:class:`~flexctrl.tasks.YieldingEndTipTask`; default
+            0.5 mm, :data:`~flexctrl.controllers.defaults.DEFAULT_HAND_TOLERANCE`).
+            Only for an end-tip held at a point in x, y and z, without an orientation
+            task; elsewhere the end-tip is held exactly.
         beta_max: deprecated: the old spelling of :meth:`paper`.
     """
 

@@ -249,6 +249,10 @@ class VSController(Controller):
         axes = [self.robot.base_coordinate_names[i].removeprefix("flex_") for i in
                 (range(self.robot.k) if vs.axes is None else vs.axes)]
         weak = [r for r in self.vs_reach if r.index < self.reach_threshold]
+        yielding = getattr(self.end_tip, "hand_yield", None)
+        if yielding is not None and weak:
+            # the end-tip yields to reach the weakest one (YieldingEndTipTask)
+            weak = weak[1:]
         if weak:
             text = "; ".join(
                 " ".join(f"{c:+.2f} {a}" for c, a in zip(r.direction, axes, strict=True)

@@ -9,11 +9,13 @@ from .path_following import PathFollowingTask, normal_directions
 from .posture import PostureTask
 from .targets import EndTipTarget, HoldPosition, QuinticSegment
 from .task import Task, TaskRows
+from .yielding_end_tip import HandYield, YieldingEndTipTask
 
 __all__ = [
     "EndTipOrientationTask",
     "EndTipTarget",
     "EndTipTask",
+    "HandYield",
     "HoldPosition",
     "ImposedForceTask",
     "PathFollowingTask",
@@ -21,6 +23,7 @@ __all__ = [
     "QuinticSegment",
     "Task",
     "TaskRows",
+    "YieldingEndTipTask",
     "normal_directions",
     "world_directions",
 ]
