@@ -76,6 +76,7 @@ from .tasks import (  # noqa: E402
     QuinticSegment,
     Task,
     TaskRows,
+    YieldingEndTipTask,
 )
 from .views.figures import vs_figure  # noqa: E402
 
@@ -135,6 +136,7 @@ __all__ = [
     "VSController",
     "VSMetrics",
     "VSReachWarning",
+    "YieldingEndTipTask",
     "Zero",
     "analysis",
     "closed_loop_modes",

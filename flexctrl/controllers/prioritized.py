@@ -97,8 +97,7 @@ class _PrioritizedVS(VSController):
                                    vs_damping_ratio)
         if self._yields(robot, end_tip, force, target, orientation, hand_tolerance):
             assert hand_tolerance is not None
-            end_tip = YieldingEndTipTask(force, hand_tolerance, target, K_p=K_p, K_v=K_v,
-                                         reach_threshold=reach_threshold)
+            end_tip = YieldingEndTipTask(force, hand_tolerance, target, K_p=K_p, K_v=K_v)
         hand: list[Task] = [end_tip]
         if orientation is not None and orientation is not False:
             hand.append(EndTipOrientationTask(None if orientation is True else orientation,

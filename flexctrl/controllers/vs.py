@@ -46,7 +46,13 @@ from ..solvers import (
     stack_level,
 )
 from ..solvers.linalg import singularity_measure
-from ..tasks import EndTipOrientationTask, EndTipTask, ImposedForceTask, Task
+from ..tasks import (
+    EndTipOrientationTask,
+    EndTipTask,
+    ImposedForceTask,
+    Task,
+    YieldingEndTipTask,
+)
 from .base import Controller, ControlOutput
 from .computed_torque import computed_torque
 from .defaults import DEFAULT_REACH_THRESHOLD, BaseAcceleration
@@ -235,7 +241,7 @@ class VSController(Controller):
         return "\n".join(lines)
 
 
-    def _check_reach(self) -> None:
+    def _check_reach(self, state: RobotState) -> None:
         """The VS task's reach with the levels above it held, at this step's rows;
         warns for directions below ``reach_threshold``."""
         self._reach_pending = False
@@ -249,10 +255,13 @@ class VSController(Controller):
         axes = [self.robot.base_coordinate_names[i].removeprefix("flex_") for i in
                 (range(self.robot.k) if vs.axes is None else vs.axes)]
         weak = [r for r in self.vs_reach if r.index < self.reach_threshold]
-        yielding = getattr(self.end_tip, "hand_yield", None)
-        if yielding is not None and weak:
-            # the end-tip yields to reach the weakest one (YieldingEndTipTask)
-            weak = weak[1:]
+        hand = self.end_tip
+        if isinstance(hand, YieldingEndTipTask):
+            # the end-tip yields to reach the weakest one, if it is the only task above
+            if weak and [t for lv in self.levels[:level] for t in lv] == [hand] and \
+                    hand.yield_toward(state, weak[0].direction, weak[0].index,
+                                      force.metric) is not None:
+                weak = weak[1:]
         if weak:
             text = "; ".join(
                 " ".join(f"{c:+.2f} {a}" for c, a in zip(r.direction, axes, strict=True)
@@ -281,7 +290,7 @@ class VSController(Controller):
     def compute(self, t: float, state: RobotState) -> ControlOutput:
         rows = self._evaluate(state, t)
         if self._reach_pending:  # the first step only
-            self._check_reach()
+            self._check_reach(state)
         result = self.solver.solve(rows)
         tau = computed_torque(state, result.qdd)
         done = self._done

@@ -11,7 +11,6 @@ from numpy.typing import ArrayLike
 from .. import _checks
 from ..errors import InputError
 from ..model.state import RobotState
-from ..solvers.reach import level_reach
 from .end_tip import EndTipTask
 from .imposed_force import ImposedForceTask
 from .targets import EndTipTarget
@@ -60,9 +59,11 @@ class YieldingEndTipTask(EndTipTask):
     :math:`\\omega` with a force of amplitude F moves the end-tip by about
     :math:`F / (m_e \\omega^2)`; the task caps that at ``margin * tolerance``.
 
-    **At the first state** of a run the task takes the VS rows' reach with the whole
-    end-tip held. If the weakest direction's index is below ``reach_threshold`` it
-    yields (:attr:`hand_yield`); otherwise it is the plain :class:`EndTipTask` (same
+    **At the first state** of a run the controller takes the VS rows' reach with the
+    whole end-tip held (:class:`~flexctrl.controllers.VSController`'s reach check). If
+    the weakest direction's index is below its ``reach_threshold`` it calls
+    :meth:`yield_toward`, and the task yields from the next step on
+    (:attr:`hand_yield`); otherwise it is the plain :class:`EndTipTask` (same
     arithmetic, bit for bit).
 
     **Yielding.** With y the end-tip's displacement along u from the held point (m),
@@ -98,8 +99,6 @@ class YieldingEndTipTask(EndTipTask):
         target: a world point (3,) to hold, m, or None to hold the first state's
             end-tip (a moving target needs :class:`EndTipTask`).
         K_p, K_v: the end-tip gains (1/s^2, 1/s), as for :class:`EndTipTask`.
-        reach_threshold: yield only for a base direction whose reach index is below
-            this (dimensionless, in [0, 1]).
         margin: the share of ``tolerance`` the damping may use (in (0, 1]); the
             barrier keeps the rest for what the estimate misses.
         yield_gains: (K_y 1/s^2, D_y 1/s) of the servo along u, or None for a quarter of
@@ -110,7 +109,7 @@ class YieldingEndTipTask(EndTipTask):
     def __init__(self, imposed_force: ImposedForceTask, tolerance: float,
                  target: EndTipTarget | ArrayLike | None = None, *,
                  K_p: ArrayLike = 4.0e4, K_v: ArrayLike = 3.0e2,
-                 reach_threshold: float = 0.05, margin: float = 0.7,
+                 margin: float = 0.7,
                  yield_gains: tuple[float, float] | None = None,
                  name: str = "end_tip") -> None:
         if not isinstance(imposed_force, ImposedForceTask):
@@ -122,7 +121,6 @@ class YieldingEndTipTask(EndTipTask):
                              "or None, or use EndTipTask for a moving target")
         self.imposed_force = imposed_force
         self.tolerance = _checks.positive(tolerance, "tolerance")
-        self.reach_threshold = _checks.nonnegative(reach_threshold, "reach_threshold")
         self.margin = _checks.positive(margin, "margin")
         if self.margin > 1.0:
             raise InputError(f"margin must be in (0, 1], got {margin!r}")
@@ -132,56 +130,51 @@ class YieldingEndTipTask(EndTipTask):
         self.yield_gains = yield_gains
         #: what the first state of the run decided (None: the end-tip is held)
         self.hand_yield: HandYield | None = None
-        self._pending = True
 
     def reset(self, state0: RobotState | None = None) -> None:
         super().reset(state0)
         self.hand_yield = None
-        self._pending = True
 
-    def _decide(self, state: RobotState) -> None:
-        """At the first state: the blocked base direction, if any, and how to reach it."""
-        self._pending = False
+    def yield_toward(self, state: RobotState, direction: np.ndarray, index: float,
+                     metric: np.ndarray | None) -> HandYield | None:
+        """Start yielding for the blocked base direction the controller found at the
+        first state (:meth:`VSController <flexctrl.controllers.VSController>`'s reach
+        check: the weakest direction ``direction`` of the VS rows' reach, index
+        ``index``, in the imposed-force task's ``metric``), from this state on. Returns
+        what it chose, or None where the end-tip's motion cannot reach it either."""
         force = self.imposed_force
         J = self.rows(state)
         A = force.rows(state)
-        reference = force.reference(state, 0.0)  # latches G_b (and the static load)
-        del reference
-        metric = force.metric()
-        weakest = level_reach(A, J, metric)[0]
-        if weakest.index >= self.reach_threshold:
-            return
-        # the weighted left singular vector u_i of (W A Z) is the functional the null
-        # space cannot move: W^T u_i (W symmetric) in the base-force space
-        W = np.eye(A.shape[0]) if metric is None else metric
-        u_i = W @ weakest.direction
-        delta = W @ u_i
+        # reach's direction is W^-1 u_i for the left singular vector u_i of W A Z; the
+        # base-force functional that the null space Z cannot move is W u_i = W^2 d
+        W = np.eye(A.shape[0]) if metric is None else np.asarray(metric, dtype=float)
+        delta = W @ (W @ np.asarray(direction, dtype=float))
         delta /= np.linalg.norm(delta)
         g = np.linalg.solve(J @ J.T, J @ (A.T @ delta))
         m_e = float(np.linalg.norm(g))
-        if m_e <= 0.0:
-            return
-        axes = slice(None) if force.axes is None else force.axes
-        K = state.robot.K_b[np.ix_(*(2 * [np.arange(state.robot.k)[axes]]))]
-        H = state.H_b[np.ix_(*(2 * [np.arange(state.robot.k)[axes]]))]
+        if not m_e > 0.0:
+            return None
+        k = np.arange(state.robot.k)
+        axes = k if force.axes is None else k[force.axes]
+        K = state.robot.K_b[np.ix_(axes, axes)]
+        H = state.H_b[np.ix_(axes, axes)]
         shape = np.linalg.solve(K, delta)
         omega = float(np.sqrt((shape @ K @ shape) / (shape @ H @ shape)))
         gains = self.yield_gains or ((omega / 4.0) ** 2, 2.0 * omega / 4.0)
-        self.hand_yield = HandYield(base_direction=delta, reach_index=weakest.index,
-                                    hand_direction=g / m_e, coupling_mass=m_e,
+        u = g / m_e
+        self.hand_yield = HandYield(base_direction=delta, reach_index=float(index),
+                                    hand_direction=u, coupling_mass=m_e,
                                     frequency=omega, gains=gains)
         self._axes = axes
         self._deflection0 = state.base_deflection[axes].copy()
-        self._P = np.eye(3) - np.outer(g, g) / m_e**2
-        u = g / m_e
+        self._P = np.eye(3) - np.outer(u, u)
         self._wall = (float(u @ self.K_p @ u), float(u @ self.K_v @ u))
+        return self.hand_yield
 
     def reference(self, state: RobotState, t: float) -> np.ndarray:
         return self.evaluate(state, t).reference
 
     def evaluate(self, state: RobotState, t: float) -> TaskRows:
-        if self._pending:
-            self._decide(state)
         rows = super().evaluate(state, t)
         y = self.hand_yield
         if y is None:
@@ -214,8 +207,9 @@ class YieldingEndTipTask(EndTipTask):
 
     def compiled_spec(self) -> dict | None:
         """The plain end-tip task's spec while the task does not yield (the yield
-        itself runs in Python)."""
-        if self._pending or self.hand_yield is not None:
+        itself runs in Python). A controller compiles after the first step, when the
+        reach check has decided."""
+        if self.hand_yield is not None:
             return None
         if type(self) is not YieldingEndTipTask or self._hold is None:
             return None
@@ -224,8 +218,7 @@ class YieldingEndTipTask(EndTipTask):
 
     def describe(self) -> dict:
         out = super().describe()
-        out.update(type=type(self).__name__, tolerance=self.tolerance,
-                   reach_threshold=self.reach_threshold, margin=self.margin)
+        out.update(type=type(self).__name__, tolerance=self.tolerance, margin=self.margin)
         y = self.hand_yield
         if y is not None:
             out["hand_yield"] = {"base_direction": y.base_direction.tolist(),

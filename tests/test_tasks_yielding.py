@@ -1,0 +1,210 @@
+"""YieldingEndTipTask and PIVS's hand_tolerance: where the held end-tip blocks a base
+direction, the end-tip yields by at most the tolerance along the direction that reaches
+it, and the blocked mode is damped; elsewhere the task is the plain end-tip task."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import flexctrl as fc
+from flexctrl.controllers import RigidArm, VSReachWarning, reference_for
+from flexctrl.errors import InputError
+from flexctrl.sim.profiles import Impulse
+from flexctrl.solvers import level_reach
+from flexctrl.studies import arms_run
+from flexctrl.studies.arms import complete
+from flexctrl.tasks import EndTipTask, ImposedForceTask, YieldingEndTipTask
+
+
+def _case(arm: str = "panda", mount: str = "xyz-heavy", seed: int = 0):
+    p = complete({"arm": arm, "mount": mount, "push_axis": "z", "posture_seed": seed,
+                  "controller": "PIVS", "posture": "documented", "posture_spread": 0.3})
+    robot = arms_run.build_robot(p)
+    q0 = robot.equilibrium(arms_run.arm_configuration(robot, arms_run.posture_angles(robot, p)))
+    return robot, q0
+
+
+@pytest.fixture(scope="module")
+def panda_xyz():
+    """The Panda on the arms spec's x-y-z heavy mount at its documented posture: with
+    the hand held, base direction -0.43 x + 0.90 z has reach index 0.005."""
+    return _case()
+
+
+def _first_step(controller, robot, q0):
+    controller.reset()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        controller.compute(0.0, robot.state(q0))
+    return [w for w in caught if issubclass(w.category, VSReachWarning)]
+
+
+def test_yields_toward_the_blocked_base_direction(panda_xyz):
+    """At the first state the task finds the direction the held hand blocks (the same
+    reach the controller computes) and the hand direction that reaches it; the coupling
+    mass is checked against Pinocchio's RNEA: the base force the arm's acceleration
+    J_e^+ u asks for, along the blocked direction."""
+    robot, q0 = panda_xyz
+    pivs = fc.PIVS(robot, directions="xyz")
+    assert isinstance(pivs.end_tip, YieldingEndTipTask)
+    assert not _first_step(pivs, robot, q0)  # the blocked direction is handled
+    y = pivs.end_tip.hand_yield
+    assert y is not None and y.reach_index < 0.05
+    assert y.reach_index == pytest.approx(pivs.vs_reach[0].index, rel=1e-12)
+    # the base force an arm acceleration imposes, from RNEA at zero velocity: the base
+    # rows of RNEA(q, 0, [0, qdd]) - RNEA(q, 0, 0) = H_bm qdd (Eq. (3), gravity cancels)
+    state = robot.state(q0)
+    J = pivs.end_tip.rows(state)
+    qdd = np.linalg.pinv(J) @ y.hand_direction  # unit end-tip acceleration along u
+    model, data = robot.model, robot.model.createData()
+    v0 = np.zeros(robot.nv)
+    a = np.concatenate((np.zeros(robot.k), qdd))  # the base held: its rows are H_bm qdd
+    tau = pin.rnea(model, data, q0, v0, a) - pin.rnea(model, data, q0, v0, np.zeros(robot.nv))
+    base_force = tau[:robot.k]
+    assert float(y.base_direction @ base_force) == pytest.approx(y.coupling_mass, rel=1e-9)
+    assert y.coupling_mass > 1.0  # kg: the hand's motion reaches what its self-motion cannot
+    # what the self-motion (hand held) reaches along it is the reach index's share
+    Vt = np.linalg.svd(J)[2]
+    Z = Vt[3:].T
+    reach = np.linalg.norm(y.base_direction @ state.H_bm @ Z)
+    assert reach < 0.05 * np.linalg.norm(state.H_bm, 2)
+    # the mode frequency: the Rayleigh quotient of the static shape, near sqrt(K/M)
+    assert 20.0 < y.frequency < 60.0
+
+
+def test_plain_end_tip_task_where_nothing_is_blocked(panda_xyz):
+    """Until it is told to yield (a PIVS with reach_threshold=0 never checks), the
+    task's rows, drift and reference are the plain EndTipTask's bit for bit, and it
+    compiles as one; so does PIVS with reach_threshold=0."""
+    robot, q0 = panda_xyz
+    pivs = fc.PIVS(robot, directions="xyz", reach_threshold=0.0)
+    _first_step(pivs, robot, q0)
+    assert isinstance(pivs.end_tip, YieldingEndTipTask) and pivs.end_tip.hand_yield is None
+    assert pivs.compile() is not None
+    force = ImposedForceTask(None, k=robot.k, static_load="initial", damping_ratio=1.0)
+    task = YieldingEndTipTask(force, 5e-4)
+    plain = EndTipTask(None, 4e4, 3e2, directions="xyz")
+    rng = np.random.default_rng(3)
+    state0 = robot.state(q0)
+    task.evaluate(state0, 0.0), plain.evaluate(state0, 0.0)
+    assert task.hand_yield is None
+    for _ in range(3):
+        v = rng.normal(scale=0.1, size=robot.nv)
+        q = pin.integrate(robot.model, q0, rng.normal(scale=0.01, size=robot.nv))
+        s = robot.state(q, v)
+        a, b = task.evaluate(s, 0.1), plain.evaluate(s, 0.1)
+        for x, y in zip(a[1:5], b[1:5], strict=True):
+            np.testing.assert_array_equal(x, y)
+    assert task.compiled_spec()["kind"] == "end_tip"
+
+
+def test_hand_stays_within_the_tolerance_and_the_blocked_mode_is_damped(panda_xyz):
+    """A 50 N, 50 ms push along z (the blocked direction's axis): held exactly
+    (hand_tolerance=None) the base keeps 9 % of its peak spring energy from 1.5 s after
+    the push, about the mount's own damping; yielding, the energy falls below the arms
+    issue's 0.04 % (2 % in amplitude), with the hand within the tolerance. Two
+    tolerances, so the bound follows the argument. The barrier acts at 1 ms periods
+    with the hand's 200 rad/s gains: 2 % overshoot allowed."""
+    robot, q0 = panda_xyz
+    push = Impulse(50.0, 0.5, 0.05, direction=[0.0, 0.0, 1.0])
+    K = np.diag(robot.K_b).copy()
+
+    def run(controller):
+        return fc.simulate(robot, controller, duration=3.0, q0=q0, external_force=push)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", VSReachWarning)
+        held = run(fc.PIVS(robot, directions="xyz", hand_tolerance=None))
+    reference = run(reference_for(fc.PIVS(robot, directions="xyz")))
+    rigid = run(RigidArm(robot))
+    fraction = {}
+    for tol in (5e-4, 2e-4):
+        traj = run(fc.PIVS(robot, directions="xyz", hand_tolerance=tol))
+        hand = np.linalg.norm(traj.signals["end_tip_error"], axis=1).max()
+        assert hand <= 1.02 * tol
+        assert hand >= 0.5 * tol  # it does use the stroke: the push needs it
+        fraction[tol] = arms_run.energy_fraction(traj, K, 0.5, 2.05)
+    f_held = arms_run.energy_fraction(held, K, 0.5, 2.05)
+    assert fraction[5e-4] < 4e-4 < 1e-2 < f_held
+    assert fraction[2e-4] < f_held  # a shorter stroke damps less, but still damps
+    for other in (reference, rigid):  # doing nothing keeps the vibration
+        assert arms_run.energy_fraction(other, K, 0.5, 2.05) > 1e-2
+
+
+def test_closed_loop_modes_before_and_after(panda_xyz):
+    """The linearized loop (fc.analysis.closed_loop_modes): held exactly, the blocked
+    base mode keeps the mount's damping ratio (about 0.02); yielding (the linear regime,
+    the full VS damping), every mode with a base share of at least 5 % has a damping
+    ratio above 0.5, and the loop is stable."""
+    robot, q0 = panda_xyz
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", VSReachWarning)
+        held = fc.analysis.closed_loop_modes(
+            robot, fc.PIVS(robot, directions="xyz", hand_tolerance=None), q0)
+    slow = held.slowest_base_mode()
+    assert slow.damping_ratio < 0.03 and slow.base_share > 0.9
+    yielding = fc.analysis.closed_loop_modes(robot, fc.PIVS(robot, directions="xyz"), q0)
+    assert yielding.stable
+    base = [m for m in yielding.modes if m.base_share >= 0.05]
+    assert base and min(m.damping_ratio for m in base) > 0.5
+
+
+def test_held_exactly_still_warns(panda_xyz):
+    robot, q0 = panda_xyz
+    pivs = fc.PIVS(robot, directions="xyz", hand_tolerance=None)
+    assert type(pivs.end_tip) is EndTipTask
+    caught = _first_step(pivs, robot, q0)
+    assert len(caught) == 1 and "reach index 0.00525" in str(caught[0].message)
+
+
+def test_where_pivs_does_not_yield(panda_xyz):
+    """Only a hand held at a point in x, y and z without an orientation task yields, and
+    only where the VS rows fit (not on the 6-DOF mount: 6 rows for 4 joints)."""
+    robot, _ = panda_xyz
+    assert type(fc.PIVS(robot, directions="xy").end_tip) is EndTipTask
+    assert type(fc.PIVS(robot, directions="xyz", orientation=True).end_tip) is EndTipTask
+    assert type(fc.RLVS(robot, directions="xyz").end_tip) is EndTipTask
+    six, _ = _case(mount="6dof-heavy")
+    assert type(fc.PIVS(six, directions="xyz").end_tip) is EndTipTask
+
+
+@pytest.mark.parametrize("bad", [0.0, -1e-3, float("nan"), float("inf")])
+def test_bad_tolerance_is_refused(panda_xyz, bad):
+    robot, _ = panda_xyz
+    with pytest.raises(InputError, match="hand_tolerance"):
+        fc.PIVS(robot, directions="xyz", hand_tolerance=bad)
+
+
+def test_task_arguments_are_checked(panda_xyz):
+    robot, _ = panda_xyz
+    force = ImposedForceTask(None, k=robot.k, damping_ratio=1.0)
+    with pytest.raises(InputError, match="tolerance"):
+        YieldingEndTipTask(force, -1.0)
+    with pytest.raises(InputError, match="margin"):
+        YieldingEndTipTask(force, 1e-3, margin=1.5)
+    with pytest.raises(InputError, match="ImposedForceTask"):
+        YieldingEndTipTask(EndTipTask(None, 1.0, 1.0), 1e-3)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="moving target"):
+        YieldingEndTipTask(force, 1e-3, fc.tasks.QuinticSegment(
+            np.zeros(3), np.ones(3), 0.0, 1.0))
+
+
+def test_reach_matches_level_reach(panda_xyz):
+    """The blocked direction is level_reach's weakest with the hand held, mapped to the
+    force functional W^2 d (the one the null space cannot move)."""
+    robot, q0 = panda_xyz
+    pivs = fc.PIVS(robot, directions="xyz")
+    _first_step(pivs, robot, q0)
+    state = robot.state(q0)
+    force = pivs.imposed_force
+    A = force.rows(state)
+    weakest = level_reach(A, pivs.end_tip.rows(state), force.metric())[0]
+    delta = pivs.end_tip.hand_yield.base_direction
+    W = force.metric()
+    expected = W @ W @ weakest.direction
+    np.testing.assert_allclose(abs(delta @ expected) / np.linalg.norm(expected), 1.0,
+                               rtol=1e-12)
