@@ -12,7 +12,10 @@ push's end for a mode that decays by e^-5 within 1.5 s) on that
 mode's dominant axis, pushed along that axis, and reads the fitted pole nearest to the
 predicted one (a run's late motion can be shaped by several modes; the run's dominant
 late pole is printed too) (50 N, or 12.5 N on the light mount, for
-50 ms at 0.5 s). It prints one Markdown row per case with both frequencies and damping
+50 ms at 0.5 s; ``--push-scale`` scales it). Where PIVS's end-tip yields (its
+``hand_tolerance``, on every x-y-z case here) the spec's push saturates the yield's
+stroke, the decay is then not exponential, and the linearized loop describes the
+motion only once it fits in the stroke: ``--push-scale 0.02`` checks it there. It prints one Markdown row per case with both frequencies and damping
 ratios and their relative differences, the slowest base mode of the arm held rigid
 (``RigidArm``) beside it, and the largest difference over all cases; the issue's bar is
 20 %.
@@ -50,7 +53,7 @@ def _controller(robot, name: str, damping: float | None):
 
 
 def case(arm: str, seed: int, controller: str, duration: float,
-         damping: float | None = None) -> dict:
+         damping: float | None = None, push_scale: float = 1.0) -> dict:
     mount = MOUNT[arm]
     p = arms.complete({"arm": arm, "mount": mount, "posture_seed": seed,
                        "controller": controller})
@@ -65,7 +68,7 @@ def case(arm: str, seed: int, controller: str, duration: float,
         slow = modes.slowest_base_mode(min_share=share)
         axis = arms.MOUNTS[mount].axes[slow.dominant_axis]
         p = arms.complete({**p, "push_axis": axis,
-                           "push": 12.5 if mount.endswith("light") else 50.0})
+                           "push": push_scale * (12.5 if mount.endswith("light") else 50.0)})
         traj = fc.simulate(robot, _controller(robot, controller, damping), duration=duration,
                            q0=q0, external_force=arms_run.push_profile(robot, p))
     # fit from 1.5 s after the push, or right after it for a mode that has decayed by
@@ -126,6 +129,11 @@ def main() -> None:
     parser.add_argument("--vs-damping", type=float, default=None,
                         help="the VS level's DampedLevel damping instead of the defaults "
                              "(1.0: the defaults before the closed-loop modes chose 0.3)")
+    parser.add_argument("--push-scale", type=float, default=1.0,
+                        help="the push as a share of the spec's (50 N, 12.5 N light): "
+                             "PIVS's end-tip yield (hand_tolerance) saturates at the spec's "
+                             "push, and the linearized loop then describes only the motion "
+                             "small enough for the stroke (0.02: 1 N, 0.25 N)")
     parser.add_argument("--least-squares", type=float, nargs="+", default=None,
                         metavar="DAMPING",
                         help="scan these VS dampings on the 6-DOF starts instead (the "
@@ -143,7 +151,8 @@ def main() -> None:
     for arm in args.arms:
         for seed in (0, 1, 2):
             for controller in ("PIVS", "PFVS"):
-                r = case(arm, seed, controller, args.duration, args.vs_damping)
+                r = case(arm, seed, controller, args.duration, args.vs_damping,
+                         args.push_scale)
                 rows.append(r)
                 print(f"| {arms.ARMS[arm].label} | {'documented' if seed == 0 else seed} | "
                       f"{controller}{' (base share < 0.2)' if r['weak share'] else ''} | "

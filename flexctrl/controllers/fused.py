@@ -187,6 +187,13 @@ def _end_tip(core, level: int, spec: dict) -> None:
     core.add_end_tip(level, _f(spec["S"]), _f(spec["point"]), _f(spec["K_p"]), _f(spec["K_v"]))
 
 
+def _yielding_end_tip(core, level: int, spec: dict) -> None:
+    core.add_yielding_end_tip(level, _f(spec["point"]), _f(spec["K_p"]), _f(spec["K_v"]),
+                              _f(spec["U"]), _f(spec["Delta"]), _f(spec["omega"]),
+                              _f(spec["wall"]), list(spec["axes"]), _f(spec["G_b"]),
+                              _f(spec["base0"]), _f(spec["limits"]))
+
+
 def _imposed_force(core, level: int, spec: dict) -> None:
     load, metric = spec["static_load"], spec["metric"]
     core.add_imposed_force(level, list(spec["axes"]), _f(spec["G_b"]), bool(spec["diagonal"]),
@@ -199,4 +206,5 @@ def _posture(core, level: int, spec: dict) -> None:
 
 
 #: the task kinds the C++ step evaluates (Task.compiled_spec()["kind"])
-_ADD = {"end_tip": _end_tip, "imposed_force": _imposed_force, "posture": _posture}
+_ADD = {"end_tip": _end_tip, "yielding_end_tip": _yielding_end_tip,
+        "imposed_force": _imposed_force, "posture": _posture}

@@ -258,10 +258,11 @@ class VSController(Controller):
         hand = self.end_tip
         if isinstance(hand, YieldingEndTipTask):
             # the end-tip yields to reach the weakest one, if it is the only task above
-            if weak and [t for lv in self.levels[:level] for t in lv] == [hand] and \
-                    hand.yield_toward(state, weak[0].direction, weak[0].index,
-                                      force.metric) is not None:
-                weak = weak[1:]
+            if weak and [t for lv in self.levels[:level] for t in lv] == [hand]:
+                chosen = hand.yield_toward(state, [r.direction for r in weak],
+                                           [r.index for r in weak], force.metric)
+                if chosen is not None:
+                    weak = [r for r in weak if r.index not in chosen.reach_indices]
         if weak:
             text = "; ".join(
                 " ".join(f"{c:+.2f} {a}" for c, a in zip(r.direction, axes, strict=True)

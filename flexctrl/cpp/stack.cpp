@@ -14,6 +14,9 @@ void register_stack() {
                      bp::args("self", "kernel", "predicted", "kinds", "params", "rcond")))
       .def("add_end_tip", &VSStack::add_end_tip,
            bp::args("self", "level", "S", "point", "kp", "kv"))
+      .def("add_yielding_end_tip", &VSStack::add_yielding_end_tip,
+           bp::args("self", "level", "point", "kp", "kv", "U", "Delta", "omega", "wall",
+                    "axes", "G", "deflection0", "limits"))
       .def("add_imposed_force", &VSStack::add_imposed_force,
            bp::args("self", "level", "axes", "G", "diagonal", "v_des", "load", "metric"))
       .def("add_posture", &VSStack::add_posture,

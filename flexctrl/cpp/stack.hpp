@@ -4,7 +4,7 @@
 // Eq. (12) and the logged signals - for the tasks whose per-step arithmetic needs
 // nothing but the state: an end-tip task holding a fixed point with diagonal gains
 // (EndTipTask, PathFollowingTask), an imposed-force task with a constant F_m^des = 0
-// (ImposedForceTask), a posture (PostureTask; along pinocchio::difference on joints of a Lie
+// (ImposedForceTask), an end-tip task that yields (YieldingEndTipTask), a posture (PostureTask; along pinocchio::difference on joints of a Lie
 // group, such as continuous ones). Each task's
 // parameters are those it latched at the run's first state (flexctrl/controllers/fused.py
 // reads them); the arithmetic is that of the Python tasks, statement by statement, so
@@ -44,6 +44,14 @@ struct Task {
   std::optional<Mat> metric;
   // posture: nominal (the arm's nq - k coordinates), K_p, K_v (n)
   Vector nominal;
+  // an end-tip task that yields (YieldingEndTipTask, S = I): hand directions U (3 x w),
+  // blocked base directions Delta (m x w) over the base axes `axes`, their modes'
+  // frequencies omega (w), the barrier's gains wall (2 x w), G_b (m x m), the base's
+  // coordinates over the axes at the first state (base0), and [K_y, D_y, tolerance,
+  // margin, independence]
+  bool yields = false;
+  Mat U, Delta, wall, G_yield;
+  Vector omega, base0, limits;
   Eigen::Index dimension = 0;
 };
 
@@ -99,6 +107,43 @@ public:
     t.kp = kp;
     t.kv = kv;
     t.dimension = S.rows();
+    add(level, std::move(t));
+  }
+
+  // YieldingEndTipTask while it yields (its hand_yield, tests/test_controllers_fused.py)
+  void add_yielding_end_tip(int level, const Vector &point, const Vector &kp,
+                            const Vector &kv, const Matrix &U, const Matrix &Delta,
+                            const Vector &omega, const Matrix &wall, const bp::list &axes,
+                            const Matrix &G, const Vector &base0,
+                            const Vector &limits) {
+    const Eigen::Index w = U.cols();
+    Task t{END_TIP};
+    for (bp::ssize_t i = 0; i < bp::len(axes); ++i) {
+      const Eigen::Index a = bp::extract<Eigen::Index>(axes[i]);
+      if (a < 0 || a >= kernel_.k()) throw std::invalid_argument("base axis out of range");
+      t.axes.push_back(a);
+    }
+    const Eigen::Index m = static_cast<Eigen::Index>(t.axes.size());
+    if (point.size() != 3 || kp.size() != 3 || kv.size() != 3 || U.rows() != 3 || w < 1 ||
+        w > 3 || Delta.rows() != m || Delta.cols() != w || omega.size() != w ||
+        wall.rows() != 2 || wall.cols() != w || G.rows() != m || G.cols() != m ||
+        base0.size() != m || limits.size() != 5)
+      throw std::invalid_argument("yielding end tip: point, K_p, K_v (3), U (3 x w), Delta "
+                                  "(m x w), omega (w), wall (2 x w), G_b (m x m), "
+                                  "base0 (m), limits (5)");
+    t.S = Mat::Identity(3, 3);
+    t.point = point;
+    t.kp = kp;
+    t.kv = kv;
+    t.yields = true;
+    t.U = U;
+    t.Delta = Delta;
+    t.omega = omega;
+    t.wall = wall;
+    t.G_yield = G;
+    t.base0 = base0;
+    t.limits = limits;
+    t.dimension = 3;
     add(level, std::move(t));
   }
 
@@ -276,6 +321,7 @@ private:
         const Vector drift = t.S * kernel_.tip_bias();
         r.error = t.S * (t.point - kernel_.position());
         r.reference = t.kp.cwiseProduct(r.error) - t.kv.cwiseProduct(t.S * kernel_.velocity());
+        if (t.yields) yield_reference(t, r, q, v);
         r.rhs = r.reference - drift;
         break;
       }
@@ -311,6 +357,52 @@ private:
       }
     }
     return r;
+  }
+
+  // YieldingEndTipTask.evaluate's reference along U, statement by statement
+  void yield_reference(const Task &t, Rows &r, const ConstRef &q, const ConstRef &v) const {
+    const Eigen::Index m = static_cast<Eigen::Index>(t.axes.size());
+    const double K_y = t.limits[0], D_y = t.limits[1], tolerance = t.limits[2],
+                 margin = t.limits[3], independence = t.limits[4];
+    const Mat &U = t.U, &Delta = t.Delta;
+    const Mat &J = r.A;
+    const Vector disp = -(U.transpose() * r.error);
+    const Vector speed = U.transpose() * kernel_.velocity();
+    Vector accel = -K_y * disp - D_y * speed;
+    const Matrix H_bm = kernel_.coupling();
+    Mat A(m, J.cols());
+    Vector v_b(m), shift_b(m);
+    for (Eigen::Index i = 0; i < m; ++i) {
+      const Eigen::Index a = t.axes[i];
+      A.row(i) = H_bm.row(a);
+      v_b[i] = v[a];
+    }
+    const Mat JJt = J * J.transpose();
+    const Mat G = JJt.partialPivLu().solve(J * (A.transpose() * Delta));
+    const Mat M = G.transpose() * U;
+    const Eigen::JacobiSVD<Mat> svd(M);
+    const Vector sv = svd.singularValues();
+    if (sv[sv.size() - 1] > 0.0 && sv[0] / sv[sv.size() - 1] < 1.0 / independence) {
+      for (Eigen::Index i = 0; i < m; ++i)
+        shift_b[i] = q[t.axes[i]] - t.base0[i];
+      const Vector damping = Delta.transpose() * (t.G_yield * v_b);
+      const Vector shift = Delta.transpose() * (t.G_yield * shift_b);
+      Vector amplitude(damping.size());
+      for (Eigen::Index i = 0; i < damping.size(); ++i)
+        amplitude[i] = std::hypot(damping[i], t.omega[i] * shift[i]);
+      const Mat inverse = M.inverse();
+      const Vector stroke = inverse.cwiseAbs() * amplitude.cwiseQuotient(t.omega.cwiseAbs2());
+      const double largest = stroke.maxCoeff();
+      const double limit = margin * tolerance;
+      const double scale = largest <= limit ? 1.0 : limit / largest;
+      accel += scale * (inverse * damping);
+    }
+    for (Eigen::Index i = 0; i < accel.size(); ++i) {
+      const double high = t.wall(0, i) * (tolerance - disp[i]) - t.wall(1, i) * speed[i];
+      const double low = -t.wall(0, i) * (tolerance + disp[i]) - t.wall(1, i) * speed[i];
+      accel[i] = std::min(std::max(accel[i], low), high);
+    }
+    r.reference = (Mat::Identity(3, 3) - U * U.transpose()) * r.reference + U * accel;
   }
 
   StateKernel kernel_;

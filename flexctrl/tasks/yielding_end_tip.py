@@ -3,6 +3,7 @@ suppression can reach a base direction the held end-tip blocks."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,29 +20,32 @@ from .task import TaskRows
 
 @dataclass(frozen=True)
 class HandYield:
-    """What a :class:`YieldingEndTipTask` found at the first state of a run.
+    """What a :class:`YieldingEndTipTask` found at the first state of a run, for the w
+    blocked base directions it yields to (w <= 3).
 
     Attributes:
-        base_direction: the blocked base direction :math:`\\delta` (m,) over the VS
-            axes, unit length: the functional of the base force that the held end-tip
-            leaves (almost) out of the arm's reach.
-        reach_index: that direction's reach index with the whole end-tip held
-            (:func:`~flexctrl.solvers.level_reach`), in [0, 1].
-        hand_direction: the world direction u (3,) along which the end-tip yields,
-            unit length: the one whose acceleration pushes the base along
-            :math:`\\delta` most.
-        coupling_mass: :math:`m_e = \\delta^T H_{bm} J_e^+ u`, kg: the base force
-            along :math:`\\delta` per unit end-tip acceleration along u (N per m/s^2).
-        frequency: :math:`\\omega`, rad/s: the base mode that :math:`\\delta` excites
-            (the Rayleigh quotient of its static deflection shape :math:`K_b^{-1}\\delta`).
-        gains: the soft servo (K 1/s^2, D 1/s) that brings the end-tip back along u.
+        base_directions: the blocked base directions :math:`\\Delta` (m x w) over the VS
+            axes, unit columns: the functionals of the base force that the held
+            end-tip leaves (almost) out of the arm's reach.
+        reach_indices: their reach indices with the whole end-tip held
+            (:func:`~flexctrl.solvers.level_reach`), each in [0, 1].
+        hand_directions: the world directions U (3 x w, orthonormal columns) along which
+            the end-tip yields: the span of :math:`(J_e J_e^T)^{-1} J_e H_{bm}^T \\Delta`,
+            the end-tip accelerations that push the base along :math:`\\Delta`.
+        coupling_mass: :math:`M_e = \\Delta^T H_{bm} J_e^+ U` (w x w), kg: the base
+            force along each blocked direction per unit end-tip acceleration along each
+            of U (N per m/s^2), at the first state.
+        frequencies: :math:`\\omega_i` (w,), rad/s: the base mode each blocked direction
+            excites (the Rayleigh quotient of its static deflection shape
+            :math:`K_b^{-1}\\delta_i`).
+        gains: the soft servo (K 1/s^2, D 1/s) that brings the end-tip back along U.
     """
 
-    base_direction: np.ndarray
-    reach_index: float
-    hand_direction: np.ndarray
-    coupling_mass: float
-    frequency: float
+    base_directions: np.ndarray
+    reach_indices: np.ndarray
+    hand_directions: np.ndarray
+    coupling_mass: np.ndarray
+    frequencies: np.ndarray
     gains: tuple[float, float]
 
 
@@ -101,15 +105,20 @@ class YieldingEndTipTask(EndTipTask):
         K_p, K_v: the end-tip gains (1/s^2, 1/s), as for :class:`EndTipTask`.
         margin: the share of ``tolerance`` the damping may use (in (0, 1]); the
             barrier keeps the rest for what the estimate misses.
-        yield_gains: (K_y 1/s^2, D_y 1/s) of the servo along u, or None for a quarter of
-            the blocked mode's frequency, critically damped.
+        independence: a blocked direction is taken only while the end-tip motions that
+            reach the directions taken stay independent: the smallest singular value of
+            their matrix above this share of the largest (dimensionless); the same bound
+            on the coupling mass's conditioning (below 1/independence) applies at each
+            step, else the end-tip is only brought back.
+        yield_gains: (K_y 1/s^2, D_y 1/s) of the servo along U, or None for a quarter of
+            the slowest blocked mode's frequency, critically damped.
         name: name used in logs.
     """
 
     def __init__(self, imposed_force: ImposedForceTask, tolerance: float,
                  target: EndTipTarget | ArrayLike | None = None, *,
                  K_p: ArrayLike = 4.0e4, K_v: ArrayLike = 3.0e2,
-                 margin: float = 0.7,
+                 margin: float = 0.7, independence: float = 0.05,
                  yield_gains: tuple[float, float] | None = None,
                  name: str = "end_tip") -> None:
         if not isinstance(imposed_force, ImposedForceTask):
@@ -124,6 +133,7 @@ class YieldingEndTipTask(EndTipTask):
         self.margin = _checks.positive(margin, "margin")
         if self.margin > 1.0:
             raise InputError(f"margin must be in (0, 1], got {margin!r}")
+        self.independence = _checks.positive(independence, "independence")
         if yield_gains is not None:
             yield_gains = (_checks.positive(yield_gains[0], "yield_gains[0]"),
                            _checks.positive(yield_gains[1], "yield_gains[1]"))
@@ -135,40 +145,59 @@ class YieldingEndTipTask(EndTipTask):
         super().reset(state0)
         self.hand_yield = None
 
-    def yield_toward(self, state: RobotState, direction: np.ndarray, index: float,
-                     metric: np.ndarray | None) -> HandYield | None:
-        """Start yielding for the blocked base direction the controller found at the
-        first state (:meth:`VSController <flexctrl.controllers.VSController>`'s reach
-        check: the weakest direction ``direction`` of the VS rows' reach, index
-        ``index``, in the imposed-force task's ``metric``), from this state on. Returns
-        what it chose, or None where the end-tip's motion cannot reach it either."""
+    def yield_toward(self, state: RobotState, directions: Sequence[np.ndarray],
+                     indices: Sequence[float], metric: np.ndarray | None
+                     ) -> HandYield | None:
+        """Start yielding for the blocked base directions the controller found at the
+        first state (:class:`~flexctrl.controllers.VSController`'s reach check: the
+        directions of the VS rows' reach below its threshold, weakest first, with their
+        ``indices``, in the imposed-force task's ``metric``), from this state on. The
+        end-tip has three directions: it takes the blocked directions in turn while its
+        motion reaches each independently of those before. Returns what it chose, or
+        None where the end-tip's motion reaches none of them."""
+        if state.robot.free_flyer:
+            return None  # a floating base has no mount modes to damp
         force = self.imposed_force
         J = self.rows(state)
         A = force.rows(state)
         # reach's direction is W^-1 u_i for the left singular vector u_i of W A Z; the
         # base-force functional that the null space Z cannot move is W u_i = W^2 d
         W = np.eye(A.shape[0]) if metric is None else np.asarray(metric, dtype=float)
-        delta = W @ (W @ np.asarray(direction, dtype=float))
-        delta /= np.linalg.norm(delta)
-        g = np.linalg.solve(J @ J.T, J @ (A.T @ delta))
-        m_e = float(np.linalg.norm(g))
-        if not m_e > 0.0:
+        chosen: list[np.ndarray] = []
+        kept: list[float] = []
+        G = np.zeros((3, 0))
+        for d, index in zip(directions, indices, strict=True):
+            delta = W @ (W @ np.asarray(d, dtype=float))
+            delta /= np.linalg.norm(delta)
+            g = np.linalg.solve(J @ J.T, J @ (A.T @ delta))
+            trial = np.column_stack((G, g))
+            sv = np.linalg.svd(trial, compute_uv=False)
+            if trial.shape[1] > 3 or not sv[-1] > self.independence * sv[0]:
+                continue
+            G = trial
+            chosen.append(delta)
+            kept.append(float(index))
+        if not chosen:
             return None
+        Delta = np.column_stack(chosen)
+        U = np.linalg.svd(G, full_matrices=False)[0]  # orthonormal basis of span(G)
         k = np.arange(state.robot.k)
         axes = k if force.axes is None else k[force.axes]
         K = state.robot.K_b[np.ix_(axes, axes)]
         H = state.H_b[np.ix_(axes, axes)]
-        shape = np.linalg.solve(K, delta)
-        omega = float(np.sqrt((shape @ K @ shape) / (shape @ H @ shape)))
-        gains = self.yield_gains or ((omega / 4.0) ** 2, 2.0 * omega / 4.0)
-        u = g / m_e
-        self.hand_yield = HandYield(base_direction=delta, reach_index=float(index),
-                                    hand_direction=u, coupling_mass=m_e,
-                                    frequency=omega, gains=gains)
+        shapes = np.linalg.solve(K, Delta)
+        omega = np.sqrt(np.einsum("iw,ij,jw->w", shapes, K, shapes)
+                        / np.einsum("iw,ij,jw->w", shapes, H, shapes))
+        slowest = float(omega.min())
+        gains = self.yield_gains or ((slowest / 4.0) ** 2, 2.0 * slowest / 4.0)
+        self.hand_yield = HandYield(base_directions=Delta, reach_indices=np.array(kept),
+                                    hand_directions=U, coupling_mass=G.T @ U,
+                                    frequencies=omega, gains=gains)
         self._axes = axes
-        self._deflection0 = state.base_deflection[axes].copy()
-        self._P = np.eye(3) - np.outer(u, u)
-        self._wall = (float(u @ self.K_p @ u), float(u @ self.K_v @ u))
+        self._base0 = state.q[axes].copy()  # the base's coordinates at the first state
+        self._P = np.eye(3) - U @ U.T
+        self._wall = (np.einsum("iw,ij,jw->w", U, self.K_p, U),
+                      np.einsum("iw,ij,jw->w", U, self.K_v, U))
         return self.hand_yield
 
     def reference(self, state: RobotState, t: float) -> np.ndarray:
@@ -179,51 +208,62 @@ class YieldingEndTipTask(EndTipTask):
         y = self.hand_yield
         if y is None:
             return rows
-        u = y.hand_direction
-        force = self.imposed_force
-        G = force.G_b
+        U, Delta, omega = y.hand_directions, y.base_directions, y.frequencies
         J = rows.rows
-        # the coupling mass at this state (the hand direction is the first state's)
-        m_e = float(np.linalg.solve(J @ J.T, J @ (force.rows(state).T @ y.base_direction)) @ u)
-        disp = -float(u @ rows.error)  # x - x_des along u
-        speed = float(u @ state.end_tip_velocity)
+        disp = -(U.T @ rows.error)  # x - x_des along U, m
+        speed = U.T @ state.end_tip_velocity
         K_y, D_y = y.gains
         accel = -K_y * disp - D_y * speed
-        if m_e > 0.0:
-            v_b = state.base_velocity[self._axes]
-            x_b = state.base_deflection[self._axes] - self._deflection0
-            damping = float(y.base_direction @ (G @ v_b))
-            amplitude = float(np.hypot(damping,
-                                       y.frequency * (y.base_direction @ (G @ x_b))))
-            stroke = self.margin * self.tolerance * m_e * y.frequency**2
-            scale = 1.0 if amplitude <= stroke else stroke / amplitude
-            accel += scale * damping / m_e
+        # the coupling mass at this state (the hand directions are the first state's)
+        G = np.linalg.solve(J @ J.T, J @ (self.imposed_force.rows(state).T @ Delta))
+        M = G.T @ U
+        if np.linalg.cond(M) < 1.0 / self.independence:
+            G_b = self.imposed_force.G_b
+            damping = Delta.T @ (G_b @ state.base_velocity[self._axes])
+            shift = Delta.T @ (G_b @ (state.q[self._axes] - self._base0))
+            amplitude = np.hypot(damping, omega * shift)  # of each damping force, N
+            inverse = np.linalg.inv(M)
+            stroke = np.abs(inverse) @ (amplitude / omega**2)  # the hand's, m
+            largest = float(stroke.max())
+            limit = self.margin * self.tolerance
+            scale = 1.0 if largest <= limit else limit / largest
+            accel = accel + scale * (inverse @ damping)
         k0, k1 = self._wall
         high = k0 * (self.tolerance - disp) - k1 * speed
         low = -k0 * (self.tolerance + disp) - k1 * speed
-        accel = min(max(accel, low), high)
-        return TaskRows(self.name, J, rows.drift, self._P @ rows.reference + u * accel,
+        accel = np.minimum(np.maximum(accel, low), high)
+        return TaskRows(self.name, J, rows.drift, self._P @ rows.reference + U @ accel,
                         rows.error)
 
     def compiled_spec(self) -> dict | None:
-        """The plain end-tip task's spec while the task does not yield (the yield
-        itself runs in Python). A controller compiles after the first step, when the
-        reach check has decided."""
-        if self.hand_yield is not None:
+        """The plain end-tip task's spec while the task does not yield; while it does,
+        ``{"kind": "yielding_end_tip", ...}`` with what it chose. A controller compiles
+        after the first step, when the reach check has decided."""
+        if type(self) is not YieldingEndTipTask or self._hold is None or \
+                self._kp is None or self._kv is None:
             return None
-        if type(self) is not YieldingEndTipTask or self._hold is None:
-            return None
-        return {"kind": "end_tip", "S": self.selection, "point": self._hold,
+        spec = {"kind": "end_tip", "S": self.selection, "point": self._hold,
                 "K_p": self._kp, "K_v": self._kv}
+        y = self.hand_yield
+        if y is None:
+            return spec
+        force = self.imposed_force
+        spec.update(kind="yielding_end_tip", U=y.hand_directions, Delta=y.base_directions,
+                    omega=y.frequencies, wall=np.vstack(self._wall),
+                    axes=[int(a) for a in self._axes], G_b=force.G_b, base0=self._base0,
+                    limits=np.array([*y.gains, self.tolerance, self.margin,
+                                     self.independence]))
+        return spec
 
     def describe(self) -> dict:
         out = super().describe()
         out.update(type=type(self).__name__, tolerance=self.tolerance, margin=self.margin)
         y = self.hand_yield
         if y is not None:
-            out["hand_yield"] = {"base_direction": y.base_direction.tolist(),
-                                 "reach_index": y.reach_index,
-                                 "hand_direction": y.hand_direction.tolist(),
-                                 "coupling_mass": y.coupling_mass,
-                                 "frequency": y.frequency, "gains": list(y.gains)}
+            out["hand_yield"] = {"base_directions": y.base_directions.tolist(),
+                                 "reach_indices": y.reach_indices.tolist(),
+                                 "hand_directions": y.hand_directions.tolist(),
+                                 "coupling_mass": y.coupling_mass.tolist(),
+                                 "frequencies": y.frequencies.tolist(),
+                                 "gains": list(y.gains)}
         return out
