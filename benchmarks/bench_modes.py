@@ -15,8 +15,9 @@ late pole is printed too) (50 N, or 12.5 N on the light mount, for
 50 ms at 0.5 s; ``--push-scale`` scales it). Where PIVS's end-tip yields (its
 ``hand_tolerance``, on every x-y-z case here) the spec's push saturates the yield's
 stroke, the decay is then not exponential, and the linearized loop describes the
-motion only once it fits in the stroke: ``--push-scale 0.02`` checks it there. It prints one Markdown row per case with both frequencies and damping
-ratios and their relative differences, the slowest base mode of the arm held rigid
+motion only once it fits in the stroke: ``--push-scale 0.02`` checks it there. It
+prints one Markdown row per case with both frequencies and damping ratios and their
+relative differences, the slowest base mode of the arm held rigid
 (``RigidArm``) beside it, and the largest difference over all cases; the issue's bar is
 20 %.
 

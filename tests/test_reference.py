@@ -131,10 +131,11 @@ def test_pivs_warns_where_the_hand_leaves_vs_no_reach_naming_the_axis(panda_xyz)
     # With the hand held at the README's posture the Panda's self-motion (elbow at the
     # top of its swivel circle) can hardly push the base vertically: the warning names z
     # and the index (0.006 < 0.05), and the closed loop's slowest base mode, mostly z,
-    # keeps about the mount's damping - no worse than the arm held rigid.
+    # keeps about the mount's damping - no worse than the arm held rigid. (Held
+    # exactly: by default the hand yields there, tests/test_tasks_yielding.py.)
     q0 = panda_xyz.equilibrium(ARM)
     v0 = np.zeros(panda_xyz.nv)
-    pivs = fc.PIVS(panda_xyz, directions="xyz")
+    pivs = fc.PIVS(panda_xyz, directions="xyz", hand_tolerance=None)
     pivs.reset()
     with pytest.warns(VSReachWarning, match=r"mostly z\): reach index 0\.00"):
         pivs(0.0, q0, v0, None)
@@ -146,7 +147,7 @@ def test_pivs_warns_where_the_hand_leaves_vs_no_reach_naming_the_axis(panda_xyz)
     rigid = closed_loop_modes(panda_xyz, fc.RigidArm(panda_xyz), q0)
     assert modes.slowest_base_mode().decay_rate >= 0.99 * rigid.slowest_base_mode().decay_rate
     # a threshold of 0 turns the check off
-    quiet = fc.PIVS(panda_xyz, directions="xyz", reach_threshold=0.0)
+    quiet = fc.PIVS(panda_xyz, directions="xyz", reach_threshold=0.0, hand_tolerance=None)
     quiet.reset()
     with warnings.catch_warnings():
         warnings.simplefilter("error", VSReachWarning)

@@ -19,6 +19,8 @@ from flexctrl.studies import arms_run
 from flexctrl.studies.arms import complete
 from flexctrl.tasks import EndTipTask, ImposedForceTask, YieldingEndTipTask
 
+from .conftest import require_native_core
+
 
 def _case(arm: str = "panda", mount: str = "xyz-heavy", seed: int = 0):
     p = complete({"arm": arm, "mount": mount, "push_axis": "z", "posture_seed": seed,
@@ -53,27 +55,30 @@ def test_yields_toward_the_blocked_base_direction(panda_xyz):
     assert isinstance(pivs.end_tip, YieldingEndTipTask)
     assert not _first_step(pivs, robot, q0)  # the blocked direction is handled
     y = pivs.end_tip.hand_yield
-    assert y is not None and y.reach_index < 0.05
-    assert y.reach_index == pytest.approx(pivs.vs_reach[0].index, rel=1e-12)
+    assert y is not None and y.reach_indices.shape == (1,) and y.reach_indices[0] < 0.05
+    assert y.reach_indices[0] == pivs.vs_reach[0].index
     # the base force an arm acceleration imposes, from RNEA at zero velocity: the base
     # rows of RNEA(q, 0, [0, qdd]) - RNEA(q, 0, 0) = H_bm qdd (Eq. (3), gravity cancels)
     state = robot.state(q0)
     J = pivs.end_tip.rows(state)
-    qdd = np.linalg.pinv(J) @ y.hand_direction  # unit end-tip acceleration along u
+    u = y.hand_directions[:, 0]
+    qdd = np.linalg.pinv(J) @ u  # unit end-tip acceleration along u
     model, data = robot.model, robot.model.createData()
     v0 = np.zeros(robot.nv)
     a = np.concatenate((np.zeros(robot.k), qdd))  # the base held: its rows are H_bm qdd
     tau = pin.rnea(model, data, q0, v0, a) - pin.rnea(model, data, q0, v0, np.zeros(robot.nv))
     base_force = tau[:robot.k]
-    assert float(y.base_direction @ base_force) == pytest.approx(y.coupling_mass, rel=1e-9)
-    assert y.coupling_mass > 1.0  # kg: the hand's motion reaches what its self-motion cannot
+    delta = y.base_directions[:, 0]
+    m_e = float(y.coupling_mass[0, 0])
+    assert float(delta @ base_force) == pytest.approx(m_e, rel=1e-9)
+    assert m_e > 1.0  # kg: the hand's motion reaches what its self-motion cannot
     # what the self-motion (hand held) reaches along it is the reach index's share
     Vt = np.linalg.svd(J)[2]
     Z = Vt[3:].T
-    reach = np.linalg.norm(y.base_direction @ state.H_bm @ Z)
+    reach = np.linalg.norm(delta @ state.H_bm @ Z)
     assert reach < 0.05 * np.linalg.norm(state.H_bm, 2)
     # the mode frequency: the Rayleigh quotient of the static shape, near sqrt(K/M)
-    assert 20.0 < y.frequency < 60.0
+    assert 20.0 < y.frequencies[0] < 60.0
 
 
 def test_plain_end_tip_task_where_nothing_is_blocked(panda_xyz):
@@ -203,8 +208,64 @@ def test_reach_matches_level_reach(panda_xyz):
     force = pivs.imposed_force
     A = force.rows(state)
     weakest = level_reach(A, pivs.end_tip.rows(state), force.metric())[0]
-    delta = pivs.end_tip.hand_yield.base_direction
+    delta = pivs.end_tip.hand_yield.base_directions[:, 0]
     W = force.metric()
     expected = W @ W @ weakest.direction
     np.testing.assert_allclose(abs(delta @ expected) / np.linalg.norm(expected), 1.0,
                                rtol=1e-12)
+
+
+def test_the_compiled_yield_is_the_python_yield(panda_xyz):
+    """The C++ step's yielding end-tip task (stack.hpp) against the Python task, through
+    a push that saturates the stroke (the scale and the barrier both act): the same
+    trajectory to round-off (Eigen's LU and SVD instead of LAPACK's: 1e-9 of each
+    signal's range over the run), and the compiled step does run."""
+    require_native_core()
+    robot, q0 = panda_xyz
+    push = Impulse(50.0, 0.5, 0.05, direction=[0.0, 0.0, 1.0])
+    fast, slow = fc.PIVS(robot, directions="xyz"), fc.PIVS(robot, directions="xyz")
+    slow.compiled_step = False
+    runs = [fc.simulate(robot, c, duration=1.5, q0=q0, external_force=push)
+            for c in (fast, slow)]
+    assert fast._compiled is not None and slow._compiled is None
+    assert fast.end_tip.compiled_spec()["kind"] == "yielding_end_tip"
+    a, b = runs
+    hand = np.linalg.norm(a.signals["end_tip_error"], axis=1).max()
+    assert hand > 0.7 * 5e-4  # the stroke's limit was reached: the scale acted
+    for x, y in ((a.q, b.q), (a.v, b.v), (a.tau, b.tau)):
+        span = np.ptp(y, axis=0) + 1e-12
+        assert np.max(np.abs(x - y) / span) < 1e-9
+
+
+def test_two_blocked_directions_share_the_hand(panda_xyz):
+    """Given the two weakest VS directions, the hand yields in the plane that reaches
+    both (a 2 x 2 coupling mass); a push along x then stays within the tolerance in
+    each yield direction and the run completes with the base damped (the energy
+    fraction below the held-exactly run's)."""
+    robot, q0 = panda_xyz
+    K = np.diag(robot.K_b).copy()
+    first = fc.PIVS(robot, directions="xyz")
+    _first_step(first, robot, q0)
+    # a threshold between the second and the third direction's index: two are blocked
+    threshold = 0.5 * (first.vs_reach[1].index + first.vs_reach[2].index)
+    pivs = fc.PIVS(robot, directions="xyz", reach_threshold=threshold)
+    pivs.reset()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", VSReachWarning)
+        pivs.compute(0.0, robot.state(q0))
+    y = pivs.end_tip.hand_yield
+    assert y is not None and y.hand_directions.shape == (3, 2)
+    np.testing.assert_allclose(y.hand_directions.T @ y.hand_directions, np.eye(2), atol=1e-12)
+    assert np.linalg.cond(y.coupling_mass) < 20.0
+    push = Impulse(50.0, 0.5, 0.05, direction=[1.0, 0.0, 0.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", VSReachWarning)
+        traj = fc.simulate(robot, fc.PIVS(robot, directions="xyz", reach_threshold=threshold),
+                           duration=3.0, q0=q0, external_force=push)
+        held = fc.simulate(robot, fc.PIVS(robot, directions="xyz", hand_tolerance=None),
+                           duration=3.0, q0=q0, external_force=push)
+    assert traj.completed
+    error = traj.signals["end_tip_error"] @ y.hand_directions
+    assert np.abs(error).max() <= 1.02 * 5e-4
+    assert arms_run.energy_fraction(traj, K, 0.5, 2.05) < \
+        arms_run.energy_fraction(held, K, 0.5, 2.05)
