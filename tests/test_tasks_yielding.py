@@ -240,8 +240,8 @@ def test_the_compiled_yield_is_the_python_yield(panda_xyz):
 def test_two_blocked_directions_share_the_hand(panda_xyz):
     """Given the two weakest VS directions, the hand yields in the plane that reaches
     both (a 2 x 2 coupling mass); a push along x then stays within the tolerance in
-    each yield direction and the run completes with the base damped (the energy
-    fraction below the held-exactly run's)."""
+    yield direction and the run completes with the base damped (the energy fraction
+    below the held-exactly run's)."""
     robot, q0 = panda_xyz
     K = np.diag(robot.K_b).copy()
     first = fc.PIVS(robot, directions="xyz")
@@ -265,7 +265,8 @@ def test_two_blocked_directions_share_the_hand(panda_xyz):
         held = fc.simulate(robot, fc.PIVS(robot, directions="xyz", hand_tolerance=None),
                            duration=3.0, q0=q0, external_force=push)
     assert traj.completed
-    error = traj.signals["end_tip_error"] @ y.hand_directions
-    assert np.abs(error).max() <= 1.02 * 5e-4
+    # within the tolerance (0.7 mm by default): each direction by 0.7 / sqrt(2) mm
+    hand = np.linalg.norm(traj.signals["end_tip_error"], axis=1).max()
+    assert hand <= 1.02 * fc.controllers.DEFAULT_HAND_TOLERANCE
     assert arms_run.energy_fraction(traj, K, 0.5, 2.05) < \
         arms_run.energy_fraction(held, K, 0.5, 2.05)

@@ -3,6 +3,7 @@
 from .base import Controller, ControlOutput, FeedthroughWarning
 from .computed_torque import computed_torque
 from .defaults import (
+    DEFAULT_HAND_TOLERANCE,
     DEFAULT_K_P,
     DEFAULT_K_V,
     DEFAULT_POSTURE_GAINS,
@@ -21,6 +22,7 @@ from .reference import HandPosture, RigidArm, reference_for
 from .vs import VSController, VSReachWarning
 
 __all__ = [
+    "DEFAULT_HAND_TOLERANCE",
     "DEFAULT_K_P",
     "DEFAULT_K_V",
     "DEFAULT_POSTURE_GAINS",

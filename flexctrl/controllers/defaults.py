@@ -75,15 +75,27 @@ def default_vs_method(robot: FlexibleBaseRobot, rows_above: int, vs_rows: int) -
 #: (:class:`VSReachWarning`): along it, at most 5 % of the base force per unit joint
 #: acceleration that the arm could exert with those tasks free.
 DEFAULT_REACH_THRESHOLD = 0.05
-#: PIVS's default ``hand_tolerance``, m: where the held end-tip blocks a base direction
-#: (reach index below ``DEFAULT_REACH_THRESHOLD``) and the VS rows fit in the joints the
-#: end-tip leaves, the end-tip yields by at most this along the one world direction
-#: that reaches the blocked mode (:class:`~flexctrl.tasks.YieldingEndTipTask`). Half a
-#: millimetre: on the shipped ``arms`` spec's x-y-z mounts it takes the blocked mode
-#: from about the mount's own damping ratio (0.02-0.03) to a mode whose spring energy
-#: is below 0.04 % of its peak 1.5 s after the push in most cases (docs/studies.md), and
-#: it keeps twice that margin inside the 1 mm that "holding the hand" is measured by.
-DEFAULT_HAND_TOLERANCE = 5.0e-4
+#: PIVS's and PFVS's default ``hand_tolerance``, m: where the held end-tip directions
+#: block VS from a base direction (reach index below ``DEFAULT_REACH_THRESHOLD``, or a
+#: direction the damped VS level realizes less than half of) and the VS rows fit in
+#: the joints the end-tip task leaves, the end-tip yields toward it, within this
+#: distance of its held point (:class:`~flexctrl.tasks.YieldingEndTipTask`). On the
+#: shipped ``arms`` spec's 72 x-y-z cases (docs/studies.md) 0.7 mm meets the 0.04 %
+#: energy bar in 68 (0.5 mm in the norm: 64; 0.5 mm per yield direction, up to 0.73 mm
+#: in all: 69), against 27 with the end-tip held exactly, and it keeps 30 % of margin
+#: inside the 1 mm that "holding the hand" is measured by.
+DEFAULT_HAND_TOLERANCE = 7.0e-4
+
+
+def hand_tolerance_value(value: float | None) -> float | None:
+    """A ``hand_tolerance`` checked at the door: a finite length > 0 in m, or None."""
+    if value is None:
+        return None
+    tolerance = float(value)
+    if not np.isfinite(tolerance) or tolerance <= 0.0:
+        raise InputError(f"hand_tolerance must be a positive length in m or None, got "
+                         f"{value!r}")
+    return tolerance
 
 
 def base_axis_indices(robot: FlexibleBaseRobot, axes: Sequence[str | int] | str | None

@@ -188,7 +188,8 @@ def _end_tip(core, level: int, spec: dict) -> None:
 
 
 def _yielding_end_tip(core, level: int, spec: dict) -> None:
-    core.add_yielding_end_tip(level, _f(spec["point"]), _f(spec["K_p"]), _f(spec["K_v"]),
+    core.add_yielding_end_tip(level, _f(spec["S"]), _f(spec["point"]), _f(spec["K_p"]),
+                              _f(spec["K_v"]),
                               _f(spec["U"]), _f(spec["Delta"]), _f(spec["omega"]),
                               _f(spec["wall"]), list(spec["axes"]), _f(spec["G_b"]),
                               _f(spec["base0"]), _f(spec["limits"]))

@@ -16,8 +16,9 @@ from ..model.state import RobotState
 from ..sim.signals import DET_B
 from ..solvers import DampedLevel, SingularityConsistentLevel, StackedPseudoinverse
 from ..solvers.linalg import gram_root
-from ..tasks import PathFollowingTask
+from ..tasks import PathFollowingTask, YieldingPathFollowingTask
 from .defaults import (
+    DEFAULT_HAND_TOLERANCE,
     DEFAULT_K_P,
     DEFAULT_K_V,
     DEFAULT_POSTURE_GAINS,
@@ -25,6 +26,7 @@ from .defaults import (
     DEFAULT_VS_DAMPING_RATIO,
     BaseAcceleration,
     default_vs_method,
+    hand_tolerance_value,
     is_planar,
     posture_level,
 )
@@ -77,6 +79,12 @@ class PFVS(VSController):
         directions: the directions the end-tip task spans (the path's plane or space):
             ``"xy"`` for a planar robot (its end-tip never leaves the x-y plane),
             ``"xyz"`` otherwise (default: chosen so); the same argument as PIVS's.
+        hand_tolerance: m, or None to hold the path's normal directions exactly. Where
+            they block a base direction (its reach index below ``reach_threshold`` at the
+            first state) and the VS rows fit in the joints they leave, the end-tip
+            yields by at most this normal to the path, along the direction that reaches
+            that base mode (:class:`~flexctrl.tasks.YieldingPathFollowingTask`; default
+            0.5 mm, as for :class:`~flexctrl.controllers.PIVS`).
         plane: deprecated: the old name of ``directions``.
     """
 
@@ -94,10 +102,12 @@ class PFVS(VSController):
                  vs_method: SingularityConsistentLevel | DampedLevel | None = None,
                  base_acceleration: BaseAcceleration = "predicted",
                  reach_threshold: float = DEFAULT_REACH_THRESHOLD,
+                 hand_tolerance: float | None = DEFAULT_HAND_TOLERANCE,
                  damping: float | None = None, rank_threshold: float | None = None,
                  plane: str | ArrayLike | None = None) -> None:
         plane = _directions(robot, directions, plane)
-        path = PathFollowingTask(path_point, path_tangent, K_p=K_p, K_v=K_v, plane=plane)
+        path: PathFollowingTask = PathFollowingTask(path_point, path_tangent, K_p=K_p, K_v=K_v,
+                                                    plane=plane)
         posture_tasks = posture_level(robot, path.dimension, posture, posture_gains)
         if (posture is None and vs_method is None) or damping or rank_threshold is not None:
             # the old spelling of the paper's law (one release): no posture level and
@@ -119,6 +129,11 @@ class PFVS(VSController):
             return
         force = imposed_force_task(robot, g_b, f_m_des, v_b_des, vs_axes, static_load,
                                    vs_damping_ratio)
+        tolerance = hand_tolerance_value(hand_tolerance)
+        if tolerance is not None:
+            if force.dimension <= robot.n - path.dimension:  # where the VS rows fit
+                path = YieldingPathFollowingTask(force, tolerance, path_point, path_tangent,
+                                                 K_p=K_p, K_v=K_v, plane=plane)
         method = vs_method if vs_method is not None else default_vs_method(
             robot, path.dimension, force.dimension)
         # the whole-plane end-tip task is only measured (det A, errors), never solved
@@ -168,7 +183,8 @@ class PFVS(VSController):
                 :class:`~flexctrl.solvers.StackedPseudoinverse`).
         """
         plane = _directions(robot, directions, plane)
-        path = PathFollowingTask(path_point, path_tangent, K_p=K_p, K_v=K_v, plane=plane)
+        path: PathFollowingTask = PathFollowingTask(path_point, path_tangent, K_p=K_p, K_v=K_v,
+                                                    plane=plane)
         self = cls.__new__(cls)
         self._paper_law(robot, path, path_point, plane, g_b=g_b, f_m_des=f_m_des,
                         v_b_des=v_b_des, vs_axes=vs_axes, static_load=static_load,

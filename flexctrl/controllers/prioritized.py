@@ -33,6 +33,7 @@ from .defaults import (
     BaseAcceleration,
     base_axis_indices,
     default_vs_method,
+    hand_tolerance_value,
     is_planar,
     posture_level,
 )
@@ -96,8 +97,8 @@ class _PrioritizedVS(VSController):
         force = imposed_force_task(robot, g_b, f_m_des, v_b_des, vs_axes, static_load,
                                    vs_damping_ratio)
         if self._yields(robot, end_tip, force, target, orientation, hand_tolerance):
-            assert hand_tolerance is not None
-            end_tip = YieldingEndTipTask(force, hand_tolerance, target, K_p=K_p, K_v=K_v)
+            end_tip = YieldingEndTipTask(force, float(hand_tolerance or 0.0), target,
+                                         K_p=K_p, K_v=K_v)
         hand: list[Task] = [end_tip]
         if orientation is not None and orientation is not False:
             hand.append(EndTipOrientationTask(None if orientation is True else orientation,
@@ -121,12 +122,8 @@ class _PrioritizedVS(VSController):
         rows that fit in the joints it leaves (where they do not, least squares leaves
         directions out whatever the end-tip does). Whether it does yield is decided at
         the first state, by the VS rows' reach."""
-        if hand_tolerance is None or not self.end_tip_first:
+        if hand_tolerance_value(hand_tolerance) is None or not self.end_tip_first:
             return False
-        hand_tolerance = float(hand_tolerance)
-        if not np.isfinite(hand_tolerance) or hand_tolerance <= 0.0:
-            raise InputError(f"hand_tolerance must be a positive length in m or None, got "
-                             f"{hand_tolerance!r}")
         if end_tip.selection.shape != (3, 3) or not np.array_equal(end_tip.selection,
                                                                     np.eye(3)):
             return False

@@ -37,6 +37,7 @@ from ..sim.signals import (
     QDD_REF,
 )
 from ..solvers import (
+    DampedLevel,
     HierarchicalSolver,
     ReachDirection,
     SingularityConsistentSolver,
@@ -255,14 +256,20 @@ class VSController(Controller):
         axes = [self.robot.base_coordinate_names[i].removeprefix("flex_") for i in
                 (range(self.robot.k) if vs.axes is None else vs.axes)]
         weak = [r for r in self.vs_reach if r.index < self.reach_threshold]
-        hand = self.end_tip
-        if isinstance(hand, YieldingEndTipTask):
-            # the end-tip yields to reach the weakest one, if it is the only task above
-            if weak and [t for lv in self.levels[:level] for t in lv] == [hand]:
-                chosen = hand.yield_toward(state, [r.direction for r in weak],
-                                           [r.index for r in weak], force.metric)
-                if chosen is not None:
-                    weak = [r for r in weak if r.index not in chosen.reach_indices]
+        above_tasks = [t for lv in self.levels[:level] for t in lv]
+        if len(above_tasks) == 1 and isinstance(above_tasks[0], YieldingEndTipTask):
+            # the end-tip task above VS yields toward what VS reaches too little
+            hand = above_tasks[0]
+            method = self.solver.methods[level] if isinstance(self.solver,
+                                                              HierarchicalSolver) else None
+            damping = method.damping if isinstance(method, DampedLevel) else 0.0
+            blocked = [r for r in self.vs_reach if r.index < self.reach_threshold
+                       or hand.reaches_too_little(r.singular_value, damping)]
+            chosen = hand.yield_toward(state, [r.direction for r in blocked],
+                                       [r.index for r in blocked], force.metric) \
+                if blocked else None
+            if chosen is not None:
+                weak = [r for r in weak if r.index not in chosen.reach_indices]
         if weak:
             text = "; ".join(
                 " ".join(f"{c:+.2f} {a}" for c, a in zip(r.direction, axes, strict=True)

@@ -15,7 +15,7 @@ void register_stack() {
       .def("add_end_tip", &VSStack::add_end_tip,
            bp::args("self", "level", "S", "point", "kp", "kv"))
       .def("add_yielding_end_tip", &VSStack::add_yielding_end_tip,
-           bp::args("self", "level", "point", "kp", "kv", "U", "Delta", "omega", "wall",
+           bp::args("self", "level", "S", "point", "kp", "kv", "U", "Delta", "omega", "wall",
                     "axes", "G", "deflection0", "limits"))
       .def("add_imposed_force", &VSStack::add_imposed_force,
            bp::args("self", "level", "axes", "G", "diagonal", "v_des", "load", "metric"))

@@ -44,7 +44,7 @@ struct Task {
   std::optional<Mat> metric;
   // posture: nominal (the arm's nq - k coordinates), K_p, K_v (n)
   Vector nominal;
-  // an end-tip task that yields (YieldingEndTipTask, S = I): hand directions U (3 x w),
+  // an end-tip task that yields (YieldingEndTipTask): hand directions U (h x w, in S's rows),
   // blocked base directions Delta (m x w) over the base axes `axes`, their modes'
   // frequencies omega (w), the barrier's gains wall (2 x w), G_b (m x m), the base's
   // coordinates over the axes at the first state (base0), and [K_y, D_y, tolerance,
@@ -111,7 +111,7 @@ public:
   }
 
   // YieldingEndTipTask while it yields (its hand_yield, tests/test_controllers_fused.py)
-  void add_yielding_end_tip(int level, const Vector &point, const Vector &kp,
+  void add_yielding_end_tip(int level, const Matrix &S, const Vector &point, const Vector &kp,
                             const Vector &kv, const Matrix &U, const Matrix &Delta,
                             const Vector &omega, const Matrix &wall, const bp::list &axes,
                             const Matrix &G, const Vector &base0,
@@ -124,14 +124,15 @@ public:
       t.axes.push_back(a);
     }
     const Eigen::Index m = static_cast<Eigen::Index>(t.axes.size());
-    if (point.size() != 3 || kp.size() != 3 || kv.size() != 3 || U.rows() != 3 || w < 1 ||
-        w > 3 || Delta.rows() != m || Delta.cols() != w || omega.size() != w ||
+    const Eigen::Index h = S.rows();
+    if (S.cols() != 3 || point.size() != 3 || kp.size() != h || kv.size() != h ||
+        U.rows() != h || w < 1 || w > h || Delta.rows() != m || Delta.cols() != w || omega.size() != w ||
         wall.rows() != 2 || wall.cols() != w || G.rows() != m || G.cols() != m ||
         base0.size() != m || limits.size() != 5)
-      throw std::invalid_argument("yielding end tip: point, K_p, K_v (3), U (3 x w), Delta "
-                                  "(m x w), omega (w), wall (2 x w), G_b (m x m), "
-                                  "base0 (m), limits (5)");
-    t.S = Mat::Identity(3, 3);
+      throw std::invalid_argument("yielding end tip: S (h x 3), point (3), K_p, K_v (h), U "
+                                  "(h x w), Delta (m x w), omega (w), wall (2 x w), G_b "
+                                  "(m x m), base0 (m), limits (5)");
+    t.S = S;
     t.point = point;
     t.kp = kp;
     t.kv = kv;
@@ -143,7 +144,7 @@ public:
     t.G_yield = G;
     t.base0 = base0;
     t.limits = limits;
-    t.dimension = 3;
+    t.dimension = h;
     add(level, std::move(t));
   }
 
@@ -367,7 +368,7 @@ private:
     const Mat &U = t.U, &Delta = t.Delta;
     const Mat &J = r.A;
     const Vector disp = -(U.transpose() * r.error);
-    const Vector speed = U.transpose() * kernel_.velocity();
+    const Vector speed = U.transpose() * (t.S * kernel_.velocity());
     Vector accel = -K_y * disp - D_y * speed;
     const Matrix H_bm = kernel_.coupling();
     Mat A(m, J.cols());
@@ -402,7 +403,8 @@ private:
       const double low = -t.wall(0, i) * (tolerance + disp[i]) - t.wall(1, i) * speed[i];
       accel[i] = std::min(std::max(accel[i], low), high);
     }
-    r.reference = (Mat::Identity(3, 3) - U * U.transpose()) * r.reference + U * accel;
+    r.reference = (Mat::Identity(U.rows(), U.rows()) - U * U.transpose()) * r.reference +
+                  U * accel;
   }
 
   StateKernel kernel_;

@@ -9,7 +9,7 @@ from .path_following import PathFollowingTask, normal_directions
 from .posture import PostureTask
 from .targets import EndTipTarget, HoldPosition, QuinticSegment
 from .task import Task, TaskRows
-from .yielding_end_tip import HandYield, YieldingEndTipTask
+from .yielding_end_tip import HandYield, YieldingEndTipTask, YieldingPathFollowingTask
 
 __all__ = [
     "EndTipOrientationTask",
@@ -24,6 +24,7 @@ __all__ = [
     "Task",
     "TaskRows",
     "YieldingEndTipTask",
+    "YieldingPathFollowingTask",
     "normal_directions",
     "world_directions",
 ]

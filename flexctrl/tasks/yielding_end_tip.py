@@ -14,7 +14,8 @@ from ..errors import InputError
 from ..model.state import RobotState
 from .end_tip import EndTipTask
 from .imposed_force import ImposedForceTask
-from .targets import EndTipTarget
+from .path_following import PathFollowingTask, normal_directions
+from .targets import EndTipTarget, HoldPosition
 from .task import TaskRows
 
 
@@ -29,9 +30,10 @@ class HandYield:
             end-tip leaves (almost) out of the arm's reach.
         reach_indices: their reach indices with the whole end-tip held
             (:func:`~flexctrl.solvers.level_reach`), each in [0, 1].
-        hand_directions: the world directions U (3 x w, orthonormal columns) along which
-            the end-tip yields: the span of :math:`(J_e J_e^T)^{-1} J_e H_{bm}^T \\Delta`,
-            the end-tip accelerations that push the base along :math:`\\Delta`.
+        hand_directions: the world directions (3 x w, orthonormal columns) along which
+            the end-tip yields, :math:`S^T U` within the task's directions S, U the span
+            of :math:`(J J^T)^{-1} J H_{bm}^T \\Delta` (J = S J_e the task's rows): the
+            end-tip accelerations that push the base along :math:`\\Delta`.
         coupling_mass: :math:`M_e = \\Delta^T H_{bm} J_e^+ U` (w x w), kg: the base
             force along each blocked direction per unit end-tip acceleration along each
             of U (N per m/s^2), at the first state.
@@ -64,11 +66,12 @@ class YieldingEndTipTask(EndTipTask):
     :math:`F / (m_e \\omega^2)`; the task caps that at ``margin * tolerance``.
 
     **At the first state** of a run the controller takes the VS rows' reach with the
-    whole end-tip held (:class:`~flexctrl.controllers.VSController`'s reach check). If
-    the weakest direction's index is below its ``reach_threshold`` it calls
+    whole end-tip held (:class:`~flexctrl.controllers.VSController`'s reach check). The
+    directions whose index is below its ``reach_threshold``, or that its damped VS level
+    would realize less than ``realized_share`` of (:meth:`reaches_too_little`), go to
     :meth:`yield_toward`, and the task yields from the next step on
-    (:attr:`hand_yield`); otherwise it is the plain :class:`EndTipTask` (same
-    arithmetic, bit for bit).
+    (:attr:`hand_yield`); where there are none it is the plain :class:`EndTipTask`
+    (same arithmetic, bit for bit).
 
     **Yielding.** With y the end-tip's displacement along u from the held point (m),
     the reference is the end-tip task's in the directions orthogonal to u, and along u
@@ -90,7 +93,9 @@ class YieldingEndTipTask(EndTipTask):
     (a second-order control barrier function with the end-tip task's own K_p, K_v)
     clips :math:`\\ddot y^{ref}` to
     :math:`[-K_p(\\text{tol} + y) - K_v \\dot y,\\; K_p(\\text{tol} - y) - K_v \\dot y]`,
-    which keeps :math:`|y| \\le` ``tolerance``.
+    which keeps :math:`|y| \\le` ``tolerance``. With w blocked directions (up to the
+    task's rows) y, u and the coupling mass become vectors and a w x w matrix, and each
+    direction's bound is tol / sqrt(w), so that the end-tip stays within ``tolerance``.
 
     The levels below (the VS level in the end-tip's null space) see the end-tip's
     motion along u in the drift and rows they already have, and take up what it does
@@ -99,7 +104,8 @@ class YieldingEndTipTask(EndTipTask):
     Args:
         imposed_force: the stack's imposed-force task (its :math:`G_b`, axes and
             static load; evaluated by the stack, read here).
-        tolerance: the largest end-tip displacement along u, m (> 0).
+        tolerance: the largest end-tip displacement from the held point, m (> 0): in
+            each of the w yield directions at most tolerance / sqrt(w).
         target: a world point (3,) to hold, m, or None to hold the first state's
             end-tip (a moving target needs :class:`EndTipTask`).
         K_p, K_v: the end-tip gains (1/s^2, 1/s), as for :class:`EndTipTask`.
@@ -110,8 +116,14 @@ class YieldingEndTipTask(EndTipTask):
             their matrix above this share of the largest (dimensionless); the same bound
             on the coupling mass's conditioning (below 1/independence) applies at each
             step, else the end-tip is only brought back.
+        realized_share: the end-tip also yields toward the directions a damped VS level
+            realizes less than this share of (:meth:`reaches_too_little`; in [0, 1),
+            dimensionless; 0.5: where the level's damping exceeds the direction's
+            singular value).
         yield_gains: (K_y 1/s^2, D_y 1/s) of the servo along U, or None for a quarter of
             the slowest blocked mode's frequency, critically damped.
+        directions: the world directions S the task holds (``"xyz"``; it yields within
+            them).
         name: name used in logs.
     """
 
@@ -119,12 +131,13 @@ class YieldingEndTipTask(EndTipTask):
                  target: EndTipTarget | ArrayLike | None = None, *,
                  K_p: ArrayLike = 4.0e4, K_v: ArrayLike = 3.0e2,
                  margin: float = 0.7, independence: float = 0.05,
+                 realized_share: float = 0.5,
                  yield_gains: tuple[float, float] | None = None,
-                 name: str = "end_tip") -> None:
+                 directions: str | ArrayLike = "xyz", name: str = "end_tip") -> None:
         if not isinstance(imposed_force, ImposedForceTask):
-            raise InputError("YieldingEndTipTask needs the stack's ImposedForceTask, got "
-                             f"{type(imposed_force).__name__}")
-        super().__init__(target, K_p=K_p, K_v=K_v, directions="xyz", name=name)
+            raise InputError(f"{type(self).__name__} needs the stack's ImposedForceTask, "
+                             f"got {type(imposed_force).__name__}")
+        EndTipTask.__init__(self, target, K_p=K_p, K_v=K_v, directions=directions, name=name)
         if self.target is not None and self._hold is None:
             raise InputError("YieldingEndTipTask holds a point: give a world point (3,) "
                              "or None, or use EndTipTask for a moving target")
@@ -134,6 +147,9 @@ class YieldingEndTipTask(EndTipTask):
         if self.margin > 1.0:
             raise InputError(f"margin must be in (0, 1], got {margin!r}")
         self.independence = _checks.positive(independence, "independence")
+        self.realized_share = _checks.nonnegative(realized_share, "realized_share")
+        if self.realized_share >= 1.0:
+            raise InputError(f"realized_share must be in [0, 1), got {realized_share!r}")
         if yield_gains is not None:
             yield_gains = (_checks.positive(yield_gains[0], "yield_gains[0]"),
                            _checks.positive(yield_gains[1], "yield_gains[1]"))
@@ -144,6 +160,15 @@ class YieldingEndTipTask(EndTipTask):
     def reset(self, state0: RobotState | None = None) -> None:
         super().reset(state0)
         self.hand_yield = None
+
+    def reaches_too_little(self, singular_value: float, damping: float) -> bool:
+        """Whether a damped VS level (``damping``, dimensionless) realizes less than
+        ``realized_share`` of its damping along a direction of normalized singular value
+        ``singular_value`` (:func:`~flexctrl.solvers.level_reach`): it meets it by
+        :math:`\\sigma^2 / (\\sigma^2 + \\lambda^2)`. Such directions are yielded to as well
+        as those below the controller's reach threshold."""
+        s2, l2 = singular_value**2, damping**2
+        return s2 + l2 > 0.0 and s2 < self.realized_share * (s2 + l2)
 
     def yield_toward(self, state: RobotState, directions: Sequence[np.ndarray],
                      indices: Sequence[float], metric: np.ndarray | None
@@ -160,19 +185,20 @@ class YieldingEndTipTask(EndTipTask):
         force = self.imposed_force
         J = self.rows(state)
         A = force.rows(state)
+        rows = J.shape[0]
         # reach's direction is W^-1 u_i for the left singular vector u_i of W A Z; the
         # base-force functional that the null space Z cannot move is W u_i = W^2 d
         W = np.eye(A.shape[0]) if metric is None else np.asarray(metric, dtype=float)
         chosen: list[np.ndarray] = []
         kept: list[float] = []
-        G = np.zeros((3, 0))
+        G = np.zeros((rows, 0))
         for d, index in zip(directions, indices, strict=True):
             delta = W @ (W @ np.asarray(d, dtype=float))
             delta /= np.linalg.norm(delta)
             g = np.linalg.solve(J @ J.T, J @ (A.T @ delta))
             trial = np.column_stack((G, g))
             sv = np.linalg.svd(trial, compute_uv=False)
-            if trial.shape[1] > 3 or not sv[-1] > self.independence * sv[0]:
+            if trial.shape[1] > rows or not sv[-1] > self.independence * sv[0]:
                 continue
             G = trial
             chosen.append(delta)
@@ -180,7 +206,7 @@ class YieldingEndTipTask(EndTipTask):
         if not chosen:
             return None
         Delta = np.column_stack(chosen)
-        U = np.linalg.svd(G, full_matrices=False)[0]  # orthonormal basis of span(G)
+        U = np.linalg.svd(G, full_matrices=False)[0]  # span(G), in the task's rows
         k = np.arange(state.robot.k)
         axes = k if force.axes is None else k[force.axes]
         K = state.robot.K_b[np.ix_(axes, axes)]
@@ -191,11 +217,15 @@ class YieldingEndTipTask(EndTipTask):
         slowest = float(omega.min())
         gains = self.yield_gains or ((slowest / 4.0) ** 2, 2.0 * slowest / 4.0)
         self.hand_yield = HandYield(base_directions=Delta, reach_indices=np.array(kept),
-                                    hand_directions=U, coupling_mass=G.T @ U,
+                                    hand_directions=self.selection.T @ U,
+                                    coupling_mass=G.T @ U,
                                     frequencies=omega, gains=gains)
         self._axes = axes
         self._base0 = state.q[axes].copy()  # the base's coordinates at the first state
-        self._P = np.eye(3) - U @ U.T
+        self._U = U
+        self._P = np.eye(rows) - U @ U.T
+        # each of the w directions by tolerance / sqrt(w): the end-tip within tolerance
+        self._bound = self.tolerance / np.sqrt(U.shape[1])
         self._wall = (np.einsum("iw,ij,jw->w", U, self.K_p, U),
                       np.einsum("iw,ij,jw->w", U, self.K_v, U))
         return self.hand_yield
@@ -208,10 +238,10 @@ class YieldingEndTipTask(EndTipTask):
         y = self.hand_yield
         if y is None:
             return rows
-        U, Delta, omega = y.hand_directions, y.base_directions, y.frequencies
+        U, Delta, omega = self._U, y.base_directions, y.frequencies
         J = rows.rows
         disp = -(U.T @ rows.error)  # x - x_des along U, m
-        speed = U.T @ state.end_tip_velocity
+        speed = U.T @ self._select(state.end_tip_velocity)
         K_y, D_y = y.gains
         accel = -K_y * disp - D_y * speed
         # the coupling mass at this state (the hand directions are the first state's)
@@ -225,12 +255,12 @@ class YieldingEndTipTask(EndTipTask):
             inverse = np.linalg.inv(M)
             stroke = np.abs(inverse) @ (amplitude / omega**2)  # the hand's, m
             largest = float(stroke.max())
-            limit = self.margin * self.tolerance
+            limit = self.margin * self._bound
             scale = 1.0 if largest <= limit else limit / largest
             accel = accel + scale * (inverse @ damping)
         k0, k1 = self._wall
-        high = k0 * (self.tolerance - disp) - k1 * speed
-        low = -k0 * (self.tolerance + disp) - k1 * speed
+        high = k0 * (self._bound - disp) - k1 * speed
+        low = -k0 * (self._bound + disp) - k1 * speed
         accel = np.minimum(np.maximum(accel, low), high)
         return TaskRows(self.name, J, rows.drift, self._P @ rows.reference + U @ accel,
                         rows.error)
@@ -239,7 +269,8 @@ class YieldingEndTipTask(EndTipTask):
         """The plain end-tip task's spec while the task does not yield; while it does,
         ``{"kind": "yielding_end_tip", ...}`` with what it chose. A controller compiles
         after the first step, when the reach check has decided."""
-        if type(self) is not YieldingEndTipTask or self._hold is None or \
+        if type(self) not in (YieldingEndTipTask, YieldingPathFollowingTask) or \
+                self._hold is None or \
                 self._kp is None or self._kv is None:
             return None
         spec = {"kind": "end_tip", "S": self.selection, "point": self._hold,
@@ -248,10 +279,10 @@ class YieldingEndTipTask(EndTipTask):
         if y is None:
             return spec
         force = self.imposed_force
-        spec.update(kind="yielding_end_tip", U=y.hand_directions, Delta=y.base_directions,
+        spec.update(kind="yielding_end_tip", U=self._U, Delta=y.base_directions,
                     omega=y.frequencies, wall=np.vstack(self._wall),
                     axes=[int(a) for a in self._axes], G_b=force.G_b, base0=self._base0,
-                    limits=np.array([*y.gains, self.tolerance, self.margin,
+                    limits=np.array([*y.gains, self._bound, self.margin,
                                      self.independence]))
         return spec
 
@@ -267,3 +298,29 @@ class YieldingEndTipTask(EndTipTask):
                                  "frequencies": y.frequencies.tolist(),
                                  "gains": list(y.gains)}
         return out
+
+
+class YieldingPathFollowingTask(YieldingEndTipTask, PathFollowingTask):
+    """The path-following task of Eq. (15) (:class:`PathFollowingTask`: the end-tip held
+    normal to a straight path, free along it) that yields by at most ``tolerance``
+    normal to the path where the held normal directions block the imposed-force task
+    from a base direction; the yield is :class:`YieldingEndTipTask`'s, in the path's
+    normal directions.
+
+    Args:
+        imposed_force, tolerance, margin, independence, yield_gains: as for
+            :class:`YieldingEndTipTask`.
+        point, tangent, K_p, K_v, plane, name: as for :class:`PathFollowingTask`.
+    """
+
+    def __init__(self, imposed_force: ImposedForceTask, tolerance: float,
+                 point: ArrayLike | None, tangent: ArrayLike, K_p: ArrayLike, K_v: ArrayLike,
+                 plane: str | ArrayLike = "xy", *, margin: float = 0.7,
+                 independence: float = 0.05, yield_gains: tuple[float, float] | None = None,
+                 name: str = "path_following") -> None:
+        t = np.asarray(tangent, dtype=float)
+        self.tangent = t / np.linalg.norm(t)
+        super().__init__(imposed_force, tolerance, None if point is None else
+                         HoldPosition(point), K_p=K_p, K_v=K_v, margin=margin,
+                         independence=independence, yield_gains=yield_gains,
+                         directions=normal_directions(tangent, plane), name=name)
