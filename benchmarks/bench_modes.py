@@ -63,10 +63,17 @@ def case(arm: str, seed: int, controller: str, duration: float,
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", VSReachWarning)
         modes = closed_loop_modes(robot, _controller(robot, controller, damping), q0)
+        first = _controller(robot, controller, damping)
+        first.reset()
+        first.compute(0.0, robot.state(q0))  # the first step decides the end-tip yield
+        yields = any(getattr(t, "hand_yield", None) is not None for t in first.tasks)
         # the oscillating base modes; where VS damps them so well that their base share
-        # falls below 0.2, those above 0.02
-        share = 0.2 if modes.base_modes(0.2) else 0.02
-        slow = modes.slowest_base_mode(min_share=share)
+        # falls below 0.2, those above 0.02. Where the end-tip yields, the base's motion
+        # spreads over modes damped so well that they are real or share little: the
+        # slowest of every mode with a base share of at least 0.02
+        share = 0.2 if modes.base_modes(0.2) and not yields else 0.02
+        oscillating = not yields and bool(modes.base_modes(share))
+        slow = modes.slowest_base_mode(min_share=share, oscillating=oscillating)
         axis = arms.MOUNTS[mount].axes[slow.dominant_axis]
         p = arms.complete({**p, "push_axis": axis,
                            "push": push_scale * (12.5 if mount.endswith("light") else 50.0)})

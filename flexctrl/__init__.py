@@ -77,6 +77,7 @@ from .tasks import (  # noqa: E402
     Task,
     TaskRows,
     YieldingEndTipTask,
+    YieldingPathFollowingTask,
 )
 from .views.figures import vs_figure  # noqa: E402
 
@@ -137,6 +138,7 @@ __all__ = [
     "VSMetrics",
     "VSReachWarning",
     "YieldingEndTipTask",
+    "YieldingPathFollowingTask",
     "Zero",
     "analysis",
     "closed_loop_modes",
