@@ -14,12 +14,17 @@ import flexctrl as fc
 from flexctrl.controllers import RigidArm, VSReachWarning, reference_for
 from flexctrl.errors import InputError
 from flexctrl.sim.profiles import Impulse
-from flexctrl.solvers import level_reach
 from flexctrl.studies import arms_run
 from flexctrl.studies.arms import complete
 from flexctrl.tasks import EndTipTask, ImposedForceTask, YieldingEndTipTask
 
 from .conftest import require_native_core
+
+
+def native_available() -> bool:
+    from flexctrl import native
+
+    return native.load() is not None
 
 
 def _case(arm: str = "panda", mount: str = "xyz-heavy", seed: int = 0):
@@ -33,16 +38,22 @@ def _case(arm: str = "panda", mount: str = "xyz-heavy", seed: int = 0):
 @pytest.fixture(scope="module")
 def panda_xyz():
     """The Panda on the arms spec's x-y-z heavy mount at its documented posture: with
-    the hand held, base direction -0.43 x + 0.90 z has reach index 0.005."""
+    the hand held, base direction -0.45 x + 0.89 z has reach index 0.006."""
     return _case()
 
 
 def _first_step(controller, robot, q0):
+    """A run's first step, as the simulator calls it (the state with the controller's
+    own base acceleration: predicted by default); the reach warnings it raised."""
     controller.reset()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        controller.compute(0.0, robot.state(q0))
+        controller(0.0, q0, np.zeros(robot.nv), None)
     return [w for w in caught if issubclass(w.category, VSReachWarning)]
+
+
+def _predicted(robot, q0):
+    return robot.state(q0, None, "predicted")
 
 
 def test_yields_toward_the_blocked_base_direction(panda_xyz):
@@ -59,8 +70,8 @@ def test_yields_toward_the_blocked_base_direction(panda_xyz):
     assert y.reach_indices[0] == pivs.vs_reach[0].index
     # the base force an arm acceleration imposes, from RNEA at zero velocity: the base
     # rows of RNEA(q, 0, [0, qdd]) - RNEA(q, 0, 0) = H_bm qdd (Eq. (3), gravity cancels)
-    state = robot.state(q0)
-    J = pivs.end_tip.rows(state)
+    state = _predicted(robot, q0)
+    J = pivs.end_tip.rows(state)  # the generalized rows J_e + J_eb G the step used
     u = y.hand_directions[:, 0]
     qdd = np.linalg.pinv(J) @ u  # unit end-tip acceleration along u
     model, data = robot.model, robot.model.createData()
@@ -89,7 +100,8 @@ def test_plain_end_tip_task_where_nothing_is_blocked(panda_xyz):
     pivs = fc.PIVS(robot, directions="xyz", reach_threshold=0.0)
     _first_step(pivs, robot, q0)
     assert isinstance(pivs.end_tip, YieldingEndTipTask) and pivs.end_tip.hand_yield is None
-    assert pivs.compile() is not None
+    if native_available():
+        assert pivs.compile() is not None
     force = ImposedForceTask(None, k=robot.k, static_load="initial", damping_ratio=1.0)
     task = YieldingEndTipTask(force, 5e-4)
     plain = EndTipTask(None, 4e4, 3e2, directions="xyz")
@@ -163,7 +175,7 @@ def test_held_exactly_still_warns(panda_xyz):
     pivs = fc.PIVS(robot, directions="xyz", hand_tolerance=None)
     assert type(pivs.end_tip) is EndTipTask
     caught = _first_step(pivs, robot, q0)
-    assert len(caught) == 1 and "reach index 0.00525" in str(caught[0].message)
+    assert len(caught) == 1 and "reach index 0.00609" in str(caught[0].message)
 
 
 def test_where_pivs_does_not_yield(panda_xyz):
@@ -198,21 +210,26 @@ def test_task_arguments_are_checked(panda_xyz):
             np.zeros(3), np.ones(3), 0.0, 1.0))
 
 
-def test_reach_matches_level_reach(panda_xyz):
-    """The blocked direction is level_reach's weakest with the hand held, mapped to the
-    force functional W^2 d (the one the null space cannot move)."""
+def test_the_blocked_functional_is_what_the_null_space_cannot_move(panda_xyz):
+    """The blocked direction is a base-force functional delta with delta^T H_bm Z ~ 0 on
+    the hand's null space Z, with the imposed-force task's metric (G_b^-1/2) and without
+    one (a singular G_b: level_reach then normalizes the rows, and so must the yield):
+    checked directly, not through level_reach's formula."""
     robot, q0 = panda_xyz
-    pivs = fc.PIVS(robot, directions="xyz")
-    _first_step(pivs, robot, q0)
-    state = robot.state(q0)
-    force = pivs.imposed_force
-    A = force.rows(state)
-    weakest = level_reach(A, pivs.end_tip.rows(state), force.metric())[0]
-    delta = pivs.end_tip.hand_yield.base_directions[:, 0]
-    W = force.metric()
-    expected = W @ W @ weakest.direction
-    np.testing.assert_allclose(abs(delta @ expected) / np.linalg.norm(expected), 1.0,
-                               rtol=1e-12)
+    state = _predicted(robot, q0)
+    for g_b in (None, [2687.0, 0.0, 2687.0]):
+        pivs = fc.PIVS(robot, directions="xyz", g_b=g_b)
+        _first_step(pivs, robot, q0)
+        y = pivs.end_tip.hand_yield
+        assert y is not None, g_b
+        delta = y.base_directions[:, 0]
+        J = pivs.end_tip.rows(state)
+        Z = np.linalg.svd(J)[2][3:].T
+        A = pivs.imposed_force.rows(state)
+        scale = np.linalg.norm(A, axis=1).max()
+        # the self-motion's reach along delta, per unit joint acceleration, against the
+        # arm's strongest: the blocked direction's index (below 0.05) or less
+        assert np.linalg.norm(delta @ A @ Z) < 0.05 * scale, g_b
 
 
 def test_the_compiled_yield_is_the_python_yield(panda_xyz):
@@ -231,7 +248,8 @@ def test_the_compiled_yield_is_the_python_yield(panda_xyz):
     assert fast.end_tip.compiled_spec()["kind"] == "yielding_end_tip"
     a, b = runs
     hand = np.linalg.norm(a.signals["end_tip_error"], axis=1).max()
-    assert hand > 0.7 * 5e-4  # the stroke's limit was reached: the scale acted
+    tolerance = fc.controllers.DEFAULT_HAND_TOLERANCE
+    assert hand > 0.9 * 0.7 * tolerance  # the stroke's limit (margin 0.7) was reached
     for x, y in ((a.q, b.q), (a.v, b.v), (a.tau, b.tau)):
         span = np.ptp(y, axis=0) + 1e-12
         assert np.max(np.abs(x - y) / span) < 1e-9
@@ -239,34 +257,87 @@ def test_the_compiled_yield_is_the_python_yield(panda_xyz):
 
 def test_two_blocked_directions_share_the_hand(panda_xyz):
     """Given the two weakest VS directions, the hand yields in the plane that reaches
-    both (a 2 x 2 coupling mass); a push along x then stays within the tolerance in
-    yield direction and the run completes with the base damped (the energy fraction
-    below the held-exactly run's)."""
+    both (a 2 x 2 coupling mass); under a push along x the run (compiled where the core
+    is) keeps the hand within the tolerance and completes with the base damped (the
+    energy fraction below the held-exactly run's)."""
     robot, q0 = panda_xyz
     K = np.diag(robot.K_b).copy()
     first = fc.PIVS(robot, directions="xyz")
     _first_step(first, robot, q0)
     # a threshold between the second and the third direction's index: two are blocked
     threshold = 0.5 * (first.vs_reach[1].index + first.vs_reach[2].index)
+    push = Impulse(50.0, 0.5, 0.05, direction=[1.0, 0.0, 0.0])
     pivs = fc.PIVS(robot, directions="xyz", reach_threshold=threshold)
-    pivs.reset()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", VSReachWarning)
-        pivs.compute(0.0, robot.state(q0))
-    y = pivs.end_tip.hand_yield
+        traj = fc.simulate(robot, pivs, duration=3.0, q0=q0, external_force=push)
+        held = fc.simulate(robot, fc.PIVS(robot, directions="xyz", hand_tolerance=None),
+                           duration=3.0, q0=q0, external_force=push)
+    y = pivs.end_tip.hand_yield  # what the run decided at its first step
     assert y is not None and y.hand_directions.shape == (3, 2)
     np.testing.assert_allclose(y.hand_directions.T @ y.hand_directions, np.eye(2), atol=1e-12)
     assert np.linalg.cond(y.coupling_mass) < 20.0
-    push = Impulse(50.0, 0.5, 0.05, direction=[1.0, 0.0, 0.0])
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", VSReachWarning)
-        traj = fc.simulate(robot, fc.PIVS(robot, directions="xyz", reach_threshold=threshold),
-                           duration=3.0, q0=q0, external_force=push)
-        held = fc.simulate(robot, fc.PIVS(robot, directions="xyz", hand_tolerance=None),
-                           duration=3.0, q0=q0, external_force=push)
     assert traj.completed
     # within the tolerance (0.7 mm by default): each direction by 0.7 / sqrt(2) mm
     hand = np.linalg.norm(traj.signals["end_tip_error"], axis=1).max()
-    assert hand <= 1.02 * fc.controllers.DEFAULT_HAND_TOLERANCE
+    assert hand <= 1.01 * fc.controllers.DEFAULT_HAND_TOLERANCE
     assert arms_run.energy_fraction(traj, K, 0.5, 2.05) < \
         arms_run.energy_fraction(held, K, 0.5, 2.05)
+
+
+def test_a_hard_push_meets_the_barrier(panda_xyz):
+    """A 500 N push (ten times the study's) along z: the scale alone would not keep the
+    hand within the stroke, the barrier (critically damped, with the hand's stiffness)
+    does once the push is over (from 50 ms after it): along the yield direction within
+    1 % of the tolerance (measured: 0.13 %; an underdamped barrier, with the hand's own
+    K_v, went 0.5 % over, and 8.7 % during the push against 6.0 %). While the push
+    acts the controller does not know it (the predicted base acceleration leaves it
+    out), and the hand is pushed off its reference as a hand held exactly is: the
+    excursion beyond the bound is at most twice the held-exactly run's error."""
+    robot, q0 = panda_xyz
+    push = Impulse(500.0, 0.5, 0.05, direction=[0.0, 0.0, 1.0])
+    pivs = fc.PIVS(robot, directions="xyz", hand_tolerance=5e-4)
+    traj = fc.simulate(robot, pivs, duration=1.5, q0=q0, external_force=push)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", VSReachWarning)
+        held = fc.simulate(robot, fc.PIVS(robot, directions="xyz", hand_tolerance=None),
+                           duration=1.5, q0=q0, external_force=push)
+    assert traj.completed and held.completed
+    along = np.abs(traj.signals["end_tip_error"] @ pivs.end_tip.hand_yield.hand_directions)
+    after = traj.t >= 0.6  # ten of the barrier loop's 5 ms time constants after the push
+    assert 0.9 * 5e-4 < along[after].max() <= 1.01 * 5e-4
+    pushed = np.linalg.norm(held.signals["end_tip_error"], axis=1).max()
+    assert along.max() <= 5e-4 + 2.0 * pushed
+
+
+def test_pfvs_yields_normal_to_its_path(panda_xyz):
+    """PFVS on the Panda's x-y-z mount: with the path's normals (y, z) held, the VS
+    level reaches a base direction by less than half of its damping, so the end-tip
+    yields within the path's normal plane (the y-z plane for a path along x); a push
+    along z is damped below the issue's 0.04 % while PFVS held exactly keeps more."""
+    robot, q0 = panda_xyz
+    pfvs = fc.PFVS(robot)
+    assert isinstance(pfvs.tasks[0], fc.tasks.YieldingPathFollowingTask)
+    _first_step(pfvs, robot, q0)
+    y = pfvs.tasks[0].hand_yield
+    assert y is not None
+    np.testing.assert_allclose(y.hand_directions[0], 0.0, atol=1e-12)  # nothing along x
+    K = np.diag(robot.K_b).copy()
+    push = Impulse(50.0, 0.5, 0.05, direction=[0.0, 0.0, 1.0])
+    runs = [fc.simulate(robot, c, duration=3.0, q0=q0, external_force=push)
+            for c in (fc.PFVS(robot), fc.PFVS(robot, hand_tolerance=None))]
+    yielding, held = (arms_run.energy_fraction(r, K, 0.5, 2.05) for r in runs)
+    assert yielding < 4e-4 and yielding < held
+    normal = runs[0].signals["end_tip_error"][:, 1:]  # from the path point: y, z
+    assert np.linalg.norm(normal, axis=1).max() <= 1.01 * fc.controllers.DEFAULT_HAND_TOLERANCE
+
+
+def test_no_yield_with_a_desired_force_or_base_velocity(panda_xyz):
+    """With F_m^des or V_b^des the imposed-force task's reference is not the damping
+    alone, which is what the yield realizes: the hand is then held exactly (and the
+    reach warning says so)."""
+    robot, q0 = panda_xyz
+    for kwargs in ({"f_m_des": [1.0, 0.0, 0.0]}, {"v_b_des": [0.0, 0.0, 1e-3]}):
+        pivs = fc.PIVS(robot, directions="xyz", **kwargs)
+        assert len(_first_step(pivs, robot, q0)) == 1
+        assert pivs.end_tip.hand_yield is None

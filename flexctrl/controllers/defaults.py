@@ -81,9 +81,10 @@ DEFAULT_REACH_THRESHOLD = 0.05
 #: the joints the end-tip task leaves, the end-tip yields toward it, within this
 #: distance of its held point (:class:`~flexctrl.tasks.YieldingEndTipTask`). On the
 #: shipped ``arms`` spec's 72 x-y-z cases (docs/studies.md) 0.7 mm meets the 0.04 %
-#: energy bar in 68 (0.5 mm in the norm: 64; 0.5 mm per yield direction, up to 0.73 mm
-#: in all: 69), against 27 with the end-tip held exactly, and it keeps 30 % of margin
-#: inside the 1 mm that "holding the hand" is measured by.
+#: energy bar in 68, against 27 with the end-tip held exactly (an earlier variant of the
+#: yield, with an underdamped barrier: 64 at 0.5 mm in the norm, 69 at 0.5 mm per yield
+#: direction, up to 0.73 mm in all), and it keeps 30 % of margin inside the 1 mm that
+#: "holding the hand" is measured by.
 DEFAULT_HAND_TOLERANCE = 7.0e-4
 
 

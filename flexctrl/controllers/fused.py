@@ -10,10 +10,11 @@ and the measured base acceleration's feedthrough is checked), the controller han
 rest of the run to :func:`compile_step`: the same arithmetic, statement by statement,
 in C++, so that the two paths agree to round-off (``tests/test_controllers_fused.py``
 checks 1e-12 per step). It applies where every task says how
-(:meth:`~flexctrl.tasks.Task.compiled_spec`: an end-tip task holding a fixed point, an
-imposed-force task without a desired-force profile, a posture) on a robot that is
-not a free flyer (continuous joints included), and where the C++ core is available
-(``FLEXCTRL_NATIVE=0`` turns it off). Anything else runs the Python step, as before.
+(:meth:`~flexctrl.tasks.Task.compiled_spec`: an end-tip task holding a fixed point, one
+that yields (:class:`~flexctrl.tasks.YieldingEndTipTask`), an imposed-force task
+without a desired-force profile, a posture) on a robot that is not a free flyer
+(continuous joints included), and where the C++ core is available (``FLEXCTRL_NATIVE=0``
+turns it off). Anything else runs the Python step, as before.
 """
 
 from __future__ import annotations

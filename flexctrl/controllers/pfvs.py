@@ -80,11 +80,12 @@ class PFVS(VSController):
             ``"xy"`` for a planar robot (its end-tip never leaves the x-y plane),
             ``"xyz"`` otherwise (default: chosen so); the same argument as PIVS's.
         hand_tolerance: m, or None to hold the path's normal directions exactly. Where
-            they block a base direction (its reach index below ``reach_threshold`` at the
-            first state) and the VS rows fit in the joints they leave, the end-tip
-            yields by at most this normal to the path, along the direction that reaches
-            that base mode (:class:`~flexctrl.tasks.YieldingPathFollowingTask`; default
-            0.5 mm, as for :class:`~flexctrl.controllers.PIVS`).
+            they block VS from base directions at the first state (reach index below
+            ``reach_threshold``, or realized by the damped VS level by less than half)
+            and the VS rows fit in the joints they leave, the end-tip yields normal to
+            the path toward them, within this distance of the path
+            (:class:`~flexctrl.tasks.YieldingPathFollowingTask`; default 0.7 mm; the
+            same conditions as for :class:`~flexctrl.controllers.PIVS`).
         plane: deprecated: the old name of ``directions``.
     """
 

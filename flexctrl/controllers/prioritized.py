@@ -260,13 +260,15 @@ class PIVS(_PrioritizedVS):
             first state for base directions whose reach index is below this
             (dimensionless, default 0.05; see :class:`~flexctrl.controllers.VSController`).
         hand_tolerance: m, or None to hold the end-tip exactly. Where the held end-tip
-            blocks a base direction (its reach index below ``reach_threshold`` at the
-            first state) and the VS rows fit in the joints the end-tip leaves, the
-            end-tip yields by at most this along the one world direction that reaches
-            that base mode (:class:`~flexctrl.tasks.YieldingEndTipTask`; default
-            0.5 mm, :data:`~flexctrl.controllers.defaults.DEFAULT_HAND_TOLERANCE`).
-            Only for an end-tip held at a point in x, y and z, without an orientation
-            task; elsewhere the end-tip is held exactly.
+            blocks VS from base directions at the first state (reach index below
+            ``reach_threshold``, or realized by the damped VS level by less than half,
+            :meth:`~flexctrl.tasks.YieldingEndTipTask.reaches_too_little`) and the VS rows
+            fit in the joints the end-tip leaves, the end-tip yields toward them, within
+            this distance of its held point (:class:`~flexctrl.tasks.YieldingEndTipTask`;
+            default 0.7 mm, :data:`~flexctrl.controllers.DEFAULT_HAND_TOLERANCE`). Only
+            for an end-tip held at a point in x, y and z without an orientation task, and
+            F_m^des = 0, V_b^des = 0; ``reach_threshold=0`` (no reach check) holds it
+            exactly too. RLVS does not use it (its end-tip is below VS).
         beta_max: deprecated: the old spelling of :meth:`paper`.
     """
 
@@ -288,7 +290,8 @@ class RLVS(_PrioritizedVS):
     :math:`f_m^{des} = 0` and :math:`g_b = 0` this is reactionless motion: the arm
     imposes no force on the base (beyond its static load).
 
-    Args: as for :class:`PIVS`.
+    Args: as for :class:`PIVS` (but ``hand_tolerance``: the end-tip is below VS here, and
+        it never yields).
     """
 
     end_tip_first = False

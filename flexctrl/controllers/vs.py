@@ -264,12 +264,12 @@ class VSController(Controller):
                                                               HierarchicalSolver) else None
             damping = method.damping if isinstance(method, DampedLevel) else 0.0
             blocked = [r for r in self.vs_reach if r.index < self.reach_threshold
-                       or hand.reaches_too_little(r.singular_value, damping)]
-            chosen = hand.yield_toward(state, [r.direction for r in blocked],
-                                       [r.index for r in blocked], force.metric) \
-                if blocked else None
+                       or hand.reaches_too_little(r.singular_value, r.index, damping)]
+            chosen = hand.yield_toward(state, [r.functional for r in blocked],
+                                       [r.index for r in blocked]) if blocked else None
             if chosen is not None:
-                weak = [r for r in weak if r.index not in chosen.reach_indices]
+                taken = [blocked[i] for i in chosen.taken]
+                weak = [r for r in weak if not any(r is t for t in taken)]
         if weak:
             text = "; ".join(
                 " ".join(f"{c:+.2f} {a}" for c, a in zip(r.direction, axes, strict=True)

@@ -47,8 +47,8 @@ struct Task {
   // an end-tip task that yields (YieldingEndTipTask): hand directions U (h x w, in S's rows),
   // blocked base directions Delta (m x w) over the base axes `axes`, their modes'
   // frequencies omega (w), the barrier's gains wall (2 x w), G_b (m x m), the base's
-  // coordinates over the axes at the first state (base0), and [K_y, D_y, tolerance,
-  // margin, independence]
+  // coordinates over the axes at the first state (base0), and [K_y, D_y, bound (the
+  // tolerance / sqrt(w) of each direction), margin, independence]
   bool yields = false;
   Mat U, Delta, wall, G_yield;
   Vector omega, base0, limits;
@@ -110,7 +110,7 @@ public:
     add(level, std::move(t));
   }
 
-  // YieldingEndTipTask while it yields (its hand_yield, tests/test_controllers_fused.py)
+  // YieldingEndTipTask while it yields (its hand_yield; tests/test_tasks_yielding.py)
   void add_yielding_end_tip(int level, const Matrix &S, const Vector &point, const Vector &kp,
                             const Vector &kv, const Matrix &U, const Matrix &Delta,
                             const Vector &omega, const Matrix &wall, const bp::list &axes,
@@ -363,7 +363,7 @@ private:
   // YieldingEndTipTask.evaluate's reference along U, statement by statement
   void yield_reference(const Task &t, Rows &r, const ConstRef &q, const ConstRef &v) const {
     const Eigen::Index m = static_cast<Eigen::Index>(t.axes.size());
-    const double K_y = t.limits[0], D_y = t.limits[1], tolerance = t.limits[2],
+    const double K_y = t.limits[0], D_y = t.limits[1], bound = t.limits[2],
                  margin = t.limits[3], independence = t.limits[4];
     const Mat &U = t.U, &Delta = t.Delta;
     const Mat &J = r.A;
@@ -394,13 +394,13 @@ private:
       const Mat inverse = M.inverse();
       const Vector stroke = inverse.cwiseAbs() * amplitude.cwiseQuotient(t.omega.cwiseAbs2());
       const double largest = stroke.maxCoeff();
-      const double limit = margin * tolerance;
+      const double limit = margin * bound;
       const double scale = largest <= limit ? 1.0 : limit / largest;
       accel += scale * (inverse * damping);
     }
     for (Eigen::Index i = 0; i < accel.size(); ++i) {
-      const double high = t.wall(0, i) * (tolerance - disp[i]) - t.wall(1, i) * speed[i];
-      const double low = -t.wall(0, i) * (tolerance + disp[i]) - t.wall(1, i) * speed[i];
+      const double high = t.wall(0, i) * (bound - disp[i]) - t.wall(1, i) * speed[i];
+      const double low = -t.wall(0, i) * (bound + disp[i]) - t.wall(1, i) * speed[i];
       accel[i] = std::min(std::max(accel[i], low), high);
     }
     r.reference = (Mat::Identity(U.rows(), U.rows()) - U * U.transpose()) * r.reference +

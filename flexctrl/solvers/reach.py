@@ -33,11 +33,16 @@ class ReachDirection:
         index: the reach index :math:`\\rho` in [0, 1].
         singular_value: :math:`\\sigma` of the weighted, projected rows
             (dimensionless: the weighted rows are normalized).
+        functional: the task-space functional (m,), unit length, that the motions left
+            to the level move least: :math:`W^T u_i` for the left singular vector
+            :math:`u_i` (``direction`` is :math:`W^{-1} u_i`); for the imposed-force task,
+            the base-force component the levels above leave out of reach.
     """
 
     direction: np.ndarray
     index: float
     singular_value: float
+    functional: np.ndarray
 
     @property
     def dominant(self) -> int:
@@ -87,8 +92,10 @@ def level_reach(rows: np.ndarray, above: np.ndarray | None,
     for i in range(m):
         d = Winv @ U[:, i]
         d = d / np.linalg.norm(d)
+        f = W.T @ U[:, i]
+        f = f / np.linalg.norm(f)
         if d[np.argmax(np.abs(d))] < 0:
-            d = -d
+            d, f = -d, -f
         out.append(ReachDirection(direction=d, index=float(sig[i] / full) if full else 0.0,
-                                  singular_value=float(sig[i])))
+                                  singular_value=float(sig[i]), functional=f))
     return tuple(sorted(out, key=lambda r: r.index))

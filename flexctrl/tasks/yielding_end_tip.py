@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike
 from .. import _checks
 from ..errors import InputError
 from ..model.state import RobotState
+from ..sim.profiles import Zero
 from .end_tip import EndTipTask
 from .imposed_force import ImposedForceTask
 from .path_following import PathFollowingTask, normal_directions
@@ -41,6 +42,7 @@ class HandYield:
             excites (the Rayleigh quotient of its static deflection shape
             :math:`K_b^{-1}\\delta_i`).
         gains: the soft servo (K 1/s^2, D 1/s) that brings the end-tip back along U.
+        taken: the positions, in the list the controller gave, of the directions taken.
     """
 
     base_directions: np.ndarray
@@ -49,11 +51,12 @@ class HandYield:
     coupling_mass: np.ndarray
     frequencies: np.ndarray
     gains: tuple[float, float]
+    taken: tuple[int, ...] = ()
 
 
 class YieldingEndTipTask(EndTipTask):
     """The end-tip task of Eq. (6), holding a point, that lets the end-tip yield by at
-    most ``tolerance`` along one world direction u where the held end-tip blocks the
+    most ``tolerance`` along the world directions U where the held end-tip blocks the
     imposed-force task (Eq. (5)) from a base direction.
 
     **Why.** With the end-tip held in x, y and z, the arm's remaining motion (its
@@ -63,7 +66,8 @@ class YieldingEndTipTask(EndTipTask):
     end-tip's own acceleration along u pushes the base along :math:`\\delta` with the
     coupling mass :math:`m_e = \\delta^T H_{bm} J_e^+ u` (kg). Damping the mode at
     :math:`\\omega` with a force of amplitude F moves the end-tip by about
-    :math:`F / (m_e \\omega^2)`; the task caps that at ``margin * tolerance``.
+    :math:`F / (m_e \\omega^2)`; the task caps that at ``margin`` times each direction's
+    bound (``tolerance`` / sqrt(w) for w directions).
 
     **At the first state** of a run the controller takes the VS rows' reach with the
     whole end-tip held (:class:`~flexctrl.controllers.VSController`'s reach check). The
@@ -119,7 +123,9 @@ class YieldingEndTipTask(EndTipTask):
         realized_share: the end-tip also yields toward the directions a damped VS level
             realizes less than this share of (:meth:`reaches_too_little`; in [0, 1),
             dimensionless; 0.5: where the level's damping exceeds the direction's
-            singular value).
+            singular value), among those of reach index below ``realized_index``
+            (dimensionless, 0.25: the end-tip's other directions stay held where the
+            self-motion reaches the base well, whatever the VS level's damping).
         yield_gains: (K_y 1/s^2, D_y 1/s) of the servo along U, or None for a quarter of
             the slowest blocked mode's frequency, critically damped.
         directions: the world directions S the task holds (``"xyz"``; it yields within
@@ -131,7 +137,7 @@ class YieldingEndTipTask(EndTipTask):
                  target: EndTipTarget | ArrayLike | None = None, *,
                  K_p: ArrayLike = 4.0e4, K_v: ArrayLike = 3.0e2,
                  margin: float = 0.7, independence: float = 0.05,
-                 realized_share: float = 0.5,
+                 realized_share: float = 0.5, realized_index: float = 0.25,
                  yield_gains: tuple[float, float] | None = None,
                  directions: str | ArrayLike = "xyz", name: str = "end_tip") -> None:
         if not isinstance(imposed_force, ImposedForceTask):
@@ -150,6 +156,7 @@ class YieldingEndTipTask(EndTipTask):
         self.realized_share = _checks.nonnegative(realized_share, "realized_share")
         if self.realized_share >= 1.0:
             raise InputError(f"realized_share must be in [0, 1), got {realized_share!r}")
+        self.realized_index = _checks.nonnegative(realized_index, "realized_index")
         if yield_gains is not None:
             yield_gains = (_checks.positive(yield_gains[0], "yield_gains[0]"),
                            _checks.positive(yield_gains[1], "yield_gains[1]"))
@@ -161,40 +168,43 @@ class YieldingEndTipTask(EndTipTask):
         super().reset(state0)
         self.hand_yield = None
 
-    def reaches_too_little(self, singular_value: float, damping: float) -> bool:
+    def reaches_too_little(self, singular_value: float, index: float, damping: float) -> bool:
         """Whether a damped VS level (``damping``, dimensionless) realizes less than
         ``realized_share`` of its damping along a direction of normalized singular value
-        ``singular_value`` (:func:`~flexctrl.solvers.level_reach`): it meets it by
-        :math:`\\sigma^2 / (\\sigma^2 + \\lambda^2)`. Such directions are yielded to as well
-        as those below the controller's reach threshold."""
+        ``singular_value`` and reach ``index`` below ``realized_index`` (the level meets
+        it by :math:`\\sigma^2 / (\\sigma^2 + \\lambda^2)`; above ``realized_index`` the
+        self-motion reaches it, and a lower damping serves it better than the end-tip).
+        Such directions are yielded to as well as those below the controller's reach
+        threshold."""
         s2, l2 = singular_value**2, damping**2
-        return s2 + l2 > 0.0 and s2 < self.realized_share * (s2 + l2)
+        return index < self.realized_index and s2 + l2 > 0.0 and \
+            s2 < self.realized_share * (s2 + l2)
 
-    def yield_toward(self, state: RobotState, directions: Sequence[np.ndarray],
-                     indices: Sequence[float], metric: np.ndarray | None
-                     ) -> HandYield | None:
+    def yield_toward(self, state: RobotState, functionals: Sequence[np.ndarray],
+                     indices: Sequence[float]) -> HandYield | None:
         """Start yielding for the blocked base directions the controller found at the
         first state (:class:`~flexctrl.controllers.VSController`'s reach check: the
-        directions of the VS rows' reach below its threshold, weakest first, with their
-        ``indices``, in the imposed-force task's ``metric``), from this state on. The
-        end-tip has three directions: it takes the blocked directions in turn while its
-        motion reaches each independently of those before. Returns what it chose, or
-        None where the end-tip's motion reaches none of them."""
-        if state.robot.free_flyer:
-            return None  # a floating base has no mount modes to damp
+        base-force ``functionals`` of the VS rows' reach that it counts as blocked,
+        :attr:`~flexctrl.solvers.ReachDirection.functional`, weakest first, with their
+        reach ``indices``), from this state on. The end-tip takes them in turn while its
+        motion reaches each independently of those before (at most its rows). Returns
+        what it chose, or None where it does not yield: a free-flying base (no mount
+        modes), an imposed-force task with a desired force or base velocity (its
+        reference is then not the damping alone), or none of them reached."""
         force = self.imposed_force
+        if state.robot.free_flyer or type(force.f_m_des) is not Zero or \
+                np.any(force.v_b_des != 0.0):
+            return None
         J = self.rows(state)
         A = force.rows(state)
         rows = J.shape[0]
-        # reach's direction is W^-1 u_i for the left singular vector u_i of W A Z; the
-        # base-force functional that the null space Z cannot move is W u_i = W^2 d
-        W = np.eye(A.shape[0]) if metric is None else np.asarray(metric, dtype=float)
         chosen: list[np.ndarray] = []
         kept: list[float] = []
+        taken: list[int] = []
         G = np.zeros((rows, 0))
-        for d, index in zip(directions, indices, strict=True):
-            delta = W @ (W @ np.asarray(d, dtype=float))
-            delta /= np.linalg.norm(delta)
+        for i, (functional, index) in enumerate(zip(functionals, indices, strict=True)):
+            delta = np.asarray(functional, dtype=float)
+            delta = delta / np.linalg.norm(delta)
             g = np.linalg.solve(J @ J.T, J @ (A.T @ delta))
             trial = np.column_stack((G, g))
             sv = np.linalg.svd(trial, compute_uv=False)
@@ -203,6 +213,7 @@ class YieldingEndTipTask(EndTipTask):
             G = trial
             chosen.append(delta)
             kept.append(float(index))
+            taken.append(i)
         if not chosen:
             return None
         Delta = np.column_stack(chosen)
@@ -219,15 +230,18 @@ class YieldingEndTipTask(EndTipTask):
         self.hand_yield = HandYield(base_directions=Delta, reach_indices=np.array(kept),
                                     hand_directions=self.selection.T @ U,
                                     coupling_mass=G.T @ U,
-                                    frequencies=omega, gains=gains)
+                                    frequencies=omega, gains=gains, taken=tuple(taken))
         self._axes = axes
         self._base0 = state.q[axes].copy()  # the base's coordinates at the first state
         self._U = U
         self._P = np.eye(rows) - U @ U.T
         # each of the w directions by tolerance / sqrt(w): the end-tip within tolerance
         self._bound = self.tolerance / np.sqrt(U.shape[1])
-        self._wall = (np.einsum("iw,ij,jw->w", U, self.K_p, U),
-                      np.einsum("iw,ij,jw->w", U, self.K_v, U))
+        # the barrier's loop: the end-tip's stiffness, at least critically damped (an
+        # underdamped one overshoots the bound: by 2.6 % at the default gains)
+        stiffness = np.einsum("iw,ij,jw->w", U, self.K_p, U)
+        self._wall = (stiffness, np.maximum(np.einsum("iw,ij,jw->w", U, self.K_v, U),
+                                            2.0 * np.sqrt(stiffness)))
         return self.hand_yield
 
     def reference(self, state: RobotState, t: float) -> np.ndarray:
