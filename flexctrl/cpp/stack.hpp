@@ -118,16 +118,12 @@ public:
                             const Vector &limits) {
     const Eigen::Index w = U.cols();
     Task t{END_TIP};
-    for (bp::ssize_t i = 0; i < bp::len(axes); ++i) {
-      const Eigen::Index a = bp::extract<Eigen::Index>(axes[i]);
-      if (a < 0 || a >= kernel_.k()) throw std::invalid_argument("base axis out of range");
-      t.axes.push_back(a);
-    }
+    t.axes = base_axes(axes);
     const Eigen::Index m = static_cast<Eigen::Index>(t.axes.size());
     const Eigen::Index h = S.rows();
     if (S.cols() != 3 || point.size() != 3 || kp.size() != h || kv.size() != h ||
-        U.rows() != h || w < 1 || w > h || Delta.rows() != m || Delta.cols() != w || omega.size() != w ||
-        wall.rows() != 2 || wall.cols() != w || G.rows() != m || G.cols() != m ||
+        U.rows() != h || w < 1 || w > h || Delta.rows() != m || Delta.cols() != w ||
+        omega.size() != w || wall.rows() != 2 || wall.cols() != w || G.rows() != m || G.cols() != m ||
         base0.size() != m || limits.size() != 5)
       throw std::invalid_argument("yielding end tip: S (h x 3), point (3), K_p, K_v (h), U "
                                   "(h x w), Delta (m x w), omega (w), wall (2 x w), G_b "
@@ -151,11 +147,7 @@ public:
   void add_imposed_force(int level, const bp::list &axes, const Matrix &G, bool diagonal,
                          const Vector &v_des, const Vector &load, const Matrix &metric) {
     Task t{IMPOSED_FORCE};
-    for (bp::ssize_t i = 0; i < bp::len(axes); ++i) {
-      const Eigen::Index a = bp::extract<Eigen::Index>(axes[i]);
-      if (a < 0 || a >= kernel_.k()) throw std::invalid_argument("base axis out of range");
-      t.axes.push_back(a);
-    }
+    t.axes = base_axes(axes);
     const Eigen::Index m = static_cast<Eigen::Index>(t.axes.size());
     if (G.rows() != m || G.cols() != m || v_des.size() != m ||
         (load.size() != 0 && load.size() != m) ||
@@ -304,6 +296,17 @@ public:
   }
 
 private:
+  // base coordinate indices from a Python list, each checked against k
+  std::vector<Eigen::Index> base_axes(const bp::list &axes) const {
+    std::vector<Eigen::Index> out;
+    for (bp::ssize_t i = 0; i < bp::len(axes); ++i) {
+      const Eigen::Index a = bp::extract<Eigen::Index>(axes[i]);
+      if (a < 0 || a >= kernel_.k()) throw std::invalid_argument("base axis out of range");
+      out.push_back(a);
+    }
+    return out;
+  }
+
   void add(int level, Task task) {
     if (level < 0 || level >= static_cast<int>(levels_.size()))
       throw std::invalid_argument("level index out of range");
