@@ -341,3 +341,17 @@ def test_no_yield_with_a_desired_force_or_base_velocity(panda_xyz):
         pivs = fc.PIVS(robot, directions="xyz", **kwargs)
         assert len(_first_step(pivs, robot, q0)) == 1
         assert pivs.end_tip.hand_yield is None
+
+
+def test_the_printed_stack_says_what_the_hand_may_do_and_does(panda_xyz):
+    """print(controller): before a run, that the hand may yield and by how much; after
+    its first step, along which world direction and for which reach index."""
+    robot, q0 = panda_xyz
+    pivs = fc.PIVS(robot, directions="xyz", hand_tolerance=4e-4)
+    assert "yields up to 0.4 mm where it blocks VS" in repr(pivs)
+    _first_step(pivs, robot, q0)
+    text = repr(pivs)
+    u = pivs.end_tip.hand_yield.hand_directions[:, 0]
+    assert f"yields up to 0.4 mm along [{u[0]:+.2f}, {u[1]:+.2f}, {u[2]:+.2f}]" in text
+    assert "reach index 0.00609" in text
+    assert "yields" not in repr(fc.PIVS(robot, directions="xyz", hand_tolerance=None))

@@ -239,6 +239,8 @@ class VSController(Controller):
             rows = sum(t.dimension for t in level)
             tasks = " + ".join(t.name for t in level)
             lines.append(f"  {i}. {tasks} ({rows} rows)" + (f": {method!r}" if method else ""))
+            lines += [f"     {t.name}: {t.yield_summary()}" for t in level
+                      if isinstance(t, YieldingEndTipTask)]
         return "\n".join(lines)
 
 

@@ -244,6 +244,19 @@ class YieldingEndTipTask(EndTipTask):
                                             2.0 * np.sqrt(stiffness)))
         return self.hand_yield
 
+    def yield_summary(self) -> str:
+        """One line on the yield: what it may do before a run, what it does after its
+        first step (for ``print(controller)``)."""
+        y = self.hand_yield
+        if y is None:
+            return (f"yields up to {1e3 * self.tolerance:g} mm where it blocks VS (decided "
+                    "at a run's first step; none so far)")
+        hand = "; ".join("[" + ", ".join(f"{c:+.2f}" for c in u) + "]"
+                         for u in y.hand_directions.T)
+        return (f"yields up to {1e3 * self.tolerance:g} mm along {hand} (world), for "
+                f"{y.hand_directions.shape[1]} blocked base direction(s) of reach index "
+                + ", ".join(f"{i:.3g}" for i in y.reach_indices))
+
     def reference(self, state: RobotState, t: float) -> np.ndarray:
         return self.evaluate(state, t).reference
 
