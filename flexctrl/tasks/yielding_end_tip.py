@@ -94,10 +94,12 @@ class YieldingEndTipTask(EndTipTask):
     falls linearly instead of exponentially, the most a bounded stroke can remove).
     :math:`K_y, D_y` is a slow servo (a quarter of :math:`\\omega`, critically damped):
     slower than the mode, so that it does not undo the damping. Last, a barrier
-    (a second-order control barrier function with the end-tip task's own K_p, K_v)
-    clips :math:`\\ddot y^{ref}` to
-    :math:`[-K_p(\\text{tol} + y) - K_v \\dot y,\\; K_p(\\text{tol} - y) - K_v \\dot y]`,
-    which keeps :math:`|y| \\le` ``tolerance``. With w blocked directions (up to the
+    (a second-order control barrier function with the end-tip's stiffness K_p along u
+    and the damping :math:`D_w = \\max(K_v, 2\\sqrt{K_p})`, at least critical: an
+    underdamped one overshoots the bound) clips :math:`\\ddot y^{ref}` to
+    :math:`[-K_p(\\text{tol} + y) - D_w \\dot y,\\; K_p(\\text{tol} - y) - D_w \\dot y]`,
+    which keeps :math:`|y| \\le` ``tolerance`` (once the push is over: the controller
+    does not know an external force while it acts). With w blocked directions (up to the
     task's rows) y, u and the coupling mass become vectors and a w x w matrix, and each
     direction's bound is tol / sqrt(w), so that the end-tip stays within ``tolerance``.
 
