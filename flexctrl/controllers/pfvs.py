@@ -131,9 +131,8 @@ class PFVS(VSController):
         force = imposed_force_task(robot, g_b, f_m_des, v_b_des, vs_axes, static_load,
                                    vs_damping_ratio)
         tolerance = hand_tolerance_value(hand_tolerance)
-        if tolerance is not None:
-            if force.dimension <= robot.n - path.dimension:  # where the VS rows fit
-                path = YieldingPathFollowingTask(force, tolerance, path_point, path_tangent,
+        if tolerance is not None and force.dimension <= robot.n - path.dimension:
+            path = YieldingPathFollowingTask(force, tolerance, path_point, path_tangent,
                                                  K_p=K_p, K_v=K_v, plane=plane)
         method = vs_method if vs_method is not None else default_vs_method(
             robot, path.dimension, force.dimension)
@@ -184,8 +183,7 @@ class PFVS(VSController):
                 :class:`~flexctrl.solvers.StackedPseudoinverse`).
         """
         plane = _directions(robot, directions, plane)
-        path: PathFollowingTask = PathFollowingTask(path_point, path_tangent, K_p=K_p, K_v=K_v,
-                                                    plane=plane)
+        path = PathFollowingTask(path_point, path_tangent, K_p=K_p, K_v=K_v, plane=plane)
         self = cls.__new__(cls)
         self._paper_law(robot, path, path_point, plane, g_b=g_b, f_m_des=f_m_des,
                         v_b_des=v_b_des, vs_axes=vs_axes, static_load=static_load,

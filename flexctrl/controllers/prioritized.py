@@ -96,9 +96,10 @@ class _PrioritizedVS(VSController):
         end_tip = end_tip_task(robot, target, K_p, K_v, directions)
         force = imposed_force_task(robot, g_b, f_m_des, v_b_des, vs_axes, static_load,
                                    vs_damping_ratio)
-        if self._yields(robot, end_tip, force, target, orientation, hand_tolerance):
-            end_tip = YieldingEndTipTask(force, float(hand_tolerance or 0.0), target,
-                                         K_p=K_p, K_v=K_v)
+        tolerance = self._yield_tolerance(robot, end_tip, force, target, orientation,
+                                          hand_tolerance)
+        if tolerance is not None:
+            end_tip = YieldingEndTipTask(force, tolerance, target, K_p=K_p, K_v=K_v)
         hand: list[Task] = [end_tip]
         if orientation is not None and orientation is not False:
             hand.append(EndTipOrientationTask(None if orientation is True else orientation,
@@ -114,24 +115,25 @@ class _PrioritizedVS(VSController):
         super().__init__(robot, levels, end_tip=end_tip, imposed_force=force, name=self.label,
                          base_acceleration=base_acceleration, reach_threshold=reach_threshold)
 
-    def _yields(self, robot: FlexibleBaseRobot, end_tip: EndTipTask,
-                force: ImposedForceTask, target: Target, orientation,
-                hand_tolerance: float | None) -> bool:
-        """Whether the end-tip task may yield (:class:`YieldingEndTipTask`): PIVS with
-        a ``hand_tolerance``, the end-tip held at a point in x, y and z alone, and VS
-        rows that fit in the joints it leaves (where they do not, least squares leaves
-        directions out whatever the end-tip does). Whether it does yield is decided at
-        the first state, by the VS rows' reach."""
-        if hand_tolerance_value(hand_tolerance) is None or not self.end_tip_first:
-            return False
+    def _yield_tolerance(self, robot: FlexibleBaseRobot, end_tip: EndTipTask,
+                         force: ImposedForceTask, target: Target, orientation,
+                         hand_tolerance: float | None) -> float | None:
+        """The checked ``hand_tolerance`` (m) where the end-tip task may yield
+        (:class:`YieldingEndTipTask`), else None: PIVS, the end-tip held at a point in
+        x, y and z alone, and VS rows that fit in the joints it leaves (where they do
+        not, least squares leaves directions out whatever the end-tip does). Whether it
+        does yield is decided at the first state, by the VS rows' reach."""
+        tolerance = hand_tolerance_value(hand_tolerance)
+        if tolerance is None or not self.end_tip_first:
+            return None
         if end_tip.selection.shape != (3, 3) or not np.array_equal(end_tip.selection,
                                                                     np.eye(3)):
-            return False
+            return None
         if orientation is not None and orientation is not False:
-            return False
+            return None
         if isinstance(target, EndTipTarget) and not isinstance(target, HoldPosition):
-            return False
-        return force.dimension <= robot.n - 3
+            return None
+        return tolerance if force.dimension <= robot.n - 3 else None
 
     def _deprecated_paper_law(self, robot, target, args: dict) -> None:
         hand_only = args["orientation"] is None or args["orientation"] is False

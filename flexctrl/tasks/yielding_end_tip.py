@@ -240,7 +240,7 @@ class YieldingEndTipTask(EndTipTask):
         # each of the w directions by tolerance / sqrt(w): the end-tip within tolerance
         self._bound = self.tolerance / np.sqrt(U.shape[1])
         # the barrier's loop: the end-tip's stiffness, at least critically damped (an
-        # underdamped one overshoots the bound: by 2.6 % at the default gains)
+        # underdamped one overshoots the bound; tests/test_tasks_yielding.py, 500 N)
         stiffness = np.einsum("iw,ij,jw->w", U, self.K_p, U)
         self._wall = (stiffness, np.maximum(np.einsum("iw,ij,jw->w", U, self.K_v, U),
                                             2.0 * np.sqrt(stiffness)))
