@@ -84,7 +84,10 @@ def test_modes_predict_the_simulated_decay_of_the_slowest_base_mode(panda_xyz, w
     share = 0.2 if modes.base_modes(0.2) else 0.02
     slow = modes.slowest_base_mode(min_share=share)
     start = 1.5 if slow.decay_rate * 1.0 < 5.0 else 0.55
-    fit = fit_base_decay(traj, slow.dominant_axis, start=start, near=slow.s)
+    # the run's dominant late pole; for the yielding loops, whose base modes are overdamped
+    # or nearly, the fitted pole nearest the predicted one (as the benchmark reads it)
+    near = slow.s if which in ("PIVS", "PFVS") else None
+    fit = fit_base_decay(traj, slow.dominant_axis, start=start, near=near)
     assert fit.frequency == pytest.approx(slow.frequency, rel=0.2)
     assert fit.damping_ratio == pytest.approx(slow.damping_ratio, rel=0.2)
 
