@@ -159,7 +159,9 @@ def test_the_least_squares_vs_damping_is_the_best_worst_case_on_6dof_mounts():
     # slowest mode (self-motion included) decays fastest in the worst start. Of the arms
     # spec's 6-DOF starts, the UR10's and the Kinova Jaco2's perturbed posture 2 under
     # PIVS are the worst at lambda 0.5 and 1.0; on those two the default must beat both
-    # neighbours, and every mode must decay.
+    # neighbours, and every mode must decay. Lambda was chosen with the hand held exactly
+    # (hand_tolerance=None), as here; with the default yield for a base mode the
+    # default's loop must still be stable and no slower than held exactly.
     from flexctrl.controllers import DEFAULT_VS_DAMPING_LEAST_SQUARES
     from flexctrl.solvers import DampedLevel
     from flexctrl.studies import arms, arms_run
@@ -171,14 +173,19 @@ def test_the_least_squares_vs_damping_is_the_best_worst_case_on_6dof_mounts():
         q0 = robot.equilibrium(arms_run.arm_configuration(robot, arms_run.posture_angles(robot, p)))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", VSReachWarning)
-            default = fc.PIVS(robot, directions="xyz")
+            default = fc.PIVS(robot, directions="xyz", hand_tolerance=None)
             assert default.solver.methods[1] == DampedLevel(DEFAULT_VS_DAMPING_LEAST_SQUARES)
             for lam in (1.0, DEFAULT_VS_DAMPING_LEAST_SQUARES, 0.5):
                 controller = (default if lam == DEFAULT_VS_DAMPING_LEAST_SQUARES else
-                              fc.PIVS(robot, directions="xyz", vs_method=DampedLevel(lam)))
+                              fc.PIVS(robot, directions="xyz", vs_method=DampedLevel(lam),
+                                      hand_tolerance=None))
                 modes = closed_loop_modes(robot, controller, q0)
                 if lam == DEFAULT_VS_DAMPING_LEAST_SQUARES:
                     assert modes.stable
                 worst[lam] = min(worst.get(lam, math.inf), modes.modes[0].decay_rate)
+            yielding = closed_loop_modes(robot, fc.PIVS(robot, directions="xyz"), q0)
+            held = closed_loop_modes(robot, default, q0)
+            assert yielding.stable
+            assert yielding.modes[0].decay_rate >= held.modes[0].decay_rate
     chosen = worst[DEFAULT_VS_DAMPING_LEAST_SQUARES]
     assert chosen > worst[1.0] and chosen > worst[0.5], worst

@@ -179,14 +179,15 @@ def test_held_exactly_still_warns(panda_xyz):
 
 
 def test_where_pivs_does_not_yield(panda_xyz):
-    """Only a hand held at a point in x, y and z without an orientation task yields, and
-    only where the VS rows fit (not on the 6-DOF mount: 6 rows for 4 joints)."""
+    """Only a hand held at a point in x, y and z without an orientation task yields (on
+    the 6-DOF mount too, for a base mode: tests/test_controllers_blocked_modes.py), and
+    never under RLVS (its end-tip is below VS)."""
     robot, _ = panda_xyz
     assert type(fc.PIVS(robot, directions="xy").end_tip) is EndTipTask
     assert type(fc.PIVS(robot, directions="xyz", orientation=True).end_tip) is EndTipTask
     assert type(fc.RLVS(robot, directions="xyz").end_tip) is EndTipTask
     six, _ = _case(mount="6dof-heavy")
-    assert type(fc.PIVS(six, directions="xyz").end_tip) is EndTipTask
+    assert type(fc.PIVS(six, directions="xyz").end_tip) is YieldingEndTipTask
 
 
 @pytest.mark.parametrize("bad", [0.0, -1e-3, float("nan"), float("inf")])

@@ -120,9 +120,9 @@ class _PrioritizedVS(VSController):
                          hand_tolerance: float | None) -> float | None:
         """The checked ``hand_tolerance`` (m) where the end-tip task may yield
         (:class:`YieldingEndTipTask`), else None: PIVS, the end-tip held at a point in
-        x, y and z alone, and VS rows that fit in the joints it leaves (where they do
-        not, least squares leaves directions out whatever the end-tip does). Whether it
-        does yield is decided at the first state, by the VS rows' reach."""
+        x, y and z alone. Whether it does yield is decided at the first state, by the VS
+        rows' reach (where they outnumber the joints the end-tip leaves, by the base
+        modes they leave undamped: ``VSController._yield_to_mode``)."""
         tolerance = hand_tolerance_value(hand_tolerance)
         if tolerance is None or not self.end_tip_first:
             return None
@@ -133,7 +133,7 @@ class _PrioritizedVS(VSController):
             return None
         if isinstance(target, EndTipTarget) and not isinstance(target, HoldPosition):
             return None
-        return tolerance if force.dimension <= robot.n - 3 else None
+        return tolerance
 
     def _deprecated_paper_law(self, robot, target, args: dict) -> None:
         hand_only = args["orientation"] is None or args["orientation"] is False

@@ -55,6 +55,7 @@ from ..tasks import (
     YieldingEndTipTask,
 )
 from .base import Controller, ControlOutput
+from .blocked_modes import base_mode_reach, clean_yield_direction
 from .computed_torque import computed_torque
 from .defaults import DEFAULT_REACH_THRESHOLD, BaseAcceleration
 from .fused import CompiledStep, compile_step
@@ -259,19 +260,32 @@ class VSController(Controller):
                 (range(self.robot.k) if vs.axes is None else vs.axes)]
         weak = [r for r in self.vs_reach if r.index < self.reach_threshold]
         above_tasks = [t for lv in self.levels[:level] for t in lv]
+        modal = ""
         if len(above_tasks) == 1 and isinstance(above_tasks[0], YieldingEndTipTask):
             # the end-tip task above VS yields toward what VS reaches too little
             hand = above_tasks[0]
             method = self.solver.methods[level] if isinstance(self.solver,
                                                               HierarchicalSolver) else None
             damping = method.damping if isinstance(method, DampedLevel) else 0.0
-            blocked = [r for r in self.vs_reach if r.index < self.reach_threshold
-                       or hand.reaches_too_little(r.singular_value, r.index, damping)]
-            chosen = hand.yield_toward(state, [r.functional for r in blocked],
-                                       [r.index for r in blocked]) if blocked else None
-            if chosen is not None:
-                taken = [blocked[i] for i in chosen.taken]
-                weak = [r for r in weak if not any(r is t for t in taken)]
+            if force.rows.shape[0] > self.robot.n - hand.dimension:
+                # least squares: the blocked directions are degenerate (rows beyond the
+                # joints left have reach 0 in any basis); the end-tip yields for a mode
+                self._yield_to_mode(state, hand, force, damping)
+                y = hand.hand_yield
+                if y is not None:
+                    shape = y.base_directions[:, 0]
+                    modal = (f" The end-tip yields (up to {1e3 * hand.tolerance:g} mm) for "
+                             f"one of these base modes, at {y.frequencies[0]:.3g} rad/s "
+                             f"(mostly {axes[int(np.argmax(np.abs(shape)))]}); the others "
+                             "keep what the VS level and the mount give them.")
+            else:
+                blocked = [r for r in self.vs_reach if r.index < self.reach_threshold
+                           or hand.reaches_too_little(r.singular_value, r.index, damping)]
+                chosen = hand.yield_toward(state, [r.functional for r in blocked],
+                                           [r.index for r in blocked]) if blocked else None
+                if chosen is not None:
+                    taken = [blocked[i] for i in chosen.taken]
+                    weak = [r for r in weak if not any(r is t for t in taken)]
         if weak:
             text = "; ".join(
                 " ".join(f"{c:+.2f} {a}" for c, a in zip(r.direction, axes, strict=True)
@@ -285,8 +299,32 @@ class VSController(Controller):
                 f"{self.name} on {self.robot.name!r}: vibration suppression can hardly act "
                 f"on base direction(s) {text}, below reach_threshold = "
                 f"{self.reach_threshold:g}: {why}, so that base mode keeps about the "
-                "mount's own damping. Choose another posture, fewer held directions, or "
-                "vs_axes without it.", VSReachWarning, stacklevel=4)
+                f"mount's own damping.{modal} Choose another posture, fewer held "
+                "directions, or vs_axes without it.", VSReachWarning, stacklevel=4)
+
+    def _yield_to_mode(self, state: RobotState, hand: YieldingEndTipTask, force,
+                       damping: float) -> None:
+        """Where the VS rows outnumber the joints the end-tip leaves: the end-tip yields
+        for the slowest-decaying base mode that the damped VS level realizes less than
+        ``hand.realized_share`` of, along an end-tip motion whose push on the other modes
+        stays within ``hand.leakage`` (:mod:`~flexctrl.controllers.blocked_modes`); the
+        slowest such mode only (none if no mode passes)."""
+        vs = self.imposed_force
+        assert vs is not None
+        metric = force.metric
+        if metric is None or not hand.may_yield(state):
+            return
+        k = np.arange(self.robot.k)
+        axes = k if vs.axes is None else k[vs.axes]
+        modes = base_mode_reach(state, axes, vs.G_b, metric, self.vs_reach, damping)
+        J = self._done[self._slot[hand]].rows
+        for i, mode in enumerate(modes):
+            if mode.realized_share >= hand.realized_share:
+                continue
+            a, leakage = clean_yield_direction(J, force.rows, modes, i, hand.regularization)
+            if leakage <= hand.leakage:
+                hand.yield_to_mode(state, mode.shape, mode.frequency, a, mode.realized_share)
+                return
 
     def _evaluate(self, state: RobotState, t: float):
         """One TaskRows per level; each task is evaluated once, and its rows are kept

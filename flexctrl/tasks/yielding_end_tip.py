@@ -43,6 +43,10 @@ class HandYield:
             :math:`K_b^{-1}\\delta_i`).
         gains: the soft servo (K 1/s^2, D 1/s) that brings the end-tip back along U.
         taken: the positions, in the list the controller gave, of the directions taken.
+        modal: True where the end-tip yields for one base mode (:meth:`yield_to_mode`:
+            the VS rows outnumber the joints the end-tip leaves); then
+            ``base_directions`` is the mode's shape and ``reach_indices`` the share of
+            its damping the VS level realizes.
     """
 
     base_directions: np.ndarray
@@ -52,6 +56,7 @@ class HandYield:
     frequencies: np.ndarray
     gains: tuple[float, float]
     taken: tuple[int, ...] = ()
+    modal: bool = False
 
 
 class YieldingEndTipTask(EndTipTask):
@@ -130,6 +135,15 @@ class YieldingEndTipTask(EndTipTask):
             self-motion reaches the base well, whatever the VS level's damping).
         yield_gains: (K_y 1/s^2, D_y 1/s) of the servo along U, or None for a quarter of
             the slowest blocked mode's frequency, critically damped.
+        leakage: where the VS rows outnumber the joints the end-tip leaves, the end-tip
+            yields for a base mode only along an end-tip motion that pushes no other
+            mode harder than this share of its own (each weighted by the share of its
+            damping the VS level cannot take up;
+            :func:`~flexctrl.controllers.blocked_modes.clean_yield_direction`;
+            dimensionless, 1: no other mode harder than its own).
+        regularization: that motion's Tikhonov weight, relative
+            (:func:`~flexctrl.controllers.blocked_modes.clean_yield_direction`;
+            dimensionless, 1e-3).
         directions: the world directions S the task holds (``"xyz"``; it yields within
             them).
         name: name used in logs.
@@ -141,6 +155,7 @@ class YieldingEndTipTask(EndTipTask):
                  margin: float = 0.7, independence: float = 0.05,
                  realized_share: float = 0.5, realized_index: float = 0.25,
                  yield_gains: tuple[float, float] | None = None,
+                 leakage: float = 1.0, regularization: float = 1e-3,
                  directions: str | ArrayLike = "xyz", name: str = "end_tip") -> None:
         if not isinstance(imposed_force, ImposedForceTask):
             raise InputError(f"{type(self).__name__} needs the stack's ImposedForceTask, "
@@ -163,6 +178,8 @@ class YieldingEndTipTask(EndTipTask):
             yield_gains = (_checks.positive(yield_gains[0], "yield_gains[0]"),
                            _checks.positive(yield_gains[1], "yield_gains[1]"))
         self.yield_gains = yield_gains
+        self.leakage = _checks.positive(leakage, "leakage")
+        self.regularization = _checks.positive(regularization, "regularization")
         #: what the first state of the run decided (None: the end-tip is held)
         self.hand_yield: HandYield | None = None
 
@@ -182,6 +199,14 @@ class YieldingEndTipTask(EndTipTask):
         return index < self.realized_index and s2 + l2 > 0.0 and \
             s2 < self.realized_share * (s2 + l2)
 
+    def may_yield(self, state: RobotState) -> bool:
+        """Whether the end-tip may yield at all: not on a free-flying base (no mount
+        modes), nor with a desired force or base velocity in the imposed-force task (its
+        reference is then not the damping alone)."""
+        force = self.imposed_force
+        return not (state.robot.free_flyer or type(force.f_m_des) is not Zero
+                    or np.any(force.v_b_des != 0.0))
+
     def yield_toward(self, state: RobotState, functionals: Sequence[np.ndarray],
                      indices: Sequence[float]) -> HandYield | None:
         """Start yielding for the blocked base directions the controller found at the
@@ -193,10 +218,9 @@ class YieldingEndTipTask(EndTipTask):
         what it chose, or None where it does not yield: a free-flying base (no mount
         modes), an imposed-force task with a desired force or base velocity (its
         reference is then not the damping alone), or none of them reached."""
-        force = self.imposed_force
-        if state.robot.free_flyer or type(force.f_m_des) is not Zero or \
-                np.any(force.v_b_des != 0.0):
+        if not self.may_yield(state):
             return None
+        force = self.imposed_force
         J = self.rows(state)
         A = force.rows(state)
         rows = J.shape[0]
@@ -218,21 +242,54 @@ class YieldingEndTipTask(EndTipTask):
             taken.append(i)
         if not chosen:
             return None
-        Delta = np.column_stack(chosen)
+        return self._start(state, np.column_stack(chosen), G, kept, taken, None)
+
+    def yield_to_mode(self, state: RobotState, shape: np.ndarray, frequency: float,
+                      acceleration: np.ndarray, share: float) -> HandYield | None:
+        """Start yielding for one base mode from this state on: the end-tip yields along
+        ``acceleration`` (the task's rows, e.g.
+        :func:`~flexctrl.controllers.blocked_modes.clean_yield_direction`: one that
+        damps this mode and pushes little on the others), and the yield law of the class
+        docstring runs on the modal force :math:`\\phi^T F` (``shape`` :math:`\\phi`
+        over the VS axes, unit length) at the mode's ``frequency`` (rad/s). ``share`` is
+        the part of the mode's damping the VS level realizes (kept as its reach index in
+        :attr:`hand_yield`). The controller uses this where the VS rows outnumber the
+        joints the end-tip leaves (:class:`~flexctrl.controllers.VSController`).
+        None (and no yield) where :meth:`may_yield` says no."""
+        if not self.may_yield(state):
+            return None
+        a = np.asarray(acceleration, dtype=float).reshape(-1, 1)
+        return self._start(state, np.asarray(shape, dtype=float).reshape(-1, 1), a,
+                           [float(share)], [0], np.array([float(frequency)]), modal=True)
+
+    def _start(self, state: RobotState, Delta: np.ndarray, G: np.ndarray,
+               kept: Sequence[float], taken: Sequence[int],
+               omega: np.ndarray | None, modal: bool = False) -> HandYield:
+        """Yield along span(G) (the task's rows) for the base functionals Delta (m x w),
+        the modes at ``omega`` (rad/s; None: each functional's static-deflection
+        Rayleigh quotient)."""
+        force = self.imposed_force
+        J = self.rows(state)
+        A = force.rows(state)
+        rows = J.shape[0]
         U = np.linalg.svd(G, full_matrices=False)[0]  # span(G), in the task's rows
         k = np.arange(state.robot.k)
         axes = k if force.axes is None else k[force.axes]
-        K = state.robot.K_b[np.ix_(axes, axes)]
-        H = state.H_b[np.ix_(axes, axes)]
-        shapes = np.linalg.solve(K, Delta)
-        omega = np.sqrt(np.einsum("iw,ij,jw->w", shapes, K, shapes)
-                        / np.einsum("iw,ij,jw->w", shapes, H, shapes))
+        if omega is None:
+            K = state.robot.K_b[np.ix_(axes, axes)]
+            H = state.H_b[np.ix_(axes, axes)]
+            shapes = np.linalg.solve(K, Delta)
+            omega = np.sqrt(np.einsum("iw,ij,jw->w", shapes, K, shapes)
+                            / np.einsum("iw,ij,jw->w", shapes, H, shapes))
         slowest = float(omega.min())
         gains = self.yield_gains or ((slowest / 4.0) ** 2, 2.0 * slowest / 4.0)
-        self.hand_yield = HandYield(base_directions=Delta, reach_indices=np.array(kept),
+        coupling = np.linalg.solve(J @ J.T, J @ (A.T @ Delta)).T @ U
+        self.hand_yield = HandYield(base_directions=Delta,
+                                    reach_indices=np.array(kept, dtype=float),
                                     hand_directions=self.selection.T @ U,
-                                    coupling_mass=G.T @ U,
-                                    frequencies=omega, gains=gains, taken=tuple(taken))
+                                    coupling_mass=coupling,
+                                    frequencies=omega, gains=gains, taken=tuple(taken),
+                                    modal=modal)
         self._axes = axes
         self._base0 = state.q[axes].copy()  # the base's coordinates at the first state
         self._U = U
@@ -255,6 +312,10 @@ class YieldingEndTipTask(EndTipTask):
                     "at a run's first step; none so far)")
         hand = "; ".join("[" + ", ".join(f"{c:+.2f}" for c in u) + "]"
                          for u in y.hand_directions.T)
+        if y.modal:
+            return (f"yields up to {1e3 * self.tolerance:g} mm along {hand} (world), for "
+                    f"the base mode at {y.frequencies[0]:.3g} rad/s (VS realizes "
+                    f"{y.reach_indices[0]:.2g} of its damping)")
         return (f"yields up to {1e3 * self.tolerance:g} mm along {hand} (world), for "
                 f"{y.hand_directions.shape[1]} blocked base direction(s) of reach index "
                 + ", ".join(f"{i:.3g}" for i in y.reach_indices))

@@ -1,0 +1,222 @@
+"""flexctrl.controllers.blocked_modes and PIVS's yield for a base mode on a 6-DOF mount:
+where the VS rows outnumber the joints the held hand leaves, the damped least squares
+realizes only a share of each base mode's damping; the end-tip yields for the slowest
+such mode along a motion that leaves the other modes alone."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import scipy.linalg
+import scipy.optimize
+
+import flexctrl as fc
+from flexctrl.controllers import RigidArm, VSReachWarning, reference_for
+from flexctrl.controllers.blocked_modes import (
+    BaseModeReach,
+    base_mode_reach,
+    clean_yield_direction,
+    realized_share,
+)
+from flexctrl.sim.profiles import Impulse
+from flexctrl.solvers import DampedLevel, ExactLevel, HierarchicalSolver, level_reach
+from flexctrl.studies import arms_run
+from flexctrl.studies.arms import complete
+from flexctrl.tasks import TaskRows, YieldingEndTipTask
+
+from .conftest import require_native_core
+
+
+def _case(arm: str = "panda", mount: str = "6dof-heavy", seed: int = 0):
+    p = complete({"arm": arm, "mount": mount, "push_axis": "z", "posture_seed": seed,
+                  "controller": "PIVS", "posture": "documented", "posture_spread": 0.3})
+    robot = arms_run.build_robot(p)
+    q0 = robot.equilibrium(arms_run.arm_configuration(robot, arms_run.posture_angles(robot, p)))
+    return robot, q0
+
+
+@pytest.fixture(scope="module")
+def panda_6dof():
+    return _case()
+
+
+def _first_step(controller, robot, q0):
+    controller.reset()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", VSReachWarning)
+        controller(0.0, q0, np.zeros(robot.nv), None)
+
+
+def test_realized_share_is_what_the_damped_level_solves():
+    """rho against the hierarchical solver itself: a level of exact rows P above, the VS
+    rows A below with the metric G^-1/2 and the reference G phi (the damping force of a
+    base velocity along phi), damped by lambda; the realized modal force phi^T A qdd over
+    the commanded phi^T G phi is rho, for random rows, metrics and shapes (seeded), at
+    three dampings. The solver and the formula share nothing but the problem; 1e-9
+    covers LAPACK round-off on these well-scaled 6 x 7 problems."""
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        n, m, p = 7, 6, 3
+        P = rng.standard_normal((p, n))
+        A = rng.standard_normal((m, n))
+        L = rng.standard_normal((m, m))
+        G = L @ L.T + 0.5 * np.eye(m)
+        w, V = np.linalg.eigh(G)
+        metric = (V / np.sqrt(w)) @ V.T
+        phi = rng.standard_normal(m)
+        phi /= np.linalg.norm(phi)
+        reach = level_reach(A, P, metric)
+        for lam in (0.0, 0.3, 0.7):
+            solver = HierarchicalSolver((ExactLevel(), DampedLevel(lam)))
+            hand = TaskRows("hand", P, np.zeros(p), np.zeros(p))
+            vs = TaskRows("vs", A, np.zeros(m), G @ phi, metric=metric)
+            qdd = solver.solve([hand, vs], native=False).qdd
+            direct = phi @ A @ qdd / (phi @ G @ phi)
+            assert realized_share(phi, metric, reach, lam) == pytest.approx(direct, abs=1e-9)
+
+
+def test_base_modes_are_the_base_on_the_rigid_arm(panda_6dof):
+    """The modes' frequencies against an independent eigen-solve of Pinocchio's CRBA
+    base block and the mount's K_b; their modal masses are phi^T H_b phi; with lambda so
+    large that VS realizes nothing, each decay rate is the mount's own modal damping
+    phi^T D_b phi / (2 m)."""
+    robot, q0 = panda_6dof
+    pivs = fc.PIVS(robot, directions="xyz")
+    _first_step(pivs, robot, q0)
+    state = robot.state(q0)
+    H = pin.crba(robot.model, robot.model.createData(), q0)[:robot.k, :robot.k]
+    expected = np.sort(np.sqrt(np.real(scipy.linalg.eigvals(robot.K_b, H))))
+    axes = np.arange(robot.k)
+    force = pivs.imposed_force
+    modes = base_mode_reach(state, axes, force.G_b, force.metric(), pivs.vs_reach, 1e6)
+    assert np.sort([m.frequency for m in modes]) == pytest.approx(expected, rel=1e-9)
+    for m in modes:
+        assert m.modal_mass == pytest.approx(m.shape @ H @ m.shape, rel=1e-9)
+        own = m.shape @ robot.D_b @ m.shape / (2.0 * m.modal_mass)
+        assert m.decay_rate == pytest.approx(own, rel=1e-6)
+        assert m.realized_share < 1e-6
+    rates = [m.decay_rate for m in modes]
+    assert rates == sorted(rates)
+
+
+def test_the_clean_direction_is_the_constrained_least_squares_optimum():
+    """a against scipy's SLSQP on the same problem: minimize the weighted pushes on the
+    other modes (plus the regularization) with a unit push on the target. Seeded random
+    rows; SLSQP converges to 1e-6 of the objective."""
+    rng = np.random.default_rng(3)
+    rows, n, m = 3, 7, 6
+    J = rng.standard_normal((rows, n))
+    A = rng.standard_normal((m, n))
+    modes = [BaseModeReach(frequency=30.0 + i, shape=s / np.linalg.norm(s),
+                           modal_mass=10.0 + i, realized_share=0.1 * i, decay_rate=float(i))
+             for i, s in enumerate(rng.standard_normal((4, m)))]
+    eps = 1e-3
+    a, leakage = clean_yield_direction(J, A, modes, 0, eps)
+    grads = [np.linalg.solve(J @ J.T, J @ (A.T @ (md.shape / np.sqrt(md.modal_mass))))
+             for md in modes]
+    weighted = [(1.0 - md.realized_share) * g for md, g in zip(modes[1:], grads[1:],
+                                                                 strict=True)]
+    Q = sum(np.outer(w, w) for w in weighted)
+    scale = eps * max(np.trace(Q), grads[0] @ grads[0])
+
+    def cost(x):
+        return sum((w @ x) ** 2 for w in weighted) + scale * x @ x
+
+    best = scipy.optimize.minimize(
+        cost, np.ones(rows), method="SLSQP", tol=1e-14,
+        constraints=[{"type": "eq", "fun": lambda x: grads[0] @ x - 1.0}])
+    assert grads[0] @ a == pytest.approx(1.0, rel=1e-12)
+    assert cost(a) <= best.fun * (1 + 1e-6) + 1e-15
+    assert leakage == pytest.approx(max(abs(w @ a) for w in weighted), rel=1e-12)
+    # one mode alone: nothing to leak into
+    alone, none = clean_yield_direction(J, A, modes[:1], 0, eps)
+    assert none == 0.0 and grads[0] @ alone == pytest.approx(1.0)
+
+
+def test_pivs_yields_for_the_vertical_mode_on_a_6dof_mount(panda_6dof):
+    """The Panda on the 6-DOF mount, hand held in x, y and z: the self-motion cannot push
+    the base vertically, and the damped least squares realizes 1 % of the vertical
+    mode's damping; the end-tip yields for that mode (36.5 rad/s), with the closed loop's
+    slowest mode (fc.analysis.closed_loop_modes) then decaying more than twice as fast
+    as with the hand held exactly (0.79 -> 1.96 1/s), and stable."""
+    robot, q0 = panda_6dof
+    pivs = fc.PIVS(robot, directions="xyz")
+    assert isinstance(pivs.end_tip, YieldingEndTipTask)
+    _first_step(pivs, robot, q0)
+    y = pivs.end_tip.hand_yield
+    assert y is not None and y.modal and y.hand_directions.shape == (3, 1)
+    assert abs(y.base_directions[2, 0]) > 0.99  # the vertical mode
+    assert y.reach_indices[0] < 0.05 and y.frequencies[0] == pytest.approx(36.5, abs=0.1)
+    assert "for the base mode at 36.5 rad/s" in repr(pivs)
+    pivs.reset()
+    with pytest.warns(VSReachWarning, match=r"yields \(up to 0.7 mm\) for one of these base "
+                      r"modes, at 36.5 rad/s \(mostly z\)"):
+        pivs(0.0, q0, np.zeros(robot.nv), None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", VSReachWarning)
+        held = fc.analysis.closed_loop_modes(
+            robot, fc.PIVS(robot, directions="xyz", hand_tolerance=None), q0)
+        yielding = fc.analysis.closed_loop_modes(robot, pivs, q0)
+    assert held.stable and yielding.stable
+    assert yielding.modes[0].decay_rate > 2.0 * held.modes[0].decay_rate
+
+
+def test_a_vertical_push_is_damped_beside_doing_nothing(panda_6dof):
+    """A 50 N, 50 ms push along z: the late base spring energy (over [2.5, 4] s) with the
+    yield is at least 3x below the no-VS reference's and the rigid arm's (the arms issue's
+    6-DOF bar) and below the hand held exactly, which misses it against the rigid arm;
+    the hand stays within the tolerance (2 % for the barrier at 1 ms periods)."""
+    robot, q0 = panda_6dof
+    push = Impulse(50.0, 0.5, 0.05, direction=[0, 0, 1.0, 0, 0, 0])
+    K = np.diag(robot.K_b).copy()
+
+    def late(controller):
+        traj = fc.simulate(robot, controller, duration=4.0, q0=q0, external_force=push)
+        window = (traj.t >= 2.5) & (traj.t <= 4.0)
+        dx = traj.q[window, :robot.k] - q0[:robot.k]
+        return traj, float(np.mean(0.5 * (dx**2) @ K))
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", VSReachWarning)
+        _, held = late(fc.PIVS(robot, directions="xyz", hand_tolerance=None))
+        traj, yielding = late(fc.PIVS(robot, directions="xyz"))
+    _, reference = late(reference_for(fc.PIVS(robot, directions="xyz")))
+    _, rigid = late(RigidArm(robot))
+    assert 3.0 * yielding <= min(reference, rigid)
+    assert yielding < held and 3.0 * held > rigid
+    hand = np.linalg.norm(traj.signals["end_tip_error"], axis=1).max()
+    assert hand <= 1.02 * fc.controllers.DEFAULT_HAND_TOLERANCE
+
+
+def test_the_compiled_modal_yield_is_the_python_yield(panda_6dof):
+    """The C++ step runs the same yield law on the mode's functional (stack.hpp's
+    yielding end-tip with one direction): the same trajectory as the Python step to
+    1e-9 of each signal's range through a push that reaches the stroke's limit."""
+    require_native_core()
+    robot, q0 = panda_6dof
+    push = Impulse(50.0, 0.5, 0.05, direction=[0, 0, 1.0, 0, 0, 0])
+    fast, slow = fc.PIVS(robot, directions="xyz"), fc.PIVS(robot, directions="xyz")
+    slow.compiled_step = False
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", VSReachWarning)
+        runs = [fc.simulate(robot, c, duration=1.5, q0=q0, external_force=push)
+                for c in (fast, slow)]
+    assert fast._compiled is not None and slow._compiled is None
+    assert fast.end_tip.compiled_spec()["kind"] == "yielding_end_tip"
+    a, b = runs
+    for x, y in ((a.q, b.q), (a.v, b.v), (a.tau, b.tau)):
+        span = np.ptp(y, axis=0) + 1e-12
+        assert np.max(np.abs(x - y) / span) < 1e-9
+
+
+def test_no_yield_for_a_mode_when_every_push_leaks(panda_6dof):
+    """With leakage so strict that no end-tip motion qualifies, the hand is held
+    exactly on the 6-DOF mount (the plain task's arithmetic: no hand_yield)."""
+    robot, q0 = panda_6dof
+    pivs = fc.PIVS(robot, directions="xyz")
+    pivs.end_tip.leakage = 1e-9
+    _first_step(pivs, robot, q0)
+    assert pivs.end_tip.hand_yield is None
