@@ -85,7 +85,9 @@ class PFVS(VSController):
             and the VS rows fit in the joints they leave, the end-tip yields normal to
             the path toward them, within this distance of the path
             (:class:`~flexctrl.tasks.YieldingPathFollowingTask`; default 0.7 mm; the
-            same conditions as for :class:`~flexctrl.controllers.PIVS`).
+            same conditions as for :class:`~flexctrl.controllers.PIVS`, but it does not
+            yield where the VS rows outnumber the joints the path task leaves: there the
+            rule PIVS uses made the UR10's 6-DOF cases worse).
         plane: deprecated: the old name of ``directions``.
     """
 

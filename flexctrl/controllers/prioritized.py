@@ -264,10 +264,13 @@ class PIVS(_PrioritizedVS):
         hand_tolerance: m, or None to hold the end-tip exactly. Where the held end-tip
             blocks VS from base directions at the first state (reach index below
             ``reach_threshold``, or realized by the damped VS level by less than half,
-            :meth:`~flexctrl.tasks.YieldingEndTipTask.reaches_too_little`) and the VS rows
-            fit in the joints the end-tip leaves, the end-tip yields toward them, within
-            this distance of its held point (:class:`~flexctrl.tasks.YieldingEndTipTask`;
-            default 0.7 mm, :data:`~flexctrl.controllers.DEFAULT_HAND_TOLERANCE`). Only
+            :meth:`~flexctrl.tasks.YieldingEndTipTask.reaches_too_little`), the end-tip
+            yields toward them, within this distance of its held point
+            (:class:`~flexctrl.tasks.YieldingEndTipTask`; default 0.7 mm,
+            :data:`~flexctrl.controllers.DEFAULT_HAND_TOLERANCE`); where the VS rows
+            outnumber the joints the end-tip leaves (a 6-DOF mount), it yields for the
+            slowest base mode the least-squares VS level leaves undamped
+            (:mod:`~flexctrl.controllers.blocked_modes`). Only
             for an end-tip held at a point in x, y and z without an orientation task, and
             F_m^des = 0, V_b^des = 0; ``reach_threshold=0`` (no reach check) holds it
             exactly too. RLVS does not use it (its end-tip is below VS).
