@@ -12,6 +12,19 @@ from flexctrl.model.loaders import PAPER_URDF_NAME, urdf_directory
 PAPER_URDF = urdf_directory() / PAPER_URDF_NAME
 
 
+def arms_start(arm: str = "panda", mount: str = "xyz-heavy", seed: int = 0):
+    """(robot, q0) of a start of the shipped ``arms`` spec: the arm on the mount preset
+    at its documented posture (seed 0) or a seeded perturbation of it, at equilibrium."""
+    from flexctrl.studies import arms_run
+    from flexctrl.studies.arms import complete
+
+    p = complete({"arm": arm, "mount": mount, "push_axis": "z", "posture_seed": seed,
+                  "controller": "PIVS", "posture": "documented", "posture_spread": 0.3})
+    robot = arms_run.build_robot(p)
+    q0 = robot.equilibrium(arms_run.arm_configuration(robot, arms_run.posture_angles(robot, p)))
+    return robot, q0
+
+
 def require_native_core():
     """The compiled core, or a skip where it was not built (an install without a
     compiler, FLEXCTRL_NATIVE=0); with FLEXCTRL_REQUIRE_NATIVE set (CI) a failure."""

@@ -15,10 +15,9 @@ from flexctrl.controllers import RigidArm, VSReachWarning, reference_for
 from flexctrl.errors import InputError
 from flexctrl.sim.profiles import Impulse
 from flexctrl.studies import arms_run
-from flexctrl.studies.arms import complete
 from flexctrl.tasks import EndTipTask, ImposedForceTask, YieldingEndTipTask
 
-from .conftest import require_native_core
+from .conftest import arms_start, require_native_core
 
 
 def native_available() -> bool:
@@ -28,11 +27,7 @@ def native_available() -> bool:
 
 
 def _case(arm: str = "panda", mount: str = "xyz-heavy", seed: int = 0):
-    p = complete({"arm": arm, "mount": mount, "push_axis": "z", "posture_seed": seed,
-                  "controller": "PIVS", "posture": "documented", "posture_spread": 0.3})
-    robot = arms_run.build_robot(p)
-    q0 = robot.equilibrium(arms_run.arm_configuration(robot, arms_run.posture_angles(robot, p)))
-    return robot, q0
+    return arms_start(arm, mount, seed)
 
 
 @pytest.fixture(scope="module")
