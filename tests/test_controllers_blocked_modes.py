@@ -21,11 +21,16 @@ from flexctrl.controllers.blocked_modes import (
     clean_yield_direction,
     realized_share,
 )
+from flexctrl.errors import InputError
 from flexctrl.sim.profiles import Impulse
 from flexctrl.solvers import DampedLevel, ExactLevel, HierarchicalSolver, level_reach
 from flexctrl.tasks import TaskRows, YieldingEndTipTask
 
 from .conftest import arms_start, require_native_core
+
+# the 6-DOF mount leaves directions out of VS's reach: every run here warns so (the
+# warning itself is checked in test_pivs_yields_for_the_vertical_mode_on_a_6dof_mount)
+pytestmark = pytest.mark.filterwarnings("ignore::flexctrl.controllers.VSReachWarning")
 
 
 def _case(arm: str = "panda", mount: str = "6dof-heavy", seed: int = 0):
@@ -206,11 +211,47 @@ def test_the_compiled_modal_yield_is_the_python_yield(panda_6dof):
         assert np.max(np.abs(x - y) / span) < 1e-9
 
 
-def test_no_yield_for_a_mode_when_every_push_leaks(panda_6dof):
-    """With leakage so strict that no end-tip motion qualifies, the hand is held
-    exactly on the 6-DOF mount (the plain task's arithmetic: no hand_yield)."""
-    robot, q0 = panda_6dof
+def test_a_yield_that_slows_the_loop_is_refused():
+    """The Kinova Jaco2 on its 6-DOF mount, perturbed posture 1: the mode predicted
+    slowest (53.8 rad/s) can only be pushed along a hand motion that drives the others,
+    and yielding for it makes the loop grow (the sampled loop of
+    fc.analysis.closed_loop_modes, the simulator's own: a decay rate of -4 1/s). The
+    controller's own linearization refuses it: with one candidate the hand is held
+    exactly; with the default two it yields for the next (25.7 rad/s), and the sampled
+    loop decays faster than held exactly (1.58 -> 2.59 1/s)."""
+    robot, q0 = arms_start("kinova", "6dof-light", 1)
+    held = fc.analysis.closed_loop_modes(
+        robot, fc.PIVS(robot, directions="xyz", hand_tolerance=None), q0).modes[0]
+    one = fc.PIVS(robot, directions="xyz")
+    one.end_tip.candidates = 1
+    _first_step(one, robot, q0)
+    assert one.end_tip.hand_yield is None
     pivs = fc.PIVS(robot, directions="xyz")
-    pivs.end_tip.leakage = 1e-9
+    assert pivs.end_tip.candidates == 2
     _first_step(pivs, robot, q0)
-    assert pivs.end_tip.hand_yield is None
+    y = pivs.end_tip.hand_yield
+    assert y is not None and y.frequencies[0] == pytest.approx(25.7, abs=0.1)
+    sampled = fc.analysis.closed_loop_modes(robot, pivs, q0)
+    assert sampled.stable and sampled.modes[0].decay_rate > 1.5 * held.decay_rate
+
+
+def test_the_model_linearization_is_the_sampled_loop(panda_6dof):
+    """linearized_decay_rate (continuous time, the controller's model) against
+    fc.analysis.closed_loop_modes (the sampled loop on the simulator's plant, 1 ms): the
+    slowest decay rates agree to 5 % with the hand held exactly and yielding (the zero-
+    order hold of a 1 ms period shifts a 40 rad/s mode's decay by a few percent)."""
+    robot, q0 = panda_6dof
+    for tolerance in (None, fc.controllers.DEFAULT_HAND_TOLERANCE):
+        pivs = fc.PIVS(robot, directions="xyz", hand_tolerance=tolerance)
+        _first_step(pivs, robot, q0)
+        model = pivs._model_decay_rate(robot.state(q0), 0.0)
+        sampled = fc.analysis.closed_loop_modes(robot, pivs, q0).modes[0].decay_rate
+        assert model == pytest.approx(sampled, rel=0.05)
+
+
+def test_candidates_is_checked(panda_6dof):
+    robot, _ = panda_6dof
+    force = fc.PIVS(robot, directions="xyz").imposed_force
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(InputError, match="candidates"):
+            YieldingEndTipTask(force, 7e-4, candidates=bad)

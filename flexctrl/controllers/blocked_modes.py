@@ -31,12 +31,14 @@ it puts on another mode, relative to its own.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 import scipy.linalg
 
+from ..model.robot import FlexibleBaseRobot
 from ..model.state import RobotState
 from ..solvers import ReachDirection
 
@@ -137,3 +139,30 @@ def clean_yield_direction(J: np.ndarray, A: np.ndarray, modes: Sequence[BaseMode
     a /= g @ a
     leakage = float(np.abs(others.T @ a).max()) if others.shape[1] else 0.0
     return a, leakage
+
+
+def linearized_decay_rate(robot: FlexibleBaseRobot,
+                          accelerations: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                          q0: np.ndarray, v0: np.ndarray, step: float = 1e-6) -> float:
+    """The slowest decay rate (1/s) of the closed loop as the controller's own model
+    sees it: :math:`\\dot x = (v, a(q, v))` in continuous time, ``accelerations(q, v)``
+    the generalized acceleration (nv,) the controller's stack and model predict (exact
+    computed torque: the arm follows :math:`\\ddot q^{ref}`, the base
+    :math:`a_0 + G \\ddot q^{ref}`), linearized at (q0, v0) by central differences of
+    ``step`` along ``pin.integrate`` (positions) and v. Negative: a growing mode.
+
+    It is the continuous-time counterpart of
+    :func:`flexctrl.analysis.closed_loop_modes` (which linearizes the sampled loop on the
+    simulator's plant, a layer above the controllers): on the Panda's 6-DOF mount the two
+    slowest decay rates agree to 4 % (tests/test_controllers_blocked_modes.py)."""
+    nv = robot.nv
+    A = np.zeros((2 * nv, 2 * nv))
+    A[:nv, nv:] = np.eye(nv)
+    for i in range(nv):
+        e = np.zeros(nv)
+        e[i] = step
+        plus = accelerations(pin.integrate(robot.model, q0, e), v0)
+        minus = accelerations(pin.integrate(robot.model, q0, -e), v0)
+        A[nv:, i] = (plus - minus) / (2.0 * step)
+        A[nv:, nv + i] = (accelerations(q0, v0 + e) - accelerations(q0, v0 - e)) / (2.0 * step)
+    return float(-np.linalg.eigvals(A).real.max())

@@ -133,7 +133,7 @@ class PFVS(VSController):
         force = imposed_force_task(robot, g_b, f_m_des, v_b_des, vs_axes, static_load,
                                    vs_damping_ratio)
         tolerance = hand_tolerance_value(hand_tolerance)
-        if tolerance is not None and force.dimension <= robot.n - path.dimension:
+        if tolerance is not None:
             path = YieldingPathFollowingTask(force, tolerance, path_point, path_tangent,
                                                  K_p=K_p, K_v=K_v, plane=plane)
         method = vs_method if vs_method is not None else default_vs_method(

@@ -55,7 +55,7 @@ from ..tasks import (
     YieldingEndTipTask,
 )
 from .base import Controller, ControlOutput
-from .blocked_modes import base_mode_reach, clean_yield_direction
+from .blocked_modes import base_mode_reach, clean_yield_direction, linearized_decay_rate
 from .computed_torque import computed_torque
 from .defaults import DEFAULT_REACH_THRESHOLD, BaseAcceleration
 from .fused import CompiledStep, compile_step
@@ -245,7 +245,7 @@ class VSController(Controller):
         return "\n".join(lines)
 
 
-    def _check_reach(self, state: RobotState) -> None:
+    def _check_reach(self, state: RobotState, t: float) -> None:
         """The VS task's reach with the levels above it held, at this step's rows;
         warns for directions below ``reach_threshold``."""
         self._reach_pending = False
@@ -270,7 +270,7 @@ class VSController(Controller):
             if force.rows.shape[0] > self.robot.n - hand.dimension:
                 # least squares: the blocked directions are degenerate (rows beyond the
                 # joints left have reach 0 in any basis); the end-tip yields for a mode
-                self._yield_to_mode(state, hand, force, damping)
+                self._yield_to_mode(state, t, hand, force, damping)
                 y = hand.hand_yield
                 if y is not None:
                     shape = y.base_directions[:, 0]
@@ -302,13 +302,16 @@ class VSController(Controller):
                 f"mount's own damping.{modal} Choose another posture, fewer held "
                 "directions, or vs_axes without it.", VSReachWarning, stacklevel=4)
 
-    def _yield_to_mode(self, state: RobotState, hand: YieldingEndTipTask, force,
+    def _yield_to_mode(self, state: RobotState, t: float, hand: YieldingEndTipTask, force,
                        damping: float) -> None:
         """Where the VS rows outnumber the joints the end-tip leaves: the end-tip yields
-        for the slowest-decaying base mode that the damped VS level realizes less than
-        ``hand.realized_share`` of, along an end-tip motion whose push on the other modes
-        stays within ``hand.leakage`` (:mod:`~flexctrl.controllers.blocked_modes`); the
-        slowest such mode only (none if no mode passes)."""
+        for a base mode that the damped VS level realizes less than
+        ``hand.realized_share`` of (:mod:`~flexctrl.controllers.blocked_modes`), the
+        slowest predicted first, along the end-tip motion that pushes the other modes
+        least; it keeps the first whose closed loop (the controller's own model,
+        linearized: :func:`~flexctrl.controllers.blocked_modes.linearized_decay_rate`)
+        decays faster than with the end-tip held exactly, trying at most
+        ``hand.candidates`` modes; none if no mode passes."""
         vs = self.imposed_force
         assert vs is not None
         metric = force.metric
@@ -318,13 +321,34 @@ class VSController(Controller):
         axes = k if vs.axes is None else k[vs.axes]
         modes = base_mode_reach(state, axes, vs.G_b, metric, self.vs_reach, damping)
         J = self._done[self._slot[hand]].rows
-        for i, mode in enumerate(modes):
-            if mode.realized_share >= hand.realized_share:
-                continue
-            a, leakage = clean_yield_direction(J, force.rows, modes, i, hand.regularization)
-            if leakage <= hand.leakage:
-                hand.yield_to_mode(state, mode.shape, mode.frequency, a, mode.realized_share)
+        weak = [i for i, mode in enumerate(modes) if mode.realized_share < hand.realized_share]
+        if not weak:
+            return
+        held = self._model_decay_rate(state, t)
+        for i in weak[:hand.candidates]:
+            mode = modes[i]
+            a, _ = clean_yield_direction(J, force.rows, modes, i, hand.regularization)
+            hand.yield_to_mode(state, mode.shape, mode.frequency, a, mode.realized_share)
+            if self._model_decay_rate(state, t) > held:
                 return
+            hand.stop_yielding()
+
+    def _model_decay_rate(self, state: RobotState, t: float) -> float:
+        """The slowest decay rate (1/s) of this stack's loop at ``state`` as its model
+        predicts it (:func:`~flexctrl.controllers.blocked_modes.linearized_decay_rate`);
+        this step's rows are kept."""
+        saved = self._done
+        robot, solver = self.robot, self.solver
+
+        def accelerations(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+            s = RobotState(robot, q, v, "predicted")
+            qdd = solver.solve(self._evaluate(s, t)).qdd
+            return np.concatenate((s.base_acceleration + s.base_acceleration_gain @ qdd, qdd))
+
+        try:
+            return linearized_decay_rate(robot, accelerations, state.q, state.v)
+        finally:
+            self._done = saved
 
     def _evaluate(self, state: RobotState, t: float):
         """One TaskRows per level; each task is evaluated once, and its rows are kept
@@ -338,7 +362,7 @@ class VSController(Controller):
     def compute(self, t: float, state: RobotState) -> ControlOutput:
         rows = self._evaluate(state, t)
         if self._reach_pending:  # the first step only
-            self._check_reach(state)
+            self._check_reach(state, t)
         result = self.solver.solve(rows)
         tau = computed_torque(state, result.qdd)
         done = self._done

@@ -51,6 +51,7 @@ struct Task {
   // tolerance / sqrt(w) of each direction), margin, independence]
   bool yields = false;
   Mat U, Delta, wall, G_yield;
+  Mat P, DeltaG;  // I - U U^T (h x h) and Delta^T G_b (w x m), fixed while it yields
   Vector omega, base0, limits;
   Eigen::Index dimension = 0;
 };
@@ -122,7 +123,7 @@ public:
     const Eigen::Index m = static_cast<Eigen::Index>(t.axes.size());
     const Eigen::Index h = S.rows();
     if (S.cols() != 3 || point.size() != 3 || kp.size() != h || kv.size() != h ||
-        U.rows() != h || w < 1 || w > h || Delta.rows() != m || Delta.cols() != w ||
+        U.rows() != h || w < 1 || w > h || h > 3 || m > 6 || Delta.rows() != m || Delta.cols() != w ||
         omega.size() != w || wall.rows() != 2 || wall.cols() != w || G.rows() != m || G.cols() != m ||
         base0.size() != m || limits.size() != 5)
       throw std::invalid_argument("yielding end tip: S (h x 3), point (3), K_p, K_v (h), U "
@@ -138,6 +139,8 @@ public:
     t.omega = omega;
     t.wall = wall;
     t.G_yield = G;
+    t.P = Mat::Identity(h, h) - Mat(U) * Mat(U).transpose();
+    t.DeltaG = Mat(Delta).transpose() * Mat(G);
     t.base0 = base0;
     t.limits = limits;
     t.dimension = h;
@@ -363,51 +366,65 @@ private:
     return r;
   }
 
-  // YieldingEndTipTask.evaluate's reference along U, statement by statement
+  // YieldingEndTipTask.evaluate's reference along U, statement by statement. The
+  // small quantities (h, w <= 3 end-tip rows and yield directions, m <= 6 base axes)
+  // live in fixed-capacity storage: no heap allocation per step.
   void yield_reference(const Task &t, Rows &r, const ConstRef &q, const ConstRef &v) const {
+    using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>;
+    using SmallV = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1>;
+    using BaseV = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 6, 1>;
     const Eigen::Index m = static_cast<Eigen::Index>(t.axes.size());
     const double K_y = t.limits[0], D_y = t.limits[1], bound = t.limits[2],
                  margin = t.limits[3], independence = t.limits[4];
     const Mat &U = t.U, &Delta = t.Delta;
     const Mat &J = r.A;
-    const Vector disp = -(U.transpose() * r.error);
-    const Vector speed = U.transpose() * (t.S * kernel_.velocity());
-    Vector accel = -K_y * disp - D_y * speed;
-    const Matrix H_bm = kernel_.coupling();
-    Mat A(m, J.cols());
-    Vector v_b(m), shift_b(m);
+    const Eigen::Index w = U.cols();
+    const SmallV disp = -(U.transpose() * r.error);
+    const SmallV speed = U.transpose() * (t.S * kernel_.velocity());
+    SmallV accel = -K_y * disp - D_y * speed;
+    const auto H_bm = kernel_.coupling_block();
+    Mat AtDelta = Mat::Zero(J.cols(), w);  // A^T Delta, A the VS axes' rows of H_bm
+    BaseV v_b(m), shift_b(m);
     for (Eigen::Index i = 0; i < m; ++i) {
       const Eigen::Index a = t.axes[i];
-      A.row(i) = H_bm.row(a);
+      AtDelta.noalias() += H_bm.row(a).transpose() * Delta.row(i);
       v_b[i] = v[a];
     }
-    const Mat JJt = J * J.transpose();
-    const Mat G = JJt.partialPivLu().solve(J * (A.transpose() * Delta));
-    const Mat M = G.transpose() * U;
-    const Eigen::JacobiSVD<Mat> svd(M);
-    const Vector sv = svd.singularValues();
-    if (sv[sv.size() - 1] > 0.0 && sv[0] / sv[sv.size() - 1] < 1.0 / independence) {
+    const Small JJt = J * J.transpose();
+    const Small JAtDelta = J * AtDelta;
+    const Small G = Eigen::PartialPivLU<Small>(JJt).solve(JAtDelta);
+    const Small M = G.transpose() * U;
+    bool conditioned;
+    Small inverse;
+    if (w == 1) {  // cond of a 1 x 1 matrix: 1, or infinite at 0
+      conditioned = M(0, 0) != 0.0 && 1.0 < 1.0 / independence;
+      if (conditioned) inverse = Small::Constant(1, 1, 1.0 / M(0, 0));
+    } else {
+      const Eigen::JacobiSVD<Small> svd(M);
+      const SmallV sv = svd.singularValues();
+      conditioned = sv[sv.size() - 1] > 0.0 && sv[0] / sv[sv.size() - 1] < 1.0 / independence;
+      if (conditioned) inverse = M.inverse();
+    }
+    if (conditioned) {
       for (Eigen::Index i = 0; i < m; ++i)
         shift_b[i] = q[t.axes[i]] - t.base0[i];
-      const Vector damping = Delta.transpose() * (t.G_yield * v_b);
-      const Vector shift = Delta.transpose() * (t.G_yield * shift_b);
-      Vector amplitude(damping.size());
-      for (Eigen::Index i = 0; i < damping.size(); ++i)
+      const SmallV damping = t.DeltaG * v_b;
+      const SmallV shift = t.DeltaG * shift_b;
+      SmallV amplitude(w);
+      for (Eigen::Index i = 0; i < w; ++i)
         amplitude[i] = std::hypot(damping[i], t.omega[i] * shift[i]);
-      const Mat inverse = M.inverse();
-      const Vector stroke = inverse.cwiseAbs() * amplitude.cwiseQuotient(t.omega.cwiseAbs2());
+      const SmallV stroke = inverse.cwiseAbs() * amplitude.cwiseQuotient(t.omega.cwiseAbs2());
       const double largest = stroke.maxCoeff();
       const double limit = margin * bound;
       const double scale = largest <= limit ? 1.0 : limit / largest;
       accel += scale * (inverse * damping);
     }
-    for (Eigen::Index i = 0; i < accel.size(); ++i) {
+    for (Eigen::Index i = 0; i < w; ++i) {
       const double high = t.wall(0, i) * (bound - disp[i]) - t.wall(1, i) * speed[i];
       const double low = -t.wall(0, i) * (bound + disp[i]) - t.wall(1, i) * speed[i];
       accel[i] = std::min(std::max(accel[i], low), high);
     }
-    r.reference = (Mat::Identity(U.rows(), U.rows()) - U * U.transpose()) * r.reference +
-                  U * accel;
+    r.reference = t.P * r.reference + U * accel;
   }
 
   StateKernel kernel_;

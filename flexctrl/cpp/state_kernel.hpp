@@ -159,6 +159,8 @@ public:
     return predicted_ ? H_gen_ : Matrix(data_.M.bottomRightCorner(n(), n()));
   }
   Matrix coupling() const { return data_.M.topRightCorner(k_, n()); }  // H_bm
+  // H_bm in place (no copy), for the per-step arithmetic that reads a few rows of it
+  auto coupling_block() const { return data_.M.topRightCorner(k_, n()); }
 
 private:
   Vector pack() const {

@@ -135,13 +135,14 @@ class YieldingEndTipTask(EndTipTask):
             self-motion reaches the base well, whatever the VS level's damping).
         yield_gains: (K_y 1/s^2, D_y 1/s) of the servo along U, or None for a quarter of
             the slowest blocked mode's frequency, critically damped.
-        leakage: where the VS rows outnumber the joints the end-tip leaves, the end-tip
-            yields for a base mode only along an end-tip motion that pushes no other
-            mode harder than this share of its own (each weighted by the share of its
-            damping the VS level cannot take up;
-            :func:`~flexctrl.controllers.blocked_modes.clean_yield_direction`;
-            dimensionless, 1: no other mode harder than its own).
-        regularization: that motion's Tikhonov weight, relative
+        candidates: where the VS rows outnumber the joints the end-tip leaves, the
+            controller tries at most this many base modes (the slowest predicted first)
+            and keeps the first whose linearized loop decays faster than with the
+            end-tip held exactly (:class:`~flexctrl.controllers.VSController`; each try
+            is one linearization, about 4 nv evaluations of the stack at the first
+            step); >= 1.
+        regularization: the Tikhonov weight, relative, of the end-tip motion that
+            damps one mode and pushes the others least
             (:func:`~flexctrl.controllers.blocked_modes.clean_yield_direction`;
             dimensionless, 1e-3).
         directions: the world directions S the task holds (``"xyz"``; it yields within
@@ -155,7 +156,7 @@ class YieldingEndTipTask(EndTipTask):
                  margin: float = 0.7, independence: float = 0.05,
                  realized_share: float = 0.5, realized_index: float = 0.25,
                  yield_gains: tuple[float, float] | None = None,
-                 leakage: float = 1.0, regularization: float = 1e-3,
+                 candidates: int = 2, regularization: float = 1e-3,
                  directions: str | ArrayLike = "xyz", name: str = "end_tip") -> None:
         if not isinstance(imposed_force, ImposedForceTask):
             raise InputError(f"{type(self).__name__} needs the stack's ImposedForceTask, "
@@ -178,7 +179,10 @@ class YieldingEndTipTask(EndTipTask):
             yield_gains = (_checks.positive(yield_gains[0], "yield_gains[0]"),
                            _checks.positive(yield_gains[1], "yield_gains[1]"))
         self.yield_gains = yield_gains
-        self.leakage = _checks.positive(leakage, "leakage")
+        if isinstance(candidates, bool) or not isinstance(candidates, int | np.integer) \
+                or candidates < 1:
+            raise InputError(f"candidates must be an integer >= 1, got {candidates!r}")
+        self.candidates = int(candidates)
         self.regularization = _checks.positive(regularization, "regularization")
         #: what the first state of the run decided (None: the end-tip is held)
         self.hand_yield: HandYield | None = None
@@ -243,6 +247,11 @@ class YieldingEndTipTask(EndTipTask):
         if not chosen:
             return None
         return self._start(state, np.column_stack(chosen), G, kept, taken, None)
+
+    def stop_yielding(self) -> None:
+        """Hold the end-tip exactly again (the plain task's arithmetic) until the next
+        run's first step decides anew."""
+        self.hand_yield = None
 
     def yield_to_mode(self, state: RobotState, shape: np.ndarray, frequency: float,
                       acceleration: np.ndarray, share: float) -> HandYield | None:
