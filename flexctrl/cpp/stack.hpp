@@ -48,7 +48,8 @@ struct Task {
   // blocked base directions Delta (m x w) over the base axes `axes`, their modes'
   // frequencies omega (w), the barrier's gains wall (2 x w), G_b (m x m), the base's
   // coordinates over the axes at the first state (base0), and [K_y, D_y, bound (the
-  // tolerance / sqrt(w) of each direction), margin, independence]
+  // tolerance / sqrt(w) of each direction), margin, fade (the stroke over which a
+  // modal yield's damping fades, m; 0: none), independence]
   bool yields = false;
   Mat U, Delta, wall, G_yield;
   Mat P, DeltaG;  // I - U U^T (h x h) and Delta^T G_b (w x m), fixed while it yields
@@ -125,10 +126,10 @@ public:
     if (S.cols() != 3 || point.size() != 3 || kp.size() != h || kv.size() != h ||
         U.rows() != h || w < 1 || w > h || h > 3 || m > 6 || Delta.rows() != m || Delta.cols() != w ||
         omega.size() != w || wall.rows() != 2 || wall.cols() != w || G.rows() != m || G.cols() != m ||
-        base0.size() != m || limits.size() != 5)
+        base0.size() != m || limits.size() != 6)
       throw std::invalid_argument("yielding end tip: S (h x 3), point (3), K_p, K_v (h), U "
                                   "(h x w), Delta (m x w), omega (w), wall (2 x w), G_b "
-                                  "(m x m), base0 (m), limits (5)");
+                                  "(m x m), base0 (m), limits (6)");
     t.S = S;
     t.point = point;
     t.kp = kp;
@@ -375,7 +376,7 @@ private:
     using BaseV = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 6, 1>;
     const Eigen::Index m = static_cast<Eigen::Index>(t.axes.size());
     const double K_y = t.limits[0], D_y = t.limits[1], bound = t.limits[2],
-                 margin = t.limits[3], independence = t.limits[4];
+                 margin = t.limits[3], fade = t.limits[4], independence = t.limits[5];
     const Mat &U = t.U, &Delta = t.Delta;
     const Mat &J = r.A;
     const Eigen::Index w = U.cols();
@@ -417,7 +418,10 @@ private:
       const double largest = stroke.maxCoeff();
       const double limit = margin * bound;
       const double scale = largest <= limit ? 1.0 : limit / largest;
-      accel += scale * (inverse * damping);
+      const SmallV push = inverse * damping;
+      for (Eigen::Index i = 0; i < w; ++i)  // for a base mode it fades as the stroke runs out
+        accel[i] += scale * (fade > 0.0 ? std::clamp((bound - std::abs(disp[i])) / fade, 0.0,
+                                                     1.0) * push[i] : push[i]);
     }
     for (Eigen::Index i = 0; i < w; ++i) {
       const double high = t.wall(0, i) * (bound - disp[i]) - t.wall(1, i) * speed[i];

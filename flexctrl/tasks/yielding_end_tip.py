@@ -145,6 +145,14 @@ class YieldingEndTipTask(EndTipTask):
             damps one mode and pushes the others least
             (:func:`~flexctrl.controllers.blocked_modes.clean_yield_direction`;
             dimensionless, 1e-3).
+        modal_fade: where it yields for a base mode, the damping term fades linearly to 0
+            over this share of each direction's stroke before its bound (in [0, 1),
+            dimensionless; 0.3, the stroke beyond ``margin``): met at full damping, the
+            barrier can ring with the base in a limit cycle (the UR10 on a 6-DOF mount
+            under PFVS, a 5 N m torque about z: the base kept 0.8 % of its peak spring
+            energy from 1.5 s on; with the fade, 1e-8). Toward blocked directions (x-y-z
+            mounts) there is no fade: it cost the Panda's 0.5 mm yield the energy bar
+            (1.4 % instead of under 0.04 %).
         directions: the world directions S the task holds (``"xyz"``; it yields within
             them).
         name: name used in logs.
@@ -156,7 +164,7 @@ class YieldingEndTipTask(EndTipTask):
                  margin: float = 0.7, independence: float = 0.05,
                  realized_share: float = 0.5, realized_index: float = 0.25,
                  yield_gains: tuple[float, float] | None = None,
-                 candidates: int = 2, regularization: float = 1e-3,
+                 candidates: int = 2, regularization: float = 1e-3, modal_fade: float = 0.3,
                  directions: str | ArrayLike = "xyz", name: str = "end_tip") -> None:
         if not isinstance(imposed_force, ImposedForceTask):
             raise InputError(f"{type(self).__name__} needs the stack's ImposedForceTask, "
@@ -184,6 +192,9 @@ class YieldingEndTipTask(EndTipTask):
             raise InputError(f"candidates must be an integer >= 1, got {candidates!r}")
         self.candidates = int(candidates)
         self.regularization = _checks.positive(regularization, "regularization")
+        self.modal_fade = _checks.nonnegative(modal_fade, "modal_fade")
+        if self.modal_fade >= 1.0:
+            raise InputError(f"modal_fade must be in [0, 1), got {modal_fade!r}")
         #: what the first state of the run decided (None: the end-tip is held)
         self.hand_yield: HandYield | None = None
 
@@ -305,6 +316,8 @@ class YieldingEndTipTask(EndTipTask):
         self._P = np.eye(rows) - U @ U.T
         # each of the w directions by tolerance / sqrt(w): the end-tip within tolerance
         self._bound = self.tolerance / np.sqrt(U.shape[1])
+        # for a base mode the damping fades to 0 over the last modal_fade of the stroke
+        self._fade = (self.modal_fade if modal else 0.0) * self._bound
         # the barrier's loop: the end-tip's stiffness, at least critically damped (an
         # underdamped one overshoots the bound; tests/test_tasks_yielding.py, 500 N)
         stiffness = np.einsum("iw,ij,jw->w", U, self.K_p, U)
@@ -356,7 +369,10 @@ class YieldingEndTipTask(EndTipTask):
             largest = float(stroke.max())
             limit = self.margin * self._bound
             scale = 1.0 if largest <= limit else limit / largest
-            accel = accel + scale * (inverse @ damping)
+            push = scale * (inverse @ damping)
+            if self._fade > 0.0:  # met softly: a wall hit at full damping can ring
+                push = push * np.clip((self._bound - np.abs(disp)) / self._fade, 0.0, 1.0)
+            accel = accel + push
         k0, k1 = self._wall
         high = k0 * (self._bound - disp) - k1 * speed
         low = -k0 * (self._bound + disp) - k1 * speed
@@ -381,7 +397,7 @@ class YieldingEndTipTask(EndTipTask):
         spec.update(kind="yielding_end_tip", U=self._U, Delta=y.base_directions,
                     omega=y.frequencies, wall=np.vstack(self._wall),
                     axes=[int(a) for a in self._axes], G_b=force.G_b, base0=self._base0,
-                    limits=np.array([*y.gains, self._bound, self.margin,
+                    limits=np.array([*y.gains, self._bound, self.margin, self._fade,
                                      self.independence]))
         return spec
 
