@@ -255,3 +255,29 @@ def test_candidates_is_checked(panda_6dof):
     for bad in (0, -1, 1.5, True):
         with pytest.raises(InputError, match="candidates"):
             YieldingEndTipTask(force, 7e-4, candidates=bad)
+
+
+def test_the_modal_yield_meets_its_stroke_softly():
+    """The UR10 on its 6-DOF mount under PFVS, perturbed posture 1, a 5 N m torque about
+    z for 50 ms: met at full damping (modal_fade=0) the yield's barrier rings with the
+    base in a limit cycle (the base keeps about 1 % of its peak spring energy over
+    [3, 4] s, no decay from 2 s on); with the default fade over the last 10 % of the
+    stroke it decays (below 1e-5 of the peak). A sustained cycle is what this checks:
+    the two differ by three orders of magnitude."""
+    robot, q0 = arms_start("ur10", "6dof-heavy", 1)
+    push = Impulse(5.0, 0.5, 0.05, direction=[0, 0, 0, 0, 0, 1.0])
+    K = np.diag(robot.K_b)
+
+    def energies(fade):
+        pfvs = fc.PFVS(robot)
+        pfvs.levels[0][0].modal_fade = fade
+        traj = fc.simulate(robot, pfvs, duration=4.0, q0=q0, external_force=push)
+        energy = 0.5 * ((traj.q[:, :robot.k] - q0[:robot.k]) ** 2) @ K
+        late = energy[traj.t >= 3.0].mean() / energy.max()
+        middle = energy[(traj.t >= 2.0) & (traj.t < 3.0)].mean() / energy.max()
+        return late, middle
+
+    ringing, ringing_before = energies(0.0)
+    assert ringing > 3e-3 and ringing > 0.5 * ringing_before  # it does not decay
+    faded, _ = energies(fc.YieldingEndTipTask.__init__.__kwdefaults__["modal_fade"])
+    assert faded < 1e-5

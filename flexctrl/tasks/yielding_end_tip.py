@@ -147,12 +147,15 @@ class YieldingEndTipTask(EndTipTask):
             dimensionless, 1e-3).
         modal_fade: where it yields for a base mode, the damping term fades linearly to 0
             over this share of each direction's stroke before its bound (in [0, 1),
-            dimensionless; 0.3, the stroke beyond ``margin``): met at full damping, the
-            barrier can ring with the base in a limit cycle (the UR10 on a 6-DOF mount
-            under PFVS, a 5 N m torque about z: the base kept 0.8 % of its peak spring
-            energy from 1.5 s on; with the fade, 1e-8). Toward blocked directions (x-y-z
-            mounts) there is no fade: it cost the Panda's 0.5 mm yield the energy bar
-            (1.4 % instead of under 0.04 %).
+            dimensionless; 0.1): met at full damping, the barrier can ring with the base
+            in a limit cycle (the UR10 on a 6-DOF mount under PFVS, a 5 N m torque about
+            z: the base keeps 0.8 % of its peak spring energy from 2 s on; with a fade of
+            0.05 to 0.3, 1e-8 to 1e-10 by 5.5 s). A longer fade costs damping where the
+            stroke is the limit (the Panda's z push on the 6-DOF mount: late energy
+            26000x below the no-VS stack's without a fade, 10000x at 0.1, 20x at 0.3).
+            Toward blocked directions (x-y-z mounts) there is none: there a fade of 0.3
+            cost the Panda's 0.5 mm yield the energy bar (1.4 % instead of under 0.04 %),
+            and no x-y-z case rings (benchmarks/bench_late_decay.py).
         directions: the world directions S the task holds (``"xyz"``; it yields within
             them).
         name: name used in logs.
@@ -164,7 +167,7 @@ class YieldingEndTipTask(EndTipTask):
                  margin: float = 0.7, independence: float = 0.05,
                  realized_share: float = 0.5, realized_index: float = 0.25,
                  yield_gains: tuple[float, float] | None = None,
-                 candidates: int = 2, regularization: float = 1e-3, modal_fade: float = 0.3,
+                 candidates: int = 2, regularization: float = 1e-3, modal_fade: float = 0.1,
                  directions: str | ArrayLike = "xyz", name: str = "end_tip") -> None:
         if not isinstance(imposed_force, ImposedForceTask):
             raise InputError(f"{type(self).__name__} needs the stack's ImposedForceTask, "
