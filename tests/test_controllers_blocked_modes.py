@@ -64,7 +64,10 @@ def test_realized_share_is_what_the_damped_level_solves():
         L = rng.standard_normal((m, m))
         G = L @ L.T + 0.5 * np.eye(m)
         w, V = np.linalg.eigh(G)
-        metric = (V / np.sqrt(w)) @ V.T
+        # a residual weight with W^T W = G^-1 that is not symmetric (a rotation times
+        # G^-1/2): the same least squares, so the same share, through W^-T phi
+        Q = np.linalg.qr(rng.standard_normal((m, m)))[0]
+        metric = Q @ (V / np.sqrt(w)) @ V.T
         phi = rng.standard_normal(m)
         phi /= np.linalg.norm(phi)
         reach = level_reach(A, P, metric)
@@ -151,8 +154,8 @@ def test_pivs_yields_for_the_vertical_mode_on_a_6dof_mount(panda_6dof):
     assert y.reach_indices[0] < 0.05 and y.frequencies[0] == pytest.approx(36.5, abs=0.1)
     assert "for the base mode at 36.5 rad/s" in repr(pivs)
     pivs.reset()
-    with pytest.warns(VSReachWarning, match=r"yields \(up to 0.7 mm\) for one of these base "
-                      r"modes, at 36.5 rad/s \(mostly z\)"):
+    with pytest.warns(VSReachWarning, match=r"yields \(up to 0.7 mm\) for the base mode at "
+                      r"36.5 rad/s \(mostly z\)"):
         pivs(0.0, q0, np.zeros(robot.nv), None)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", VSReachWarning)
@@ -281,3 +284,19 @@ def test_the_modal_yield_meets_its_stroke_softly():
     assert ringing > 3e-3 and ringing > 0.5 * ringing_before  # it does not decay
     faded, _ = energies(fc.YieldingEndTipTask.__init__.__kwdefaults__["modal_fade"])
     assert faded < 1e-5
+
+
+def test_no_modal_yield_with_a_desired_force_and_what_describe_says(panda_6dof):
+    """A desired imposed force (its reference is not the damping alone) holds the hand
+    exactly on the 6-DOF mount too; the printed stack then says it was decided. Where it
+    yields, describe() records a modal yield and the decision's parameters."""
+    robot, q0 = panda_6dof
+    held = fc.PIVS(robot, directions="xyz", f_m_des=[1.0, 0, 0, 0, 0, 0])
+    _first_step(held, robot, q0)
+    assert held.end_tip.hand_yield is None
+    assert "held exactly: the first step found nothing to yield for" in repr(held)
+    pivs = fc.PIVS(robot, directions="xyz")
+    _first_step(pivs, robot, q0)
+    out = pivs.end_tip.describe()
+    assert out["hand_yield"]["modal"] is True
+    assert out["candidates"] == 2 and out["modal_fade"] == 0.1 and out["min_gain"] == 1e-3

@@ -173,7 +173,7 @@ def test_held_exactly_still_warns(panda_xyz):
     assert len(caught) == 1 and "reach index 0.00609" in str(caught[0].message)
 
 
-def test_where_pivs_does_not_yield(panda_xyz):
+def test_where_the_end_tip_may_yield(panda_xyz):
     """Only a hand held at a point in x, y and z without an orientation task yields (on
     the 6-DOF mount too, for a base mode: tests/test_controllers_blocked_modes.py), and
     never under RLVS (its end-tip is below VS)."""

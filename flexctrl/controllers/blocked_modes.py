@@ -13,10 +13,11 @@ in W's coordinates, and a base mode of shape :math:`\\phi` gets the share
 .. math::
 
     \\rho = \\hat v^T \\Pi_\\lambda \\hat v, \\qquad
-    \\hat v = \\frac{W^{-1}\\phi}{\\|W^{-1}\\phi\\|}
+    \\hat v = \\frac{W^{-T}\\phi}{\\|W^{-T}\\phi\\|}
 
-of its commanded damping :math:`\\phi^T G_b \\phi` (the realized damping is
-:math:`G_b^{1/2}\\Pi_\\lambda G_b^{1/2}`). Its predicted decay rate is then
+of its commanded damping :math:`\\phi^T G_b \\phi` (the realized damping force is
+:math:`W^{-1}\\Pi_\\lambda W G_b V_b`, and :math:`W G_b = W^{-T}` for a metric with
+:math:`W^T W \\propto G_b^{-1}`). Its predicted decay rate is then
 :math:`(\\phi^T D_b \\phi + \\rho\\, \\phi^T G_b \\phi) / (2 \\phi^T H_b \\phi)` (1/s).
 The base modes are those of the base on the arm held rigid (:math:`K_b \\phi = \\omega^2
 H_b \\phi` over the VS axes): an estimate, since the held end-tip moves the arm with the
@@ -26,7 +27,8 @@ base.
 acceleration that pushes one mode with a unit modal force per unit modal mass^(1/2)
 while pushing the other modes as little as it can (each weighted by the share
 :math:`1-\\rho` the VS level cannot take up), and its leakage: the largest modal force
-it puts on another mode, relative to its own.
+it puts on another mode, relative to its own (a diagnostic: whether a yield is kept is
+decided by :func:`linearized_decay_rate`, the loop as the controller's model sees it).
 """
 
 from __future__ import annotations
@@ -76,7 +78,7 @@ def realized_share(shape: np.ndarray, metric: np.ndarray, reach: Sequence[ReachD
     s2 = np.array([r.singular_value**2 for r in reach])
     lam2 = damping**2
     gain = np.divide(s2, s2 + lam2, out=np.zeros_like(s2), where=s2 + lam2 > 0.0)
-    v = np.linalg.solve(metric, np.asarray(shape, dtype=float))
+    v = np.linalg.solve(metric.T, np.asarray(shape, dtype=float))  # W^-T phi
     v /= np.linalg.norm(v)
     return float(np.clip(gain @ (u.T @ v) ** 2, 0.0, 1.0))
 
@@ -153,8 +155,10 @@ def linearized_decay_rate(robot: FlexibleBaseRobot,
 
     It is the continuous-time counterpart of
     :func:`flexctrl.analysis.closed_loop_modes` (which linearizes the sampled loop on the
-    simulator's plant, a layer above the controllers): on the Panda's 6-DOF mount the two
-    slowest decay rates agree to 4 % (tests/test_controllers_blocked_modes.py)."""
+    simulator's plant, a layer above the controllers): on the Panda's 6-DOF mount their
+    slowest decay rates agree within 5 % (tests/test_controllers_blocked_modes.py). The
+    same ``step`` for positions (m, rad) and velocities (m/s, rad/s) suits states of
+    order 1 in SI units; the rates change by about 1e-6 for steps from 1e-4 to 1e-8."""
     nv = robot.nv
     A = np.zeros((2 * nv, 2 * nv))
     A[:nv, nv:] = np.eye(nv)

@@ -80,8 +80,9 @@ DEFAULT_REACH_THRESHOLD = 0.05
 #: direction the damped VS level realizes less than half of) and the VS rows fit in
 #: the joints the end-tip task leaves, the end-tip yields toward it, within this
 #: distance of its held point (:class:`~flexctrl.tasks.YieldingEndTipTask`); where they
-#: do not (PIVS on a 6-DOF mount), it yields for the slowest base mode the least-squares
-#: VS level leaves undamped (:mod:`flexctrl.controllers.blocked_modes`). On the
+#: do not (PIVS and PFVS on a 6-DOF mount), it yields for a base mode the least-squares
+#: VS level leaves undamped, where the controller's linearized loop says that helps
+#: (:meth:`~flexctrl.controllers.VSController._yield_to_mode`). On the
 #: shipped ``arms`` spec's 72 x-y-z cases (docs/studies.md) 0.7 mm meets the 0.04 %
 #: energy bar in 68, against 27 with the end-tip held exactly (an earlier variant of the
 #: yield, with an underdamped barrier: 64 at 0.5 mm in the norm, 69 at 0.5 mm per yield

@@ -81,13 +81,11 @@ class PFVS(VSController):
             ``"xyz"`` otherwise (default: chosen so); the same argument as PIVS's.
         hand_tolerance: m, or None to hold the path's normal directions exactly. Where
             they block VS from base directions at the first state (reach index below
-            ``reach_threshold``, or realized by the damped VS level by less than half)
-            and the VS rows fit in the joints they leave, the end-tip yields normal to
-            the path toward them, within this distance of the path
-            (:class:`~flexctrl.tasks.YieldingPathFollowingTask`; default 0.7 mm; the
-            same conditions as for :class:`~flexctrl.controllers.PIVS`, but it does not
-            yield where the VS rows outnumber the joints the path task leaves: there the
-            rule PIVS uses made the UR10's 6-DOF cases worse).
+            ``reach_threshold``, or realized by the damped VS level by less than half),
+            the end-tip yields normal to the path toward them, within this distance of
+            the path (:class:`~flexctrl.tasks.YieldingPathFollowingTask`; default 0.7 mm);
+            where the VS rows outnumber the joints the path task leaves (a 6-DOF mount),
+            for a base mode, as for :class:`~flexctrl.controllers.PIVS`.
         plane: deprecated: the old name of ``directions``.
     """
 

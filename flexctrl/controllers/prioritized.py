@@ -268,8 +268,10 @@ class PIVS(_PrioritizedVS):
             yields toward them, within this distance of its held point
             (:class:`~flexctrl.tasks.YieldingEndTipTask`; default 0.7 mm,
             :data:`~flexctrl.controllers.DEFAULT_HAND_TOLERANCE`); where the VS rows
-            outnumber the joints the end-tip leaves (a 6-DOF mount), it yields for the
-            slowest base mode the least-squares VS level leaves undamped
+            outnumber the joints the end-tip leaves (a 6-DOF mount), it yields for a
+            base mode the least-squares VS level leaves undamped: the slowest predicted
+            first, of up to ``candidates`` (2), the first whose linearized loop decays
+            faster than with the end-tip held exactly
             (:mod:`~flexctrl.controllers.blocked_modes`). Only
             for an end-tip held at a point in x, y and z without an orientation task, and
             F_m^des = 0, V_b^des = 0; ``reach_threshold=0`` (no reach check) holds it

@@ -52,6 +52,7 @@ from ..tasks import (
     EndTipTask,
     ImposedForceTask,
     Task,
+    TaskRows,
     YieldingEndTipTask,
 )
 from .base import Controller, ControlOutput
@@ -247,7 +248,10 @@ class VSController(Controller):
 
     def _check_reach(self, state: RobotState, t: float) -> None:
         """The VS task's reach with the levels above it held, at this step's rows;
-        warns for directions below ``reach_threshold``."""
+        warns for directions below ``reach_threshold``. Where the level above is a
+        :class:`~flexctrl.tasks.YieldingEndTipTask`, it also decides its yield (toward the
+        blocked directions, or, where the VS rows outnumber the joints it leaves, for a
+        base mode: :meth:`_yield_to_mode`)."""
         self._reach_pending = False
         done, slot, vs = self._done, self._slot, self.imposed_force
         assert vs is not None and self._force_slot is not None, "a VS stack checks its reach"
@@ -264,6 +268,7 @@ class VSController(Controller):
         if len(above_tasks) == 1 and isinstance(above_tasks[0], YieldingEndTipTask):
             # the end-tip task above VS yields toward what VS reaches too little
             hand = above_tasks[0]
+            hand.decided = True
             method = self.solver.methods[level] if isinstance(self.solver,
                                                               HierarchicalSolver) else None
             damping = method.damping if isinstance(method, DampedLevel) else 0.0
@@ -275,8 +280,9 @@ class VSController(Controller):
                 if y is not None:
                     shape = y.base_directions[:, 0]
                     modal = (f" The end-tip yields (up to {1e3 * hand.tolerance:g} mm) for "
-                             f"one of these base modes, at {y.frequencies[0]:.3g} rad/s "
-                             f"(mostly {axes[int(np.argmax(np.abs(shape)))]}); the others "
+                             f"the base mode at {y.frequencies[0]:.3g} rad/s (mostly "
+                             f"{axes[int(np.argmax(np.abs(shape)))]}), which VS realizes "
+                             f"{y.reach_indices[0]:.2g} of the damping of; the other modes "
                              "keep what the VS level and the mount give them.")
             else:
                 blocked = [r for r in self.vs_reach if r.index < self.reach_threshold
@@ -302,16 +308,18 @@ class VSController(Controller):
                 f"mount's own damping.{modal} Choose another posture, fewer held "
                 "directions, or vs_axes without it.", VSReachWarning, stacklevel=4)
 
-    def _yield_to_mode(self, state: RobotState, t: float, hand: YieldingEndTipTask, force,
-                       damping: float) -> None:
+    def _yield_to_mode(self, state: RobotState, t: float, hand: YieldingEndTipTask,
+                       force: TaskRows, damping: float) -> None:
         """Where the VS rows outnumber the joints the end-tip leaves: the end-tip yields
         for a base mode that the damped VS level realizes less than
         ``hand.realized_share`` of (:mod:`~flexctrl.controllers.blocked_modes`), the
         slowest predicted first, along the end-tip motion that pushes the other modes
         least; it keeps the first whose closed loop (the controller's own model,
         linearized: :func:`~flexctrl.controllers.blocked_modes.linearized_decay_rate`)
-        decays faster than with the end-tip held exactly, trying at most
-        ``hand.candidates`` modes; none if no mode passes."""
+        decays faster than with the end-tip held exactly by ``hand.min_gain``, trying at
+        most ``hand.candidates`` modes; none if no mode passes. The linearization is of
+        the predicted-acceleration loop, also for a controller that reads the measured
+        base acceleration (with an exact model the two agree in continuous time)."""
         vs = self.imposed_force
         assert vs is not None
         metric = force.metric
@@ -328,8 +336,10 @@ class VSController(Controller):
         for i in weak[:hand.candidates]:
             mode = modes[i]
             a, _ = clean_yield_direction(J, force.rows, modes, i, hand.regularization)
+            if not np.all(np.isfinite(a)):  # the hand cannot push this mode at all
+                continue
             hand.yield_to_mode(state, mode.shape, mode.frequency, a, mode.realized_share)
-            if self._model_decay_rate(state, t) > held:
+            if self._model_decay_rate(state, t) > held + hand.min_gain * abs(held):
                 return
             hand.stop_yielding()
 

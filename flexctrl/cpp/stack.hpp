@@ -7,7 +7,8 @@
 // (ImposedForceTask), an end-tip task that yields (YieldingEndTipTask), a posture (PostureTask; along pinocchio::difference on joints of a Lie
 // group, such as continuous ones). Each task's
 // parameters are those it latched at the run's first state (flexctrl/controllers/fused.py
-// reads them); the arithmetic is that of the Python tasks, statement by statement, so
+// reads them); the arithmetic is that of the Python tasks, statement by statement (the yield:
+// the same law, some products grouped otherwise), so
 // the two paths agree to round-off (tests/test_controllers_fused.py).
 //
 // step(q, v, a_b) returns [tau (n), qdd (n), measures (L), scales (L), beta, clamped,
@@ -367,9 +368,11 @@ private:
     return r;
   }
 
-  // YieldingEndTipTask.evaluate's reference along U, statement by statement. The
-  // small quantities (h, w <= 3 end-tip rows and yield directions, m <= 6 base axes)
-  // live in fixed-capacity storage: no heap allocation per step.
+  // YieldingEndTipTask.evaluate's reference along U: the same law, with some products
+  // grouped otherwise (Delta^T G_b fixed at the start, A^T Delta summed row by row), so
+  // it agrees with Python to round-off (tests/test_tasks_yielding.py: 1e-9 of each
+  // signal's range). The small quantities (h, w <= 3 end-tip rows and yield directions,
+  // m <= 6 base axes) live in fixed-capacity storage; A^T Delta (n x w) does not.
   void yield_reference(const Task &t, Rows &r, const ConstRef &q, const ConstRef &v) const {
     using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>;
     using SmallV = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1>;

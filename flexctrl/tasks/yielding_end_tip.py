@@ -40,7 +40,7 @@ class HandYield:
             of U (N per m/s^2), at the first state.
         frequencies: :math:`\\omega_i` (w,), rad/s: the base mode each blocked direction
             excites (the Rayleigh quotient of its static deflection shape
-            :math:`K_b^{-1}\\delta_i`).
+            :math:`K_b^{-1}\\delta_i`); for a modal yield, the mode's own frequency.
         gains: the soft servo (K 1/s^2, D 1/s) that brings the end-tip back along U.
         taken: the positions, in the list the controller gave, of the directions taken.
         modal: True where the end-tip yields for one base mode (:meth:`yield_to_mode`:
@@ -145,6 +145,13 @@ class YieldingEndTipTask(EndTipTask):
             damps one mode and pushes the others least
             (:func:`~flexctrl.controllers.blocked_modes.clean_yield_direction`;
             dimensionless, 1e-3).
+        min_gain: a yield for a base mode is kept only if the linearized loop's slowest
+            decay rate exceeds the held-exactly loop's by at least this share
+            (dimensionless, 1e-3: far above the finite differences' round-off, about
+            1e-6, so that a tie - a yield that leaves the slowest mode as it is - holds
+            the hand; not more: on the Kinova Jaco2's documented 6-DOF start the yield
+            raises the slowest rate by 3.7 % only, yet it damps the vertical mode, and
+            the case meets the 3x bar against the rigid arm only with it).
         modal_fade: where it yields for a base mode, the damping term fades linearly to 0
             over this share of each direction's stroke before its bound (in [0, 1),
             dimensionless; 0.1): met at full damping, the barrier can ring with the base
@@ -153,7 +160,8 @@ class YieldingEndTipTask(EndTipTask):
             0.05 to 0.3, 1e-8 to 1e-10 by 5.5 s). A longer fade costs damping where the
             stroke is the limit (the Panda's z push on the 6-DOF mount: late energy
             26000x below the no-VS stack's without a fade, 10000x at 0.1, 20x at 0.3).
-            Toward blocked directions (x-y-z mounts) there is none: there a fade of 0.3
+            Toward blocked directions (where the VS rows fit in the joints the end-tip
+            leaves, as on the x-y-z mounts here) there is none: there a fade of 0.3
             cost the Panda's 0.5 mm yield the energy bar (1.4 % instead of under 0.04 %),
             and no x-y-z case rings (benchmarks/bench_late_decay.py).
         directions: the world directions S the task holds (``"xyz"``; it yields within
@@ -168,7 +176,8 @@ class YieldingEndTipTask(EndTipTask):
                  realized_share: float = 0.5, realized_index: float = 0.25,
                  yield_gains: tuple[float, float] | None = None,
                  candidates: int = 2, regularization: float = 1e-3, modal_fade: float = 0.1,
-                 directions: str | ArrayLike = "xyz", name: str = "end_tip") -> None:
+                 min_gain: float = 1e-3, directions: str | ArrayLike = "xyz",
+                 name: str = "end_tip") -> None:
         if not isinstance(imposed_force, ImposedForceTask):
             raise InputError(f"{type(self).__name__} needs the stack's ImposedForceTask, "
                              f"got {type(imposed_force).__name__}")
@@ -196,14 +205,19 @@ class YieldingEndTipTask(EndTipTask):
         self.candidates = int(candidates)
         self.regularization = _checks.positive(regularization, "regularization")
         self.modal_fade = _checks.nonnegative(modal_fade, "modal_fade")
+        self.min_gain = _checks.nonnegative(min_gain, "min_gain")
         if self.modal_fade >= 1.0:
             raise InputError(f"modal_fade must be in [0, 1), got {modal_fade!r}")
         #: what the first state of the run decided (None: the end-tip is held)
         self.hand_yield: HandYield | None = None
+        #: whether this run's first step has decided (set by the controller's reach check)
+        self.decided = False
 
     def reset(self, state0: RobotState | None = None) -> None:
         super().reset(state0)
         self.hand_yield = None
+        #: whether this run's first step has decided (set by the controller's reach check)
+        self.decided = False
 
     def reaches_too_little(self, singular_value: float, index: float, damping: float) -> bool:
         """Whether a damped VS level (``damping``, dimensionless) realizes less than
@@ -332,6 +346,10 @@ class YieldingEndTipTask(EndTipTask):
         """One line on the yield: what it may do before a run, what it does after its
         first step (for ``print(controller)``)."""
         y = self.hand_yield
+        if y is None and self.decided:
+            return (f"held exactly: the first step found nothing to yield for within "
+                    f"{1e3 * self.tolerance:g} mm (nothing blocked, or no yield passed the "
+                    "checks)")
         if y is None:
             return (f"yields up to {1e3 * self.tolerance:g} mm where it blocks VS (decided "
                     "at a run's first step; none so far)")
@@ -406,10 +424,13 @@ class YieldingEndTipTask(EndTipTask):
 
     def describe(self) -> dict:
         out = super().describe()
-        out.update(type=type(self).__name__, tolerance=self.tolerance, margin=self.margin)
+        out.update(type=type(self).__name__, tolerance=self.tolerance, margin=self.margin,
+                   candidates=self.candidates, regularization=self.regularization,
+                   modal_fade=self.modal_fade, min_gain=self.min_gain)
         y = self.hand_yield
         if y is not None:
-            out["hand_yield"] = {"base_directions": y.base_directions.tolist(),
+            out["hand_yield"] = {"modal": y.modal, "taken": list(y.taken),
+                                 "base_directions": y.base_directions.tolist(),
                                  "reach_indices": y.reach_indices.tolist(),
                                  "hand_directions": y.hand_directions.tolist(),
                                  "coupling_mass": y.coupling_mass.tolist(),
@@ -426,7 +447,8 @@ class YieldingPathFollowingTask(YieldingEndTipTask, PathFollowingTask):
     normal directions.
 
     Args:
-        imposed_force, tolerance, margin, independence, yield_gains: as for
+        imposed_force, tolerance, margin, independence, realized_share, realized_index,
+            yield_gains, candidates, regularization, modal_fade: as for
             :class:`YieldingEndTipTask`.
         point, tangent, K_p, K_v, plane, name: as for :class:`PathFollowingTask`.
     """
@@ -434,11 +456,16 @@ class YieldingPathFollowingTask(YieldingEndTipTask, PathFollowingTask):
     def __init__(self, imposed_force: ImposedForceTask, tolerance: float,
                  point: ArrayLike | None, tangent: ArrayLike, K_p: ArrayLike, K_v: ArrayLike,
                  plane: str | ArrayLike = "xy", *, margin: float = 0.7,
-                 independence: float = 0.05, yield_gains: tuple[float, float] | None = None,
+                 independence: float = 0.05, realized_share: float = 0.5,
+                 realized_index: float = 0.25, yield_gains: tuple[float, float] | None = None,
+                 candidates: int = 2, regularization: float = 1e-3, modal_fade: float = 0.1,
                  name: str = "path_following") -> None:
         t = np.asarray(tangent, dtype=float)
         self.tangent = t / np.linalg.norm(t)
         super().__init__(imposed_force, tolerance, None if point is None else
                          HoldPosition(point), K_p=K_p, K_v=K_v, margin=margin,
-                         independence=independence, yield_gains=yield_gains,
+                         independence=independence, realized_share=realized_share,
+                         realized_index=realized_index, yield_gains=yield_gains,
+                         candidates=candidates, regularization=regularization,
+                         modal_fade=modal_fade,
                          directions=normal_directions(tangent, plane), name=name)
