@@ -242,8 +242,15 @@ def test_a_compiled_run_is_the_python_run(panda6):
         assert fast.signals[key].shape == series.shape, key
         np.testing.assert_array_equal(np.isnan(fast.signals[key]), np.isnan(series), key)
         # round-off grown over 6000 steps; level_scale (the fraction of a level met) is
-        # ill-conditioned where a level's residual is near zero: 1e-6 of each signal's size
+        # ill-conditioned where a level's residual is near zero: 1e-6 of each signal's size,
+        # and level_scale only while the base moves at above 1e-4 of its peak speed (after
+        # that - from about 4 s, the hand yielding - the posture level's fraction is a
+        # ratio of round-off: up to 3e-6 apart at 1e-5 of the peak speed, the states
+        # agreeing to 1e-12)
         finite = np.isfinite(series)
+        if key == "level_scale":
+            speed = np.linalg.norm(slow.v[:, :panda6.k], axis=1)
+            finite = finite & (speed > 1e-4 * speed.max())[:, None]
         if finite.any():
             np.testing.assert_allclose(fast.signals[key][finite], series[finite], rtol=0,
                                        atol=1e-6 * np.abs(series[finite]).max(), err_msg=key)

@@ -9,7 +9,8 @@ from .path_following import PathFollowingTask, normal_directions
 from .posture import PostureTask
 from .targets import EndTipTarget, HoldPosition, QuinticSegment
 from .task import Task, TaskRows
-from .yielding_end_tip import HandYield, YieldingEndTipTask, YieldingPathFollowingTask
+from .yielding_end_tip import HandYield, YieldingEndTipTask
+from .yielding_path_following import YieldingPathFollowingTask
 
 __all__ = [
     "EndTipOrientationTask",

@@ -1,5 +1,6 @@
-"""The end-tip task that yields a little along one direction, so that vibration
-suppression can reach a base direction the held end-tip blocks."""
+"""The end-tip task that yields a little, so that vibration suppression can reach a base
+direction (or a base mode) the held end-tip blocks; the path-following variant is in
+:mod:`flexctrl.tasks.yielding_path_following`."""
 
 from __future__ import annotations
 
@@ -15,8 +16,7 @@ from ..model.state import RobotState
 from ..sim.profiles import Zero
 from .end_tip import EndTipTask
 from .imposed_force import ImposedForceTask
-from .path_following import PathFollowingTask, normal_directions
-from .targets import EndTipTarget, HoldPosition
+from .targets import EndTipTarget
 from .task import TaskRows
 
 
@@ -405,6 +405,8 @@ class YieldingEndTipTask(EndTipTask):
         """The plain end-tip task's spec while the task does not yield; while it does,
         ``{"kind": "yielding_end_tip", ...}`` with what it chose. A controller compiles
         after the first step, when the reach check has decided."""
+        from .yielding_path_following import YieldingPathFollowingTask  # its subclass
+
         if type(self) not in (YieldingEndTipTask, YieldingPathFollowingTask) or \
                 self._hold is None or \
                 self._kp is None or self._kv is None:
@@ -437,35 +439,3 @@ class YieldingEndTipTask(EndTipTask):
                                  "frequencies": y.frequencies.tolist(),
                                  "gains": list(y.gains)}
         return out
-
-
-class YieldingPathFollowingTask(YieldingEndTipTask, PathFollowingTask):
-    """The path-following task of Eq. (15) (:class:`PathFollowingTask`: the end-tip held
-    normal to a straight path, free along it) that yields by at most ``tolerance``
-    normal to the path where the held normal directions block the imposed-force task
-    from a base direction; the yield is :class:`YieldingEndTipTask`'s, in the path's
-    normal directions.
-
-    Args:
-        imposed_force, tolerance, margin, independence, realized_share, realized_index,
-            yield_gains, candidates, regularization, modal_fade: as for
-            :class:`YieldingEndTipTask`.
-        point, tangent, K_p, K_v, plane, name: as for :class:`PathFollowingTask`.
-    """
-
-    def __init__(self, imposed_force: ImposedForceTask, tolerance: float,
-                 point: ArrayLike | None, tangent: ArrayLike, K_p: ArrayLike, K_v: ArrayLike,
-                 plane: str | ArrayLike = "xy", *, margin: float = 0.7,
-                 independence: float = 0.05, realized_share: float = 0.5,
-                 realized_index: float = 0.25, yield_gains: tuple[float, float] | None = None,
-                 candidates: int = 2, regularization: float = 1e-3, modal_fade: float = 0.1,
-                 name: str = "path_following") -> None:
-        t = np.asarray(tangent, dtype=float)
-        self.tangent = t / np.linalg.norm(t)
-        super().__init__(imposed_force, tolerance, None if point is None else
-                         HoldPosition(point), K_p=K_p, K_v=K_v, margin=margin,
-                         independence=independence, realized_share=realized_share,
-                         realized_index=realized_index, yield_gains=yield_gains,
-                         candidates=candidates, regularization=regularization,
-                         modal_fade=modal_fade,
-                         directions=normal_directions(tangent, plane), name=name)
