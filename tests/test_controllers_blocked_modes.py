@@ -300,3 +300,46 @@ def test_no_modal_yield_with_a_desired_force_and_what_describe_says(panda_6dof):
     out = pivs.end_tip.describe()
     assert out["hand_yield"]["modal"] is True
     assert out["candidates"] == 2 and out["modal_fade"] == 0.1 and out["min_gain"] == 1e-3
+
+
+def test_one_row_beyond_the_joints_left_yields_toward_its_one_blocked_direction():
+    """A 5-joint arm (the UR5, its last wrist joint locked) on the heavy x-y-z mount: the
+    hand leaves 2 joints for 3 VS rows, so exactly one base direction is out of reach
+    (the projected rows' one zero singular value: unique, unlike two or more, whose
+    basis is arbitrary). The end-tip yields toward that direction (the x-y-z rule, not
+    for a mode). A 50 N, 50 ms push along x: every axis carrying 5 % of the reference's
+    late spring energy ends at least 10x below the no-VS reference and the rigid arm
+    (the arms issue's x-y-z bar; yielding for a mode here left x at 1/8 of the
+    reference), with the hand within the tolerance (2 % for the barrier at 1 ms)."""
+    axes = ("x", "y", "z")
+    robot = fc.mount_on_compliant_base(
+        "ur5", axes=axes, base_mass=20.0, base_stiffness=5e4, base_damping=50.0,
+        base_inertia=0.5 * np.eye(3), joint_damping=0.1, end_tip_frame="tool0",
+        locked_joints=["wrist_3_joint"])
+    assert robot.n == 5
+    q0 = robot.equilibrium(np.array([0.0, -1.2, 1.6, -1.97, -1.571]))
+    pivs = fc.PIVS(robot, directions="xyz")
+    _first_step(pivs, robot, q0)
+    hand = pivs.end_tip
+    assert isinstance(hand, YieldingEndTipTask) and hand.hand_yield is not None
+    assert not hand.hand_yield.modal
+    blocked = [r for r in pivs.vs_reach if r.index < 1e-9]
+    assert len(blocked) == 1 and pivs.vs_reach[1].index > 1e-3
+    # the weakest first: the one blocked direction leads what the end-tip yields toward
+    delta = blocked[0].functional / np.linalg.norm(blocked[0].functional)
+    assert abs(abs(delta @ hand.hand_yield.base_directions[:, 0]) - 1.0) < 1e-9
+
+    push = Impulse(50.0, 0.5, 0.05, direction=[1.0, 0, 0])
+
+    def late(controller):
+        traj = fc.simulate(robot, controller, duration=4.0, q0=q0, external_force=push)
+        window = traj.t >= 2.5
+        return traj, np.sqrt(np.mean((traj.q[window, :3] - q0[:3]) ** 2, axis=0))
+
+    traj, vs = late(fc.PIVS(robot, directions="xyz"))
+    for reference in (reference_for(fc.PIVS(robot, directions="xyz")), RigidArm(robot)):
+        _, base = late(reference)
+        significant = base**2 >= 0.05 * np.sum(base**2)
+        assert np.all(10.0 * vs[significant] <= base[significant])
+    hand_error = np.linalg.norm(traj.signals["end_tip_error"], axis=1).max()
+    assert hand_error <= 1.02 * fc.controllers.DEFAULT_HAND_TOLERANCE

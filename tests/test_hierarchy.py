@@ -8,9 +8,11 @@ import math
 
 import numpy as np
 import pytest
+import scipy.linalg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from flexctrl import native as _native
 from flexctrl.errors import InputError
 from flexctrl.solvers import (
     DampedLevel,
@@ -223,6 +225,29 @@ def test_sizes_are_checked_before_any_run():
     with pytest.raises(InputError, match=r"level 1 .* 8 rows for 7 joints"):
         HierarchicalSolver((ExactLevel(),)).check_sizes([8], 7, ["hand"])
     HierarchicalSolver((ExactLevel(), DampedLevel(1.0))).check_sizes([4, 6], 7, ["a", "b"])
+    # least squares takes any number of rows (six VS axes on a five-joint arm)
+    HierarchicalSolver((ExactLevel(), DampedLevel(1.0))).check_sizes([3, 6], 5, ["a", "b"])
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds, n=st.integers(3, 6), lam=st.floats(0.0, 2.0))
+def test_a_damped_level_with_more_rows_than_joints_is_damped_least_squares(seed, n, lam):
+    # A level of n + 2 rows on n joints, below a level of one row: the joints it is left,
+    # Z (orthonormal, n - 1), take y = argmin |W (A Z y - e)|^2 + lam^2 |y|^2 (its
+    # normal equations, solved here directly), with W the solver's row weight.
+    rng = np.random.default_rng(seed)
+    top, wide = level(rng, 1, n), level(rng, n + 2, n, metric=np.diag(rng.uniform(0.5, 2, n + 2)))
+    solver = HierarchicalSolver((ExactLevel(), DampedLevel(lam)))
+    qdd = solver.solve([top, wide], native=False).qdd
+    q1 = np.linalg.pinv(top.rows) @ top.rhs
+    Z = scipy.linalg.null_space(top.rows)
+    W = _metric(wide)
+    M, e = W @ wide.rows @ Z, W @ (wide.rhs - wide.rows @ q1)
+    y = np.linalg.solve(M.T @ M + lam**2 * np.eye(n - 1), M.T @ e)
+    np.testing.assert_allclose(qdd, q1 + Z @ y, atol=1e-8 * max(1.0, np.abs(qdd).max()))
+    if _native.load() is not None:  # the C++ solver: the same arithmetic
+        np.testing.assert_allclose(solver.solve([top, wide]).qdd, qdd,
+                                   atol=1e-11 * max(1.0, np.abs(qdd).max()))
 
 
 def test_two_exact_levels_on_the_paper_stack_equal_the_paper_solver(rng):

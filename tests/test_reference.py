@@ -16,7 +16,7 @@ from flexctrl.analysis import closed_loop_modes, compare_runs
 from flexctrl.controllers import VSReachWarning
 from flexctrl.errors import InputError
 from flexctrl.paper.scenarios import paper_initial_configuration
-from flexctrl.solvers import level_reach
+from flexctrl.solvers import DampedLevel, SingularityConsistentLevel, level_reach
 from flexctrl.solvers.hierarchy import singularity_index
 from flexctrl.tasks.imposed_force import critical_damping_gain
 
@@ -155,15 +155,23 @@ def test_pivs_warns_where_the_hand_leaves_vs_no_reach_naming_the_axis(panda_xyz)
     assert quiet.vs_reach == ()
 
 
-def test_too_many_vs_axes_for_the_arm_points_to_vs_axes():
-    # a UR5 with its last wrist joint locked has 5 joints; a 6-DOF mount gives 6 VS rows
+def test_a_five_joint_arm_takes_six_vs_axes_by_least_squares():
+    # a UR5 with its last wrist joint locked has 5 joints; a 6-DOF mount gives 6 VS rows.
+    # The default VS level is damped least squares, which takes any number of rows; a
+    # Singularity-Consistent level needs its rows in the 2 joints the hand leaves, and
+    # the refusal says so, pointing to vs_axes.
     arm = fc.mount_on_compliant_base("ur5", axes=("x", "y", "z", "rx", "ry", "rz"),
                                      base_mass=5.0, base_stiffness=1e4, base_inertia=np.eye(3),
                                      locked_joints=["wrist_3_joint"])
     assert arm.n == 5
-    with pytest.raises(InputError, match=r"pass vs_axes with at most 5 of them"):
-        fc.PIVS(arm, directions="xyz")
-    fc.PIVS(arm, directions="xyz", vs_axes=("x", "y", "ry"))  # accepted
+    pivs = fc.PIVS(arm, directions="xyz")
+    assert pivs.solver.methods[1] == DampedLevel(0.7)
+    assert [sum(t.dimension for t in level) for level in pivs.levels] == [3, 6, 5]
+    with pytest.raises(InputError, match=r"has 6 rows for 5 joints.*pass vs_axes with at most "
+                                         r"2 of them.*or a DampedLevel"):
+        fc.PIVS(arm, directions="xyz", vs_method=SingularityConsistentLevel(0.05))
+    fc.PIVS(arm, directions="xyz", vs_axes=("x", "ry"),
+            vs_method=SingularityConsistentLevel(0.05))  # accepted
 
 
 def test_the_vs_levels_default_damping_follows_the_stacks_shape(panda_xyz):

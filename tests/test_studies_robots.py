@@ -55,7 +55,7 @@ def test_the_shipped_arms_spec():
     spec = load_spec("arms")
     runs = spec.runs()
     assert spec.scenario == "robot" and len(runs) == 4 * 7 * 2 * 3
-    assert {r["arm"] for r in runs} == set(ARMS)
+    assert {r["arm"] for r in runs} == {"panda", "ur10", "kinova", "xarm7"}
     assert {(r["arm"], r["mount"]) for r in runs if r["mount"].endswith("light")} == {
         ("kinova", "xyz-light"), ("kinova", "6dof-light")}
     assert {r["push"] for r in runs if r["arm"] == "kinova"} == {12.5}
@@ -67,6 +67,18 @@ def test_the_shipped_arms_spec():
     for field in ("base_mass", "stiffness", "rotational_stiffness", "damping",
                   "rotational_damping", "inertia"):
         assert getattr(light, field) == pytest.approx(getattr(heavy, field) / 4), field
+
+
+def test_the_shipped_spec_of_further_arms():
+    # the other four arms of ARMS, on the same mounts, pushes and postures: the two
+    # above 10 kg on the heavy mounts, the two below on the light ones
+    runs = load_spec("arms-more").runs()
+    assert len(runs) == 4 * 7 * 2 * 3
+    assert {r["arm"] for r in runs} | {r["arm"] for r in load_spec("arms").runs()} == set(ARMS)
+    assert {(r["arm"], r["mount"]) for r in runs if r["mount"].endswith("light")} == {
+        (a, f"{m}-light") for a in ("z1", "so100") for m in ("xyz", "6dof")}
+    assert {r["push"] for r in runs if r["mount"].endswith("light")} == {12.5}
+    assert {r["push"] for r in runs if r["mount"].endswith("heavy")} == {50.0}
 
 
 def _row_check(row):

@@ -84,7 +84,8 @@ class PFVS(VSController):
             ``reach_threshold``, or realized by the damped VS level by less than half),
             the end-tip yields normal to the path toward them, within this distance of
             the path (:class:`~flexctrl.tasks.YieldingPathFollowingTask`; default 0.7 mm);
-            where the VS rows outnumber the joints the path task leaves (a 6-DOF mount),
+            where the VS rows outnumber the joints the path task leaves by two or more
+            (a 6-DOF mount),
             for a base mode, as for :class:`~flexctrl.controllers.PIVS`.
         plane: deprecated: the old name of ``directions``.
     """

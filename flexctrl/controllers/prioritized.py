@@ -121,7 +121,7 @@ class _PrioritizedVS(VSController):
         """The checked ``hand_tolerance`` (m) where the end-tip task may yield
         (:class:`YieldingEndTipTask`), else None: PIVS, the end-tip held at a point in
         x, y and z alone. Whether it does yield is decided at the first state, by the VS
-        rows' reach (where they outnumber the joints the end-tip leaves, by the base
+        rows' reach (where they outnumber the joints the end-tip leaves by two or more, by the base
         modes they leave undamped: ``VSController._yield_to_mode``)."""
         tolerance = hand_tolerance_value(hand_tolerance)
         if tolerance is None or not self.end_tip_first:
@@ -268,7 +268,7 @@ class PIVS(_PrioritizedVS):
             yields toward them, within this distance of its held point
             (:class:`~flexctrl.tasks.YieldingEndTipTask`; default 0.7 mm,
             :data:`~flexctrl.controllers.DEFAULT_HAND_TOLERANCE`); where the VS rows
-            outnumber the joints the end-tip leaves (a 6-DOF mount), it yields for a
+            outnumber the joints the end-tip leaves by two or more (a 6-DOF mount), it yields for a
             base mode the least-squares VS level leaves undamped: the slowest predicted
             first, of up to ``candidates`` (2), the first whose linearized loop decays
             faster than with the end-tip held exactly

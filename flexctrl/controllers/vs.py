@@ -40,6 +40,7 @@ from ..solvers import (
     DampedLevel,
     HierarchicalSolver,
     ReachDirection,
+    SingularityConsistentLevel,
     SingularityConsistentSolver,
     StackedPseudoinverse,
     level_reach,
@@ -203,13 +204,21 @@ class VSController(Controller):
             try:
                 self.solver.check_sizes(rows, n, names)
             except InputError as exc:
-                if self.imposed_force is None or self.imposed_force.dimension <= n:
+                vs = self.imposed_force
+                level = next((i for i, lv in enumerate(self.levels) if vs in lv), None)
+                if vs is None or level is None:
+                    raise
+                method = self.solver.methods[level]
+                allowed = n if not isinstance(method, SingularityConsistentLevel) else \
+                    max(0, n - sum(rows[:level]))
+                if vs.dimension <= allowed:
                     raise
                 axes = [b.removeprefix("flex_") for b in self.robot.base_joint_names]
                 raise InputError(
                     f"{self.name}: {exc}. The VS task has one row per base axis "
-                    f"({self.imposed_force.dimension}: {axes}) and this arm has {n} joints: "
-                    f"pass vs_axes with at most {n} of them (e.g. vs_axes={tuple(axes[:n])!r})"
+                    f"({vs.dimension}: {axes}) and this arm has {n} joints: pass vs_axes with "
+                    f"at most {allowed} of them (e.g. vs_axes={tuple(axes[:allowed])!r}), or "
+                    "a DampedLevel for the VS level (least squares: any number)"
                 ) from None
         elif isinstance(self.solver, SingularityConsistentSolver | StackedPseudoinverse):
             if sum(rows) > n:
@@ -250,8 +259,8 @@ class VSController(Controller):
         """The VS task's reach with the levels above it held, at this step's rows;
         warns for directions below ``reach_threshold``. Where the level above is a
         :class:`~flexctrl.tasks.YieldingEndTipTask`, it also decides its yield (toward the
-        blocked directions, or, where the VS rows outnumber the joints it leaves, for a
-        base mode: :meth:`_yield_to_mode`)."""
+        blocked directions, or, where the VS rows outnumber the joints it leaves by two
+        or more, for a base mode: :meth:`_yield_to_mode`)."""
         self._reach_pending = False
         done, slot, vs = self._done, self._slot, self.imposed_force
         assert vs is not None and self._force_slot is not None, "a VS stack checks its reach"
@@ -272,9 +281,10 @@ class VSController(Controller):
             method = self.solver.methods[level] if isinstance(self.solver,
                                                               HierarchicalSolver) else None
             damping = method.damping if isinstance(method, DampedLevel) else 0.0
-            if force.rows.shape[0] > self.robot.n - hand.dimension:
-                # least squares: the blocked directions are degenerate (rows beyond the
-                # joints left have reach 0 in any basis); the end-tip yields for a mode
+            if force.rows.shape[0] > self.robot.n - hand.dimension + 1:
+                # two or more rows beyond the joints left: their blocked directions are
+                # degenerate (reach 0 in any basis of their span), so the end-tip yields
+                # for a base mode; one row beyond leaves one blocked direction, unique
                 self._yield_to_mode(state, t, hand, force, damping)
                 y = hand.hand_yield
                 if y is not None:
@@ -310,7 +320,8 @@ class VSController(Controller):
 
     def _yield_to_mode(self, state: RobotState, t: float, hand: YieldingEndTipTask,
                        force: TaskRows, damping: float) -> None:
-        """Where the VS rows outnumber the joints the end-tip leaves: the end-tip yields
+        """Where the VS rows outnumber the joints the end-tip leaves by two or more (their
+        blocked directions then have no unique basis): the end-tip yields
         for a base mode that the damped VS level realizes less than
         ``hand.realized_share`` of (:mod:`~flexctrl.controllers.blocked_modes`), the
         slowest predicted first, along the end-tip motion that pushes the other modes

@@ -152,16 +152,19 @@ class HierarchicalSolver:
                 [float(getattr(m, _PARAMS[type(m)])) for m in self.methods])
 
     def check_sizes(self, rows: Sequence[int], n: int, names: Sequence[str]) -> None:
-        """Refuse, before any run, a stack that cannot be solved as asked: a level
-        with more rows than joints, or a Singularity-Consistent level with more rows
-        than the levels above it leave (their rows counted as independent)."""
+        """Refuse, before any run, a stack that cannot be solved as asked: an exact or
+        Singularity-Consistent level with more rows than joints, or a
+        Singularity-Consistent level with more rows than the levels above it leave
+        (their rows counted as independent). A :class:`DampedLevel` takes any number of
+        rows: it is least squares (a VS level of six base axes on a five-joint arm)."""
         if len(rows) != len(self.methods):
             raise InputError(f"{len(rows)} task levels for {len(self.methods)} solver levels")
         left = n
         for i, (m, method, name) in enumerate(zip(rows, self.methods, names, strict=True)):
-            if m > n:
-                raise InputError(f"level {i + 1} ({name}) has {m} rows for {n} joints: a level "
-                                 "cannot have more rows than the arm has joints")
+            if m > n and not isinstance(method, DampedLevel):
+                raise InputError(f"level {i + 1} ({name}) has {m} rows for {n} joints: "
+                                 f"{type(method).__name__} cannot have more rows than the arm "
+                                 "has joints; a DampedLevel (least squares) can")
             if isinstance(method, SingularityConsistentLevel) and m > left:
                 raise InputError(
                     f"level {i + 1} ({name}) has {m} rows but the levels above it leave "

@@ -60,7 +60,8 @@ class Arm:
 
 #: The arms of the robot study, by the name a spec gives as ``arm``. Each documented
 #: posture is a non-singular working posture with the hand in front of the base
-#: (smallest singular value of the 6 x n hand Jacobian at least 0.14 m or rad/rad).
+#: (smallest singular value of the 6 x n hand Jacobian at least 0.14 m or rad/rad for
+#: the four arms of arms.toml; the smaller arms of arms-more.toml as stated).
 ARMS: dict[str, Arm] = {
     # Franka's "ready" posture (the README's and tests/test_your_robot.py's).
     "panda": Arm("panda", "panda_hand_tcp", (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785),
@@ -76,6 +77,19 @@ ARMS: dict[str, Arm] = {
     # out, 0.43 m up, pointing down.
     "xarm7": Arm("xarm_description/urdf/xarm7.urdf", "link_eef",
                  (0.0, -0.3, 0.0, 1.0, 0.0, 1.3, 0.0), (), "xArm7"),
+    # The arms of arms-more.toml, outside the issue's benchmark: the smaller arms'
+    # smallest singular values scale with their size.
+    # UR5 and UR3: the UR10's posture. The hand 0.61 m out (UR3: 0.37 m); smallest
+    # singular value 0.23 (UR3: 0.13).
+    "ur5": Arm("ur5", "tool0", (0.0, -1.2, 1.6, -1.97, -1.571, 0.0), (), "UR5"),
+    "ur3": Arm("ur3", "tool0", (0.0, -1.2, 1.6, -1.97, -1.571, 0.0), (), "UR3"),
+    # Unitree Z1 (gripper locked): shoulder 1.2 rad, elbow -1.3 rad; the hand 0.24 m
+    # out, 0.47 m up; smallest singular value 0.11.
+    "z1": Arm("z1", "gripperStator", (0.0, 1.2, -1.3, 0.3, 0.4, 0.3), ("jointGripper",),
+              "Z1"),
+    # SO-100 (gripper locked: 5 joints, so a hand held in x, y, z leaves 2): the hand
+    # 0.27 m out to the side, 0.18 m up; smallest singular value 0.067 (6 x 5).
+    "so100": Arm("so100", "jaw", (0.3, 1.6, -1.4, 0.4, 0.5), ("gripper",), "SO-100"),
 }
 
 

@@ -44,7 +44,7 @@ class HandYield:
         gains: the soft servo (K 1/s^2, D 1/s) that brings the end-tip back along U.
         taken: the positions, in the list the controller gave, of the directions taken.
         modal: True where the end-tip yields for one base mode (:meth:`yield_to_mode`:
-            the VS rows outnumber the joints the end-tip leaves); then
+            the VS rows outnumber the joints the end-tip leaves by two or more); then
             ``base_directions`` is the mode's shape and ``reach_indices`` the share of
             its damping the VS level realizes.
     """
@@ -135,7 +135,7 @@ class YieldingEndTipTask(EndTipTask):
             self-motion reaches the base well, whatever the VS level's damping).
         yield_gains: (K_y 1/s^2, D_y 1/s) of the servo along U, or None for a quarter of
             the slowest blocked mode's frequency, critically damped.
-        candidates: where the VS rows outnumber the joints the end-tip leaves, the
+        candidates: where the VS rows outnumber the joints the end-tip leaves by two or more, the
             controller tries at most this many base modes (the slowest predicted first)
             and keeps the first whose linearized loop decays faster than with the
             end-tip held exactly (:class:`~flexctrl.controllers.VSController`; each try
@@ -291,7 +291,7 @@ class YieldingEndTipTask(EndTipTask):
         over the VS axes, unit length) at the mode's ``frequency`` (rad/s). ``share`` is
         the part of the mode's damping the VS level realizes (kept as its reach index in
         :attr:`hand_yield`). The controller uses this where the VS rows outnumber the
-        joints the end-tip leaves (:class:`~flexctrl.controllers.VSController`).
+        joints the end-tip leaves by two or more (:class:`~flexctrl.controllers.VSController`).
         None (and no yield) where :meth:`may_yield` says no."""
         if not self.may_yield(state):
             return None
