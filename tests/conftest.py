@@ -12,14 +12,16 @@ from flexctrl.model.loaders import PAPER_URDF_NAME, urdf_directory
 PAPER_URDF = urdf_directory() / PAPER_URDF_NAME
 
 
-def arms_start(arm: str = "panda", mount: str = "xyz-heavy", seed: int = 0):
+def arms_start(arm: str = "panda", mount: str = "xyz-heavy", seed: int = 0,
+               spread: float = 0.3):
     """(robot, q0) of a start of the shipped ``arms`` spec: the arm on the mount preset
-    at its documented posture (seed 0) or a seeded perturbation of it, at equilibrium."""
+    at its documented posture (seed 0) or a seeded perturbation of it (of up to
+    ``spread`` rad per joint; the spec's 0.3 by default), at equilibrium."""
     from flexctrl.studies import arms_run
     from flexctrl.studies.arms import complete
 
     p = complete({"arm": arm, "mount": mount, "push_axis": "z", "posture_seed": seed,
-                  "controller": "PIVS", "posture": "documented", "posture_spread": 0.3})
+                  "controller": "PIVS", "posture": "documented", "posture_spread": spread})
     robot = arms_run.build_robot(p)
     q0 = robot.equilibrium(arms_run.arm_configuration(robot, arms_run.posture_angles(robot, p)))
     return robot, q0

@@ -21,6 +21,7 @@ from flexctrl.controllers.blocked_modes import (
     clean_yield_direction,
     realized_share,
 )
+from flexctrl.controllers.first_step import model_decay_rate
 from flexctrl.errors import InputError
 from flexctrl.sim.profiles import Impulse
 from flexctrl.solvers import DampedLevel, ExactLevel, HierarchicalSolver, level_reach
@@ -247,7 +248,7 @@ def test_the_model_linearization_is_the_sampled_loop(panda_6dof):
     for tolerance in (None, fc.controllers.DEFAULT_HAND_TOLERANCE):
         pivs = fc.PIVS(robot, directions="xyz", hand_tolerance=tolerance)
         _first_step(pivs, robot, q0)
-        model = pivs._model_decay_rate(robot.state(q0), 0.0)
+        model = model_decay_rate(pivs, robot.state(q0), 0.0)
         sampled = fc.analysis.closed_loop_modes(robot, pivs, q0).modes[0].decay_rate
         assert model == pytest.approx(sampled, rel=0.05)
 
@@ -306,11 +307,13 @@ def test_one_row_beyond_the_joints_left_yields_toward_its_one_blocked_direction(
     """A 5-joint arm (the UR5, its last wrist joint locked) on the heavy x-y-z mount: the
     hand leaves 2 joints for 3 VS rows, so exactly one base direction is out of reach
     (the projected rows' one zero singular value: unique, unlike two or more, whose
-    basis is arbitrary). The end-tip yields toward that direction (the x-y-z rule, not
-    for a mode). A 50 N, 50 ms push along x: every axis carrying 5 % of the reference's
-    late spring energy ends at least 10x below the no-VS reference and the rigid arm
-    (the arms issue's x-y-z bar; yielding for a mode here left x at 1/8 of the
-    reference), with the hand within the tolerance (2 % for the barrier at 1 ms)."""
+    basis is arbitrary). The end-tip yields toward the blocked directions, that one
+    first (the x-y-z rule, not for a mode: its linearized loop gains). A 50 N, 50 ms
+    push along x: every axis carrying 5 % of the reference's late spring energy (the
+    mount's stiffnesses are equal, so a share of RMS^2) ends at least 10x below the no-VS
+    reference and the rigid arm (the arms issue's x-y-z bar; yielding for a mode here
+    left x at 1/8 of the reference), with the hand within the tolerance (2 % for the
+    barrier at 1 ms)."""
     axes = ("x", "y", "z")
     robot = fc.mount_on_compliant_base(
         "ur5", axes=axes, base_mass=20.0, base_stiffness=5e4, base_damping=50.0,

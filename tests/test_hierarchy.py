@@ -227,6 +227,10 @@ def test_sizes_are_checked_before_any_run():
     HierarchicalSolver((ExactLevel(), DampedLevel(1.0))).check_sizes([4, 6], 7, ["a", "b"])
     # least squares takes any number of rows (six VS axes on a five-joint arm)
     HierarchicalSolver((ExactLevel(), DampedLevel(1.0))).check_sizes([3, 6], 5, ["a", "b"])
+    # ... but not as the first level: it would take every joint from the levels below
+    with pytest.raises(InputError, match=r"level 1 \(vs\) has 6 rows for 5 joints: a first"):
+        HierarchicalSolver((DampedLevel(1.0), ExactLevel())).check_sizes([6, 3], 5,
+                                                                         ["vs", "hand"])
 
 
 @settings(max_examples=40, deadline=None)

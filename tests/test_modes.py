@@ -124,8 +124,8 @@ def test_tune_vs_damping_rejects_what_the_simulation_shows_unstable():
     robot = panda(("x", "y", "z", "rx", "ry", "rz"))
     q0 = robot.equilibrium(ARM)
 
-    def make(method):
-        return fc.PIVS(robot, directions="xyz", vs_method=method)
+    def make(method):  # the candidates as given: no raise at the first step
+        return fc.PIVS(robot, directions="xyz", vs_method=method, stabilizing_dampings=())
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", VSReachWarning)
@@ -134,7 +134,15 @@ def test_tune_vs_damping_rejects_what_the_simulation_shows_unstable():
         assert choice.damping == 1.0 and choice.vs_method == DampedLevel(1.0)
         traj = fc.simulate(robot, make(DampedLevel(0.1)), duration=6.0, q0=q0,
                            external_force=push(robot))
-    assert not traj.completed
+        assert not traj.completed
+        # with PIVS's default stabilizing_dampings its first step sees the growth and
+        # raises the damping (tests/test_controllers_first_step.py): the run completes
+        raised = fc.PIVS(robot, directions="xyz", vs_method=DampedLevel(0.1))
+        with pytest.warns(fc.VSDampingWarning, match="damping 0.1 the loop"):
+            traj = fc.simulate(robot, raised, duration=6.0, q0=q0,
+                               external_force=push(robot))
+    assert traj.completed and raised.raised_damping is not None
+    assert raised.raised_damping.damping_before == 0.1 and raised.raised_damping.reached
     with pytest.raises(InputError, match="candidates"):
         tune_vs_damping(robot, make, q0, candidates=())
 

@@ -172,6 +172,10 @@ def test_a_five_joint_arm_takes_six_vs_axes_by_least_squares():
         fc.PIVS(arm, directions="xyz", vs_method=SingularityConsistentLevel(0.05))
     fc.PIVS(arm, directions="xyz", vs_axes=("x", "ry"),
             vs_method=SingularityConsistentLevel(0.05))  # accepted
+    # RLVS puts VS first: six rows would take all five joints from the hand below
+    with pytest.raises(InputError, match=r"RLVS: level 1 .* takes every joint from the "
+                                         r"levels below.*at most 5 of them"):
+        fc.RLVS(arm)
 
 
 def test_the_vs_levels_default_damping_follows_the_stacks_shape(panda_xyz):

@@ -8,6 +8,8 @@ from .defaults import (
     DEFAULT_K_V,
     DEFAULT_POSTURE_GAINS,
     DEFAULT_REACH_THRESHOLD,
+    DEFAULT_STABILIZING_DAMPINGS,
+    DEFAULT_STABILIZING_SHARE,
     DEFAULT_VS_DAMPING,
     DEFAULT_VS_DAMPING_LEAST_SQUARES,
     DEFAULT_VS_DAMPING_RATIO,
@@ -19,7 +21,7 @@ from .pfvs import PFVS
 from .phases import Phase, PhaseSequence
 from .prioritized import PIVS, RLVS
 from .reference import HandPosture, RigidArm, reference_for
-from .vs import VSController, VSReachWarning
+from .vs import VSController, VSDampingWarning, VSReachWarning
 
 __all__ = [
     "DEFAULT_HAND_TOLERANCE",
@@ -27,6 +29,8 @@ __all__ = [
     "DEFAULT_K_V",
     "DEFAULT_POSTURE_GAINS",
     "DEFAULT_REACH_THRESHOLD",
+    "DEFAULT_STABILIZING_DAMPINGS",
+    "DEFAULT_STABILIZING_SHARE",
     "DEFAULT_VS_DAMPING",
     "DEFAULT_VS_DAMPING_LEAST_SQUARES",
     "DEFAULT_VS_DAMPING_RATIO",
@@ -43,6 +47,7 @@ __all__ = [
     "PhaseSequence",
     "RigidArm",
     "VSController",
+    "VSDampingWarning",
     "VSReachWarning",
     "computed_torque",
     "default_vs_method",

@@ -81,14 +81,32 @@ DEFAULT_REACH_THRESHOLD = 0.05
 #: the joints the end-tip task leaves, the end-tip yields toward it, within this
 #: distance of its held point (:class:`~flexctrl.tasks.YieldingEndTipTask`); where they
 #: do not (PIVS and PFVS on a 6-DOF mount), it yields for a base mode the least-squares
-#: VS level leaves undamped, where the controller's linearized loop says that helps
-#: (:meth:`~flexctrl.controllers.VSController._yield_to_mode`). On the
+#: VS level leaves undamped, where the controller's linearized loop says that helps,
+#: trying first, where they exceed them by one, the yield toward the one blocked
+#: direction (:func:`~flexctrl.controllers.first_step.decide_end_tip_yield`). On the
 #: shipped ``arms`` spec's 72 x-y-z cases (docs/studies.md) 0.7 mm meets the 0.04 %
 #: energy bar in 68, against 27 with the end-tip held exactly (an earlier variant of the
 #: yield, with an underdamped barrier: 64 at 0.5 mm in the norm, 69 at 0.5 mm per yield
 #: direction, up to 0.73 mm in all), and it keeps 30 % of margin inside the 1 mm that
 #: "holding the hand" is measured by.
 DEFAULT_HAND_TOLERANCE = 7.0e-4
+#: PIVS's and PFVS's default ``stabilizing_dampings``: where the VS level is solved in
+#: least squares (more VS rows than the joints the end-tip leaves: a 6-DOF mount) and,
+#: at a run's first state, the loop with the end-tip held exactly decays slower than
+#: ``DEFAULT_STABILIZING_SHARE`` of the rate of the same stack without VS, the level's
+#: damping is raised through these until it does not
+#: (:func:`~flexctrl.controllers.first_step.raise_vs_damping`). Up to 10, where the
+#: level realizes about 1 % of what it is asked: the stack without VS, nearly. On the
+#: UR10 on the 6-DOF mount at a posture 0.6 rad from the documented one (seed 4), 0.7
+#: made the loop grow at 0.88 1/s, where without VS it decays at 0.39 1/s; 1.5 decays at
+#: 0.27 (measured while building this; tests/test_controllers_first_step.py checks
+#: that start). No start of the shipped arms spec raises it.
+DEFAULT_STABILIZING_DAMPINGS = (1.0, 1.5, 2.0, 3.0, 5.0, 10.0)
+#: The share of the no-VS loop's slowest decay rate below which the damping is raised:
+#: half. A VS level that slows the slowest mode a little (the Unitree Z1 on the 6-DOF
+#: mount, arms-more posture 2: 0.555 against 0.577 1/s without VS) while it damps the
+#: others is left alone (a share of 1 raised it to 10 there, VS off but for the yield).
+DEFAULT_STABILIZING_SHARE = 0.5
 
 
 def hand_tolerance_value(value: float | None) -> float | None:

@@ -23,6 +23,8 @@ from .defaults import (
     DEFAULT_K_V,
     DEFAULT_POSTURE_GAINS,
     DEFAULT_REACH_THRESHOLD,
+    DEFAULT_STABILIZING_DAMPINGS,
+    DEFAULT_STABILIZING_SHARE,
     DEFAULT_VS_DAMPING_RATIO,
     BaseAcceleration,
     default_vs_method,
@@ -84,9 +86,12 @@ class PFVS(VSController):
             ``reach_threshold``, or realized by the damped VS level by less than half),
             the end-tip yields normal to the path toward them, within this distance of
             the path (:class:`~flexctrl.tasks.YieldingPathFollowingTask`; default 0.7 mm);
-            where the VS rows outnumber the joints the path task leaves by two or more
-            (a 6-DOF mount),
-            for a base mode, as for :class:`~flexctrl.controllers.PIVS`.
+            where the VS rows outnumber the joints the path task leaves (a 6-DOF
+            mount), as for :class:`~flexctrl.controllers.PIVS` (for a 7-joint arm by
+            one: the yield toward the blocked direction is tried first and kept only
+            where the linearized loop gains; on the Panda it grows, so the end-tip
+            yields for a base mode).
+        stabilizing_dampings, stabilizing_share: as for :class:`~flexctrl.controllers.PIVS`.
         plane: deprecated: the old name of ``directions``.
     """
 
@@ -105,6 +110,8 @@ class PFVS(VSController):
                  base_acceleration: BaseAcceleration = "predicted",
                  reach_threshold: float = DEFAULT_REACH_THRESHOLD,
                  hand_tolerance: float | None = DEFAULT_HAND_TOLERANCE,
+                 stabilizing_dampings: Sequence[float] = DEFAULT_STABILIZING_DAMPINGS,
+                 stabilizing_share: float = DEFAULT_STABILIZING_SHARE,
                  damping: float | None = None, rank_threshold: float | None = None,
                  plane: str | ArrayLike | None = None) -> None:
         plane = _directions(robot, directions, plane)
@@ -141,7 +148,9 @@ class PFVS(VSController):
         plane_task = end_tip_task(robot, path_point, 0.0, 0.0, plane)
         levels = [Level(path), Level(force, method), *[Level(t) for t in posture_tasks]]
         super().__init__(robot, levels, end_tip=plane_task, imposed_force=force, name="PFVS",
-                         base_acceleration=base_acceleration, reach_threshold=reach_threshold)
+                         base_acceleration=base_acceleration, reach_threshold=reach_threshold,
+                         stabilizing_dampings=stabilizing_dampings,
+                         stabilizing_share=stabilizing_share)
         self._path, self._force = path, force
 
     def _paper_law(self, robot, path, path_point, plane, *, g_b, f_m_des, v_b_des, vs_axes,

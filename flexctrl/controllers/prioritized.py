@@ -29,6 +29,8 @@ from .defaults import (
     DEFAULT_K_V,
     DEFAULT_POSTURE_GAINS,
     DEFAULT_REACH_THRESHOLD,
+    DEFAULT_STABILIZING_DAMPINGS,
+    DEFAULT_STABILIZING_SHARE,
     DEFAULT_VS_DAMPING_RATIO,
     BaseAcceleration,
     base_axis_indices,
@@ -89,6 +91,8 @@ class _PrioritizedVS(VSController):
                  base_acceleration: BaseAcceleration = "predicted",
                  reach_threshold: float = DEFAULT_REACH_THRESHOLD,
                  hand_tolerance: float | None = DEFAULT_HAND_TOLERANCE,
+                 stabilizing_dampings: Sequence[float] = DEFAULT_STABILIZING_DAMPINGS,
+                 stabilizing_share: float = DEFAULT_STABILIZING_SHARE,
                  beta_max: float | None = None) -> None:
         if beta_max is not None:  # the old spelling of the paper's law (one release)
             self._deprecated_paper_law(robot, target, locals())
@@ -113,16 +117,17 @@ class _PrioritizedVS(VSController):
         levels = [hand_level, force_level] if self.end_tip_first else [force_level, hand_level]
         levels += [Level(t) for t in posture_level(robot, rows_first, posture, posture_gains)]
         super().__init__(robot, levels, end_tip=end_tip, imposed_force=force, name=self.label,
-                         base_acceleration=base_acceleration, reach_threshold=reach_threshold)
+                         base_acceleration=base_acceleration, reach_threshold=reach_threshold,
+                         stabilizing_dampings=stabilizing_dampings,
+                         stabilizing_share=stabilizing_share)
 
     def _yield_tolerance(self, robot: FlexibleBaseRobot, end_tip: EndTipTask,
                          force: ImposedForceTask, target: Target, orientation,
                          hand_tolerance: float | None) -> float | None:
         """The checked ``hand_tolerance`` (m) where the end-tip task may yield
         (:class:`YieldingEndTipTask`), else None: PIVS, the end-tip held at a point in
-        x, y and z alone. Whether it does yield is decided at the first state, by the VS
-        rows' reach (where they outnumber the joints the end-tip leaves by two or more, by the base
-        modes they leave undamped: ``VSController._yield_to_mode``)."""
+        x, y and z alone. Whether it does yield is decided at the first state
+        (:func:`~flexctrl.controllers.first_step.decide_end_tip_yield`)."""
         tolerance = hand_tolerance_value(hand_tolerance)
         if tolerance is None or not self.end_tip_first:
             return None
@@ -268,14 +273,23 @@ class PIVS(_PrioritizedVS):
             yields toward them, within this distance of its held point
             (:class:`~flexctrl.tasks.YieldingEndTipTask`; default 0.7 mm,
             :data:`~flexctrl.controllers.DEFAULT_HAND_TOLERANCE`); where the VS rows
-            outnumber the joints the end-tip leaves by two or more (a 6-DOF mount), it yields for a
+            outnumber the joints the end-tip leaves (a 6-DOF mount), it yields for a
             base mode the least-squares VS level leaves undamped: the slowest predicted
             first, of up to ``candidates`` (2), the first whose linearized loop decays
             faster than with the end-tip held exactly
-            (:mod:`~flexctrl.controllers.blocked_modes`). Only
+            (:mod:`~flexctrl.controllers.blocked_modes`); where they outnumber them by
+            one only (a five-joint arm on an x-y-z mount), the yield toward the one
+            blocked direction is tried first, on the same condition
+            (:func:`~flexctrl.controllers.first_step.decide_end_tip_yield`). Only
             for an end-tip held at a point in x, y and z without an orientation task, and
             F_m^des = 0, V_b^des = 0; ``reach_threshold=0`` (no reach check) holds it
             exactly too. RLVS does not use it (its end-tip is below VS).
+        stabilizing_dampings, stabilizing_share: where the VS level is solved in least
+            squares, the dampings its own is raised through at a run's first state
+            while the loop (the end-tip held exactly) decays slower than this share of
+            the rate without VS (defaults
+            :data:`~flexctrl.controllers.DEFAULT_STABILIZING_DAMPINGS`, 0.5; an empty
+            sequence for none; see :class:`~flexctrl.controllers.VSController`).
         beta_max: deprecated: the old spelling of :meth:`paper`.
     """
 

@@ -16,6 +16,7 @@ orientation task ``orientation_error`` (rad).
 
 from __future__ import annotations
 
+import itertools
 import warnings
 from collections.abc import Sequence
 
@@ -53,18 +54,24 @@ from ..tasks import (
     EndTipTask,
     ImposedForceTask,
     Task,
-    TaskRows,
     YieldingEndTipTask,
 )
 from .base import Controller, ControlOutput
-from .blocked_modes import base_mode_reach, clean_yield_direction, linearized_decay_rate
 from .computed_torque import computed_torque
 from .defaults import DEFAULT_REACH_THRESHOLD, BaseAcceleration
+from .first_step import RaisedDamping, decide_end_tip_yield, raise_vs_damping
 from .fused import CompiledStep, compile_step
 from .level import Level
 
 #: a level given as bare tasks, for a solver of the paper's laws
 Tasks = Task | Sequence[Task]
+
+
+def _dampings(values: Sequence[float]) -> tuple[float, ...]:
+    out = tuple(_checks.nonnegative(v, "stabilizing_dampings") for v in values)
+    if any(b <= a for a, b in itertools.pairwise(out)):
+        raise InputError(f"stabilizing_dampings must increase, got {out}")
+    return out
 
 
 def _level_tasks(level: Level | Tasks) -> tuple[Task, ...]:
@@ -75,6 +82,11 @@ def _level_tasks(level: Level | Tasks) -> tuple[Task, ...]:
 
 class VSReachWarning(RuntimeWarning):
     """Vibration suppression can hardly act on a base direction at this state."""
+
+
+class VSDampingWarning(RuntimeWarning):
+    """The least-squares VS level's damping was raised at a run's first state: with
+    its own, the loop would decay slower than without VS."""
 
 
 class VSController(Controller):
@@ -104,12 +116,24 @@ class VSController(Controller):
             the base axes and the index; the directions are kept in :attr:`vs_reach`.
             0 turns the check off. Only for a :class:`HierarchicalSolver` stack: the
             paper's laws meet dynamic singularities by design and log det A.
+        stabilizing_dampings: where the VS level is a
+            :class:`~flexctrl.solvers.DampedLevel` with more rows than the joints the
+            levels above leave (least squares), the dampings (dimensionless) its own is
+            raised through at a run's first state while the loop, with the end-tip
+            held exactly, decays slower than ``stabilizing_share`` of the rate without
+            VS (:func:`~flexctrl.controllers.first_step.raise_vs_damping`; a
+            :class:`VSDampingWarning` says so, :attr:`raised_damping` keeps it);
+            empty (default) for none. PIVS and PFVS pass
+            :data:`~flexctrl.controllers.DEFAULT_STABILIZING_DAMPINGS`.
+        stabilizing_share: that share, in (0, 1] (default 0.5, dimensionless).
     """
 
     def __init__(self, robot: FlexibleBaseRobot, levels: Sequence[Level] | Sequence[Tasks],
                  solver=None, *, end_tip: EndTipTask, imposed_force: ImposedForceTask | None,
                  name: str, base_acceleration: BaseAcceleration = "measured",
-                 reach_threshold: float = DEFAULT_REACH_THRESHOLD) -> None:
+                 reach_threshold: float = DEFAULT_REACH_THRESHOLD,
+                 stabilizing_dampings: Sequence[float] = (),
+                 stabilizing_share: float = 0.5) -> None:
         super().__init__(robot, base_acceleration=base_acceleration)
         explicit = [isinstance(level, Level) for level in levels]
         if any(explicit):
@@ -124,11 +148,18 @@ class VSController(Controller):
         elif solver is None:
             raise InputError("bare tasks need a solver; or give Level(tasks, method) objects")
         self.reach_threshold = _checks.nonnegative(reach_threshold, "reach_threshold")
+        self.stabilizing_dampings = _dampings(stabilizing_dampings)
+        self.stabilizing_share = _checks.positive(stabilizing_share, "stabilizing_share")
+        if self.stabilizing_share > 1.0:
+            raise InputError(f"stabilizing_share must be in (0, 1], got {stabilizing_share!r}")
+        #: the VS level's damping as the run's first state raised it, or None
+        self.raised_damping: RaisedDamping | None = None
         #: the VS task's reach at the first state (weakest first), once a step has run
         self.vs_reach: tuple[ReachDirection, ...] = ()
         self.levels = tuple(_level_tasks(level) for level in levels)
         self.tasks = tuple(task for level in self.levels for task in level)
         self.solver = solver
+        self._solver = solver  # as constructed: a raised damping lasts one run
         self.end_tip = end_tip
         self.imposed_force = imposed_force
         self.name = name
@@ -209,16 +240,22 @@ class VSController(Controller):
                 if vs is None or level is None:
                     raise
                 method = self.solver.methods[level]
-                allowed = n if not isinstance(method, SingularityConsistentLevel) else \
-                    max(0, n - sum(rows[:level]))
-                if vs.dimension <= allowed:
+                allowed = max(0, n - sum(rows[:level])) if isinstance(
+                    method, SingularityConsistentLevel) else n
+                fewer = [min(m, allowed) if i == level else m for i, m in enumerate(rows)]
+                try:  # is it the VS level's rows that the check refuses?
+                    self.solver.check_sizes(fewer, n, names)
+                except InputError:
+                    raise exc from None
+                if allowed == 0:
                     raise
                 axes = [b.removeprefix("flex_") for b in self.robot.base_joint_names]
                 raise InputError(
                     f"{self.name}: {exc}. The VS task has one row per base axis "
                     f"({vs.dimension}: {axes}) and this arm has {n} joints: pass vs_axes with "
-                    f"at most {allowed} of them (e.g. vs_axes={tuple(axes[:allowed])!r}), or "
-                    "a DampedLevel for the VS level (least squares: any number)"
+                    f"at most {allowed} of them (e.g. vs_axes={tuple(axes[:allowed])!r})"
+                    + (", or a DampedLevel for the VS level (least squares: any number)"
+                       if level > 0 else "")
                 ) from None
         elif isinstance(self.solver, SingularityConsistentSolver | StackedPseudoinverse):
             if sum(rows) > n:
@@ -234,6 +271,8 @@ class VSController(Controller):
         for task in {*self.tasks, self.end_tip}:
             task.reset(state0)
         self.vs_reach = ()
+        self.solver = self._solver
+        self.raised_damping = None
         self._reach_pending = bool(self._checks_reach and self.reach_threshold)
         super().reset(state0)
 
@@ -252,15 +291,21 @@ class VSController(Controller):
             lines.append(f"  {i}. {tasks} ({rows} rows)" + (f": {method!r}" if method else ""))
             lines += [f"     {t.name}: {t.yield_summary()}" for t in level
                       if isinstance(t, YieldingEndTipTask)]
+            raised = self.raised_damping
+            if raised is not None and method is not None and self.imposed_force in level:
+                lines.append(f"     raised from DampedLevel(damping={raised.damping_before:g})"
+                             f" at the first step: the loop decayed at "
+                             f"{raised.decay_before:.3g} 1/s, {raised.decay_without_vs:.3g}"
+                             f" without VS; {raised.decay:.3g} now")
         return "\n".join(lines)
-
 
     def _check_reach(self, state: RobotState, t: float) -> None:
         """The VS task's reach with the levels above it held, at this step's rows;
-        warns for directions below ``reach_threshold``. Where the level above is a
-        :class:`~flexctrl.tasks.YieldingEndTipTask`, it also decides its yield (toward the
-        blocked directions, or, where the VS rows outnumber the joints it leaves by two
-        or more, for a base mode: :meth:`_yield_to_mode`)."""
+        warns for directions below ``reach_threshold``. Where the VS level is least
+        squares, it raises its damping if the loop needs it
+        (:func:`~flexctrl.controllers.first_step.raise_vs_damping`); where the level
+        above is a :class:`~flexctrl.tasks.YieldingEndTipTask`, it decides its yield
+        (:func:`~flexctrl.controllers.first_step.decide_end_tip_yield`)."""
         self._reach_pending = False
         done, slot, vs = self._done, self._slot, self.imposed_force
         assert vs is not None and self._force_slot is not None, "a VS stack checks its reach"
@@ -273,35 +318,34 @@ class VSController(Controller):
                 (range(self.robot.k) if vs.axes is None else vs.axes)]
         weak = [r for r in self.vs_reach if r.index < self.reach_threshold]
         above_tasks = [t for lv in self.levels[:level] for t in lv]
+        held_rate = None
+        method = self.solver.methods[level] if isinstance(self.solver,
+                                                          HierarchicalSolver) else None
+        rows_above = sum(r.shape[0] for r in above)
+        if isinstance(method, DampedLevel) and force.rows.shape[0] > self.robot.n - rows_above:
+            # least squares: the loop may decay slower than without VS; raise lambda
+            held_rate, self.raised_damping = raise_vs_damping(
+                self, state, t, level, self.stabilizing_dampings, self.stabilizing_share)
+            method = self.solver.methods[level]
         modal = ""
         if len(above_tasks) == 1 and isinstance(above_tasks[0], YieldingEndTipTask):
             # the end-tip task above VS yields toward what VS reaches too little
             hand = above_tasks[0]
             hand.decided = True
-            method = self.solver.methods[level] if isinstance(self.solver,
-                                                              HierarchicalSolver) else None
             damping = method.damping if isinstance(method, DampedLevel) else 0.0
-            if force.rows.shape[0] > self.robot.n - hand.dimension + 1:
-                # two or more rows beyond the joints left: their blocked directions are
-                # degenerate (reach 0 in any basis of their span), so the end-tip yields
-                # for a base mode; one row beyond leaves one blocked direction, unique
-                self._yield_to_mode(state, t, hand, force, damping)
-                y = hand.hand_yield
-                if y is not None:
-                    shape = y.base_directions[:, 0]
-                    modal = (f" The end-tip yields (up to {1e3 * hand.tolerance:g} mm) for "
-                             f"the base mode at {y.frequencies[0]:.3g} rad/s (mostly "
-                             f"{axes[int(np.argmax(np.abs(shape)))]}), which VS realizes "
-                             f"{y.reach_indices[0]:.2g} of the damping of; the other modes "
-                             "keep what the VS level and the mount give them.")
-            else:
-                blocked = [r for r in self.vs_reach if r.index < self.reach_threshold
-                           or hand.reaches_too_little(r.singular_value, r.index, damping)]
-                chosen = hand.yield_toward(state, [r.functional for r in blocked],
-                                           [r.index for r in blocked]) if blocked else None
-                if chosen is not None:
-                    taken = [blocked[i] for i in chosen.taken]
-                    weak = [r for r in weak if not any(r is t for t in taken)]
+            taken = decide_end_tip_yield(self, state, t, hand, force, damping, held_rate)
+            weak = [r for r in weak if not any(r is x for x in taken)]
+            y = hand.hand_yield
+            if y is not None and y.modal:
+                shape = y.base_directions[:, 0]
+                modal = (f" The end-tip yields (up to {1e3 * hand.tolerance:g} mm) for "
+                         f"the base mode at {y.frequencies[0]:.3g} rad/s (mostly "
+                         f"{axes[int(np.argmax(np.abs(shape)))]}), which VS realizes "
+                         f"{y.reach_indices[0]:.2g} of the damping of; the other modes "
+                         "keep what the VS level and the mount give them.")
+        if self.raised_damping is not None:
+            warnings.warn(f"{self.name} on {self.robot.name!r}: "
+                          f"{self.raised_damping.message()}", VSDampingWarning, stacklevel=4)
         if weak:
             text = "; ".join(
                 " ".join(f"{c:+.2f} {a}" for c, a in zip(r.direction, axes, strict=True)
@@ -317,59 +361,6 @@ class VSController(Controller):
                 f"{self.reach_threshold:g}: {why}, so that base mode keeps about the "
                 f"mount's own damping.{modal} Choose another posture, fewer held "
                 "directions, or vs_axes without it.", VSReachWarning, stacklevel=4)
-
-    def _yield_to_mode(self, state: RobotState, t: float, hand: YieldingEndTipTask,
-                       force: TaskRows, damping: float) -> None:
-        """Where the VS rows outnumber the joints the end-tip leaves by two or more (their
-        blocked directions then have no unique basis): the end-tip yields
-        for a base mode that the damped VS level realizes less than
-        ``hand.realized_share`` of (:mod:`~flexctrl.controllers.blocked_modes`), the
-        slowest predicted first, along the end-tip motion that pushes the other modes
-        least; it keeps the first whose closed loop (the controller's own model,
-        linearized: :func:`~flexctrl.controllers.blocked_modes.linearized_decay_rate`)
-        decays faster than with the end-tip held exactly by ``hand.min_gain``, trying at
-        most ``hand.candidates`` modes; none if no mode passes. The linearization is of
-        the predicted-acceleration loop, also for a controller that reads the measured
-        base acceleration (with an exact model the two agree in continuous time)."""
-        vs = self.imposed_force
-        assert vs is not None
-        metric = force.metric
-        if metric is None or not hand.may_yield(state):
-            return
-        k = np.arange(self.robot.k)
-        axes = k if vs.axes is None else k[vs.axes]
-        modes = base_mode_reach(state, axes, vs.G_b, metric, self.vs_reach, damping)
-        J = self._done[self._slot[hand]].rows
-        weak = [i for i, mode in enumerate(modes) if mode.realized_share < hand.realized_share]
-        if not weak:
-            return
-        held = self._model_decay_rate(state, t)
-        for i in weak[:hand.candidates]:
-            mode = modes[i]
-            a, _ = clean_yield_direction(J, force.rows, modes, i, hand.regularization)
-            if not np.all(np.isfinite(a)):  # the hand cannot push this mode at all
-                continue
-            hand.yield_to_mode(state, mode.shape, mode.frequency, a, mode.realized_share)
-            if self._model_decay_rate(state, t) > held + hand.min_gain * abs(held):
-                return
-            hand.stop_yielding()
-
-    def _model_decay_rate(self, state: RobotState, t: float) -> float:
-        """The slowest decay rate (1/s) of this stack's loop at ``state`` as its model
-        predicts it (:func:`~flexctrl.controllers.blocked_modes.linearized_decay_rate`);
-        this step's rows are kept."""
-        saved = self._done
-        robot, solver = self.robot, self.solver
-
-        def accelerations(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-            s = RobotState(robot, q, v, "predicted")
-            qdd = solver.solve(self._evaluate(s, t)).qdd
-            return np.concatenate((s.base_acceleration + s.base_acceleration_gain @ qdd, qdd))
-
-        try:
-            return linearized_decay_rate(robot, accelerations, state.q, state.v)
-        finally:
-            self._done = saved
 
     def _evaluate(self, state: RobotState, t: float):
         """One TaskRows per level; each task is evaluated once, and its rows are kept
@@ -428,6 +419,9 @@ class VSController(Controller):
                                 for m in self.solver.methods]
         else:
             solver.update({k: v for k, v in vars(self.solver).items() if isinstance(v, float)})
+        raised = self.raised_damping
+        if raised is not None:
+            solver["raised_damping"] = vars(raised).copy()
         return {"type": type(self).__name__, "name": self.name,
                 "base_acceleration": self.base_acceleration,
                 "levels": [[t.describe() for t in level] for level in self.levels],

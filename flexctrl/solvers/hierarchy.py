@@ -155,16 +155,20 @@ class HierarchicalSolver:
         """Refuse, before any run, a stack that cannot be solved as asked: an exact or
         Singularity-Consistent level with more rows than joints, or a
         Singularity-Consistent level with more rows than the levels above it leave
-        (their rows counted as independent). A :class:`DampedLevel` takes any number of
-        rows: it is least squares (a VS level of six base axes on a five-joint arm)."""
+        (their rows counted as independent). A :class:`DampedLevel` below another level
+        takes any number of rows: it is least squares in what the levels above leave
+        (a VS level of six base axes on a five-joint arm under PIVS); as the first level
+        it would leave no joint to the levels below (RLVS's end-tip), and is refused."""
         if len(rows) != len(self.methods):
             raise InputError(f"{len(rows)} task levels for {len(self.methods)} solver levels")
         left = n
         for i, (m, method, name) in enumerate(zip(rows, self.methods, names, strict=True)):
-            if m > n and not isinstance(method, DampedLevel):
-                raise InputError(f"level {i + 1} ({name}) has {m} rows for {n} joints: "
-                                 f"{type(method).__name__} cannot have more rows than the arm "
-                                 "has joints; a DampedLevel (least squares) can")
+            if m > n and (not isinstance(method, DampedLevel) or i == 0):
+                why = ("a first level with more rows than joints takes every joint from "
+                       "the levels below" if isinstance(method, DampedLevel) else
+                       f"{type(method).__name__} cannot have more rows than the arm has "
+                       "joints; a DampedLevel (least squares) below another level can")
+                raise InputError(f"level {i + 1} ({name}) has {m} rows for {n} joints: {why}")
             if isinstance(method, SingularityConsistentLevel) and m > left:
                 raise InputError(
                     f"level {i + 1} ({name}) has {m} rows but the levels above it leave "

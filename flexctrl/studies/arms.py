@@ -59,9 +59,10 @@ class Arm:
 
 
 #: The arms of the robot study, by the name a spec gives as ``arm``. Each documented
-#: posture is a non-singular working posture with the hand in front of the base
-#: (smallest singular value of the 6 x n hand Jacobian at least 0.14 m or rad/rad for
-#: the four arms of arms.toml; the smaller arms of arms-more.toml as stated).
+#: posture is a non-singular working posture with the hand in front of the base (the
+#: SO-ARM100's: beside it) (smallest singular value of the 6 x n hand Jacobian at least
+#: 0.14 m or rad/rad for the four arms of arms.toml; the smaller arms of arms-more.toml
+#: as stated).
 ARMS: dict[str, Arm] = {
     # Franka's "ready" posture (the README's and tests/test_your_robot.py's).
     "panda": Arm("panda", "panda_hand_tcp", (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785),

@@ -161,9 +161,10 @@ class YieldingEndTipTask(EndTipTask):
             stroke is the limit (the Panda's z push on the 6-DOF mount: late energy
             26000x below the no-VS stack's without a fade, 10000x at 0.1, 20x at 0.3).
             Toward blocked directions (where the VS rows fit in the joints the end-tip
-            leaves, as on the x-y-z mounts here) there is none: there a fade of 0.3
-            cost the Panda's 0.5 mm yield the energy bar (1.4 % instead of under 0.04 %),
-            and no x-y-z case rings (benchmarks/bench_late_decay.py).
+            leaves, as on the x-y-z mounts here, or exceed them by one) there is none:
+            there a fade of 0.3 cost the Panda's 0.5 mm yield the energy bar (1.4 %
+            instead of under 0.04 %), and no x-y-z case rings
+            (benchmarks/bench_late_decay.py).
         directions: the world directions S the task holds (``"xyz"``; it yields within
             them).
         name: name used in logs.

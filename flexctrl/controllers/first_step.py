@@ -1,0 +1,222 @@
+"""What a VS controller decides at a run's first state, from its own loop: where the VS
+level is solved in least squares, whether its damping must be raised so that the loop
+decays not much slower than without VS (:func:`raise_vs_damping`); and the end-tip's yield
+(:func:`decide_end_tip_yield`: toward the blocked base directions, or for a base mode).
+
+Each decision linearizes the loop as the controller's model sees it: continuous time,
+exact computed torque, the predicted base acceleration
+(:func:`~flexctrl.controllers.blocked_modes.linearized_decay_rate`, within 5 % of the
+sampled loop of :func:`flexctrl.analysis.closed_loop_modes` in a test). One
+linearization costs about 4 nv evaluations of the stack (about 15 ms for the Panda on a
+6-DOF mount); none is made where the VS rows fit in the joints the levels above leave.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..model.state import RobotState
+from ..solvers import DampedLevel, HierarchicalSolver, ReachDirection
+from ..tasks import TaskRows, YieldingEndTipTask
+from .blocked_modes import base_mode_reach, clean_yield_direction, linearized_decay_rate
+
+if TYPE_CHECKING:
+    from .vs import VSController
+
+
+def model_decay_rate(controller: VSController, state: RobotState, t: float,
+                     solver: HierarchicalSolver | None = None,
+                     without_level: int | None = None) -> float:
+    """The slowest decay rate (1/s; negative: a growing mode) of ``controller``'s loop at
+    ``state`` as its model predicts it, with ``solver`` in place of its own (its levels'
+    methods), or without its level ``without_level`` (the same stack without VS, for the
+    VS level). The step's rows are kept."""
+    saved = controller._done
+    robot = controller.robot
+    solver = controller.solver if solver is None else solver
+    if without_level is not None:
+        methods = tuple(m for i, m in enumerate(solver.methods) if i != without_level)
+        solver = HierarchicalSolver(methods, solver.rcond)
+
+    def accelerations(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        s = RobotState(robot, q, v, "predicted")
+        rows = controller._evaluate(s, t)
+        if without_level is not None:
+            rows = [r for i, r in enumerate(rows) if i != without_level]
+        qdd = solver.solve(rows).qdd
+        return np.concatenate((s.base_acceleration + s.base_acceleration_gain @ qdd, qdd))
+
+    try:
+        return linearized_decay_rate(robot, accelerations, state.q, state.v)
+    finally:
+        controller._done = saved
+
+
+@dataclass(frozen=True)
+class RaisedDamping:
+    """The VS level's damping as :func:`raise_vs_damping` raised it for a run.
+
+    Attributes:
+        damping_before: the level's own damping (dimensionless, as
+            :class:`~flexctrl.solvers.DampedLevel`'s).
+        damping: the damping the run uses.
+        decay_before: the slowest decay rate (1/s; negative: growing) of the loop with
+            the end-tip held exactly at ``damping_before``.
+        decay: the same at ``damping``.
+        decay_without_vs: the same stack without its VS level.
+        share: the share of ``decay_without_vs`` asked for.
+    """
+
+    damping_before: float
+    damping: float
+    decay_before: float
+    decay: float
+    decay_without_vs: float
+
+    share: float = 0.5
+
+    @property
+    def reached(self) -> bool:
+        """Whether the loop at ``damping`` decays as :func:`raise_vs_damping` asks: at
+        least ``share`` of the rate without VS (:func:`slowest_allowed`)."""
+        return self.decay >= slowest_allowed(self.decay_without_vs, self.share)
+
+
+    def message(self) -> str:
+        """What was raised and why, in words (the :class:`VSDampingWarning`'s)."""
+        outcome = (f"it decays at {self.decay:.3g} 1/s" if self.reached else
+                   f"its slowest rate, {self.decay:.3g} 1/s, is still below that: VS here "
+                   "does worse than the stack without it")
+        return (f"with the VS level's damping {self.damping_before:g} the loop (the "
+                f"end-tip held exactly) decays at {self.decay_before:.3g} 1/s (negative: "
+                f"grows), against {self.decay_without_vs:.3g} 1/s without VS "
+                f"(stabilizing_share = {self.share:g} of it asked): at this posture the "
+                "least-squares VS level pumps a mode it cannot reach. Its damping is raised "
+                f"to {self.damping:g} for this run ({outcome}; stabilizing_dampings). "
+                "Choose another posture or fewer vs_axes.")
+
+
+def slowest_allowed(without: float, share: float) -> float:
+    """The slowest decay rate (1/s) :func:`raise_vs_damping` accepts beside the rate
+    ``without`` of the stack without VS: ``share`` of it where it decays, and
+    ``(1 - share) |without|`` below it in general (where it grows too)."""
+    return without - (1.0 - share) * abs(without)
+
+
+def raise_vs_damping(controller: VSController, state: RobotState, t: float, level: int,
+                     dampings: tuple[float, ...], share: float = 0.5
+                     ) -> tuple[float | None, RaisedDamping | None]:
+    """Where the least-squares VS level (level ``level``, a
+    :class:`~flexctrl.solvers.DampedLevel`) makes the loop decay slower than ``share`` of
+    the rate of the same stack without VS (with the end-tip held exactly: what a yield
+    meets once its stroke is spent; :func:`slowest_allowed`), raise its damping through
+    ``dampings`` (those above its own, in order) to the first at which it does not;
+    where none does, to the one whose loop decays fastest. A larger damping asks less of
+    the VS level, and in the limit the loop is the stack without VS, so the loop can
+    always be brought near its rate. A share below 1 leaves alone a VS level that
+    slows the slowest mode a little while it damps the others.
+
+    Returns the loop's slowest decay rate (1/s) at the damping kept (None, and no
+    linearization, where ``dampings`` is empty), and what was raised (None where nothing
+    was). ``controller.solver`` is set to the solver of the damping kept."""
+    solver = controller.solver
+    assert isinstance(solver, HierarchicalSolver), "a least-squares VS level is hierarchical"
+    method = solver.methods[level]
+    assert isinstance(method, DampedLevel), "a least-squares VS level is damped"
+    if not dampings:
+        return None, None
+    held = model_decay_rate(controller, state, t)
+    without = model_decay_rate(controller, state, t, without_level=level)
+    floor = slowest_allowed(without, share)
+    if held >= floor:
+        return held, None
+    best = (held, method.damping, solver)
+    for damping in (d for d in dampings if d > method.damping):
+        methods = list(solver.methods)
+        methods[level] = DampedLevel(damping)
+        trial = HierarchicalSolver(tuple(methods), solver.rcond)
+        rate = model_decay_rate(controller, state, t, solver=trial)
+        if rate > best[0]:
+            best = (rate, damping, trial)
+        if rate >= floor:
+            break
+    rate, damping, kept = best
+    if kept is solver:
+        return held, None
+    controller.solver = kept
+    return rate, RaisedDamping(method.damping, damping, held, rate, without, share)
+
+
+def decide_end_tip_yield(controller: VSController, state: RobotState, t: float,
+                         hand: YieldingEndTipTask, force: TaskRows, damping: float,
+                         held: float | None) -> list[ReachDirection]:
+    """Decide the yield of the end-tip task ``hand`` (the level above VS) at the first
+    state; returns the weak reach directions (of ``controller.vs_reach``) it yields
+    toward.
+
+    * Where the VS rows fit in the joints the end-tip leaves: toward the directions
+      below ``reach_threshold`` or that the damped level (``damping``) realizes too
+      little of (:meth:`~flexctrl.tasks.YieldingEndTipTask.yield_toward`).
+    * Where they exceed them by one (a five-joint arm under PIVS on an x-y-z mount, a
+      7-joint arm under PFVS on a 6-DOF mount): one blocked direction, unique; the
+      same yield is tried first and kept if the loop decays faster than with the
+      end-tip held exactly (by ``hand.min_gain``), else the modal yield below.
+    * By two or more (their blocked directions are degenerate: reach 0 in any basis of
+      their span): for a base mode (:func:`yield_to_mode`).
+
+    ``held`` is the held loop's decay rate where the caller has it (None: computed
+    where needed)."""
+    excess = force.rows.shape[0] - (controller.robot.n - hand.dimension)
+    blocked = [r for r in controller.vs_reach if r.index < controller.reach_threshold
+               or hand.reaches_too_little(r.singular_value, r.index, damping)]
+    if excess <= 0 or excess == 1:
+        chosen = hand.yield_toward(state, [r.functional for r in blocked],
+                                   [r.index for r in blocked]) if blocked else None
+        if chosen is None:
+            return []
+        if excess <= 0:
+            return [blocked[i] for i in chosen.taken]
+        held = model_decay_rate(controller, state, t) if held is None else held
+        if model_decay_rate(controller, state, t) > held + hand.min_gain * abs(held):
+            return [blocked[i] for i in chosen.taken]
+        hand.stop_yielding()
+    yield_to_mode(controller, state, t, hand, force, damping, held)
+    return []
+
+
+def yield_to_mode(controller: VSController, state: RobotState, t: float,
+                  hand: YieldingEndTipTask, force: TaskRows, damping: float,
+                  held: float | None = None) -> None:
+    """The end-tip yields for a base mode that the damped VS level realizes less than
+    ``hand.realized_share`` of (:mod:`~flexctrl.controllers.blocked_modes`), the slowest
+    predicted first, along the end-tip motion that pushes the other modes least; it
+    keeps the first whose loop decays faster than with the end-tip held exactly (its
+    rate ``held``, 1/s, computed where None) by ``hand.min_gain``, trying at most
+    ``hand.candidates`` modes; none if no mode passes. The linearization is of the
+    predicted-acceleration loop, also for a controller that reads the measured base
+    acceleration (with an exact model the two agree in continuous time)."""
+    vs = controller.imposed_force
+    assert vs is not None
+    metric = force.metric
+    if metric is None or not hand.may_yield(state):
+        return
+    k = np.arange(controller.robot.k)
+    axes = k if vs.axes is None else k[vs.axes]
+    modes = base_mode_reach(state, axes, vs.G_b, metric, controller.vs_reach, damping)
+    J = controller._done[controller._slot[hand]].rows
+    weak = [i for i, mode in enumerate(modes) if mode.realized_share < hand.realized_share]
+    if not weak:
+        return
+    held = model_decay_rate(controller, state, t) if held is None else held
+    for i in weak[:hand.candidates]:
+        mode = modes[i]
+        a, _ = clean_yield_direction(J, force.rows, modes, i, hand.regularization)
+        if not np.all(np.isfinite(a)):  # the hand cannot push this mode at all
+            continue
+        hand.yield_to_mode(state, mode.shape, mode.frequency, a, mode.realized_share)
+        if model_decay_rate(controller, state, t) > held + hand.min_gain * abs(held):
+            return
+        hand.stop_yielding()
