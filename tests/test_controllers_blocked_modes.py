@@ -346,3 +346,23 @@ def test_one_row_beyond_the_joints_left_yields_toward_its_one_blocked_direction(
         assert np.all(10.0 * vs[significant] <= base[significant])
     hand_error = np.linalg.norm(traj.signals["end_tip_error"], axis=1).max()
     assert hand_error <= 1.02 * fc.controllers.DEFAULT_HAND_TOLERANCE
+
+
+def test_base_impulse_energy_is_the_closed_form_of_a_damped_spring():
+    """One base axis alone (nv = k = 1): m x'' + c x' + k x = 0 after a unit impulse,
+    x(0) = 0, x'(0) = 1/m, has int x^2 dt = (1/m)^2 / (4 zeta omega^3) (omega^2 = k/m,
+    2 zeta omega = c/m), so the integrated spring energy is k/2 of that; the Lyapunov
+    solve must give it to round-off (1e-10 relative), and infinity for a loop that
+    does not decay (c = 0)."""
+    from types import SimpleNamespace
+
+    from flexctrl.controllers.blocked_modes import base_impulse_energy
+    for m, k, c in ((2.0, 50.0, 3.0), (20.0, 5e4, 50.0), (0.5, 1e3, 40.0)):
+        robot = SimpleNamespace(nv=1, k=1, K_b=np.array([[k]]))
+        state = SimpleNamespace(robot=robot, H=np.array([[m]]))
+        A = np.array([[0.0, 1.0], [-k / m, -c / m]])
+        omega, zeta = np.sqrt(k / m), c / (2.0 * np.sqrt(k * m))
+        expected = 0.5 * k * (1.0 / m) ** 2 / (4.0 * zeta * omega**3)
+        assert base_impulse_energy(A, state) == pytest.approx(expected, rel=1e-10)
+    A = np.array([[0.0, 1.0], [-25.0, 0.0]])
+    assert base_impulse_energy(A, state) == float("inf")

@@ -33,9 +33,10 @@ pytestmark = pytest.mark.filterwarnings("ignore::flexctrl.controllers.VSReachWar
 
 @pytest.fixture(scope="module")
 def ur10_far():
-    """The UR10 on the heavy 6-DOF mount at a posture 0.6 rad from its documented one
-    (seed 4): there PIVS's least-squares VS level at its own damping (0.7), with the hand
-    held exactly, makes the loop grow, where the same stack without VS decays."""
+    """The UR10 on the heavy 6-DOF mount at a posture up to 0.6 rad from its documented
+    one (the arms-far spec's seed 4): there PIVS's least-squares VS level at its own
+    damping (0.7), with the hand held exactly, makes the loop grow, where the same stack
+    without VS decays."""
     return arms_start("ur10", "6dof-heavy", 4, spread=0.6)
 
 
@@ -185,3 +186,70 @@ def test_the_share_asked_is_of_the_rate_without_vs_whatever_its_sign():
 @pytest.fixture(scope="module")
 def panda_6dof():
     return arms_start("panda", "6dof-heavy", 0)
+
+
+def test_a_yield_toward_blocked_directions_that_slows_the_loop_is_refused():
+    """The UR5 on a mount of rx, ry, rz only (5e3 N m/rad, 5 N m s/rad, 0.5 kg m^2): the
+    VS rows fit in the 3 joints the hand leaves, and the weakest direction (reach index
+    0.011) is blocked; yielding toward it would make the base respond more to impulses
+    (blocked_modes.base_impulse_energy of the controller's linearized loop), slow the
+    sampled loop of closed_loop_modes (2.5 against 7.4 1/s held exactly) and rang after
+    a push, 28x above the no-VS stack's late energy. The first step refuses it; a 5 N m,
+    50 ms torque about rx then ends below both references, and the sampled loop is the
+    held one."""
+    axes = ("rx", "ry", "rz")
+    robot = fc.mount_on_compliant_base(
+        "ur5", axes=axes, base_mass=20.0, base_stiffness=5e3, base_damping=5.0,
+        base_inertia=0.5 * np.eye(3), joint_damping=0.1, end_tip_frame="tool0")
+    q0 = robot.equilibrium(np.array([0.0, -1.2, 1.6, -1.97, -1.571, 0.0]))
+    pivs = fc.PIVS(robot, directions="xyz")
+    _first_step(pivs, robot, q0)
+    assert pivs.end_tip.hand_yield is None
+    held = fc.PIVS(robot, directions="xyz", hand_tolerance=None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", VSReachWarning)
+        ours = closed_loop_modes(robot, pivs, q0).modes[0].decay_rate
+        assert ours == pytest.approx(closed_loop_modes(robot, held, q0).modes[0].decay_rate)
+    push = Impulse(5.0, 0.5, 0.05, direction=[1.0, 0, 0])
+    K = np.diag(robot.K_b).copy()
+
+    def late(controller):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", VSReachWarning)
+            traj = fc.simulate(robot, controller, duration=4.0, q0=q0, external_force=push)
+        dx = traj.q[traj.t >= 2.5, :robot.k] - q0[:robot.k]
+        return float(np.mean(0.5 * (dx**2) @ K))
+
+    rigid = late(RigidArm(robot))
+    assert late(fc.PIVS(robot, directions="xyz")) < min(
+        rigid, late(reference_for(fc.PIVS(robot, directions="xyz"))))
+    # PFVS there: the yield leaves the slowest rate as it is (a mode along the path) but
+    # lets the base share slow motion (7 % more base response to impulses): refused too;
+    # yielding, the same torque left the base in a limit cycle at 7 % of its peak energy
+    pfvs = fc.PFVS(robot)
+    _first_step(pfvs, robot, q0)
+    assert pfvs.levels[0][0].hand_yield is None
+    assert late(fc.PFVS(robot)) < min(rigid, late(reference_for(fc.PFVS(robot))))
+
+
+def test_a_start_where_holding_the_hand_destabilizes_the_base_is_named():
+    """The UR5 on the heavy 6-DOF mount with its elbow straight (q = [0, -pi/2, 0,
+    -pi/2, 0, 0], a singular arm): holding the end-tip in the world makes the base grow,
+    with VS (even at the largest stabilizing damping) and without it (the sampled loop
+    of closed_loop_modes, the independent check). The first step says so
+    (VSDampingWarning), and a 50 N push along x diverges as it says."""
+    robot = fc.mount_on_compliant_base(
+        "ur5", axes=("x", "y", "z", "rx", "ry", "rz"), base_mass=20.0,
+        base_stiffness=[5e4] * 3 + [5e3] * 3, base_damping=[50.0] * 3 + [5.0] * 3,
+        base_inertia=0.5 * np.eye(3), joint_damping=0.1, end_tip_frame="tool0")
+    q0 = robot.equilibrium(np.array([0.0, -np.pi / 2, 0.0, -np.pi / 2, 0.0, 0.0]))
+    pivs = fc.PIVS(robot, directions="xyz")
+    caught = _first_step(pivs, robot, q0)
+    assert any("the loop grows at this start" in str(w.message) for w in caught)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert not closed_loop_modes(robot, reference_for(pivs), q0).stable
+        traj = fc.simulate(robot, fc.PIVS(robot, directions="xyz"), duration=2.0, q0=q0,
+                           external_force=Impulse(50.0, 0.5, 0.05,
+                                                  direction=[1.0, 0, 0, 0, 0, 0]))
+    assert traj.status == "diverged"

@@ -299,6 +299,10 @@ def test_every_short_name_is_an_installed_arm_that_mounts():
 def test_an_unknown_name_lists_the_short_names():
     with pytest.raises(ModelError, match=r"iiwa_description.*short names.*xarm7"):
         example_robot_urdf("iiwa_description/urdf/iiwa.urdf")
+    # a mistyped short name (no file, no .urdf) is named as one, with the names
+    with pytest.raises(ModelError, match=r"'ur55' is neither a URDF file nor a short name.*"
+                                         r"ur5, ur10.*so101"):
+        fc.mount_on_compliant_base("ur55", axes=("x",), base_mass=1.0, base_stiffness=1.0)
 
 
 # ------------------------------------------------ 6. scenario paths

@@ -208,3 +208,23 @@ def test_compare_runs_without_a_push_needs_the_window_and_takes_it(robot):
         compare_runs(a, a)
     c = compare_runs(a, a, window=(0.1, 0.2), push_end=0.0)
     assert c.window == (0.1, 0.2) and c.axes[0].late_rms == c.axes[0].late_rms_reference
+    # the stiffness per axis, or K_b itself (its diagonal); a wrong size is named
+    by_matrix = compare_runs(a, a, window=(0.1, 0.2), push_end=0.0, stiffness=robot.K_b)
+    by_vector = compare_runs(a, a, window=(0.1, 0.2), push_end=0.0,
+                             stiffness=np.diag(robot.K_b))
+    assert by_matrix == by_vector
+    with pytest.raises(InputError, match=r"stiffness must be 1 finite values"):
+        compare_runs(a, a, window=(0.1, 0.2), push_end=0.0, stiffness=[1.0, 2.0, 3.0])
+
+
+def test_controllers_refuse_what_is_not_a_mounted_robot_and_a_posture_of_another_size(robot):
+    # at construction, naming what was given: not deep inside Pinocchio at the first step
+    for make in (fc.PIVS, fc.PFVS, fc.RLVS, fc.RigidArm):
+        with pytest.raises(InputError, match=r"needs a FlexibleBaseRobot.*got str 'ur5'"):
+            make("ur5")
+    for make in (lambda p: fc.RigidArm(robot, posture=p),
+                 lambda p: fc.PIVS(robot, posture=p), lambda p: fc.PFVS(robot, posture=p)):
+        with pytest.raises(InputError, match=r"posture must be the arm's configuration, 3 "
+                                             r"finite values .* got shape \(2,\)"):
+            make([0.1, 0.2])
+        make([0.1, 0.2, 0.3])  # the paper robot's three joints: accepted

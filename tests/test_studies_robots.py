@@ -81,6 +81,17 @@ def test_the_shipped_spec_of_further_arms():
     assert {r["push"] for r in runs if r["mount"].endswith("heavy")} == {50.0}
 
 
+def test_the_shipped_spec_of_far_postures():
+    # every arm of ARMS, x-y-z and 6-DOF, postures up to 0.6 rad off (seeds 3 and 4)
+    runs = load_spec("arms-far").runs()
+    assert len(runs) == 8 * 7 * 2 * 2 and {r["arm"] for r in runs} == set(ARMS)
+    assert {r["posture_seed"] for r in runs} == {3, 4}
+    assert {r["posture_spread"] for r in runs} == {0.6}
+    more = {(r["arm"], r["mount"], r["push"]) for r in load_spec("arms-more").runs()}
+    more |= {(r["arm"], r["mount"], r["push"]) for r in load_spec("arms").runs()}
+    assert {(r["arm"], r["mount"], r["push"]) for r in runs} == more
+
+
 def _row_check(row):
     assert row["status"] == row["status_reference"] == row["status_rigid"] == "completed"
     for axis in ("x", "y", "z"):

@@ -152,9 +152,9 @@ def compare_runs(run: Trajectory, reference: Trajectory, *, name: str | None = N
             the push's last sample, clipped to the shorter run.
         push_end: where the settling times start, s (by default the push's last sample;
             give it, with ``window``, for a run without a push).
-        stiffness: the base stiffness per axis (k,), N/m or N m/rad, for the energies;
-            by default the diagonal stored in the runs' robot spec is not available, so
-            give it (``np.diag(robot.K_b)``); None weighs every axis by 1.
+        stiffness: the base stiffness per axis (k,), N/m or N m/rad, for the energies
+            (``robot.K_b``, k x k, is taken by its diagonal); None weighs every axis
+            by 1.
         band: settling band as a fraction of each axis's peak after the push (2 %).
     """
     if run.k != reference.k:
@@ -169,7 +169,7 @@ def compare_runs(run: Trajectory, reference: Trajectory, *, name: str | None = N
     a, b = float(window[0]), float(window[1])
     if not a < b:
         raise InputError(f"the late window {window} is empty (the runs end at {end} s)")
-    K = np.ones(run.k) if stiffness is None else np.asarray(stiffness, dtype=float)
+    K = np.ones(run.k) if stiffness is None else _stiffness(stiffness, run.k)
     axes = [j.removeprefix("flex_") for j in run.metadata.get("base_joints", [])] or \
         [f"base {j}" for j in range(run.k)]
 
@@ -204,3 +204,17 @@ def compare_runs(run: Trajectory, reference: Trajectory, *, name: str | None = N
                                           if isinstance(rctrl, dict) else "reference"),
         window=(a, b), axes=rows, both_completed=run.completed and reference.completed,
         reference_growing=growing)
+
+
+def _stiffness(stiffness, k: int) -> np.ndarray:
+    """The per-axis stiffness (k,) of a vector or of a k x k matrix (its diagonal)."""
+    try:
+        K = np.asarray(stiffness, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"stiffness must be numbers, got {stiffness!r}") from None
+    if K.shape == (k, k):
+        K = np.diag(K).copy()
+    if K.shape != (k,) or not np.all(np.isfinite(K)) or np.any(K < 0):
+        raise InputError(f"stiffness must be {k} finite values >= 0 (one per base axis, "
+                         f"N/m or N m/rad) or the k x k K_b, got shape {K.shape}")
+    return K

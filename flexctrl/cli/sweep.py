@@ -79,9 +79,9 @@ def add_sweep(sub, help_text: str) -> None:
                                    "push_axis, controller, ...), where each row runs the VS "
                                    "controller, its no-VS reference and the rigid arm, and "
                                    "OUT/<spec name>.md gets a Markdown table.")
-    s.add_argument("spec", help="a TOML spec file, or a shipped spec: arms (robot), beta-max, "
-                                "push, compare-push, compare-thresholds, compare-model-error, "
-                                "compare-noise (paper robot)")
+    from ..studies.spec import _shipped_by_scenario
+
+    s.add_argument("spec", help=f"a TOML spec file, or a shipped spec: {_shipped_by_scenario()}")
     s.add_argument("--table", action="store_true",
                    help="robot sweeps: run nothing, print the Markdown table of the rows in "
                         "OUT (and write OUT/<spec name>.md)")

@@ -19,6 +19,17 @@ from ..model.state import RobotState
 class FeedthroughWarning(RuntimeWarning):
     """A measured base acceleration would make the control loop unstable."""
 
+
+def require_robot(robot, who: str) -> None:
+    """Refuse, naming ``who``, anything but a mounted robot (a short name or a path is
+    not one: :func:`flexctrl.mount_on_compliant_base` or :func:`flexctrl.load_robot`
+    makes it)."""
+    from ..model.robot import FlexibleBaseRobot
+
+    if not isinstance(robot, FlexibleBaseRobot):
+        raise InputError(f"{who} needs a FlexibleBaseRobot (fc.mount_on_compliant_base(...) or "
+                         f"fc.load_robot(...)), got {type(robot).__name__} {robot!r:.60}")
+
 if TYPE_CHECKING:
     from ..model.robot import FlexibleBaseRobot
 
@@ -107,6 +118,7 @@ class Controller(ABC):
 
     def __init__(self, robot: FlexibleBaseRobot, *,
                  base_acceleration: Literal["measured", "predicted"] = "measured") -> None:
+        require_robot(robot, type(self).__name__)
         if base_acceleration not in ("measured", "predicted"):
             raise InputError(f"base_acceleration must be 'measured' or 'predicted', got "
                              f"{base_acceleration!r}")

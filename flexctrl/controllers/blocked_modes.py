@@ -143,15 +143,15 @@ def clean_yield_direction(J: np.ndarray, A: np.ndarray, modes: Sequence[BaseMode
     return a, leakage
 
 
-def linearized_decay_rate(robot: FlexibleBaseRobot,
-                          accelerations: Callable[[np.ndarray, np.ndarray], np.ndarray],
-                          q0: np.ndarray, v0: np.ndarray, step: float = 1e-6) -> float:
-    """The slowest decay rate (1/s) of the closed loop as the controller's own model
-    sees it: :math:`\\dot x = (v, a(q, v))` in continuous time, ``accelerations(q, v)``
-    the generalized acceleration (nv,) the controller's stack and model predict (exact
-    computed torque: the arm follows :math:`\\ddot q^{ref}`, the base
-    :math:`a_0 + G \\ddot q^{ref}`), linearized at (q0, v0) by central differences of
-    ``step`` along ``pin.integrate`` (positions) and v. Negative: a growing mode.
+def linearized_loop(robot: FlexibleBaseRobot,
+                    accelerations: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                    q0: np.ndarray, v0: np.ndarray, step: float = 1e-6) -> np.ndarray:
+    r"""The closed loop as the controller's own model sees it, linearized: the state
+    matrix (2 nv x 2 nv) of :math:`\dot x = (v, a(q, v))` in continuous time,
+    ``accelerations(q, v)`` the generalized acceleration (nv,) the controller's stack
+    and model predict (exact computed torque: the arm follows :math:`\ddot q^{ref}`,
+    the base :math:`a_0 + G \ddot q^{ref}`), by central differences of ``step`` at
+    (q0, v0) along ``pin.integrate`` (positions, in the tangent space) and v.
 
     It is the continuous-time counterpart of
     :func:`flexctrl.analysis.closed_loop_modes` (which linearizes the sampled loop on the
@@ -169,4 +169,35 @@ def linearized_decay_rate(robot: FlexibleBaseRobot,
         minus = accelerations(pin.integrate(robot.model, q0, -e), v0)
         A[nv:, i] = (plus - minus) / (2.0 * step)
         A[nv:, nv + i] = (accelerations(q0, v0 + e) - accelerations(q0, v0 - e)) / (2.0 * step)
-    return float(-np.linalg.eigvals(A).real.max())
+    return A
+
+
+def linearized_decay_rate(robot: FlexibleBaseRobot,
+                          accelerations: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                          q0: np.ndarray, v0: np.ndarray, step: float = 1e-6) -> float:
+    """The slowest decay rate (1/s) of :func:`linearized_loop` (the largest real part
+    of its eigenvalues, negated). Negative: a growing mode."""
+    return float(-np.linalg.eigvals(linearized_loop(robot, accelerations, q0, v0, step))
+                 .real.max())
+
+
+def base_impulse_energy(A: np.ndarray, state: RobotState) -> float:
+    r"""The base's spring energy integrated over the linear loop's response to a unit
+    impulse along each base axis, summed over the axes (J s per (N s)^2, or per
+    (N m s)^2 about a rotation axis): :math:`\sum_i \int_0^\infty \tfrac12 \Delta
+    X_b^T K_b \Delta X_b\, dt` from :math:`x_0 = (0, H^{-1} S_b^T e_i)` (an impulse
+    changes the velocities only, through the inertia H at ``state``), by the Lyapunov
+    equation :math:`A^T P + P A = -Q` of the state matrix ``A``
+    (:func:`linearized_loop`). It weighs each mode by how much of the base it moves, as
+    the late spring energy of a push does, where the slowest decay rate alone does not
+    (a slow arm mode the base hardly shares). Infinite for a loop that does not decay."""
+    robot = state.robot
+    nv, k = robot.nv, robot.k
+    if np.linalg.eigvals(A).real.max() >= 0.0:
+        return float("inf")
+    Q = np.zeros((2 * nv, 2 * nv))
+    Q[:k, :k] = 0.5 * robot.K_b
+    P = scipy.linalg.solve_continuous_lyapunov(A.T, -Q)
+    X0 = np.zeros((2 * nv, k))
+    X0[nv:] = np.linalg.solve(state.H, np.eye(nv)[:, :k])
+    return float(np.trace(X0.T @ P @ X0))

@@ -97,7 +97,8 @@ DEFAULT_HAND_TOLERANCE = 7.0e-4
 #: damping is raised through these until it does not
 #: (:func:`~flexctrl.controllers.first_step.raise_vs_damping`). Up to 10, where the
 #: level realizes about 1 % of what it is asked: the stack without VS, nearly. On the
-#: UR10 on the 6-DOF mount at a posture 0.6 rad from the documented one (seed 4), 0.7
+#: UR10 on the 6-DOF mount at a posture up to 0.6 rad from the documented one (arms-far,
+#: seed 4), 0.7
 #: made the loop grow at 0.88 1/s, where without VS it decays at 0.39 1/s; 1.5 decays at
 #: 0.27 (measured while building this; tests/test_controllers_first_step.py checks
 #: that start). No start of the shipped arms spec raises it.
@@ -168,6 +169,21 @@ def posture_level(robot: FlexibleBaseRobot, exact_rows: int,
             return []
         nominal = None
     else:
-        nominal = posture
+        nominal = arm_posture(robot, posture)
     K_p, K_v = gains
     return [PostureTask(robot.n, K_p=K_p, K_v=K_v, nominal=nominal)]
+
+
+def arm_posture(robot: FlexibleBaseRobot, posture: ArrayLike) -> np.ndarray:
+    """A posture to hold, checked: the arm's configuration (nq - k,) of finite values,
+    in Pinocchio's coordinates (a continuous joint as its (cos, sin) pair)."""
+    size = robot.nq - robot.base_nq
+    try:
+        q = np.array(posture, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"posture must be numbers, got {posture!r}") from None
+    if q.shape != (size,) or not np.all(np.isfinite(q)):
+        raise InputError(f"posture must be the arm's configuration, {size} finite values "
+                         f"(robot.nq - robot.base_nq; a continuous joint takes its (cos, sin) "
+                         f"pair), got shape {q.shape}")
+    return q

@@ -8,7 +8,8 @@ exact computed torque, the predicted base acceleration
 (:func:`~flexctrl.controllers.blocked_modes.linearized_decay_rate`, within 5 % of the
 sampled loop of :func:`flexctrl.analysis.closed_loop_modes` in a test). One
 linearization costs about 4 nv evaluations of the stack (about 15 ms for the Panda on a
-6-DOF mount); none is made where the VS rows fit in the joints the levels above leave.
+6-DOF mount); none is made where the VS rows fit in the joints the levels above leave
+and the end-tip finds nothing to yield toward.
 """
 
 from __future__ import annotations
@@ -21,7 +22,12 @@ import numpy as np
 from ..model.state import RobotState
 from ..solvers import DampedLevel, HierarchicalSolver, ReachDirection
 from ..tasks import TaskRows, YieldingEndTipTask
-from .blocked_modes import base_mode_reach, clean_yield_direction, linearized_decay_rate
+from .blocked_modes import (
+    base_impulse_energy,
+    base_mode_reach,
+    clean_yield_direction,
+    linearized_loop,
+)
 
 if TYPE_CHECKING:
     from .vs import VSController
@@ -34,6 +40,16 @@ def model_decay_rate(controller: VSController, state: RobotState, t: float,
     ``state`` as its model predicts it, with ``solver`` in place of its own (its levels'
     methods), or without its level ``without_level`` (the same stack without VS, for the
     VS level). The step's rows are kept."""
+    A = model_loop(controller, state, t, solver, without_level)
+    return float(-np.linalg.eigvals(A).real.max())
+
+
+def model_loop(controller: VSController, state: RobotState, t: float,
+               solver: HierarchicalSolver | None = None,
+               without_level: int | None = None) -> np.ndarray:
+    """The state matrix of ``controller``'s loop at ``state`` as its model predicts it
+    (:func:`~flexctrl.controllers.blocked_modes.linearized_loop`), with the arguments of
+    :func:`model_decay_rate`. The step's rows are kept."""
     saved = controller._done
     robot = controller.robot
     solver = controller.solver if solver is None else solver
@@ -50,7 +66,7 @@ def model_decay_rate(controller: VSController, state: RobotState, t: float,
         return np.concatenate((s.base_acceleration + s.base_acceleration_gain @ qdd, qdd))
 
     try:
-        return linearized_decay_rate(robot, accelerations, state.q, state.v)
+        return linearized_loop(robot, accelerations, state.q, state.v)
     finally:
         controller._done = saved
 
@@ -97,6 +113,18 @@ class RaisedDamping:
                 "least-squares VS level pumps a mode it cannot reach. Its damping is raised "
                 f"to {self.damping:g} for this run ({outcome}; stabilizing_dampings). "
                 "Choose another posture or fewer vs_axes.")
+
+
+def growing_loop_message(rate: float, raised: RaisedDamping | None) -> str:
+    """Why a loop that grows at the first state (its slowest decay ``rate`` < 0, 1/s,
+    with the end-tip held exactly, after any raise) is a warning, in words."""
+    without = ("" if raised is None else
+               f"; {raised.decay_without_vs:.3g} 1/s without VS")
+    return (f"with the end-tip held exactly the loop grows at this start (slowest decay "
+            f"rate {rate:.3g} 1/s, by the controller's linearized model{without}): holding "
+            "the end-tip in the world destabilizes the base here (near a singular arm, a "
+            "straight elbow); a yield holds it only while its stroke lasts. Expect the run "
+            "to diverge under a push; choose another posture, or compare with RigidArm.")
 
 
 def slowest_allowed(without: float, share: float) -> float:
@@ -159,11 +187,13 @@ def decide_end_tip_yield(controller: VSController, state: RobotState, t: float,
 
     * Where the VS rows fit in the joints the end-tip leaves: toward the directions
       below ``reach_threshold`` or that the damped level (``damping``) realizes too
-      little of (:meth:`~flexctrl.tasks.YieldingEndTipTask.yield_toward`).
+      little of (:meth:`~flexctrl.tasks.YieldingEndTipTask.yield_toward`), kept
+      unless the loop's base then responds more to impulses than with the end-tip held
+      exactly (by more than ``hand.min_gain``; :func:`_no_worse`); else the end-tip is
+      held exactly.
     * Where they exceed them by one (a five-joint arm under PIVS on an x-y-z mount, a
       7-joint arm under PFVS on a 6-DOF mount): one blocked direction, unique; the
-      same yield is tried first and kept if the loop decays faster than with the
-      end-tip held exactly (by ``hand.min_gain``), else the modal yield below.
+      same yield is tried first, on the same condition, else the modal yield below.
     * By two or more (their blocked directions are degenerate: reach 0 in any basis of
       their span): for a base mode (:func:`yield_to_mode`).
 
@@ -172,19 +202,32 @@ def decide_end_tip_yield(controller: VSController, state: RobotState, t: float,
     excess = force.rows.shape[0] - (controller.robot.n - hand.dimension)
     blocked = [r for r in controller.vs_reach if r.index < controller.reach_threshold
                or hand.reaches_too_little(r.singular_value, r.index, damping)]
-    if excess <= 0 or excess == 1:
+    if excess <= 1:
+        held_loop = model_loop(controller, state, t) if blocked else None
         chosen = hand.yield_toward(state, [r.functional for r in blocked],
                                    [r.index for r in blocked]) if blocked else None
-        if chosen is None:
-            return []
+        if chosen is not None and held_loop is not None:
+            if _no_worse(model_loop(controller, state, t), held_loop, state, hand.min_gain):
+                return [blocked[i] for i in chosen.taken]
+            hand.stop_yielding()
+        if held is None and held_loop is not None:
+            held = float(-np.linalg.eigvals(held_loop).real.max())
         if excess <= 0:
-            return [blocked[i] for i in chosen.taken]
-        held = model_decay_rate(controller, state, t) if held is None else held
-        if model_decay_rate(controller, state, t) > held + hand.min_gain * abs(held):
-            return [blocked[i] for i in chosen.taken]
-        hand.stop_yielding()
+            return []
     yield_to_mode(controller, state, t, hand, force, damping, held)
     return []
+
+
+def _no_worse(loop: np.ndarray, held: np.ndarray, state: RobotState, gain: float) -> bool:
+    """Whether a yield toward blocked directions leaves the loop no worse than the
+    end-tip held exactly: its base response to impulses
+    (:func:`~flexctrl.controllers.blocked_modes.base_impulse_energy`, infinite for a loop
+    that does not decay) no larger, within ``gain``. Not the slowest decay rate: that is
+    often a mode the base hardly shares (on the Panda's x-y-z mount under PFVS the yield
+    slows it by 0.1 % and takes 63 % of the base's response away), while a yield can
+    leave it as it is and let the base share a slow mode (PFVS on the UR5 on a mount of
+    rx, ry, rz)."""
+    return base_impulse_energy(loop, state) <= (1.0 + gain) * base_impulse_energy(held, state)
 
 
 def yield_to_mode(controller: VSController, state: RobotState, t: float,

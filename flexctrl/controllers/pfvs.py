@@ -17,6 +17,7 @@ from ..sim.signals import DET_B
 from ..solvers import DampedLevel, SingularityConsistentLevel, StackedPseudoinverse
 from ..solvers.linalg import gram_root
 from ..tasks import PathFollowingTask, YieldingPathFollowingTask
+from .base import require_robot
 from .defaults import (
     DEFAULT_HAND_TOLERANCE,
     DEFAULT_K_P,
@@ -114,6 +115,7 @@ class PFVS(VSController):
                  stabilizing_share: float = DEFAULT_STABILIZING_SHARE,
                  damping: float | None = None, rank_threshold: float | None = None,
                  plane: str | ArrayLike | None = None) -> None:
+        require_robot(robot, "PFVS")
         plane = _directions(robot, directions, plane)
         path: PathFollowingTask = PathFollowingTask(path_point, path_tangent, K_p=K_p, K_v=K_v,
                                                     plane=plane)

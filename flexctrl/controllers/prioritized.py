@@ -23,6 +23,7 @@ from ..tasks import (
     Task,
     YieldingEndTipTask,
 )
+from .base import require_robot
 from .defaults import (
     DEFAULT_HAND_TOLERANCE,
     DEFAULT_K_P,
@@ -94,6 +95,7 @@ class _PrioritizedVS(VSController):
                  stabilizing_dampings: Sequence[float] = DEFAULT_STABILIZING_DAMPINGS,
                  stabilizing_share: float = DEFAULT_STABILIZING_SHARE,
                  beta_max: float | None = None) -> None:
+        require_robot(robot, self.label)
         if beta_max is not None:  # the old spelling of the paper's law (one release)
             self._deprecated_paper_law(robot, target, locals())
             return

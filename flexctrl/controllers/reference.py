@@ -31,11 +31,13 @@ from ..tasks import (
     PostureTask,
     Task,
 )
+from .base import require_robot
 from .defaults import (
     DEFAULT_K_P,
     DEFAULT_K_V,
     DEFAULT_POSTURE_GAINS,
     BaseAcceleration,
+    arm_posture,
     is_planar,
     posture_level,
 )
@@ -70,6 +72,7 @@ class HandPosture(VSController):
                  posture: ArrayLike | str | None = "auto",
                  posture_gains: tuple[ArrayLike, ArrayLike] = DEFAULT_POSTURE_GAINS,
                  base_acceleration: BaseAcceleration = "predicted", name: str = "no VS") -> None:
+        require_robot(robot, "HandPosture")
         if directions is None:
             directions = "xy" if is_planar(robot) else "xyz"
         hand_task = EndTipTask(target, K_p=K_p, K_v=K_v, directions=directions,
@@ -107,10 +110,12 @@ class RigidArm(VSController):
                  directions: str | ArrayLike | None = None,
                  base_acceleration: BaseAcceleration = "predicted",
                  name: str = "rigid arm") -> None:
+        require_robot(robot, "RigidArm")
         if directions is None:
             directions = "xy" if is_planar(robot) else "xyz"
         measured = EndTipTask(None, K_p=0.0, K_v=0.0, directions=directions, name="end_tip")
-        hold = PostureTask(robot.n, K_p=K_p, K_v=K_v, nominal=posture, name="rigid")
+        hold = PostureTask(robot.n, K_p=K_p, K_v=K_v, name="rigid",
+                           nominal=None if posture is None else arm_posture(robot, posture))
         super().__init__(robot, [Level(hold)], end_tip=measured,
                          imposed_force=None, name=name, base_acceleration=base_acceleration)
 

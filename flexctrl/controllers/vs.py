@@ -59,7 +59,12 @@ from ..tasks import (
 from .base import Controller, ControlOutput
 from .computed_torque import computed_torque
 from .defaults import DEFAULT_REACH_THRESHOLD, BaseAcceleration
-from .first_step import RaisedDamping, decide_end_tip_yield, raise_vs_damping
+from .first_step import (
+    RaisedDamping,
+    decide_end_tip_yield,
+    growing_loop_message,
+    raise_vs_damping,
+)
 from .fused import CompiledStep, compile_step
 from .level import Level
 
@@ -85,8 +90,9 @@ class VSReachWarning(RuntimeWarning):
 
 
 class VSDampingWarning(RuntimeWarning):
-    """The least-squares VS level's damping was raised at a run's first state: with
-    its own, the loop would decay slower than without VS."""
+    """At a run's first state, the loop of a least-squares VS level: its damping was
+    raised (with its own the loop would decay slower than without VS), or the loop
+    with the end-tip held exactly grows even so."""
 
 
 class VSController(Controller):
@@ -346,6 +352,10 @@ class VSController(Controller):
         if self.raised_damping is not None:
             warnings.warn(f"{self.name} on {self.robot.name!r}: "
                           f"{self.raised_damping.message()}", VSDampingWarning, stacklevel=4)
+        if self.stabilizing_dampings and held_rate is not None and held_rate < 0.0:
+            warnings.warn(f"{self.name} on {self.robot.name!r}: "
+                          f"{growing_loop_message(held_rate, self.raised_damping)}",
+                          VSDampingWarning, stacklevel=4)
         if weak:
             text = "; ".join(
                 " ".join(f"{c:+.2f} {a}" for c, a in zip(r.direction, axes, strict=True)

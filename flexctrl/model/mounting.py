@@ -277,6 +277,9 @@ def mount_on_compliant_base(
                 end_tip_frame = EXAMPLE_END_TIP_FRAMES.get(arm)
             arm, package = example_robot_urdf(arm)
             package_dirs = [*(package_dirs or []), package]
+        elif isinstance(arm, str) and not arm.endswith(".urdf") and not Path(arm).exists():
+            raise ModelError(f"arm {arm!r} is neither a URDF file nor a short name of "
+                             f"example-robot-data's arms ({', '.join(EXAMPLE_ROBOTS)})")
         path, text = _read_urdf(arm)
         path = path.resolve()
         root = _parse(text, f"URDF file {str(path)!r}")
