@@ -502,12 +502,18 @@ def test_scenario_mistakes_are_one_error_naming_the_file_and_key(tmp_path, capsy
     assert not (tmp_path / "out" / "scenario.npz").exists()
 
 
-def test_a_run_that_fails_at_its_start_draws_a_figure_and_says_so(tmp_path, capsys):
+def test_a_run_that_fails_at_its_start_draws_a_figure_and_says_so(tmp_path, capsys,
+                                                                   monkeypatch):
     from flexctrl.cli import main
+    from flexctrl.controllers.vs import VSController
 
+    # a controller whose first step fails (what the constructors check no longer
+    # reaches a run: a posture of another size is refused at construction)
+    def fails(self, t, state):
+        raise InputError("the posture task cannot be met at this start (injected)")
+
+    monkeypatch.setattr(VSController, "compute", fails)
     path = _scenario(tmp_path, {"duration": "0.2"})
-    path.write_text(path.read_text().replace("[controller]\n",
-                                             "[controller]\nposture = [5.0]\n"))
     assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 1
     out = capsys.readouterr().out
     assert "posture" in out and "no sample simulated" in out
