@@ -253,3 +253,15 @@ def test_a_start_where_holding_the_hand_destabilizes_the_base_is_named():
                            external_force=Impulse(50.0, 0.5, 0.05,
                                                   direction=[1.0, 0, 0, 0, 0, 0]))
     assert traj.status == "diverged"
+
+
+def test_the_first_steps_warnings_name_the_users_line(panda_6dof):
+    """Raised deep inside the simulator's loop, the controller's first-step warning is
+    attributed to the first frame outside flexctrl: here, this test's call of simulate
+    (so the user sees their own line, and a filter on their module applies)."""
+    robot, q0 = panda_6dof
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        fc.simulate(robot, fc.PIVS(robot, directions="xyz"), duration=0.01, q0=q0)
+    reach = [w for w in caught if issubclass(w.category, VSReachWarning)]
+    assert reach and all(w.filename == __file__ for w in reach), [w.filename for w in reach]

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -12,6 +11,7 @@ from typing import TYPE_CHECKING, Literal, Protocol
 import numpy as np
 
 from .. import _checks
+from .._warn import warn_outside
 from ..errors import InputError
 from ..model.state import RobotState
 
@@ -202,11 +202,11 @@ class Controller(ABC):
             self._checked_feedthrough = True
             gain = state.base_acceleration_feedthrough
             if gain >= 1.0:
-                warnings.warn(
+                warn_outside(
                     f"{type(self).__name__} on {self.robot.name!r} uses the measured base "
                     f"acceleration, whose one-period feedback through Eq. (12) has gain "
                     f"{gain:.3g} >= 1 here: the loop is unstable; pass "
-                    "base_acceleration='predicted'", FeedthroughWarning, stacklevel=2)
+                    "base_acceleration='predicted'", FeedthroughWarning)
         return self._first_compiled(self.compute(t, state))
 
     def _first_compiled(self, out: ControlOutput) -> ControlOutput:

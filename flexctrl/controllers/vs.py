@@ -17,12 +17,12 @@ orientation task ``orientation_error`` (rad).
 from __future__ import annotations
 
 import itertools
-import warnings
 from collections.abc import Sequence
 
 import numpy as np
 
 from .. import _checks
+from .._warn import warn_outside
 from ..errors import InputError
 from ..model.robot import FlexibleBaseRobot
 from ..model.state import RobotState
@@ -350,12 +350,12 @@ class VSController(Controller):
                          f"{y.reach_indices[0]:.2g} of the damping of; the other modes "
                          "keep what the VS level and the mount give them.")
         if self.raised_damping is not None:
-            warnings.warn(f"{self.name} on {self.robot.name!r}: "
-                          f"{self.raised_damping.message()}", VSDampingWarning, stacklevel=4)
+            warn_outside(f"{self.name} on {self.robot.name!r}: "
+                         f"{self.raised_damping.message()}", VSDampingWarning)
         if self.stabilizing_dampings and held_rate is not None and held_rate < 0.0:
-            warnings.warn(f"{self.name} on {self.robot.name!r}: "
-                          f"{growing_loop_message(held_rate, self.raised_damping)}",
-                          VSDampingWarning, stacklevel=4)
+            warn_outside(f"{self.name} on {self.robot.name!r}: "
+                         f"{growing_loop_message(held_rate, self.raised_damping)}",
+                         VSDampingWarning)
         if weak:
             text = "; ".join(
                 " ".join(f"{c:+.2f} {a}" for c, a in zip(r.direction, axes, strict=True)
@@ -365,12 +365,12 @@ class VSController(Controller):
             why = (f"with {held} held, the arm cannot push the base along it without moving "
                    "what is held" if held else "the arm's own inertia coupling hardly "
                    "reaches it")
-            warnings.warn(
+            warn_outside(
                 f"{self.name} on {self.robot.name!r}: vibration suppression can hardly act "
                 f"on base direction(s) {text}, below reach_threshold = "
                 f"{self.reach_threshold:g}: {why}, so that base mode keeps about the "
                 f"mount's own damping.{modal} Choose another posture, fewer held "
-                "directions, or vs_axes without it.", VSReachWarning, stacklevel=4)
+                "directions, or vs_axes without it.", VSReachWarning)
 
     def _evaluate(self, state: RobotState, t: float):
         """One TaskRows per level; each task is evaluated once, and its rows are kept
