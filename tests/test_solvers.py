@@ -274,6 +274,15 @@ def test_stacked_measures_are_what_their_names_say(m, n, data):
         assert res.measures == ()
 
 
+def test_a_square_stacks_gram_root_is_its_determinant_at_ill_conditioning():
+    # hypothesis found it: det(A A^T) = 1e-12 carries round-off of 1e-16, so its root
+    # was 4e-5 off |det A| = 1e-6; both paths give |det A| to round-off now
+    A = np.array([[0.0, 1.0], [1e-6, 1.0]])
+    tasks = [TaskRows("all", A, np.zeros(2), np.zeros(2))]
+    for res in (StackedPseudoinverse().solve(tasks), StackedPseudoinverse().solve_general(tasks)):
+        assert res.gram_root == pytest.approx(abs(np.linalg.det(A)), rel=1e-12)
+
+
 @settings(max_examples=200, deadline=None)
 @given(st.integers(1, 3), st.data())
 def test_prioritized_measures_are_what_their_names_say(p, data):

@@ -58,6 +58,9 @@ class StackedPseudoinverse:
                     if len(rows[0]) == len(rows):
                         det = rows[0][0] if len(rows) == 1 else \
                             rows[0][0] * rows[1][1] - rows[0][1] * rows[1][0]
+                        # |det A|, not the root of det(A A^T), which loses half the
+                        # digits where A is ill-conditioned (as solve_general does)
+                        gram = abs(det)
                     return SolverResult(qdd=np.array(qdd), det_A=det, gram_root=gram,
                                         tasks=tasks, rcond=self.rcond)
         return self.solve_general(tasks)
