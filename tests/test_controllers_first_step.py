@@ -188,7 +188,7 @@ def panda_6dof():
     return arms_start("panda", "6dof-heavy", 0)
 
 
-def test_a_yield_toward_blocked_directions_that_slows_the_loop_is_refused():
+def test_a_yield_toward_blocked_directions_that_raises_the_base_response_is_refused():
     """The UR5 on a mount of rx, ry, rz only (5e3 N m/rad, 5 N m s/rad, 0.5 kg m^2): the
     VS rows fit in the 3 joints the hand leaves, and the weakest direction (reach index
     0.011) is blocked; yielding toward it would make the base respond more to impulses

@@ -40,7 +40,11 @@ def model_decay_rate(controller: VSController, state: RobotState, t: float,
     ``state`` as its model predicts it, with ``solver`` in place of its own (its levels'
     methods), or without its level ``without_level`` (the same stack without VS, for the
     VS level). The step's rows are kept."""
-    A = model_loop(controller, state, t, solver, without_level)
+    return slowest_rate(model_loop(controller, state, t, solver, without_level))
+
+
+def slowest_rate(A: np.ndarray) -> float:
+    """The slowest decay rate (1/s; negative: growing) of the state matrix ``A``."""
     return float(-np.linalg.eigvals(A).real.max())
 
 
@@ -136,7 +140,7 @@ def slowest_allowed(without: float, share: float) -> float:
 
 def raise_vs_damping(controller: VSController, state: RobotState, t: float, level: int,
                      dampings: tuple[float, ...], share: float = 0.5
-                     ) -> tuple[float | None, RaisedDamping | None]:
+                     ) -> tuple[np.ndarray | None, RaisedDamping | None]:
     """Where the least-squares VS level (level ``level``, a
     :class:`~flexctrl.solvers.DampedLevel`) makes the loop decay slower than ``share`` of
     the rate of the same stack without VS (with the end-tip held exactly: what a yield
@@ -147,40 +151,43 @@ def raise_vs_damping(controller: VSController, state: RobotState, t: float, leve
     always be brought near its rate. A share below 1 leaves alone a VS level that
     slows the slowest mode a little while it damps the others.
 
-    Returns the loop's slowest decay rate (1/s) at the damping kept (None, and no
-    linearization, where ``dampings`` is empty), and what was raised (None where nothing
-    was). ``controller.solver`` is set to the solver of the damping kept."""
+    Returns the loop's state matrix with the end-tip held exactly at the damping kept
+    (:func:`model_loop`; None, and no linearization, where ``dampings`` is empty), and
+    what was raised (None where nothing was). ``controller.solver`` is set to the solver
+    of the damping kept."""
     solver = controller.solver
     assert isinstance(solver, HierarchicalSolver), "a least-squares VS level is hierarchical"
     method = solver.methods[level]
     assert isinstance(method, DampedLevel), "a least-squares VS level is damped"
     if not dampings:
         return None, None
-    held = model_decay_rate(controller, state, t)
+    held_loop = model_loop(controller, state, t)
+    held = slowest_rate(held_loop)
     without = model_decay_rate(controller, state, t, without_level=level)
     floor = slowest_allowed(without, share)
     if held >= floor:
-        return held, None
-    best = (held, method.damping, solver)
+        return held_loop, None
+    best = (held, method.damping, solver, held_loop)
     for damping in (d for d in dampings if d > method.damping):
         methods = list(solver.methods)
         methods[level] = DampedLevel(damping)
         trial = HierarchicalSolver(tuple(methods), solver.rcond)
-        rate = model_decay_rate(controller, state, t, solver=trial)
+        loop = model_loop(controller, state, t, solver=trial)
+        rate = slowest_rate(loop)
         if rate > best[0]:
-            best = (rate, damping, trial)
+            best = (rate, damping, trial, loop)
         if rate >= floor:
             break
-    rate, damping, kept = best
+    rate, damping, kept, kept_loop = best
     if kept is solver:
-        return held, None
+        return held_loop, None
     controller.solver = kept
-    return rate, RaisedDamping(method.damping, damping, held, rate, without, share)
+    return kept_loop, RaisedDamping(method.damping, damping, held, rate, without, share)
 
 
 def decide_end_tip_yield(controller: VSController, state: RobotState, t: float,
                          hand: YieldingEndTipTask, force: TaskRows, damping: float,
-                         held: float | None) -> list[ReachDirection]:
+                         held_loop: np.ndarray | None) -> list[ReachDirection]:
     """Decide the yield of the end-tip task ``hand`` (the level above VS) at the first
     state; returns the weak reach directions (of ``controller.vs_reach``) it yields
     toward.
@@ -197,23 +204,23 @@ def decide_end_tip_yield(controller: VSController, state: RobotState, t: float,
     * By two or more (their blocked directions are degenerate: reach 0 in any basis of
       their span): for a base mode (:func:`yield_to_mode`).
 
-    ``held`` is the held loop's decay rate where the caller has it (None: computed
-    where needed)."""
+    ``held_loop`` is the held loop's state matrix where the caller has it
+    (:func:`raise_vs_damping`'s; None: computed where needed)."""
     excess = force.rows.shape[0] - (controller.robot.n - hand.dimension)
     blocked = [r for r in controller.vs_reach if r.index < controller.reach_threshold
                or hand.reaches_too_little(r.singular_value, r.index, damping)]
     if excess <= 1:
-        held_loop = model_loop(controller, state, t) if blocked else None
+        if blocked and held_loop is None:
+            held_loop = model_loop(controller, state, t)
         chosen = hand.yield_toward(state, [r.functional for r in blocked],
                                    [r.index for r in blocked]) if blocked else None
         if chosen is not None and held_loop is not None:
             if _no_worse(model_loop(controller, state, t), held_loop, state, hand.min_gain):
                 return [blocked[i] for i in chosen.taken]
             hand.stop_yielding()
-        if held is None and held_loop is not None:
-            held = float(-np.linalg.eigvals(held_loop).real.max())
         if excess <= 0:
             return []
+    held = None if held_loop is None else slowest_rate(held_loop)
     yield_to_mode(controller, state, t, hand, force, damping, held)
     return []
 

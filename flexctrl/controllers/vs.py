@@ -64,6 +64,7 @@ from .first_step import (
     decide_end_tip_yield,
     growing_loop_message,
     raise_vs_damping,
+    slowest_rate,
 )
 from .fused import CompiledStep, compile_step
 from .level import Level
@@ -324,13 +325,13 @@ class VSController(Controller):
                 (range(self.robot.k) if vs.axes is None else vs.axes)]
         weak = [r for r in self.vs_reach if r.index < self.reach_threshold]
         above_tasks = [t for lv in self.levels[:level] for t in lv]
-        held_rate = None
+        held_loop = None
         method = self.solver.methods[level] if isinstance(self.solver,
                                                           HierarchicalSolver) else None
         rows_above = sum(r.shape[0] for r in above)
         if isinstance(method, DampedLevel) and force.rows.shape[0] > self.robot.n - rows_above:
             # least squares: the loop may decay slower than without VS; raise lambda
-            held_rate, self.raised_damping = raise_vs_damping(
+            held_loop, self.raised_damping = raise_vs_damping(
                 self, state, t, level, self.stabilizing_dampings, self.stabilizing_share)
             method = self.solver.methods[level]
         modal = ""
@@ -339,7 +340,7 @@ class VSController(Controller):
             hand = above_tasks[0]
             hand.decided = True
             damping = method.damping if isinstance(method, DampedLevel) else 0.0
-            taken = decide_end_tip_yield(self, state, t, hand, force, damping, held_rate)
+            taken = decide_end_tip_yield(self, state, t, hand, force, damping, held_loop)
             weak = [r for r in weak if not any(r is x for x in taken)]
             y = hand.hand_yield
             if y is not None and y.modal:
@@ -352,6 +353,7 @@ class VSController(Controller):
         if self.raised_damping is not None:
             warn_outside(f"{self.name} on {self.robot.name!r}: "
                          f"{self.raised_damping.message()}", VSDampingWarning)
+        held_rate = None if held_loop is None else slowest_rate(held_loop)
         if self.stabilizing_dampings and held_rate is not None and held_rate < 0.0:
             warn_outside(f"{self.name} on {self.robot.name!r}: "
                          f"{growing_loop_message(held_rate, self.raised_damping)}",
