@@ -21,6 +21,14 @@ relative differences, the slowest base mode of the arm held rigid
 (``RigidArm``) beside it, and the largest difference over all cases; the issue's bar is
 20 %.
 
+Those base modes are damped so well (zeta 0.4-1) that they are gone within a fraction
+of a second; the base settles with a slower mode of the arm that still moves it. The
+second reading predicts that one: ``ClosedLoopModes.settling_mode``, the mode that
+carries most of the linearized loop's response along the axis over the same late window
+(from 1.5 s after the push to the run's end) after an impulse along it, against the fit
+of the same window: the fitted pole nearest to it (and whether it is the fit's dominant
+pole, the one of largest RMS contribution).
+
 With ``--least-squares 2 1 0.7 0.5 0.4 0.3`` it instead linearizes every 6-DOF start of the
 spec (the VS rows solved in least squares) under PIVS and PFVS with each VS damping given,
 and prints, per damping, the slowest mode's decay rate (any mode, the self-motion's
@@ -86,6 +94,13 @@ def case(arm: str, seed: int, controller: str, duration: float,
                          + p["push_duration"] + after, near=slow.s)
     dominant = fit_base_decay(traj, slow.dominant_axis, start=p["push_start"]
                               + p["push_duration"] + 1.5)
+    # the mode the base settles with: the late window's, from the impulse's middle
+    middle = p["push_start"] + 0.5 * p["push_duration"]
+    window = {"after": p["push_start"] + p["push_duration"] + 1.5 - middle,
+              "until": duration - middle}
+    settle = modes.settling_mode(slow.dominant_axis, **window)
+    late = fit_base_decay(traj, slow.dominant_axis, start=p["push_start"]
+                          + p["push_duration"] + 1.5, near=settle.s)
     rigid = closed_loop_modes(robot, fc.RigidArm(robot), q0).slowest_base_mode()
     return {"arm": arm, "seed": seed, "controller": controller, "axis": axis,
             "completed": traj.completed, "w_modes": slow.frequency, "w_fit": fit.frequency,
@@ -93,7 +108,24 @@ def case(arm: str, seed: int, controller: str, duration: float,
             "z_rigid": rigid.damping_ratio, "dominant": dominant.frequency,
             "dw": abs(fit.frequency - slow.frequency) / slow.frequency,
             "dz": abs(fit.damping_ratio - slow.damping_ratio) / abs(slow.damping_ratio),
-            "weak share": share < 0.2, "after": after}
+            "weak share": share < 0.2, "after": after,
+            "w_settle": settle.frequency, "z_settle": settle.damping_ratio,
+            "settle_share": float(modes.impulse_shares(slow.dominant_axis, **window).max()),
+            "w_late": late.frequency, "z_late": late.damping_ratio,
+            "late_is_dominant": abs(late.frequency - dominant.frequency) <= 1e-9
+            * dominant.frequency and abs(late.damping_ratio - dominant.damping_ratio) <= 1e-9,
+            "dominant_mode_gap": _nearest_mode_gap(modes, dominant),
+            "dw_settle": abs(late.frequency - settle.frequency) / settle.frequency,
+            "dz_settle": abs(late.damping_ratio - settle.damping_ratio)
+            / abs(settle.damping_ratio)}
+
+
+def _nearest_mode_gap(modes, fit) -> float:
+    """How far a fitted pole is from the nearest mode of the loop (any mode), relative
+    to its magnitude: whether the linearized loop has the pole a run shows, whatever its
+    amplitude."""
+    s = complex(fit.decay_rate * -1.0, fit.frequency * (1.0 - fit.damping_ratio**2) ** 0.5)
+    return min(abs(complex(m.s.real, abs(m.s.imag)) - s) for m in modes.modes) / abs(s)
 
 
 #: The 6-DOF mount of each arm in the shipped spec.
@@ -153,8 +185,9 @@ def main() -> None:
     start = time.perf_counter()
     print("| arm | posture | controller | axis | frequency modes / fit [rad/s] | damping "
           "ratio modes / fit | rigid arm's | differences (frequency, damping) | the run's "
-          "dominant late pole [rad/s] |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "dominant late pole [rad/s] | settling mode: frequency / fit [rad/s] | damping "
+          "ratio / fit | differences | fit's dominant pole | dominant pole to the nearest mode |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     rows = []
     for arm in args.arms:
         for seed in (0, 1, 2):
@@ -166,13 +199,25 @@ def main() -> None:
                       f"{controller}{' (base share < 0.2)' if r['weak share'] else ''} | "
                       f"{r['axis']} | {r['w_modes']:.4g} / {r['w_fit']:.4g} | "
                       f"{r['z_modes']:.3g} / {r['z_fit']:.3g} | {r['z_rigid']:.3g} | "
-                      f"{100 * r['dw']:.2g} %, {100 * r['dz']:.2g} % | {r['dominant']:.4g} |",
-                      flush=True)
-    worst_w = max(r["dw"] for r in rows)
-    worst_z = max(r["dz"] for r in rows)
-    print(f"\n{len(rows)} cases in {time.perf_counter() - start:.0f} s; largest difference "
-          f"modes vs fit: frequency {100 * worst_w:.2g} %, damping ratio {100 * worst_z:.2g} % "
-          f"(bar 20 %); every run completed: {all(r['completed'] for r in rows)}")
+                      f"{100 * r['dw']:.2g} %, {100 * r['dz']:.2g} % | {r['dominant']:.4g} | "
+                      f"{r['w_settle']:.4g} / {r['w_late']:.4g} | "
+                      f"{r['z_settle']:.3g} / {r['z_late']:.3g} | "
+                      f"{100 * r['dw_settle']:.2g} %, {100 * r['dz_settle']:.2g} % | "
+                      f"{'yes' if r['late_is_dominant'] else 'no'} | "
+                      f"{100 * r['dominant_mode_gap']:.2g} % |", flush=True)
+    within = sum(max(r["dw"], r["dz"]) < 0.2 for r in rows)
+    print(f"\n{len(rows)} cases in {time.perf_counter() - start:.0f} s; every run completed: "
+          f"{all(r['completed'] for r in rows)}")
+    print(f"slowest base mode vs fit: within 20 % in {within} / {len(rows)}; largest "
+          f"difference: frequency {100 * max(r['dw'] for r in rows):.2g} %, damping ratio "
+          f"{100 * max(r['dz'] for r in rows):.2g} %")
+    within = sum(max(r["dw_settle"], r["dz_settle"]) < 0.2 for r in rows)
+    print(f"settling mode vs fit: within 20 % in {within} / {len(rows)} (the fit's dominant "
+          f"pole in {sum(r['late_is_dominant'] for r in rows)}); largest difference: "
+          f"frequency {100 * max(r['dw_settle'] for r in rows):.2g} %, damping ratio "
+          f"{100 * max(r['dz_settle'] for r in rows):.2g} %")
+    print(f"the run's dominant late pole is a mode of the linearized loop within "
+          f"{100 * max(r['dominant_mode_gap'] for r in rows):.2g} % (of |s|) in every case")
 
 
 if __name__ == "__main__":

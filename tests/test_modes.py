@@ -92,6 +92,97 @@ def test_modes_predict_the_simulated_decay_of_the_slowest_base_mode(panda_xyz, w
     assert fit.damping_ratio == pytest.approx(slow.damping_ratio, rel=0.2)
 
 
+def _late_response(modes, axis, after, until):
+    """The linearized loop's base deflection along ``axis`` after a unit impulse on it,
+    by iterating z_{k+1} = A z_k (no eigenvectors), over [after, until] s."""
+    nv, T = modes.inertia.shape[0], modes.control_period
+    z = np.zeros(modes.matrix.shape[0])
+    z[nv:2 * nv] = np.linalg.solve(modes.inertia, np.eye(nv)[:, axis])
+    t, y = [], []
+    for k in range(round(until / T) + 1):
+        if k * T >= after - 1e-12:
+            t.append(k * T)
+            y.append(z[axis])
+        z = modes.matrix @ z
+    return np.array(t), np.array(y)
+
+
+def test_impulse_shares_agree_with_the_iterated_linear_response(panda_xyz):
+    # impulse_shares decomposes the impulse response over A's eigenvectors; iterating A
+    # instead (power steps, no eigenvectors) and fitting the late window must give the
+    # same dominant pole (1e-6: the pencil on noise-free samples) and the same RMS
+    # ratio between the two modes that carry the most (2 %: the pencil fits 8 poles to
+    # a response of 20 modes, and what it leaves out shifts the amplitudes a little).
+    robot = panda_xyz
+    q0 = robot.equilibrium(ARM)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", VSReachWarning)
+        modes = closed_loop_modes(robot, fc.PIVS(robot, directions="xyz"), q0)
+    shares = modes.impulse_shares("x", after=1.5, until=3.5)
+    assert shares.min() >= 0.0 and shares.sum() == pytest.approx(1.0)
+    first, second = np.argsort(shares)[::-1][:2]
+    settle = modes.settling_mode("x", after=1.5, until=3.5)
+    assert settle is modes.modes[first]
+    t, y = _late_response(modes, 0, 1.5, 3.5)
+    fit = fit_decay(t, y)
+    assert fit.frequency == pytest.approx(settle.frequency, rel=1e-6)
+    assert fit.damping_ratio == pytest.approx(settle.damping_ratio, rel=1e-6)
+    # the fit's shares are per pole; a complex pair's real signal has sqrt(2) times one
+    # member's RMS, as impulse_shares counts it
+    def fitted_rms(mode):
+        i = int(np.argmin([abs(complex(p.real, abs(p.imag)) - mode.s) for p in fit.poles]))
+        return fit.shares[i] * (math.sqrt(2.0) if abs(fit.poles[i].imag) > 0 else 1.0)
+    assert shares[second] > 0.05  # the ratio is worth checking
+    assert fitted_rms(modes.modes[second]) / fitted_rms(settle) == pytest.approx(
+        shares[second] / shares[first], rel=0.02)
+
+
+@pytest.mark.parametrize("name", ["PIVS", "PFVS"])
+def test_the_settling_mode_predicts_the_late_base_decay_under_the_studys_push(panda_xyz,
+                                                                              name):
+    # The arms study's 50 N push saturates the end-tip yield's stroke, and the base
+    # modes VS damps (zeta 0.87) are gone within 0.2 s; the base settles with a slower
+    # mode of the arm (5.4 rad/s, zeta 0.40) that still moves it. settling_mode predicts
+    # it from the linearized loop alone: it must be the fitted run's dominant late pole
+    # (the largest RMS contribution over [2.05, 4] s) within the issue's 20 % (measured
+    # 0.7 % and 0.03 %: saturation changes the amplitudes, the poles stay).
+    robot = panda_xyz
+    q0 = robot.equilibrium(ARM)
+    make = {"PIVS": lambda: fc.PIVS(robot, directions="xyz"), "PFVS": lambda: fc.PFVS(robot)}
+    axis = {"PIVS": 0, "PFVS": 1}[name]
+    force = fc.Impulse(50.0, 0.5, 0.05, direction=np.eye(3)[axis])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", VSReachWarning)
+        modes = closed_loop_modes(robot, make[name](), q0)
+        traj = fc.simulate(robot, make[name](), duration=4.0, q0=q0, external_force=force)
+    settle = modes.settling_mode(axis, after=2.05 - 0.525, until=4.0 - 0.525)
+    assert settle.base_share < 0.02 < max(m.base_share for m in modes.base_modes(0.02))
+    fit = fit_base_decay(traj, axis, start=2.05)
+    assert fit.frequency == pytest.approx(settle.frequency, rel=0.2)
+    assert fit.damping_ratio == pytest.approx(settle.damping_ratio, rel=0.2)
+    # and the prediction is not a pole any fit lands near: the slowest base mode (share
+    # >= 0.02) is far from what the run's late window shows
+    slow = modes.slowest_base_mode(min_share=0.02, oscillating=False)
+    assert abs(slow.frequency - fit.frequency) > 0.5 * fit.frequency
+
+
+def test_impulse_shares_name_bad_arguments(panda_xyz):
+    q0 = panda_xyz.equilibrium(ARM)
+    modes = closed_loop_modes(panda_xyz, fc.RigidArm(panda_xyz), q0)
+    with pytest.raises(InputError, match="'rz' is not one of"):
+        modes.impulse_shares("rz")
+    with pytest.raises(InputError, match=r"outside 0\.\.2"):
+        modes.settling_mode(3)
+    with pytest.raises(InputError, match="later than after"):
+        modes.impulse_shares("x", after=2.0, until=1.0)
+    with pytest.raises(InputError, match="after must be finite and >= 0"):
+        modes.impulse_shares("x", after=-1.0)
+    # the rigid arm: the base rings on the held arm, and an impulse settles with one of
+    # the mount's own modes (base share near 1; the three are nearly degenerate, so
+    # their shapes mix the axes)
+    assert modes.settling_mode("x").base_share > 0.9
+
+
 def test_a_point_that_is_no_equilibrium_is_refused(panda_xyz):
     # the arm's neutral without the springs' sag: gravity pulls the base at once
     q = panda_xyz.configuration(ARM)

@@ -2,6 +2,7 @@
 comparison with doing nothing, the closed loop's modes, and det A maps."""
 
 from .comparison import AxisComparison, VSComparison, compare_runs
+from .decay_fit import DecayFit, fit_base_decay, fit_decay
 from .metrics import (
     GrossMotionMetrics,
     VSMetrics,
@@ -13,7 +14,7 @@ from .metrics import (
     settling_time,
     vs_metrics,
 )
-from .modes import ClosedLoopModes, DecayFit, Mode, closed_loop_modes, fit_base_decay, fit_decay
+from .modes import ClosedLoopModes, Mode, closed_loop_modes
 from .singularity import det_A, det_A_grid, det_A_many
 from .tuning import DAMPING_CANDIDATES, DampingChoice, tune_vs_damping
 

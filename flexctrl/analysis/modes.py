@@ -1,5 +1,6 @@
 """The closed loop's own modes: the sampled loop (plant + controller over one control
-period) linearized at an equilibrium, and the decay of a simulated run fitted.
+period) linearized at an equilibrium (a run's decay is fitted by
+:mod:`flexctrl.analysis.decay_fit`, to check them against).
 
 The simulator's loop (:mod:`flexctrl.sim.plant`) is a discrete map over one control
 period :math:`T`: at :math:`t_k` the controller turns :math:`(q_k, v_k)` and the
@@ -33,8 +34,6 @@ from .. import _checks
 from ..errors import InputError
 from ..model.robot import FlexibleBaseRobot
 from ..sim.plant import PinocchioPlant, Plant
-from ..sim.trajectory import Trajectory
-from .comparison import push_samples
 
 
 class _NoForce:
@@ -105,12 +104,15 @@ class ClosedLoopModes:
         matrix: the one-period map's Jacobian A over (tangent of q, v, held torque).
         control_period: T, s.
         base_axes: names of the base coordinates.
+        inertia: the joint-space inertia H at the equilibrium (nv x nv; kg, kg m,
+            kg m^2), which turns an impulse on the base into a velocity.
     """
 
     modes: tuple[Mode, ...]
     matrix: np.ndarray = field(repr=False)
     control_period: float
     base_axes: tuple[str, ...]
+    inertia: np.ndarray = field(repr=False)
 
     @property
     def stable(self) -> bool:
@@ -136,13 +138,88 @@ class ClosedLoopModes:
         :meth:`base_modes`."""
         candidates = self.base_modes(min_share, oscillating)
         if axis is not None:
-            j = self.base_axes.index(axis) if isinstance(axis, str) else int(axis)
+            j = self._axis(axis)
             candidates = tuple(m for m in candidates if m.dominant_axis == j)
         if not candidates:
             raise InputError(f"no {'oscillating ' if oscillating else ''}base mode with a "
                              f"base share >= {min_share}"
                              + ("" if axis is None else f" on axis {axis!r}"))
         return candidates[0]
+
+    def impulse_shares(self, axis: int | str, after: float = 1.5,
+                       until: float | None = None,
+                       impulse_axis: int | str | None = None) -> np.ndarray:
+        """How the base's motion along ``axis`` splits over the modes, from ``after`` to
+        ``until`` seconds after an impulse on the base along ``impulse_axis`` (``axis``
+        if omitted): each mode's RMS contribution over that window, relative to their
+        sum (one entry per mode of :attr:`modes`, summing to 1).
+
+        The linearized loop's response to the impulse p (the base velocity jumps by
+        :math:`H^{-1} e_i p`) is :math:`z_k = \\sum_l c_l \\lambda_l^k v_l`; mode l moves
+        the base coordinate j by :math:`c_l v_{l,j} \\lambda_l^k`, whose RMS over the
+        window is :math:`|c_l v_{l,j}|` times the RMS of :math:`|\\lambda_l|^{t/T}`
+        (times :math:`\\sqrt2` for a complex pair, whose two members ring together).
+        Where a push is short against the modes' periods (the arms study's 50 ms) this
+        is the push's response; a push that saturates a yield's stroke changes the
+        amplitudes (not the poles) until the motion fits in the stroke again.
+
+        Args:
+            axis: the base coordinate watched (index or name, e.g. ``"x"``).
+            after: the window's start after the impulse, s (>= 0; default 1.5: the
+                late motion, once the well-damped modes are gone).
+            until: the window's end, s (default ``after`` + 1.5).
+            impulse_axis: the base coordinate pushed (default ``axis``).
+        """
+        j = self._axis(axis)
+        i = j if impulse_axis is None else self._axis(impulse_axis)
+        t1 = _checks.nonnegative(after, "after")
+        t2 = t1 + 1.5 if until is None else _checks.positive(until, "until")
+        if not t2 > t1:
+            raise InputError(f"until ({t2:g} s) must be later than after ({t1:g} s)")
+        nv, T = self.inertia.shape[0], self.control_period
+        z0 = np.zeros(self.matrix.shape[0])
+        z0[nv:2 * nv] = np.linalg.solve(self.inertia, np.eye(nv)[:, i])
+        values, vectors = np.linalg.eig(self.matrix)
+        coeff = np.linalg.lstsq(vectors, z0.astype(complex), rcond=None)[0]
+        shares = np.zeros(len(self.modes))
+        eig = np.array([m.eigenvalue for m in self.modes])
+        for lam, c, vec in zip(values, coeff, vectors.T, strict=True):
+            if abs(lam) < 1e-9 or lam.imag < -1e-12 or not eig.size:
+                continue
+            sigma = -math.log(abs(lam)) / T  # decay rate, 1/s
+            span = t2 - t1
+            if abs(sigma) * span < 1e-12:
+                mean_square = math.exp(-2.0 * sigma * t1)
+            else:
+                mean_square = (math.exp(-2.0 * sigma * t1) - math.exp(-2.0 * sigma * t2)) \
+                    / (2.0 * sigma * span)
+            pair = math.sqrt(2.0) if abs(lam.imag) > 1e-12 else 1.0
+            shares[int(np.argmin(np.abs(eig - lam)))] += \
+                pair * abs(c * vec[j]) * math.sqrt(mean_square)
+        total = shares.sum()
+        return shares / total if total > 0.0 else shares
+
+    def settling_mode(self, axis: int | str, after: float = 1.5, until: float | None = None,
+                      impulse_axis: int | str | None = None) -> Mode:
+        """The mode that carries most of the base's late motion along ``axis`` after
+        an impulse (:meth:`impulse_shares`, same arguments): the mode the base settles
+        with. Where VS damps the base modes (:meth:`base_modes`) so well that they die
+        within a fraction of a second, this is a slower mode of the arm that still
+        moves the base - the one a fit to a run's late base motion reads."""
+        shares = self.impulse_shares(axis, after, until, impulse_axis)
+        if not shares.any():
+            raise InputError(f"no mode moves base axis {axis!r} after an impulse")
+        return self.modes[int(np.argmax(shares))]
+
+    def _axis(self, axis: int | str) -> int:
+        if isinstance(axis, str):
+            if axis not in self.base_axes:
+                raise InputError(f"base axis {axis!r} is not one of {list(self.base_axes)}")
+            return self.base_axes.index(axis)
+        j = int(axis)
+        if not 0 <= j < len(self.base_axes):
+            raise InputError(f"base axis index {axis} is outside 0..{len(self.base_axes) - 1}")
+        return j
 
     def table(self, min_share: float = 0.0) -> str:
         """A Markdown table of the modes (frequency rad/s, damping ratio, decay 1/s,
@@ -283,107 +360,5 @@ def _modes(robot: FlexibleBaseRobot, A: np.ndarray, T: float, q0: np.ndarray) ->
                           base_share=min(1.0, max(0.0, share)), vector=vec))
     modes.sort(key=lambda m: m.decay_rate)
     axes = tuple(name.removeprefix("flex_") for name in robot.base_joint_names)
-    return ClosedLoopModes(modes=tuple(modes), matrix=A, control_period=T, base_axes=axes)
-
-
-@dataclass(frozen=True)
-class DecayFit:
-    """A damped oscillation fitted to a signal: :math:`y(t) \\approx \\mathrm{Re}(c\\,
-    e^{s t})` for its dominant pole s.
-
-    Attributes:
-        frequency: natural frequency :math:`|s|`, rad/s.
-        damping_ratio: :math:`-\\mathrm{Re}(s)/|s|`.
-        decay_rate: :math:`-\\mathrm{Re}(s)`, 1/s.
-        amplitude: :math:`|c|` at the window's start (the signal's units).
-        residual: RMS of the fit's residual over the window relative to the signal's RMS.
-        poles: every fitted pole s (1/s), with ``shares``: each pole's RMS contribution
-            over the window relative to the largest.
-    """
-
-    frequency: float
-    damping_ratio: float
-    decay_rate: float
-    amplitude: float
-    residual: float
-    poles: tuple[complex, ...] = ()
-    shares: tuple[float, ...] = ()
-
-
-def fit_decay(t: np.ndarray, y: np.ndarray, *, order: int = 8,
-              max_samples: int = 1500, near: complex | None = None,
-              min_share: float = 0.01) -> DecayFit:
-    """Fit the dominant damped oscillation of ``y(t)`` (uniform samples) by the matrix
-    pencil method: the signal's poles from a Hankel matrix's shift invariance, their
-    amplitudes by least squares, and the pole of largest amplitude returned (with
-    ``near``: the pole nearest to that s, 1/s, among those that carry at least
-    ``min_share`` of the largest contribution - to read one predicted mode out of a
-    run that several modes shape).
-
-    Args:
-        t: sample times (uniform), s.
-        y: the signal (the mean is not removed: fit deviations from equilibrium).
-        order: most poles fitted (8: the base mode, its neighbours, round-off).
-        max_samples: the signal is decimated to at most this many samples (the
-            pencil's SVD grows with the square of it).
-    """
-    t = np.asarray(t, dtype=float)
-    y = np.asarray(y, dtype=float)
-    if t.shape != y.shape or t.ndim != 1 or t.size < 4 * order:
-        raise InputError(f"fit_decay needs matching 1-D t and y of at least {4 * order} "
-                         f"samples, got {t.shape} and {y.shape}")
-    step = max(1, math.ceil(t.size / max_samples))
-    t, y = t[::step], y[::step]
-    dt = float(t[1] - t[0])
-    N = y.size
-    L = N // 2
-    Y = np.array([y[i:i + L + 1] for i in range(N - L)])
-    _, sv, Vt = np.linalg.svd(Y, full_matrices=False)
-    r = min(int(order), int(np.count_nonzero(sv > sv[0] * 1e-9)))
-    V = Vt[:r].T
-    z = np.linalg.eigvals(np.linalg.pinv(V[:-1]) @ V[1:])
-    basis = np.power.outer(z, np.arange(N)).T  # N x r
-    c, *_ = np.linalg.lstsq(basis, y.astype(complex), rcond=None)
-    fitted = np.real(basis @ c)
-    share = np.abs(c) * np.sqrt(np.mean(np.abs(basis) ** 2, axis=0))
-    share = share / share.max()
-    poles = np.log(z.astype(complex)) / dt
-    best = int(np.argmax(share))
-    if near is not None:
-        target = complex(near)
-        candidates = [i for i in range(z.size) if share[i] >= min_share]
-        best = min(candidates, key=lambda i: abs(complex(poles[i].real, abs(poles[i].imag))
-                                                 - complex(target.real, abs(target.imag))))
-    s = poles[best]
-    w = abs(s)
-    size = math.sqrt(float(np.mean(y**2))) or 1.0
-    return DecayFit(frequency=float(w), damping_ratio=float(-s.real / w) if w else 1.0,
-                    decay_rate=float(-s.real), amplitude=float(2 * abs(c[best])
-                                                               if abs(z[best].imag) > 0
-                                                               else abs(c[best])),
-                    residual=math.sqrt(float(np.mean((fitted - y) ** 2))) / size,
-                    poles=tuple(complex(p) for p in poles),
-                    shares=tuple(float(x) for x in share))
-
-
-def fit_base_decay(traj: Trajectory, axis: int | str = 0, start: float | None = None,
-                   end: float | None = None, near: complex | None = None) -> DecayFit:
-    """:func:`fit_decay` of one base coordinate's deviation from the run's first sample
-    over [start, end] s (by default from 0.1 s after the push ends to the run's end);
-    ``near``: the fitted pole nearest to this s (e.g. a :class:`Mode`'s ``s``)."""
-    names = [b.removeprefix("flex_") for b in traj.metadata.get("base_joints", [])]
-    if isinstance(axis, str):
-        if axis not in names:
-            raise InputError(f"base axis {axis!r} is not one of the run's {names}")
-        j = names.index(axis)
-    else:
-        j = int(axis)
-        if not 0 <= j < traj.k:
-            raise InputError(f"base axis index {axis} is outside 0..{traj.k - 1}")
-    if start is None:
-        pushed = push_samples(traj)
-        start = pushed[1] + 0.1 if pushed is not None else float(traj.t[0])
-    end = float(traj.t[-1]) if end is None else end
-    window = (traj.t >= start) & (traj.t <= end)
-    dev = traj.base_deflection[window, j] - traj.base_deflection[0, j]
-    return fit_decay(traj.t[window], dev, near=near)
+    return ClosedLoopModes(modes=tuple(modes), matrix=A, control_period=T, base_axes=axes,
+                           inertia=H)
