@@ -76,6 +76,13 @@ def test_compare_runs_reports_per_axis_beside_the_reference(panda_xyz):
     assert not c.reference_growing  # the rigid arm: the mount's own decay
     m = fc.vs_metrics(pivs, "PIVS", reference=rigid, stiffness=K)
     assert m.comparison == c
+    # print() shows the totals and the table, not the dataclass's fields
+    text = str(c)
+    first, *rows = text.splitlines()
+    assert first.startswith("PIVS beside rigid arm, late window [2.50, 4.00] s")
+    assert f"{c.late_energy:.3g} J against {c.late_energy_reference:.3g} J" in first
+    assert rows == c.table().splitlines() and len(rows) == 2 + 3
+    assert "AxisComparison(" not in text
 
 
 def test_critical_damping_gain_on_uncoupled_axes_is_the_closed_form():

@@ -106,6 +106,15 @@ class VSComparison:
         """The axes carrying at least ``min_share`` of the reference's late energy."""
         return tuple(a for a in self.axes if a.energy_share >= min_share)
 
+    def __str__(self) -> str:
+        """What ``print`` shows: one line of totals, then :meth:`table`."""
+        notes = "" if self.both_completed else "; a run stopped early"
+        if self.reference_growing:
+            notes += f"; {self.reference_name} grows (ratios against it flatter)"
+        return (f"{self.name} beside {self.reference_name}, late window [{self.window[0]:.2f}, "
+                f"{self.window[1]:.2f}] s: late spring energy {self.late_energy:.3g} J against "
+                f"{self.late_energy_reference:.3g} J{notes}\n{self.table()}")
+
     def table(self) -> str:
         """A Markdown table, one row per axis."""
         def st(v):

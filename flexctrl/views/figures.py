@@ -98,6 +98,9 @@ def plot_base(ax, traj: Trajectory, references: Sequence[Trajectory] = ()) -> No
         ax2.plot([], [], color="tab:gray", ls=style, lw=0.8,
                  label=f"{label} ({', '.join(names)})")
     align_zeros(ax, ax2)
+    if traj.k > 1:  # a norm is never negative: the axis reaches below 0 only to align zeros
+        top = ax.get_ylim()[1]
+        ax.set_yticks([v for v in ax.get_yticks() if 0.0 <= v <= top])
     lines = [ln for ln in ax.get_lines() + ax2.get_lines()
              if not ln.get_label().startswith("_")]
     ax.legend(lines, [ln.get_label() for ln in lines], loc="upper right", fontsize=8,
