@@ -89,6 +89,12 @@ def test_mount_any_arm_on_a_compliant_base(tmp_path, robot, rng):
         np.testing.assert_allclose(b.H, a.H + extra, rtol=0, atol=1e-12)
         np.testing.assert_allclose(b.c, a.c, rtol=0, atol=1e-12)
         np.testing.assert_allclose(b.end_tip_position, a.end_tip_position, rtol=0, atol=1e-12)
+    # base_mass counts what moves with the base alone: the mount's 0.25 kg and the
+    # arm's 0.4 kg root link; describe() says so, beside the arm's moving mass
+    assert mounted.base_mass == pytest.approx(0.25 + 0.4, abs=1e-12)
+    assert mounted.arm_mass == pytest.approx(robot.arm_mass, abs=1e-12)
+    assert (f"base {0.65:.4f} kg (the base body and the arm's links fixed to it"
+            in mounted.describe())
     xy = fc.mount_on_compliant_base(arm, axes=("x", "y"), base_mass=0.4,
                                     base_stiffness=[191.0, 300.0], end_tip_frame="end_tip")
     assert (xy.k, xy.n) == (2, 3)

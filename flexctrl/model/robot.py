@@ -212,7 +212,10 @@ class FlexibleBaseRobot:
         check_body_inertias(model)
         pin.computeAllTerms(model, data, self.q_rest, np.zeros(self.nv))
         self.total_mass: float = float(data.mass[0])
+        #: kg: what the arm's joints move
         self.arm_mass: float = float(sum(data.mass[j] for j in self.arm_root_ids))
+        #: kg: what moves with the base coordinates alone - the base body and the arm's
+        #: links fixed to it (its root link), so more than a mount's ``base_mass``
         self.base_mass: float = self.total_mass - self.arm_mass
         if self.arm_mass <= 0.0:
             raise ModelError("the arm has no mass: nothing to react against the base")
@@ -361,8 +364,9 @@ class FlexibleBaseRobot:
         lines = [f"robot {self.name!r}" + (f" from {self.source}" if self.source else ""),
                  f"  k = {self.k} base coordinate(s), n = {self.n} arm joint(s), "
                  f"nq = {self.nq}, nv = {self.nv}",
-                 f"  total mass {self.total_mass:.4f} kg: base {self.base_mass:.4f} kg, "
-                 f"arm {self.arm_mass:.4f} kg",
+                 f"  total mass {self.total_mass:.4f} kg: base {self.base_mass:.4f} kg "
+                 "(the base body and the arm's links fixed to it, which move with it), "
+                 f"arm {self.arm_mass:.4f} kg (what its joints move)",
                  "  joints:"]
         for jid in range(1, m.njoints):
             j = m.joints[jid]
