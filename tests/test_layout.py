@@ -22,7 +22,8 @@ MAX_LINES = 450
 #: (layer name, module prefixes), lowest first
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("infrastructure", ("flexctrl.errors", "flexctrl._atomic", "flexctrl._checks",
-                        "flexctrl._compat", "flexctrl._warn", "flexctrl.native")),
+                        "flexctrl._compat", "flexctrl._impulse", "flexctrl._warn",
+                        "flexctrl.native")),
     ("model", ("flexctrl.model",)),
     ("vocabulary", ("flexctrl.sim.profiles", "flexctrl.sim.signals")),
     ("tasks", ("flexctrl.tasks",)),

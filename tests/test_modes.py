@@ -82,11 +82,14 @@ def test_modes_predict_the_simulated_decay_of_the_slowest_base_mode(panda_xyz, w
         modes = closed_loop_modes(robot, make(), q0)
         traj = fc.simulate(robot, make(), duration=4.0, q0=q0, external_force=force)
     share = 0.2 if modes.base_modes(0.2) else 0.02
-    slow = modes.slowest_base_mode(min_share=share)
+    # the yielding loops' base modes are overdamped: the slowest of every mode with that
+    # share, real ones included (as the benchmark reads them)
+    yields = which in ("PIVS", "PFVS")
+    slow = modes.slowest_base_mode(min_share=share, oscillating=not yields)
     start = 1.5 if slow.decay_rate * 1.0 < 5.0 else 0.55
-    # the run's dominant late pole; for the yielding loops, whose base modes are overdamped
-    # or nearly, the fitted pole nearest the predicted one (as the benchmark reads it)
-    near = slow.s if which in ("PIVS", "PFVS") else None
+    # the run's dominant late pole; for the yielding loops, the fitted pole nearest the
+    # predicted one (as the benchmark reads it)
+    near = slow.s if yields else None
     fit = fit_base_decay(traj, slow.dominant_axis, start=start, near=near)
     assert fit.frequency == pytest.approx(slow.frequency, rel=0.2)
     assert fit.damping_ratio == pytest.approx(slow.damping_ratio, rel=0.2)
@@ -113,11 +116,14 @@ def test_impulse_shares_agree_with_the_iterated_linear_response(panda_xyz):
     # same dominant pole (1e-6: the pencil on noise-free samples) and the same RMS
     # ratio between the two modes that carry the most (2 %: the pencil fits 8 poles to
     # a response of 20 modes, and what it leaves out shifts the amplitudes a little).
+    # (the posture's damping as built: the default first step makes this loop's slowest
+    # return critically damped, two real poles a few % apart that a pencil merges)
     robot = panda_xyz
     q0 = robot.equilibrium(ARM)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", VSReachWarning)
-        modes = closed_loop_modes(robot, fc.PIVS(robot, directions="xyz"), q0)
+        modes = closed_loop_modes(robot, fc.PIVS(robot, directions="xyz",
+                                                 posture_damping_factors=()), q0)
     shares = modes.impulse_shares("x", after=1.5, until=3.5)
     assert shares.min() >= 0.0 and shares.sum() == pytest.approx(1.0)
     first, second = np.argsort(shares)[::-1][:2]
@@ -141,11 +147,13 @@ def test_impulse_shares_agree_with_the_iterated_linear_response(panda_xyz):
 def test_the_settling_mode_predicts_the_late_base_decay_under_the_studys_push(panda_xyz,
                                                                               name):
     # The arms study's 50 N push saturates the end-tip yield's stroke, and the base
-    # modes VS damps (zeta 0.87) are gone within 0.2 s; the base settles with a slower
-    # mode of the arm (5.4 rad/s, zeta 0.40) that still moves it. settling_mode predicts
-    # it from the linearized loop alone: it must be the fitted run's dominant late pole
-    # (the largest RMS contribution over [2.05, 4] s) within the issue's 20 % (measured
-    # 0.7 % and 0.03 %: saturation changes the amplitudes, the poles stay).
+    # modes VS damps (overdamped, 24-79 rad/s) are gone within 0.2 s; the base settles
+    # with a slower mode of the arm that still moves it (its return to its posture,
+    # 3.7-3.8 rad/s, critically damped by the first step's posture damping).
+    # settling_mode predicts it from the linearized loop alone: it must be the fitted
+    # run's dominant late pole (the largest RMS contribution over [2.05, 4] s) within the
+    # issue's 20 % (measured 0.7 % and 0.007 %: saturation changes the amplitudes, the
+    # poles stay).
     robot = panda_xyz
     q0 = robot.equilibrium(ARM)
     make = {"PIVS": lambda: fc.PIVS(robot, directions="xyz"), "PFVS": lambda: fc.PFVS(robot)}
@@ -156,7 +164,8 @@ def test_the_settling_mode_predicts_the_late_base_decay_under_the_studys_push(pa
         modes = closed_loop_modes(robot, make[name](), q0)
         traj = fc.simulate(robot, make[name](), duration=4.0, q0=q0, external_force=force)
     settle = modes.settling_mode(axis, after=2.05 - 0.525, until=4.0 - 0.525)
-    assert settle.base_share < 0.02 < max(m.base_share for m in modes.base_modes(0.02))
+    assert settle.base_share < 0.02 < max(m.base_share for m in modes.base_modes(
+        0.02, oscillating=False))
     fit = fit_base_decay(traj, axis, start=2.05)
     assert fit.frequency == pytest.approx(settle.frequency, rel=0.2)
     assert fit.damping_ratio == pytest.approx(settle.damping_ratio, rel=0.2)

@@ -30,7 +30,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from .. import _checks
+from .. import _checks, _impulse
 from ..errors import InputError
 from ..model.robot import FlexibleBaseRobot
 from ..sim.plant import PinocchioPlant, Plant
@@ -180,24 +180,15 @@ class ClosedLoopModes:
         z0 = np.zeros(self.matrix.shape[0])
         z0[nv:2 * nv] = np.linalg.solve(self.inertia, np.eye(nv)[:, i])
         values, vectors = np.linalg.eig(self.matrix)
-        coeff = np.linalg.lstsq(vectors, z0.astype(complex), rcond=None)[0]
+        s = np.array([np.log(complex(lam)) / T if abs(lam) >= 1e-9 else complex(-math.inf)
+                      for lam in values])
+        each = _impulse.mode_shares(s, vectors, z0, j, t1, t2)
         shares = np.zeros(len(self.modes))
         eig = np.array([m.eigenvalue for m in self.modes])
-        for lam, c, vec in zip(values, coeff, vectors.T, strict=True):
-            if abs(lam) < 1e-9 or lam.imag < -1e-12 or not eig.size:
-                continue
-            sigma = -math.log(abs(lam)) / T  # decay rate, 1/s
-            span = t2 - t1
-            if abs(sigma) * span < 1e-12:
-                mean_square = math.exp(-2.0 * sigma * t1)
-            else:
-                mean_square = (math.exp(-2.0 * sigma * t1) - math.exp(-2.0 * sigma * t2)) \
-                    / (2.0 * sigma * span)
-            pair = math.sqrt(2.0) if abs(lam.imag) > 1e-12 else 1.0
-            shares[int(np.argmin(np.abs(eig - lam)))] += \
-                pair * abs(c * vec[j]) * math.sqrt(mean_square)
-        total = shares.sum()
-        return shares / total if total > 0.0 else shares
+        for lam, share in zip(values, each, strict=True):
+            if share > 0.0 and eig.size:  # a conjugate pair adds up in its mode
+                shares[int(np.argmin(np.abs(eig - complex(lam.real, abs(lam.imag)))))] += share
+        return shares
 
     def settling_mode(self, axis: int | str, after: float = 1.5, until: float | None = None,
                       impulse_axis: int | str | None = None) -> Mode:

@@ -6,6 +6,8 @@ from .defaults import (
     DEFAULT_HAND_TOLERANCE,
     DEFAULT_K_P,
     DEFAULT_K_V,
+    DEFAULT_POSTURE_DAMPING_FACTORS,
+    DEFAULT_POSTURE_DAMPING_GAIN,
     DEFAULT_POSTURE_GAINS,
     DEFAULT_REACH_THRESHOLD,
     DEFAULT_STABILIZING_DAMPINGS,
@@ -15,18 +17,21 @@ from .defaults import (
     DEFAULT_VS_DAMPING_RATIO,
     default_vs_method,
 )
+from .first_step import VSDampingWarning, VSReachWarning
 from .level import Level
 from .pd import JointPD
 from .pfvs import PFVS
 from .phases import Phase, PhaseSequence
 from .prioritized import PIVS, RLVS
 from .reference import HandPosture, RigidArm, reference_for
-from .vs import VSController, VSDampingWarning, VSReachWarning
+from .vs import VSController
 
 __all__ = [
     "DEFAULT_HAND_TOLERANCE",
     "DEFAULT_K_P",
     "DEFAULT_K_V",
+    "DEFAULT_POSTURE_DAMPING_FACTORS",
+    "DEFAULT_POSTURE_DAMPING_GAIN",
     "DEFAULT_POSTURE_GAINS",
     "DEFAULT_REACH_THRESHOLD",
     "DEFAULT_STABILIZING_DAMPINGS",

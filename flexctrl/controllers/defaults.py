@@ -108,6 +108,17 @@ DEFAULT_STABILIZING_DAMPINGS = (1.0, 1.5, 2.0, 3.0, 5.0, 10.0)
 #: mount, arms-more posture 2: 0.555 against 0.577 1/s without VS) while it damps the
 #: others is left alone (a share of 1 raised it to 10 there, VS off but for the yield).
 DEFAULT_STABILIZING_SHARE = 0.5
+#: The factors a posture task's damping K_v is tried at, at a run's first state, where
+#: the VS rows fit in the joints the levels above leave
+#: (:func:`~flexctrl.controllers.posture_damping.choose_posture_damping`): 1 (the
+#: posture's own, critical for its own 10 rad/s spring), 2 and 3. Below the damped VS
+#: level the posture keeps a share s of its command along the directions VS takes, so
+#: its return there has zeta sqrt(s), about 0.3 at the default VS damping; 2 and 3 span
+#: the damping that makes it critical again (sqrt(1/s) for s = 0.25 to 0.11).
+DEFAULT_POSTURE_DAMPING_FACTORS = (1.0, 2.0, 3.0)
+#: A larger factor is kept only where the settling modes decay faster by more than this
+#: share (dimensionless): 0.1.
+DEFAULT_POSTURE_DAMPING_GAIN = 0.1
 
 
 def hand_tolerance_value(value: float | None) -> float | None:

@@ -19,18 +19,30 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .._warn import warn_outside
 from ..model.state import RobotState
-from ..solvers import DampedLevel, HierarchicalSolver, ReachDirection
-from ..tasks import TaskRows, YieldingEndTipTask
+from ..solvers import DampedLevel, HierarchicalSolver, ReachDirection, level_reach
+from ..tasks import PostureTask, TaskRows, YieldingEndTipTask
 from .blocked_modes import (
     base_impulse_energy,
     base_mode_reach,
     clean_yield_direction,
     linearized_loop,
 )
+from .posture_damping import choose_posture_damping
 
 if TYPE_CHECKING:
     from .vs import VSController
+
+
+class VSReachWarning(RuntimeWarning):
+    """Vibration suppression can hardly act on a base direction at this state."""
+
+
+class VSDampingWarning(RuntimeWarning):
+    """At a run's first state, the loop of a least-squares VS level: its damping was
+    raised (with its own the loop would decay slower than without VS), or the loop
+    with the end-tip held exactly grows even so."""
 
 
 def model_decay_rate(controller: VSController, state: RobotState, t: float,
@@ -117,6 +129,23 @@ class RaisedDamping:
                 "least-squares VS level pumps a mode it cannot reach. Its damping is raised "
                 f"to {self.damping:g} for this run ({outcome}; stabilizing_dampings). "
                 "Choose another posture or fewer vs_axes.")
+
+
+def reach_warning(weak: list[ReachDirection], axes: list[str], held: str, threshold: float,
+                  modal: str) -> str:
+    """The :class:`VSReachWarning`'s text for the ``weak`` VS directions (over the base
+    ``axes``), with the tasks ``held`` above VS (names joined by +; empty: none) and what
+    the end-tip's ``modal`` yield does (a sentence, or empty)."""
+    text = "; ".join(
+        " ".join(f"{c:+.2f} {a}" for c, a in zip(r.direction, axes, strict=True)
+                 if abs(c) >= 0.05) + f" (mostly {axes[r.dominant]}): reach index "
+        f"{r.index:.3g}" for r in weak)
+    why = (f"with {held} held, the arm cannot push the base along it without moving what "
+           "is held" if held else "the arm's own inertia coupling hardly reaches it")
+    return (f"vibration suppression can hardly act on base direction(s) {text}, below "
+            f"reach_threshold = {threshold:g}: {why}, so that base mode keeps about the "
+            f"mount's own damping.{modal} Choose another posture, fewer held directions, "
+            "or vs_axes without it.")
 
 
 def growing_loop_message(rate: float, raised: RaisedDamping | None) -> str:
@@ -270,3 +299,71 @@ def yield_to_mode(controller: VSController, state: RobotState, t: float,
         if model_decay_rate(controller, state, t) > held + hand.min_gain * abs(held):
             return
         hand.stop_yielding()
+
+
+def decide(controller: VSController, state: RobotState, t: float) -> None:
+    """A VS controller's decisions at a run's first state (``controller``: the controller, its
+    step's rows evaluated): the VS task's reach with the levels above it held, and a
+    :class:`VSReachWarning` for directions below ``reach_threshold``; where the VS level
+    is least squares, its damping raised if the loop needs it (:func:`raise_vs_damping`);
+    where the level above is a :class:`~flexctrl.tasks.YieldingEndTipTask`, its yield
+    (:func:`decide_end_tip_yield`); where the VS rows fit and a posture task is below,
+    its damping (:func:`~flexctrl.controllers.posture_damping.choose_posture_damping`)."""
+    done, slot, vs = controller._done, controller._slot, controller.imposed_force
+    assert vs is not None and controller._force_slot is not None, "a VS stack checks its reach"
+    level = next(i for i, lv in enumerate(controller.levels) if vs in lv)
+    above = [done[slot[t]].rows for lv in controller.levels[:level] for t in lv]
+    force = done[controller._force_slot]
+    controller.vs_reach = level_reach(force.rows, np.concatenate(above) if above else None,
+                                force.metric)
+    axes = [controller.robot.base_coordinate_names[i].removeprefix("flex_") for i in
+            (range(controller.robot.k) if vs.axes is None else vs.axes)]
+    weak = [r for r in controller.vs_reach if r.index < controller.reach_threshold]
+    above_tasks = [t for lv in controller.levels[:level] for t in lv]
+    held_loop = None
+    method = controller.solver.methods[level] if isinstance(controller.solver,
+                                                      HierarchicalSolver) else None
+    rows_above = sum(r.shape[0] for r in above)
+    least_squares = force.rows.shape[0] > controller.robot.n - rows_above
+    if isinstance(method, DampedLevel) and least_squares:
+        # least squares: the loop may decay slower than without VS; raise lambda
+        held_loop, controller.raised_damping = raise_vs_damping(
+            controller, state, t, level, controller.stabilizing_dampings,
+            controller.stabilizing_share)
+        method = controller.solver.methods[level]
+    modal = ""
+    if len(above_tasks) == 1 and isinstance(above_tasks[0], YieldingEndTipTask):
+        # the end-tip task above VS yields toward what VS reaches too little
+        hand = above_tasks[0]
+        hand.decided = True
+        damping = method.damping if isinstance(method, DampedLevel) else 0.0
+        taken = decide_end_tip_yield(controller, state, t, hand, force, damping, held_loop)
+        weak = [r for r in weak if not any(r is x for x in taken)]
+        y = hand.hand_yield
+        if y is not None and y.modal:
+            shape = y.base_directions[:, 0]
+            modal = (f" The end-tip yields (up to {1e3 * hand.tolerance:g} mm) for "
+                     f"the base mode at {y.frequencies[0]:.3g} rad/s (mostly "
+                     f"{axes[int(np.argmax(np.abs(shape)))]}), which VS realizes "
+                     f"{y.reach_indices[0]:.2g} of the damping of; the other modes "
+                     "keep what the VS level and the mount give them.")
+    posture = next((t for lv in controller.levels[level + 1:] for t in lv
+                    if isinstance(t, PostureTask)), None)
+    if controller.posture_damping_factors and posture is not None and not least_squares:
+        controller.posture_damping = choose_posture_damping(
+            posture, controller.posture_damping_factors, controller.posture_damping_gain, state,
+            lambda: model_loop(controller, state, t))
+    if controller.raised_damping is not None:
+        warn_outside(f"{controller.name} on {controller.robot.name!r}: "
+                     f"{controller.raised_damping.message()}", VSDampingWarning)
+    held_rate = None if held_loop is None else slowest_rate(held_loop)
+    if controller.stabilizing_dampings and held_rate is not None and held_rate < 0.0:
+        warn_outside(f"{controller.name} on {controller.robot.name!r}: "
+                     f"{growing_loop_message(held_rate, controller.raised_damping)}",
+                     VSDampingWarning)
+    if weak:
+        held = "+".join(t.name for lv in controller.levels[:level] for t in lv)
+        warn_outside(f"{controller.name} on {controller.robot.name!r}: "
+                     f"{reach_warning(weak, axes, held, controller.reach_threshold, modal)}",
+                     VSReachWarning)
+

@@ -22,6 +22,8 @@ from .defaults import (
     DEFAULT_HAND_TOLERANCE,
     DEFAULT_K_P,
     DEFAULT_K_V,
+    DEFAULT_POSTURE_DAMPING_FACTORS,
+    DEFAULT_POSTURE_DAMPING_GAIN,
     DEFAULT_POSTURE_GAINS,
     DEFAULT_REACH_THRESHOLD,
     DEFAULT_STABILIZING_DAMPINGS,
@@ -92,7 +94,8 @@ class PFVS(VSController):
             one: the yield toward the blocked direction is tried first and kept only
             where the linearized loop gains; on the Panda it grows, so the end-tip
             yields for a base mode).
-        stabilizing_dampings, stabilizing_share: as for :class:`~flexctrl.controllers.PIVS`.
+        stabilizing_dampings, stabilizing_share, posture_damping_factors,
+            posture_damping_gain: as for :class:`~flexctrl.controllers.PIVS`.
         plane: deprecated: the old name of ``directions``.
     """
 
@@ -113,6 +116,8 @@ class PFVS(VSController):
                  hand_tolerance: float | None = DEFAULT_HAND_TOLERANCE,
                  stabilizing_dampings: Sequence[float] = DEFAULT_STABILIZING_DAMPINGS,
                  stabilizing_share: float = DEFAULT_STABILIZING_SHARE,
+                 posture_damping_factors: Sequence[float] = DEFAULT_POSTURE_DAMPING_FACTORS,
+                 posture_damping_gain: float = DEFAULT_POSTURE_DAMPING_GAIN,
                  damping: float | None = None, rank_threshold: float | None = None,
                  plane: str | ArrayLike | None = None) -> None:
         require_robot(robot, "PFVS")
@@ -152,7 +157,9 @@ class PFVS(VSController):
         super().__init__(robot, levels, end_tip=plane_task, imposed_force=force, name="PFVS",
                          base_acceleration=base_acceleration, reach_threshold=reach_threshold,
                          stabilizing_dampings=stabilizing_dampings,
-                         stabilizing_share=stabilizing_share)
+                         stabilizing_share=stabilizing_share,
+                         posture_damping_factors=posture_damping_factors,
+                         posture_damping_gain=posture_damping_gain)
         self._path, self._force = path, force
 
     def _paper_law(self, robot, path, path_point, plane, *, g_b, f_m_des, v_b_des, vs_axes,

@@ -28,6 +28,8 @@ from .defaults import (
     DEFAULT_HAND_TOLERANCE,
     DEFAULT_K_P,
     DEFAULT_K_V,
+    DEFAULT_POSTURE_DAMPING_FACTORS,
+    DEFAULT_POSTURE_DAMPING_GAIN,
     DEFAULT_POSTURE_GAINS,
     DEFAULT_REACH_THRESHOLD,
     DEFAULT_STABILIZING_DAMPINGS,
@@ -94,6 +96,8 @@ class _PrioritizedVS(VSController):
                  hand_tolerance: float | None = DEFAULT_HAND_TOLERANCE,
                  stabilizing_dampings: Sequence[float] = DEFAULT_STABILIZING_DAMPINGS,
                  stabilizing_share: float = DEFAULT_STABILIZING_SHARE,
+                 posture_damping_factors: Sequence[float] = DEFAULT_POSTURE_DAMPING_FACTORS,
+                 posture_damping_gain: float = DEFAULT_POSTURE_DAMPING_GAIN,
                  beta_max: float | None = None) -> None:
         require_robot(robot, self.label)
         if beta_max is not None:  # the old spelling of the paper's law (one release)
@@ -121,7 +125,9 @@ class _PrioritizedVS(VSController):
         super().__init__(robot, levels, end_tip=end_tip, imposed_force=force, name=self.label,
                          base_acceleration=base_acceleration, reach_threshold=reach_threshold,
                          stabilizing_dampings=stabilizing_dampings,
-                         stabilizing_share=stabilizing_share)
+                         stabilizing_share=stabilizing_share,
+                         posture_damping_factors=posture_damping_factors,
+                         posture_damping_gain=posture_damping_gain)
 
     def _yield_tolerance(self, robot: FlexibleBaseRobot, end_tip: EndTipTask,
                          force: ImposedForceTask, target: Target, orientation,
@@ -292,6 +298,12 @@ class PIVS(_PrioritizedVS):
             the rate without VS (defaults
             :data:`~flexctrl.controllers.DEFAULT_STABILIZING_DAMPINGS`, 0.5; an empty
             sequence for none; see :class:`~flexctrl.controllers.VSController`).
+        posture_damping_factors, posture_damping_gain: where the VS rows fit in the
+            joints the end-tip leaves, the factors the posture level's damping is tried at
+            at a run's first state, kept where its loop's settling modes decay faster by
+            more than the gain (defaults
+            :data:`~flexctrl.controllers.DEFAULT_POSTURE_DAMPING_FACTORS`, 0.1; an empty
+            sequence for none; :mod:`~flexctrl.controllers.posture_damping`).
         beta_max: deprecated: the old spelling of :meth:`paper`.
     """
 

@@ -120,6 +120,14 @@ class RigidArm(VSController):
                          imposed_force=None, name=name, base_acceleration=base_acceleration)
 
 
+def _own_damping(controller, posture: PostureTask) -> np.ndarray:
+    """The posture's K_v as the controller was built with it: a run's first step may
+    have scaled it for that run (its ``posture_damping``), which the reference, with no
+    VS level to leak through, does not need."""
+    chosen = getattr(controller, "posture_damping", None)
+    return (posture.K_v if chosen is None else chosen.K_v_before).copy()
+
+
 def reference_for(controller: VSController, name: str = "no VS") -> HandPosture:
     """The :class:`HandPosture` that matches ``controller``: its end-tip directions,
     target and gains (for PFVS the path's whole plane, held at the path point with the
@@ -151,6 +159,6 @@ def reference_for(controller: VSController, name: str = "no VS") -> HandPosture:
                      True if orientation._given is None else orientation._given),
         posture=(None if posture is None else
                  "auto" if posture._given is None else posture._given),
-        posture_gains=((posture.K_p.copy(), posture.K_v.copy())
+        posture_gains=((posture.K_p.copy(), _own_damping(controller, posture))
                        if posture is not None else DEFAULT_POSTURE_GAINS),
         base_acceleration=controller.base_acceleration, name=name)

@@ -22,7 +22,6 @@ from collections.abc import Sequence
 import numpy as np
 
 from .. import _checks
-from .._warn import warn_outside
 from ..errors import InputError
 from ..model.robot import FlexibleBaseRobot
 from ..model.state import RobotState
@@ -38,13 +37,11 @@ from ..sim.signals import (
     QDD_REF,
 )
 from ..solvers import (
-    DampedLevel,
     HierarchicalSolver,
     ReachDirection,
     SingularityConsistentLevel,
     SingularityConsistentSolver,
     StackedPseudoinverse,
-    level_reach,
     small,
     stack_level,
 )
@@ -53,21 +50,17 @@ from ..tasks import (
     EndTipOrientationTask,
     EndTipTask,
     ImposedForceTask,
+    PostureTask,
     Task,
     YieldingEndTipTask,
 )
 from .base import Controller, ControlOutput
 from .computed_torque import computed_torque
 from .defaults import DEFAULT_REACH_THRESHOLD, BaseAcceleration
-from .first_step import (
-    RaisedDamping,
-    decide_end_tip_yield,
-    growing_loop_message,
-    raise_vs_damping,
-    slowest_rate,
-)
+from .first_step import RaisedDamping, VSDampingWarning, VSReachWarning, decide  # noqa: F401 - the warnings lived here
 from .fused import CompiledStep, compile_step
 from .level import Level
+from .posture_damping import PostureDamping
 
 #: a level given as bare tasks, for a solver of the paper's laws
 Tasks = Task | Sequence[Task]
@@ -80,20 +73,18 @@ def _dampings(values: Sequence[float]) -> tuple[float, ...]:
     return out
 
 
+def _factors(values: Sequence[float]) -> tuple[float, ...]:
+    out = tuple(_checks.positive(v, "posture_damping_factors") for v in values)
+    if out and out[0] != 1.0:
+        raise InputError(f"posture_damping_factors must start at 1 (the posture's own "
+                         f"damping), got {out}")
+    return out
+
+
 def _level_tasks(level: Level | Tasks) -> tuple[Task, ...]:
     if isinstance(level, Level):
         return level.tasks
     return (level,) if isinstance(level, Task) else tuple(level)
-
-
-class VSReachWarning(RuntimeWarning):
-    """Vibration suppression can hardly act on a base direction at this state."""
-
-
-class VSDampingWarning(RuntimeWarning):
-    """At a run's first state, the loop of a least-squares VS level: its damping was
-    raised (with its own the loop would decay slower than without VS), or the loop
-    with the end-tip held exactly grows even so."""
 
 
 class VSController(Controller):
@@ -133,6 +124,16 @@ class VSController(Controller):
             empty (default) for none. PIVS and PFVS pass
             :data:`~flexctrl.controllers.DEFAULT_STABILIZING_DAMPINGS`.
         stabilizing_share: that share, in (0, 1] (default 0.5, dimensionless).
+        posture_damping_factors: where the VS rows fit in the joints the levels above
+            leave and a posture task is below them, the factors (dimensionless, the
+            first 1) its K_v is scaled by at a run's first state, keeping the one whose
+            loop's settling modes decay fastest
+            (:func:`~flexctrl.controllers.posture_damping.choose_posture_damping`;
+            :attr:`posture_damping` keeps it); empty (default) for none. PIVS and PFVS
+            pass :data:`~flexctrl.controllers.DEFAULT_POSTURE_DAMPING_FACTORS`.
+        posture_damping_gain: a larger factor is kept only where its settling modes
+            decay faster by more than this share (default 0.1, dimensionless; PIVS and
+            PFVS pass :data:`~flexctrl.controllers.DEFAULT_POSTURE_DAMPING_GAIN`).
     """
 
     def __init__(self, robot: FlexibleBaseRobot, levels: Sequence[Level] | Sequence[Tasks],
@@ -140,7 +141,9 @@ class VSController(Controller):
                  name: str, base_acceleration: BaseAcceleration = "measured",
                  reach_threshold: float = DEFAULT_REACH_THRESHOLD,
                  stabilizing_dampings: Sequence[float] = (),
-                 stabilizing_share: float = 0.5) -> None:
+                 stabilizing_share: float = 0.5,
+                 posture_damping_factors: Sequence[float] = (),
+                 posture_damping_gain: float = 0.1) -> None:
         super().__init__(robot, base_acceleration=base_acceleration)
         explicit = [isinstance(level, Level) for level in levels]
         if any(explicit):
@@ -159,8 +162,13 @@ class VSController(Controller):
         self.stabilizing_share = _checks.positive(stabilizing_share, "stabilizing_share")
         if self.stabilizing_share > 1.0:
             raise InputError(f"stabilizing_share must be in (0, 1], got {stabilizing_share!r}")
+        self.posture_damping_factors = _factors(posture_damping_factors)
+        self.posture_damping_gain = _checks.nonnegative(posture_damping_gain,
+                                                        "posture_damping_gain")
         #: the VS level's damping as the run's first state raised it, or None
         self.raised_damping: RaisedDamping | None = None
+        #: the posture damping the run's first state chose, or None (kept as it was)
+        self.posture_damping: PostureDamping | None = None
         #: the VS task's reach at the first state (weakest first), once a step has run
         self.vs_reach: tuple[ReachDirection, ...] = ()
         self.levels = tuple(_level_tasks(level) for level in levels)
@@ -280,6 +288,10 @@ class VSController(Controller):
         self.vs_reach = ()
         self.solver = self._solver
         self.raised_damping = None
+        if self.posture_damping is not None:  # a chosen posture damping lasts one run
+            next(t for t in self.tasks if isinstance(t, PostureTask)).K_v = \
+                self.posture_damping.K_v_before
+            self.posture_damping = None
         self._reach_pending = bool(self._checks_reach and self.reach_threshold)
         super().reset(state0)
 
@@ -304,75 +316,17 @@ class VSController(Controller):
                              f" at the first step: the loop decayed at "
                              f"{raised.decay_before:.3g} 1/s, {raised.decay_without_vs:.3g}"
                              f" without VS; {raised.decay:.3g} now")
+            if self.posture_damping is not None and any(isinstance(t, PostureTask)
+                                                        for t in level):
+                lines.append(f"     {self.posture_damping.message()}")
         return "\n".join(lines)
 
     def _check_reach(self, state: RobotState, t: float) -> None:
-        """The VS task's reach with the levels above it held, at this step's rows;
-        warns for directions below ``reach_threshold``. Where the VS level is least
-        squares, it raises its damping if the loop needs it
-        (:func:`~flexctrl.controllers.first_step.raise_vs_damping`); where the level
-        above is a :class:`~flexctrl.tasks.YieldingEndTipTask`, it decides its yield
-        (:func:`~flexctrl.controllers.first_step.decide_end_tip_yield`)."""
+        """The first step's decisions (:func:`~flexctrl.controllers.first_step.decide`):
+        the VS reach and its warning, a raised damping, the end-tip's yield, the
+        posture's damping."""
         self._reach_pending = False
-        done, slot, vs = self._done, self._slot, self.imposed_force
-        assert vs is not None and self._force_slot is not None, "a VS stack checks its reach"
-        level = next(i for i, lv in enumerate(self.levels) if vs in lv)
-        above = [done[slot[t]].rows for lv in self.levels[:level] for t in lv]
-        force = done[self._force_slot]
-        self.vs_reach = level_reach(force.rows, np.concatenate(above) if above else None,
-                                    force.metric)
-        axes = [self.robot.base_coordinate_names[i].removeprefix("flex_") for i in
-                (range(self.robot.k) if vs.axes is None else vs.axes)]
-        weak = [r for r in self.vs_reach if r.index < self.reach_threshold]
-        above_tasks = [t for lv in self.levels[:level] for t in lv]
-        held_loop = None
-        method = self.solver.methods[level] if isinstance(self.solver,
-                                                          HierarchicalSolver) else None
-        rows_above = sum(r.shape[0] for r in above)
-        if isinstance(method, DampedLevel) and force.rows.shape[0] > self.robot.n - rows_above:
-            # least squares: the loop may decay slower than without VS; raise lambda
-            held_loop, self.raised_damping = raise_vs_damping(
-                self, state, t, level, self.stabilizing_dampings, self.stabilizing_share)
-            method = self.solver.methods[level]
-        modal = ""
-        if len(above_tasks) == 1 and isinstance(above_tasks[0], YieldingEndTipTask):
-            # the end-tip task above VS yields toward what VS reaches too little
-            hand = above_tasks[0]
-            hand.decided = True
-            damping = method.damping if isinstance(method, DampedLevel) else 0.0
-            taken = decide_end_tip_yield(self, state, t, hand, force, damping, held_loop)
-            weak = [r for r in weak if not any(r is x for x in taken)]
-            y = hand.hand_yield
-            if y is not None and y.modal:
-                shape = y.base_directions[:, 0]
-                modal = (f" The end-tip yields (up to {1e3 * hand.tolerance:g} mm) for "
-                         f"the base mode at {y.frequencies[0]:.3g} rad/s (mostly "
-                         f"{axes[int(np.argmax(np.abs(shape)))]}), which VS realizes "
-                         f"{y.reach_indices[0]:.2g} of the damping of; the other modes "
-                         "keep what the VS level and the mount give them.")
-        if self.raised_damping is not None:
-            warn_outside(f"{self.name} on {self.robot.name!r}: "
-                         f"{self.raised_damping.message()}", VSDampingWarning)
-        held_rate = None if held_loop is None else slowest_rate(held_loop)
-        if self.stabilizing_dampings and held_rate is not None and held_rate < 0.0:
-            warn_outside(f"{self.name} on {self.robot.name!r}: "
-                         f"{growing_loop_message(held_rate, self.raised_damping)}",
-                         VSDampingWarning)
-        if weak:
-            text = "; ".join(
-                " ".join(f"{c:+.2f} {a}" for c, a in zip(r.direction, axes, strict=True)
-                         if abs(c) >= 0.05) + f" (mostly {axes[r.dominant]}): reach index "
-                f"{r.index:.3g}" for r in weak)
-            held = "+".join(t.name for lv in self.levels[:level] for t in lv)
-            why = (f"with {held} held, the arm cannot push the base along it without moving "
-                   "what is held" if held else "the arm's own inertia coupling hardly "
-                   "reaches it")
-            warn_outside(
-                f"{self.name} on {self.robot.name!r}: vibration suppression can hardly act "
-                f"on base direction(s) {text}, below reach_threshold = "
-                f"{self.reach_threshold:g}: {why}, so that base mode keeps about the "
-                f"mount's own damping.{modal} Choose another posture, fewer held "
-                "directions, or vs_axes without it.", VSReachWarning)
+        decide(self, state, t)
 
     def _evaluate(self, state: RobotState, t: float):
         """One TaskRows per level; each task is evaluated once, and its rows are kept
@@ -434,6 +388,10 @@ class VSController(Controller):
         raised = self.raised_damping
         if raised is not None:
             solver["raised_damping"] = vars(raised).copy()
+        if self.posture_damping is not None:
+            chosen = self.posture_damping
+            solver["posture_damping"] = {"factors": list(chosen.factors), "factor": chosen.factor,
+                                         "settling_decay": list(chosen.settling_decay)}
         return {"type": type(self).__name__, "name": self.name,
                 "base_acceleration": self.base_acceleration,
                 "levels": [[t.describe() for t in level] for level in self.levels],
