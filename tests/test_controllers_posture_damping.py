@@ -108,8 +108,8 @@ def test_where_the_base_settles_with_another_mode_the_posture_keeps_its_damping(
 def test_a_least_squares_vs_level_leaves_the_posture_alone(panda_start):
     """On a 6-DOF mount the VS rows outnumber the joints the hand leaves: the posture's
     authority is then what the raise of the VS damping trades, and the choice is not
-    made (the arms sweep's 6-DOF cases lost the 3x bar in 19 of 96 with a doubled
-    posture damping)."""
+    made (with the posture's damping doubled on every case, the arms sweep's 6-DOF 3x bar
+    fell from 93 and 96 of 96 to 77 against both references)."""
     robot, q0 = arms_start("panda", "6dof-heavy", 0)
     pivs = _first_step(fc.PIVS(robot, directions="xyz"), robot, q0)
     assert pivs.posture_damping is None

@@ -94,8 +94,9 @@ class PFVS(VSController):
             one: the yield toward the blocked direction is tried first and kept only
             where the linearized loop gains; on the Panda it grows, so the end-tip
             yields for a base mode).
-        stabilizing_dampings, stabilizing_share, posture_damping_factors,
-            posture_damping_gain: as for :class:`~flexctrl.controllers.PIVS`.
+        stabilizing_dampings, stabilizing_share: as for :class:`~flexctrl.controllers.PIVS`.
+        posture_damping_factors, posture_damping_gain: as for
+            :class:`~flexctrl.controllers.PIVS`.
         plane: deprecated: the old name of ``directions``.
     """
 
