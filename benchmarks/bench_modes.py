@@ -21,7 +21,7 @@ relative differences, the slowest base mode of the arm held rigid
 (``RigidArm``) beside it, and the largest difference over all cases; the issue's bar is
 20 %.
 
-Those base modes are damped so well (zeta 0.4-1) that they are gone within a fraction
+Those base modes are damped so well (zeta 0.25-1) that they are gone within a fraction
 of a second; the base settles with a slower mode of the arm that still moves it. The
 second reading predicts that one: ``ClosedLoopModes.settling_mode``, the mode that
 carries most of the linearized loop's response along the axis over the same late window

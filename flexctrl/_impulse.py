@@ -33,7 +33,7 @@ def envelope_rms(decay_rate: float, after: float, until: float) -> float:
 
 
 def mode_shares(values: np.ndarray, vectors: np.ndarray, z0: np.ndarray, row: int,
-                after: float, until: float) -> np.ndarray:
+                after: float, until: float, pairs: np.ndarray | None = None) -> np.ndarray:
     """Each eigenvalue's RMS contribution to coordinate ``row`` of the response from
     ``z0`` over [after, until] s, relative to their sum (the module docstring).
 
@@ -44,16 +44,20 @@ def mode_shares(values: np.ndarray, vectors: np.ndarray, z0: np.ndarray, row: in
         z0: the initial state (size,).
         row: the coordinate watched.
         after, until: the window, s after the start (0 <= after < until).
+        pairs: per eigenvalue, whether it is a member of a complex-conjugate pair (by
+            default where s is not real; a sampled map's real negative eigenvalue has
+            Im s = pi/T and no twin: pass its map's own test).
 
     Returns:
         The shares, shape (m,), summing to 1 (all 0 where nothing moves ``row``).
     """
     coeff = np.linalg.lstsq(vectors, z0.astype(complex), rcond=None)[0]
+    paired = np.abs(values.imag) > 1e-12 if pairs is None else np.asarray(pairs, dtype=bool)
     out = np.zeros(values.size)
     for i, (s, c) in enumerate(zip(values, coeff, strict=True)):
         if s.real == -math.inf:
             continue
-        pair = 1.0 / math.sqrt(2.0) if abs(s.imag) > 1e-12 else 1.0
+        pair = 1.0 / math.sqrt(2.0) if paired[i] else 1.0
         out[i] = pair * abs(c * vectors[row, i]) * envelope_rms(-s.real, after, until)
     total = out.sum()
     return out / total if total > 0.0 else out

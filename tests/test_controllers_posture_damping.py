@@ -12,13 +12,14 @@ import pytest
 
 import flexctrl as fc
 from flexctrl.analysis import closed_loop_modes
-from flexctrl.controllers import DEFAULT_POSTURE_DAMPING_FACTORS
+from flexctrl.controllers import DEFAULT_POSTURE_DAMPING_FACTORS, first_step, posture_damping
 from flexctrl.controllers.first_step import model_loop
 from flexctrl.controllers.posture_damping import settling_decay
 from flexctrl.errors import InputError
+from flexctrl.solvers import ExactLevel
 from flexctrl.studies.arms_run import energy_fraction
 
-from .conftest import arms_start
+from .conftest import arms_start, require_native_core
 
 pytestmark = pytest.mark.filterwarnings("ignore::flexctrl.controllers.VSReachWarning")
 
@@ -76,7 +77,8 @@ def test_the_chosen_damping_lets_the_base_settle_faster_in_a_run(panda_start, na
     spec's 50 N push along x, the base's spring energy from 1.5 s after the push over its
     peak (the issue's energy bar, 0.04 %). With the default factors the first step
     doubles the posture's damping on this start, and that fraction falls at least 5x
-    (measured 470x under PIVS, 58x under PFVS) while the hand keeps its bound."""
+    (measured 470x under PIVS, 58x under PFVS) and meets the bar, while PIVS's hand keeps
+    its 1 mm."""
     robot, q0 = panda_start
     make = {"PIVS": lambda **kw: fc.PIVS(robot, directions="xyz", **kw),
             "PFVS": lambda **kw: fc.PFVS(robot, **kw)}[name]
@@ -89,6 +91,7 @@ def test_the_chosen_damping_lets_the_base_settle_faster_in_a_run(panda_start, na
     assert kept.posture_damping is None
     fractions = {c: energy_fraction(r, K, 0.5, 2.05) for c, r in runs.items()}
     assert fractions[chosen] * 5.0 < fractions[kept]
+    assert fractions[chosen] <= 4e-4  # the bar (PFVS missed it at posture 2 before)
     if name == "PIVS":
         error = np.linalg.norm(runs[chosen].signals["end_tip_error"], axis=1).max()
         assert error <= 1e-3
@@ -105,7 +108,15 @@ def test_where_the_base_settles_with_another_mode_the_posture_keeps_its_damping(
     np.testing.assert_array_equal(posture.K_v, 20.0)
 
 
-def test_a_least_squares_vs_level_leaves_the_posture_alone(panda_start):
+@pytest.fixture
+def no_choice(monkeypatch):
+    """Fail if the first step tries the posture's damping at all."""
+    def refuse(*args, **kwargs):
+        raise AssertionError("the posture damping choice was made")
+    monkeypatch.setattr(first_step, "choose_posture_damping", refuse)
+
+
+def test_a_least_squares_vs_level_leaves_the_posture_alone(no_choice):
     """On a 6-DOF mount the VS rows outnumber the joints the hand leaves: the posture's
     authority is then what the raise of the VS damping trades, and the choice is not
     made (with the posture's damping doubled on every case, the arms sweep's 6-DOF 3x bar
@@ -113,6 +124,41 @@ def test_a_least_squares_vs_level_leaves_the_posture_alone(panda_start):
     robot, q0 = arms_start("panda", "6dof-heavy", 0)
     pivs = _first_step(fc.PIVS(robot, directions="xyz"), robot, q0)
     assert pivs.posture_damping is None
+
+
+def test_no_choice_without_a_damped_vs_level_or_with_vs_first(panda_start, no_choice):
+    """The leak the choice answers is a damped level's: an exact VS level leaves the
+    posture nothing along its rows; and RLVS (VS first, the hand below) does not try it
+    by default (not measured there)."""
+    robot, q0 = panda_start
+    exact = fc.PIVS(robot, directions="xyz", vs_method=ExactLevel())
+    assert _first_step(exact, robot, q0).posture_damping is None
+    rlvs = fc.RLVS(robot, directions="xyz")
+    assert rlvs.posture_damping_factors == ()
+    assert _first_step(rlvs, robot, q0).posture_damping is None
+
+
+def test_a_failed_linearization_leaves_the_posture_as_it_was(panda_start, monkeypatch):
+    """If the choice fails part way (here the third factor's linearization raises, after
+    the second has won), the posture keeps its own damping and no choice is recorded, so
+    that nothing of it outlives the failed run."""
+    robot, q0 = panda_start
+    calls = []
+    real = posture_damping.settling_decay
+
+    def fail_third(A, state, *args):
+        calls.append(1)
+        if len(calls) == 3:
+            raise RuntimeError("linearization failed")
+        return real(A, state, *args)
+
+    monkeypatch.setattr(posture_damping, "settling_decay", fail_third)
+    pfvs = fc.PFVS(robot)
+    with pytest.raises(RuntimeError, match="linearization failed"):
+        _first_step(pfvs, robot, q0)
+    posture = next(t for t in pfvs.tasks if isinstance(t, fc.tasks.PostureTask))
+    np.testing.assert_array_equal(posture.K_v, 20.0)
+    assert pfvs.posture_damping is None
 
 
 def test_the_choice_lasts_one_run_and_is_reported(panda_start):
@@ -129,10 +175,13 @@ def test_the_choice_lasts_one_run_and_is_reported(panda_start):
     pfvs.reset()
     np.testing.assert_array_equal(posture.K_v, 20.0)
     assert pfvs.posture_damping is None
-    # a user's own posture damping is the start the factors scale
-    own = _first_step(fc.PFVS(robot, posture_gains=(100.0, 30.0)), robot, q0)
-    assert own.posture_damping is None or np.all(
-        own.posture_damping.K_v_before == 30.0)
+    # a user's own posture damping is the start the factors scale: half the default's,
+    # and the choice (made here) multiplies that
+    own = _first_step(fc.PFVS(robot, posture_gains=(100.0, 10.0)), robot, q0)
+    assert own.posture_damping is not None
+    np.testing.assert_array_equal(own.posture_damping.K_v_before, 10.0)
+    mine = next(t for t in own.tasks if isinstance(t, fc.tasks.PostureTask))
+    np.testing.assert_array_equal(mine.K_v, 10.0 * own.posture_damping.factor)
 
 
 def test_factors_are_checked():
@@ -148,6 +197,7 @@ def test_factors_are_checked():
 def test_the_compiled_step_runs_the_chosen_damping(panda_start):
     """The compiled step is built after the first step, so it holds the chosen K_v: the
     same run on the Python path agrees to round-off (1e-9 m)."""
+    require_native_core()
     robot, q0 = panda_start
     push = fc.Impulse(50.0, 0.5, 0.05, direction=[1.0, 0.0, 0.0])
     runs = []
@@ -158,6 +208,7 @@ def test_the_compiled_step_runs_the_chosen_damping(panda_start):
             warnings.simplefilter("ignore")
             runs.append(fc.simulate(robot, c, duration=1.5, q0=q0, external_force=push))
         assert c.posture_damping is not None
+        assert (c._compiled is not None) == compiled  # the C++ step ran, or the Python one
     np.testing.assert_allclose(runs[0].base_deflection, runs[1].base_deflection, atol=1e-9)
 
 

@@ -182,13 +182,31 @@ class ClosedLoopModes:
         values, vectors = np.linalg.eig(self.matrix)
         s = np.array([np.log(complex(lam)) / T if abs(lam) >= 1e-9 else complex(-math.inf)
                       for lam in values])
-        each = _impulse.mode_shares(s, vectors, z0, j, t1, t2)
-        shares = np.zeros(len(self.modes))
+        each = _impulse.mode_shares(s, vectors, z0, j, t1, t2,
+                                    pairs=np.abs(values.imag) > 1e-12)
+        return self._per_mode(values, each)
+
+    def _per_mode(self, values: np.ndarray, each: np.ndarray) -> np.ndarray:
+        """Per-eigenvalue numbers of ``np.linalg.eig(self.matrix)`` summed per mode: each
+        eigenvalue of Im >= 0 to the nearest mode not yet taken (so that repeated
+        eigenvalues go to their own modes), each of Im < 0 to its conjugate's."""
+        out = np.zeros(len(self.modes))
         eig = np.array([m.eigenvalue for m in self.modes])
-        for lam, share in zip(values, each, strict=True):
-            if share > 0.0 and eig.size:  # a conjugate pair adds up in its mode
-                shares[int(np.argmin(np.abs(eig - complex(lam.real, abs(lam.imag)))))] += share
-        return shares
+        taken = np.zeros(eig.size, dtype=bool)
+        owner: dict[int, int] = {}
+        for i, lam in enumerate(values):
+            if lam.imag < -1e-12 or abs(lam) < 1e-9 or not eig.size:
+                continue
+            gap = np.where(taken, np.inf, np.abs(eig - lam))
+            owner[i] = int(np.argmin(gap))
+            taken[owner[i]] = True
+        for i, lam in enumerate(values):
+            if lam.imag < -1e-12 and owner:
+                twin = min(owner, key=lambda r: abs(values[r] - np.conj(lam)))
+                out[owner[twin]] += each[i]
+            elif i in owner:
+                out[owner[i]] += each[i]
+        return out
 
     def settling_mode(self, axis: int | str, after: float = 1.5, until: float | None = None,
                       impulse_axis: int | str | None = None) -> Mode:

@@ -1,15 +1,17 @@
-"""What a VS controller decides at a run's first state, from its own loop: where the VS
-level is solved in least squares, whether its damping must be raised so that the loop
-decays not much slower than without VS (:func:`raise_vs_damping`); and the end-tip's yield
-(:func:`decide_end_tip_yield`: toward the blocked base directions, or for a base mode).
+"""What a VS controller decides at a run's first state, from its own loop (:func:`decide`):
+where the VS level is solved in least squares, whether its damping must be raised so that
+the loop decays not much slower than without VS (:func:`raise_vs_damping`); the end-tip's
+yield (:func:`decide_end_tip_yield`: toward the blocked base directions, or for a base
+mode); and where the VS rows fit below a damped level, the posture's damping
+(:func:`~flexctrl.controllers.posture_damping.choose_posture_damping`).
 
 Each decision linearizes the loop as the controller's model sees it: continuous time,
 exact computed torque, the predicted base acceleration
 (:func:`~flexctrl.controllers.blocked_modes.linearized_decay_rate`, within 5 % of the
 sampled loop of :func:`flexctrl.analysis.closed_loop_modes` in a test). One
-linearization costs about 4 nv evaluations of the stack (about 15 ms for the Panda on a
-6-DOF mount); none is made where the VS rows fit in the joints the levels above leave
-and the end-tip finds nothing to yield toward.
+linearization costs about 4 nv evaluations of the stack (8-15 ms for the Panda); where the
+VS rows fit in the joints the levels above leave, the end-tip finds nothing to yield toward
+and no posture task is below (or ``posture_damping_factors`` is empty), none is made.
 """
 
 from __future__ import annotations
@@ -349,10 +351,13 @@ def decide(controller: VSController, state: RobotState, t: float) -> None:
                      "keep what the VS level and the mount give them.")
     posture = next((t for lv in controller.levels[level + 1:] for t in lv
                     if isinstance(t, PostureTask)), None)
-    if controller.posture_damping_factors and posture is not None and not least_squares:
+    if (controller.posture_damping_factors and posture is not None
+            and isinstance(method, DampedLevel) and not least_squares):
+        # below a damped VS level whose rows fit, the posture's return rings
         controller.posture_damping = choose_posture_damping(
             posture, controller.posture_damping_factors, controller.posture_damping_gain, state,
             lambda: model_loop(controller, state, t))
+        controller._damped_posture = posture
     if controller.raised_damping is not None:
         warn_outside(f"{controller.name} on {controller.robot.name!r}: "
                      f"{controller.raised_damping.message()}", VSDampingWarning)

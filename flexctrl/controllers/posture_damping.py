@@ -10,16 +10,16 @@ to its posture along those directions is then a spring of :math:`s K_p` with dam
 :math:`\\zeta \\sqrt s`, 0.3 for the critically damped default posture at s = 0.08
 (:math:`\\lambda = 0.3`, :math:`\\sigma = 1`). Once VS has damped the base modes (zeta
 0.4-1, gone within a fraction of a second), that slow, underdamped return is what the
-base settles with (on the arms spec's x-y-z mounts the Panda under PIVS and PFVS and the
-xArm7 under PFVS: 3.4-7.4 rad/s, zeta 0.26-0.57;
-:meth:`flexctrl.analysis.ClosedLoopModes.settling_mode`). A posture damping
+base settles with (:meth:`flexctrl.analysis.ClosedLoopModes.settling_mode`; on the
+Panda's x-y-z mount at the documented posture under PFVS, 3.6 rad/s at zeta 0.26). A posture damping
 of :math:`K_v/\\sqrt s` would make it critical; s differs per direction, and the loop
 has other modes, so the controller asks its own linearized loop instead: of the posture
 damping ``factors`` (each times the posture's K_v), it keeps the one whose settling
 modes decay fastest (:func:`settling_decay`), and a larger factor only where it gains
-``min_gain`` over the best before it. Where the base settles with another mode (on the
-arms spec's x-y-z mounts the UR10 and the xArm7 under PIVS, 4.3-6.1 1/s whatever the
-factor), the posture keeps its damping.
+``min_gain`` over the best before it. On the arms spec's 24 x-y-z starts a doubled K_v
+made the settling modes decay 1.3-3.6x faster on 17; where the base settles with another
+mode (the UR10 and the xArm7 under PIVS: 4.3-6.1 1/s at the factor 1, as fast or slower at
+2 and 3) the posture keeps its damping.
 """
 
 from __future__ import annotations
@@ -101,10 +101,12 @@ def choose_posture_damping(posture: PostureTask, factors: Sequence[float], min_g
             decays.append(settling_decay(loop(), state))
             if decays[i] > decays[best] + min_gain * abs(decays[best]):
                 best = i
-    finally:
-        posture.K_v = before * factors[best] if decays else before
+    except BaseException:  # nothing chosen: the posture as it was
+        posture.K_v = before
+        raise
     if best == 0:
         posture.K_v = before
         return None
+    posture.K_v = before * factors[best]
     return PostureDamping(tuple(float(f) for f in factors), tuple(decays),
                           float(factors[best]), before)

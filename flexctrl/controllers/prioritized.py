@@ -74,10 +74,11 @@ def imposed_force_task(robot: FlexibleBaseRobot, g_b: ArrayLike | None, f_m_des:
 
 class _PrioritizedVS(VSController):
     """PIVS and RLVS: the end-tip and imposed-force tasks, one of them primary.
-    Subclasses set ``end_tip_first`` and ``label``."""
+    Subclasses set ``end_tip_first``, ``label`` and ``posture_damping_default``."""
 
     end_tip_first: bool
     label: str
+    posture_damping_default: tuple[float, ...]
 
     def __init__(self, robot: FlexibleBaseRobot, target: Target = None, *,
                  K_p: ArrayLike = DEFAULT_K_P, K_v: ArrayLike = DEFAULT_K_V,
@@ -96,7 +97,7 @@ class _PrioritizedVS(VSController):
                  hand_tolerance: float | None = DEFAULT_HAND_TOLERANCE,
                  stabilizing_dampings: Sequence[float] = DEFAULT_STABILIZING_DAMPINGS,
                  stabilizing_share: float = DEFAULT_STABILIZING_SHARE,
-                 posture_damping_factors: Sequence[float] = DEFAULT_POSTURE_DAMPING_FACTORS,
+                 posture_damping_factors: Sequence[float] | None = None,
                  posture_damping_gain: float = DEFAULT_POSTURE_DAMPING_GAIN,
                  beta_max: float | None = None) -> None:
         require_robot(robot, self.label)
@@ -126,7 +127,9 @@ class _PrioritizedVS(VSController):
                          base_acceleration=base_acceleration, reach_threshold=reach_threshold,
                          stabilizing_dampings=stabilizing_dampings,
                          stabilizing_share=stabilizing_share,
-                         posture_damping_factors=posture_damping_factors,
+                         posture_damping_factors=(self.posture_damping_default
+                                                  if posture_damping_factors is None
+                                                  else posture_damping_factors),
                          posture_damping_gain=posture_damping_gain)
 
     def _yield_tolerance(self, robot: FlexibleBaseRobot, end_tip: EndTipTask,
@@ -298,7 +301,8 @@ class PIVS(_PrioritizedVS):
             the rate without VS (defaults
             :data:`~flexctrl.controllers.DEFAULT_STABILIZING_DAMPINGS`, 0.5; an empty
             sequence for none; see :class:`~flexctrl.controllers.VSController`).
-        posture_damping_factors, posture_damping_gain: where the VS rows fit in the
+        posture_damping_factors, posture_damping_gain: (None: the class's; RLVS none,
+            unmeasured with VS first) where the VS rows fit in the
             joints the end-tip leaves, the factors the posture level's damping is tried at
             at a run's first state, kept where its loop's settling modes decay faster by
             more than the gain (defaults
@@ -309,6 +313,8 @@ class PIVS(_PrioritizedVS):
 
     end_tip_first = True
     label = "PIVS"
+    #: the posture damping factors by default (``posture_damping_factors=None``)
+    posture_damping_default: tuple[float, ...] = DEFAULT_POSTURE_DAMPING_FACTORS
 
 
 class RLVS(_PrioritizedVS):
@@ -326,8 +332,10 @@ class RLVS(_PrioritizedVS):
     imposes no force on the base (beyond its static load).
 
     Args: as for :class:`PIVS` (but ``hand_tolerance``: the end-tip is below VS here, and
-        it never yields).
+        it never yields; and ``posture_damping_factors``: none by default, the posture
+        damping choice is not measured with VS first).
     """
 
     end_tip_first = False
     label = "RLVS"
+    posture_damping_default: tuple[float, ...] = ()

@@ -124,13 +124,15 @@ class VSController(Controller):
             empty (default) for none. PIVS and PFVS pass
             :data:`~flexctrl.controllers.DEFAULT_STABILIZING_DAMPINGS`.
         stabilizing_share: that share, in (0, 1] (default 0.5, dimensionless).
-        posture_damping_factors: where the VS rows fit in the joints the levels above
-            leave and a posture task is below them, the factors (dimensionless, the
-            first 1) its K_v is scaled by at a run's first state, keeping the one whose
-            loop's settling modes decay fastest
-            (:func:`~flexctrl.controllers.posture_damping.choose_posture_damping`;
+        posture_damping_factors: where the VS level is a
+            :class:`~flexctrl.solvers.DampedLevel` whose rows fit in the joints the
+            levels above leave and a posture task is below it, the factors
+            (dimensionless, the first 1) its K_v is scaled by at a run's first state,
+            keeping the one whose loop's settling modes decay fastest, from the next step
+            on (:func:`~flexctrl.controllers.posture_damping.choose_posture_damping`;
             :attr:`posture_damping` keeps it); empty (default) for none. PIVS and PFVS
-            pass :data:`~flexctrl.controllers.DEFAULT_POSTURE_DAMPING_FACTORS`.
+            pass :data:`~flexctrl.controllers.DEFAULT_POSTURE_DAMPING_FACTORS`. Made with
+            the reach check (none with ``reach_threshold=0``).
         posture_damping_gain: a larger factor is kept only where its settling modes
             decay faster by more than this share (default 0.1, dimensionless; PIVS and
             PFVS pass :data:`~flexctrl.controllers.DEFAULT_POSTURE_DAMPING_GAIN`).
@@ -169,6 +171,7 @@ class VSController(Controller):
         self.raised_damping: RaisedDamping | None = None
         #: the posture damping the run's first state chose, or None (kept as it was)
         self.posture_damping: PostureDamping | None = None
+        self._damped_posture: PostureTask | None = None  # the task it scaled
         #: the VS task's reach at the first state (weakest first), once a step has run
         self.vs_reach: tuple[ReachDirection, ...] = ()
         self.levels = tuple(_level_tasks(level) for level in levels)
@@ -289,8 +292,8 @@ class VSController(Controller):
         self.solver = self._solver
         self.raised_damping = None
         if self.posture_damping is not None:  # a chosen posture damping lasts one run
-            next(t for t in self.tasks if isinstance(t, PostureTask)).K_v = \
-                self.posture_damping.K_v_before
+            assert self._damped_posture is not None, "a choice names its task"
+            self._damped_posture.K_v = self.posture_damping.K_v_before.copy()
             self.posture_damping = None
         self._reach_pending = bool(self._checks_reach and self.reach_threshold)
         super().reset(state0)
