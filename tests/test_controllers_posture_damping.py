@@ -103,7 +103,10 @@ def test_where_the_base_settles_with_another_mode_the_posture_keeps_its_damping(
     so the first step keeps the posture as it is."""
     robot, q0 = arms_start("ur10", "xyz-heavy", 0)
     pivs = _first_step(fc.PIVS(robot, directions="xyz"), robot, q0)
-    assert pivs.posture_damping is None
+    chosen = pivs.posture_damping
+    assert chosen is not None and chosen.factor == 1.0  # tried, and its own kept
+    assert max(chosen.settling_decay) < 1.1 * chosen.settling_decay[0]
+    assert "x1 (its own kept)" in repr(pivs)
     posture = next(t for t in pivs.tasks if isinstance(t, fc.tasks.PostureTask))
     np.testing.assert_array_equal(posture.K_v, 20.0)
 
@@ -190,6 +193,13 @@ def test_factors_are_checked():
         fc.PFVS(robot, posture_damping_factors=(2.0, 3.0))
     with pytest.raises(InputError, match="posture_damping_factors must be finite and > 0"):
         fc.PFVS(robot, posture_damping_factors=(1.0, -2.0))
+    with pytest.raises(InputError, match="posture_damping_factors must increase"):
+        fc.PFVS(robot, posture_damping_factors=(1.0, 3.0, 2.0))
+    for one in (2.0, "12"):
+        with pytest.raises(InputError, match="posture_damping_factors must be a sequence"):
+            fc.PFVS(robot, posture_damping_factors=one)
+    with pytest.raises(InputError, match="stabilizing_dampings must be a sequence"):
+        fc.PFVS(robot, stabilizing_dampings=2.0)
     with pytest.raises(InputError, match="posture_damping_gain"):
         fc.PIVS(robot, directions="xyz", posture_damping_gain=-0.1)
 

@@ -186,6 +186,9 @@ def test_impulse_shares_name_bad_arguments(panda_xyz):
         modes.impulse_shares("x", after=2.0, until=1.0)
     with pytest.raises(InputError, match="after must be finite and >= 0"):
         modes.impulse_shares("x", after=-1.0)
+    for wrong in (1.7, None, True):
+        with pytest.raises(InputError, match="a base axis is a name of"):
+            modes.settling_mode(wrong)
     # the rigid arm: the base rings on the held arm, and an impulse settles with one of
     # the mount's own modes (base share near 1; the three are nearly degenerate, so
     # their shapes mix the axes)
@@ -255,6 +258,9 @@ def test_bad_arguments_are_named(panda_xyz):
         fit_base_decay(traj, "rz")
     with pytest.raises(InputError, match=r"outside 0\.\.2"):
         fit_base_decay(traj, 5)
+    with pytest.raises(InputError, match=r"the window \[0\.5, 0\.3\] s holds 0 of the run's "
+                                         r"samples over \[0, 0\.3\] s"):
+        fit_base_decay(traj, 0, start=0.5)
     plant = fc.PinocchioPlant(panda_xyz)
     with pytest.raises(InputError, match="integration_step applies to the default plant"):
         closed_loop_modes(panda_xyz, fc.RigidArm(panda_xyz), q0, plant=plant,

@@ -38,7 +38,11 @@ class DecayFit:
     shares: tuple[float, ...] = ()
 
 
-def fit_decay(t: np.ndarray, y: np.ndarray, *, order: int = 8,
+#: Most poles :func:`fit_decay` fits by default (the base mode, its neighbours, round-off).
+DEFAULT_ORDER = 8
+
+
+def fit_decay(t: np.ndarray, y: np.ndarray, *, order: int = DEFAULT_ORDER,
               max_samples: int = 1500, near: complex | None = None,
               min_share: float = 0.01) -> DecayFit:
     """Fit the dominant damped oscillation of ``y(t)`` (uniform samples) by the matrix
@@ -113,5 +117,9 @@ def fit_base_decay(traj: Trajectory, axis: int | str = 0, start: float | None = 
         start = pushed[1] + 0.1 if pushed is not None else float(traj.t[0])
     end = float(traj.t[-1]) if end is None else end
     window = (traj.t >= start) & (traj.t <= end)
+    if np.count_nonzero(window) < 4 * DEFAULT_ORDER:  # what fit_decay needs
+        raise InputError(f"the window [{start:g}, {end:g}] s holds {np.count_nonzero(window)} "
+                         f"of the run's samples over [{traj.t[0]:g}, {traj.t[-1]:g}] s; the "
+                         f"fit needs at least {4 * DEFAULT_ORDER}")
     dev = traj.base_deflection[window, j] - traj.base_deflection[0, j]
     return fit_decay(traj.t[window], dev, near=near)

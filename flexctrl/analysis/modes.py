@@ -225,6 +225,9 @@ class ClosedLoopModes:
             if axis not in self.base_axes:
                 raise InputError(f"base axis {axis!r} is not one of {list(self.base_axes)}")
             return self.base_axes.index(axis)
+        if isinstance(axis, bool) or not isinstance(axis, int | np.integer):
+            raise InputError(f"a base axis is a name of {list(self.base_axes)} or an index, "
+                             f"got {axis!r}")
         j = int(axis)
         if not 0 <= j < len(self.base_axes):
             raise InputError(f"base axis index {axis} is outside 0..{len(self.base_axes) - 1}")

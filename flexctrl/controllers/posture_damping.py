@@ -55,8 +55,9 @@ class PostureDamping:
         """The choice in words (for ``print(controller)``)."""
         rates = ", ".join(f"{f:g}: {d:.3g}" for f, d in zip(self.factors, self.settling_decay,
                                                             strict=True))
-        return (f"posture damping x{self.factor:g} at the first step (the base's settling "
-                f"modes decay at {rates} 1/s per factor)")
+        kept = " (its own kept)" if self.factor == 1.0 else ""
+        return (f"posture damping x{self.factor:g}{kept} at the first step (the base's "
+                f"settling modes decay at {rates} 1/s per factor)")
 
 
 def settling_decay(A: np.ndarray, state: RobotState, after: float = 1.5,
@@ -85,13 +86,13 @@ def settling_decay(A: np.ndarray, state: RobotState, after: float = 1.5,
 
 def choose_posture_damping(posture: PostureTask, factors: Sequence[float], min_gain: float,
                            state: RobotState, loop: Callable[[], np.ndarray]
-                           ) -> PostureDamping | None:
+                           ) -> PostureDamping:
     """Scale ``posture``'s K_v by the factor of ``factors`` (the first is the start)
     whose loop (``loop()``: its state matrix at ``state`` with the posture as it is then,
     :func:`~flexctrl.controllers.first_step.model_loop` with the decisions already made)
     has the fastest :func:`settling_decay`; a later factor replaces the best so far only
-    where it decays faster by more than ``min_gain`` (dimensionless). Returns the choice
-    (None, and K_v as it was, where the first factor is kept)."""
+    where it decays faster by more than ``min_gain`` (dimensionless). Returns what it
+    tried and kept (``factor`` 1, and K_v as it was, where the first factor is kept)."""
     before = posture.K_v.copy()
     decays = []
     best = 0
@@ -104,9 +105,6 @@ def choose_posture_damping(posture: PostureTask, factors: Sequence[float], min_g
     except BaseException:  # nothing chosen: the posture as it was
         posture.K_v = before
         raise
-    if best == 0:
-        posture.K_v = before
-        return None
-    posture.K_v = before * factors[best]
+    posture.K_v = before.copy() if best == 0 else before * factors[best]
     return PostureDamping(tuple(float(f) for f in factors), tuple(decays),
                           float(factors[best]), before)

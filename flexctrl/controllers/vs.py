@@ -66,15 +66,23 @@ from .posture_damping import PostureDamping
 Tasks = Task | Sequence[Task]
 
 
-def _dampings(values: Sequence[float]) -> tuple[float, ...]:
-    out = tuple(_checks.nonnegative(v, "stabilizing_dampings") for v in values)
+def _increasing(values: Sequence[float], name: str, check) -> tuple[float, ...]:
+    """A sequence of numbers (not a string, not one number), each passing ``check``,
+    strictly increasing."""
+    if isinstance(values, str | bytes) or not hasattr(values, "__iter__"):
+        raise InputError(f"{name} must be a sequence of numbers, got {values!r}")
+    out = tuple(check(v, name) for v in values)
     if any(b <= a for a, b in itertools.pairwise(out)):
-        raise InputError(f"stabilizing_dampings must increase, got {out}")
+        raise InputError(f"{name} must increase, got {out}")
     return out
 
 
+def _dampings(values: Sequence[float]) -> tuple[float, ...]:
+    return _increasing(values, "stabilizing_dampings", _checks.nonnegative)
+
+
 def _factors(values: Sequence[float]) -> tuple[float, ...]:
-    out = tuple(_checks.positive(v, "posture_damping_factors") for v in values)
+    out = _increasing(values, "posture_damping_factors", _checks.positive)
     if out and out[0] != 1.0:
         raise InputError(f"posture_damping_factors must start at 1 (the posture's own "
                          f"damping), got {out}")
@@ -169,7 +177,8 @@ class VSController(Controller):
                                                         "posture_damping_gain")
         #: the VS level's damping as the run's first state raised it, or None
         self.raised_damping: RaisedDamping | None = None
-        #: the posture damping the run's first state chose, or None (kept as it was)
+        #: what the run's first state tried for the posture's damping and kept (factor 1:
+        #: its own), or None where it tried nothing
         self.posture_damping: PostureDamping | None = None
         self._damped_posture: PostureTask | None = None  # the task it scaled
         #: the VS task's reach at the first state (weakest first), once a step has run
