@@ -144,9 +144,10 @@ def test_pivs_yields_for_the_vertical_mode_on_a_6dof_mount(panda_6dof):
     the base vertically, and the damped least squares realizes 1 % of the vertical
     mode's damping; the end-tip yields for that mode (36.5 rad/s), with the closed loop's
     slowest mode (fc.analysis.closed_loop_modes) then decaying more than twice as fast
-    as with the hand held exactly (0.79 -> 1.96 1/s), and stable."""
+    as with the hand held exactly (0.79 -> 1.96 1/s), and stable. At the level's own
+    damping 0.7 (vs_damping_choices=(): the yield, not the damping's choice, is checked)."""
     robot, q0 = panda_6dof
-    pivs = fc.PIVS(robot, directions="xyz")
+    pivs = fc.PIVS(robot, directions="xyz", vs_damping_choices=())
     assert isinstance(pivs.end_tip, YieldingEndTipTask)
     _first_step(pivs, robot, q0)
     y = pivs.end_tip.hand_yield
@@ -155,13 +156,14 @@ def test_pivs_yields_for_the_vertical_mode_on_a_6dof_mount(panda_6dof):
     assert y.reach_indices[0] < 0.05 and y.frequencies[0] == pytest.approx(36.5, abs=0.1)
     assert "for the base mode at 36.5 rad/s" in repr(pivs)
     pivs.reset()
-    with pytest.warns(VSReachWarning, match=r"yields \(up to 0.7 mm\) for the base mode at "
+    with pytest.warns(VSReachWarning, match=r"yields \(up to 0.9 mm\) for the base mode at "
                       r"36.5 rad/s \(mostly z\)"):
         pivs(0.0, q0, np.zeros(robot.nv), None)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", VSReachWarning)
         held = fc.analysis.closed_loop_modes(
-            robot, fc.PIVS(robot, directions="xyz", hand_tolerance=None), q0)
+            robot, fc.PIVS(robot, directions="xyz", hand_tolerance=None,
+                           vs_damping_choices=()), q0)
         yielding = fc.analysis.closed_loop_modes(robot, pivs, q0)
     assert held.stable and yielding.stable
     assert yielding.modes[0].decay_rate > 2.0 * held.modes[0].decay_rate
@@ -267,13 +269,14 @@ def test_the_modal_yield_meets_its_stroke_softly():
     base in a limit cycle (the base keeps about 1 % of its peak spring energy over
     [3, 4] s, no decay from 2 s on); with the default fade over the last 10 % of the
     stroke it decays (below 1e-5 of the peak). A sustained cycle is what this checks:
-    the two differ by three orders of magnitude."""
+    the two differ by three orders of magnitude. The stroke is pinned at 0.7 mm, where
+    this cycle was found (at the default 0.9 mm the faded run keeps 2.4e-5)."""
     robot, q0 = arms_start("ur10", "6dof-heavy", 1)
     push = Impulse(5.0, 0.5, 0.05, direction=[0, 0, 0, 0, 0, 1.0])
     K = np.diag(robot.K_b)
 
     def energies(fade):
-        pfvs = fc.PFVS(robot)
+        pfvs = fc.PFVS(robot, hand_tolerance=7e-4)
         pfvs.levels[0][0].modal_fade = fade
         traj = fc.simulate(robot, pfvs, duration=4.0, q0=q0, external_force=push)
         energy = 0.5 * ((traj.q[:, :robot.k] - q0[:robot.k]) ** 2) @ K

@@ -133,9 +133,10 @@ def test_with_the_raise_vs_beats_doing_nothing_where_it_grew(ur10_far):
 
 def test_no_raise_where_the_loop_already_decays_faster(panda_6dof):
     """The Panda on the 6-DOF mount at its documented posture: the held loop at 0.7
-    decays faster than without VS, so nothing is raised, and nothing is warned."""
+    decays faster than without VS, so nothing is raised, and nothing is warned (the
+    damping left as built: vs_damping_choices=() turns its choice off)."""
     robot, q0 = panda_6dof
-    pivs = fc.PIVS(robot, directions="xyz")
+    pivs = fc.PIVS(robot, directions="xyz", vs_damping_choices=())
     assert _first_step(pivs, robot, q0) == []
     assert pivs.raised_damping is None and pivs.solver.methods[1] == DampedLevel(0.7)
     assert "raised_damping" not in pivs.describe()["solver"]

@@ -226,8 +226,9 @@ def test_tune_vs_damping_rejects_what_the_simulation_shows_unstable():
     robot = panda(("x", "y", "z", "rx", "ry", "rz"))
     q0 = robot.equilibrium(ARM)
 
-    def make(method):  # the candidates as given: no raise at the first step
-        return fc.PIVS(robot, directions="xyz", vs_method=method, stabilizing_dampings=())
+    def make(method):  # the candidates as given: no choice, no raise at the first step
+        return fc.PIVS(robot, directions="xyz", vs_method=method, stabilizing_dampings=(),
+                       vs_damping_choices=())
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", VSReachWarning)
@@ -239,7 +240,8 @@ def test_tune_vs_damping_rejects_what_the_simulation_shows_unstable():
         assert not traj.completed
         # with PIVS's default stabilizing_dampings its first step sees the growth and
         # raises the damping (tests/test_controllers_first_step.py): the run completes
-        raised = fc.PIVS(robot, directions="xyz", vs_method=DampedLevel(0.1))
+        raised = fc.PIVS(robot, directions="xyz", vs_method=DampedLevel(0.1),
+                         vs_damping_choices=())
         with pytest.warns(fc.VSDampingWarning, match="damping 0.1 the loop"):
             traj = fc.simulate(robot, raised, duration=6.0, q0=q0,
                                external_force=push(robot))
@@ -274,7 +276,9 @@ def test_the_least_squares_vs_damping_is_the_best_worst_case_on_6dof_mounts():
     # PIVS are the worst at lambda 0.5 and 1.0; on those two the default must beat both
     # neighbours, and every mode must decay. Lambda was chosen with the hand held exactly
     # (hand_tolerance=None), as here; with the default yield for a base mode the
-    # default's loop must still be stable and no slower than held exactly.
+    # default's loop must still be stable and no slower than held exactly. This is the
+    # level's own damping, before PIVS's per-start choice (vs_damping_choices=() here;
+    # tests/test_controllers_vs_damping_choice.py checks the choice).
     from flexctrl.controllers import DEFAULT_VS_DAMPING_LEAST_SQUARES
     from flexctrl.solvers import DampedLevel
     from flexctrl.studies import arms, arms_run
@@ -286,17 +290,19 @@ def test_the_least_squares_vs_damping_is_the_best_worst_case_on_6dof_mounts():
         q0 = robot.equilibrium(arms_run.arm_configuration(robot, arms_run.posture_angles(robot, p)))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", VSReachWarning)
-            default = fc.PIVS(robot, directions="xyz", hand_tolerance=None)
+            default = fc.PIVS(robot, directions="xyz", hand_tolerance=None,
+                              vs_damping_choices=())
             assert default.solver.methods[1] == DampedLevel(DEFAULT_VS_DAMPING_LEAST_SQUARES)
             for lam in (1.0, DEFAULT_VS_DAMPING_LEAST_SQUARES, 0.5):
                 controller = (default if lam == DEFAULT_VS_DAMPING_LEAST_SQUARES else
                               fc.PIVS(robot, directions="xyz", vs_method=DampedLevel(lam),
-                                      hand_tolerance=None))
+                                      hand_tolerance=None, vs_damping_choices=()))
                 modes = closed_loop_modes(robot, controller, q0)
                 if lam == DEFAULT_VS_DAMPING_LEAST_SQUARES:
                     assert modes.stable
                 worst[lam] = min(worst.get(lam, math.inf), modes.modes[0].decay_rate)
-            yielding = closed_loop_modes(robot, fc.PIVS(robot, directions="xyz"), q0)
+            yielding = closed_loop_modes(robot, fc.PIVS(robot, directions="xyz",
+                                                                vs_damping_choices=()), q0)
             held = closed_loop_modes(robot, default, q0)
             assert yielding.stable
             assert yielding.modes[0].decay_rate >= held.modes[0].decay_rate

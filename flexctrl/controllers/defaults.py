@@ -83,13 +83,18 @@ DEFAULT_REACH_THRESHOLD = 0.05
 #: do not (PIVS and PFVS on a 6-DOF mount), it yields for a base mode the least-squares
 #: VS level leaves undamped, where the controller's linearized loop says that helps,
 #: trying first, where they exceed them by one, the yield toward the one blocked
-#: direction (:func:`~flexctrl.controllers.first_step.decide_end_tip_yield`). On the
-#: shipped ``arms`` spec's 72 x-y-z cases (docs/studies.md) 0.7 mm meets the 0.04 %
-#: energy bar in 68, against 27 with the end-tip held exactly (an earlier variant of the
-#: yield, with an underdamped barrier: 64 at 0.5 mm in the norm, 69 at 0.5 mm per yield
-#: direction, up to 0.73 mm in all), and it keeps 30 % of margin inside the 1 mm that
-#: "holding the hand" is measured by.
-DEFAULT_HAND_TOLERANCE = 7.0e-4
+#: direction (:func:`~flexctrl.controllers.first_step.decide_end_tip_yield`). The yield
+#: spends the stroke on the blocked mode, and a stroke that runs out first leaves the
+#: rest of the push's energy to the mount's own damping: on the shipped ``arms`` spec's
+#: 72 x-y-z cases (docs/studies.md) 0.9 mm meets the 0.04 % energy bar in 72, 0.7 mm in
+#: 70 (the Kinova Jaco2 pushed along x and the UR10 along z, each at one posture), the
+#: hand held exactly in 27; on arms-more and arms-far 63 of 72 and 92 of 96 (57 and 85
+#: at 0.7 mm). The largest hand error over those runs is 0.909 mm,
+#: inside the 1 mm that "holding the hand" is measured by. The stroke itself cannot
+#: be used more fully: the damping's share of it (``margin``, 0.7) at 1 rings against
+#: the bound (at 0.7 mm: the energy bar in 27 of the 72 x-y-z cases; at 0.85, 21 of
+#: the first 54 of them).
+DEFAULT_HAND_TOLERANCE = 9.0e-4
 #: PIVS's and PFVS's default ``stabilizing_dampings``: where the VS level is solved in
 #: least squares (more VS rows than the joints the end-tip leaves: a 6-DOF mount) and,
 #: at a run's first state, the loop with the end-tip held exactly decays slower than
@@ -119,6 +124,16 @@ DEFAULT_POSTURE_DAMPING_FACTORS = (1.0, 2.0, 3.0)
 #: A larger factor is kept only where the settling modes decay faster by more than this
 #: share (dimensionless): 0.1.
 DEFAULT_POSTURE_DAMPING_GAIN = 0.1
+
+
+#: PIVS's default ``vs_damping_choices``: where its VS level is solved in least squares
+#: (a 6-DOF mount), the dampings it is tried at at a run's first state, keeping the one
+#: whose linearized loop leaves the least late base energy against the stack without VS
+#: on its worst base axis (:func:`~flexctrl.controllers.vs_damping_choice.choose_vs_damping`).
+DEFAULT_VS_DAMPING_CHOICES = (0.3, 0.5)
+#: Another damping than the level's own is kept only where the worst axis's ratio gains
+#: more than this share (dimensionless): 0.1.
+DEFAULT_VS_DAMPING_CHOICE_GAIN = 0.1
 
 
 def hand_tolerance_value(value: float | None) -> float | None:

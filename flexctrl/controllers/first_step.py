@@ -32,6 +32,7 @@ from .blocked_modes import (
     linearized_loop,
 )
 from .posture_damping import choose_posture_damping
+from .vs_damping_choice import VSDampingChoice, choose_vs_damping, late_impulse_energy
 
 if TYPE_CHECKING:
     from .vs import VSController
@@ -303,6 +304,54 @@ def yield_to_mode(controller: VSController, state: RobotState, t: float,
         hand.stop_yielding()
 
 
+def choose_least_squares_damping(controller: VSController, state: RobotState, t: float,
+                                 level: int, force: TaskRows,
+                                 hand: YieldingEndTipTask | None) -> VSDampingChoice:
+    """The least-squares VS level's damping (level ``level``) chosen of
+    ``controller.vs_damping_choices`` by the late base energy its loop leaves against the
+    same stack without VS, each with the end-tip's yield decided at it
+    (:func:`~flexctrl.controllers.vs_damping_choice.choose_vs_damping`), among those
+    whose loop with the end-tip held exactly passes :func:`raise_vs_damping`'s test (it
+    decays at least ``stabilizing_share`` of the rate without VS: what the loop meets
+    once the yield's stroke is spent);
+    ``controller.solver`` is set to the solver of the damping kept, and the end-tip left
+    held exactly (its yield is decided after)."""
+    solver = controller.solver
+    assert isinstance(solver, HierarchicalSolver), "a least-squares VS level is hierarchical"
+    before = solver.methods[level]
+    assert isinstance(before, DampedLevel), "a least-squares VS level is damped"
+
+    def with_damping(damping: float) -> HierarchicalSolver:
+        methods = list(solver.methods)
+        methods[level] = DampedLevel(damping)
+        return HierarchicalSolver(tuple(methods), solver.rcond)
+
+    without = model_loop(controller, state, t, without_level=level)
+    floor = slowest_allowed(slowest_rate(without), controller.stabilizing_share)
+
+    def loop_at(damping: float) -> np.ndarray | None:
+        controller.solver = with_damping(damping)
+        try:
+            held = model_loop(controller, state, t)
+            if slowest_rate(held) < floor:  # raise_vs_damping's test: what a spent stroke meets
+                return None
+            if hand is None:
+                return held
+            decide_end_tip_yield(controller, state, t, hand, force, damping, held)
+            return held if hand.hand_yield is None else model_loop(controller, state, t)
+        finally:
+            if hand is not None:
+                hand.stop_yielding()
+            controller.solver = solver
+
+    reference = late_impulse_energy(without, state)
+    choice = choose_vs_damping(controller.vs_damping_choices, before.damping,
+                               controller.vs_damping_choice_gain, state, loop_at, reference)
+    if choice.damping != before.damping:
+        controller.solver = with_damping(choice.damping)
+    return choice
+
+
 def decide(controller: VSController, state: RobotState, t: float) -> None:
     """A VS controller's decisions at a run's first state (``controller``: the controller, its
     step's rows evaluated): the VS task's reach with the levels above it held, and a
@@ -327,6 +376,13 @@ def decide(controller: VSController, state: RobotState, t: float) -> None:
                                                       HierarchicalSolver) else None
     rows_above = sum(r.shape[0] for r in above)
     least_squares = force.rows.shape[0] > controller.robot.n - rows_above
+    hand = (above_tasks[0] if len(above_tasks) == 1
+            and isinstance(above_tasks[0], YieldingEndTipTask) else None)
+    if isinstance(method, DampedLevel) and least_squares and controller.vs_damping_choices:
+        # least squares: which base mode is left ringing late depends on lambda
+        controller.vs_damping_choice = choose_least_squares_damping(controller, state, t,
+                                                                    level, force, hand)
+        method = controller.solver.methods[level]
     if isinstance(method, DampedLevel) and least_squares:
         # least squares: the loop may decay slower than without VS; raise lambda
         held_loop, controller.raised_damping = raise_vs_damping(
@@ -334,9 +390,8 @@ def decide(controller: VSController, state: RobotState, t: float) -> None:
             controller.stabilizing_share)
         method = controller.solver.methods[level]
     modal = ""
-    if len(above_tasks) == 1 and isinstance(above_tasks[0], YieldingEndTipTask):
+    if hand is not None:
         # the end-tip task above VS yields toward what VS reaches too little
-        hand = above_tasks[0]
         hand.decided = True
         damping = method.damping if isinstance(method, DampedLevel) else 0.0
         taken = decide_end_tip_yield(controller, state, t, hand, force, damping, held_loop)

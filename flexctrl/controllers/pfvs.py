@@ -88,7 +88,7 @@ class PFVS(VSController):
             they block VS from base directions at the first state (reach index below
             ``reach_threshold``, or realized by the damped VS level by less than half),
             the end-tip yields normal to the path toward them, within this distance of
-            the path (:class:`~flexctrl.tasks.YieldingPathFollowingTask`; default 0.7 mm);
+            the path (:class:`~flexctrl.tasks.YieldingPathFollowingTask`; default 0.9 mm);
             where the VS rows outnumber the joints the path task leaves (a 6-DOF
             mount), as for :class:`~flexctrl.controllers.PIVS` (for a 7-joint arm by
             one: the yield toward the blocked direction is tried first and kept only

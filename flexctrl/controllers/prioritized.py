@@ -34,6 +34,8 @@ from .defaults import (
     DEFAULT_REACH_THRESHOLD,
     DEFAULT_STABILIZING_DAMPINGS,
     DEFAULT_STABILIZING_SHARE,
+    DEFAULT_VS_DAMPING_CHOICE_GAIN,
+    DEFAULT_VS_DAMPING_CHOICES,
     DEFAULT_VS_DAMPING_RATIO,
     BaseAcceleration,
     base_axis_indices,
@@ -79,6 +81,7 @@ class _PrioritizedVS(VSController):
     end_tip_first: bool
     label: str
     posture_damping_default: tuple[float, ...]
+    vs_damping_choices_default: tuple[float, ...]
 
     def __init__(self, robot: FlexibleBaseRobot, target: Target = None, *,
                  K_p: ArrayLike = DEFAULT_K_P, K_v: ArrayLike = DEFAULT_K_V,
@@ -99,6 +102,8 @@ class _PrioritizedVS(VSController):
                  stabilizing_share: float = DEFAULT_STABILIZING_SHARE,
                  posture_damping_factors: Sequence[float] | None = None,
                  posture_damping_gain: float = DEFAULT_POSTURE_DAMPING_GAIN,
+                 vs_damping_choices: Sequence[float] | None = None,
+                 vs_damping_choice_gain: float = DEFAULT_VS_DAMPING_CHOICE_GAIN,
                  beta_max: float | None = None) -> None:
         require_robot(robot, self.label)
         if beta_max is not None:  # the old spelling of the paper's law (one release)
@@ -130,7 +135,11 @@ class _PrioritizedVS(VSController):
                          posture_damping_factors=(self.posture_damping_default
                                                   if posture_damping_factors is None
                                                   else posture_damping_factors),
-                         posture_damping_gain=posture_damping_gain)
+                         posture_damping_gain=posture_damping_gain,
+                         vs_damping_choices=(self.vs_damping_choices_default
+                                             if vs_damping_choices is None
+                                             else vs_damping_choices),
+                         vs_damping_choice_gain=vs_damping_choice_gain)
 
     def _yield_tolerance(self, robot: FlexibleBaseRobot, end_tip: EndTipTask,
                          force: ImposedForceTask, target: Target, orientation,
@@ -282,7 +291,7 @@ class PIVS(_PrioritizedVS):
             ``reach_threshold``, or realized by the damped VS level by less than half,
             :meth:`~flexctrl.tasks.YieldingEndTipTask.reaches_too_little`), the end-tip
             yields toward them, within this distance of its held point
-            (:class:`~flexctrl.tasks.YieldingEndTipTask`; default 0.7 mm,
+            (:class:`~flexctrl.tasks.YieldingEndTipTask`; default 0.9 mm,
             :data:`~flexctrl.controllers.DEFAULT_HAND_TOLERANCE`); where the VS rows
             outnumber the joints the end-tip leaves (a 6-DOF mount), it yields for a
             base mode the least-squares VS level leaves undamped: the slowest predicted
@@ -308,6 +317,13 @@ class PIVS(_PrioritizedVS):
             more than the gain (defaults
             :data:`~flexctrl.controllers.DEFAULT_POSTURE_DAMPING_FACTORS`, 0.1; an empty
             sequence for none; :mod:`~flexctrl.controllers.posture_damping`).
+        vs_damping_choices, vs_damping_choice_gain: (None: the class's; PIVS
+            :data:`~flexctrl.controllers.DEFAULT_VS_DAMPING_CHOICES`, RLVS none, its
+            loop not measured against runs) where the VS level is solved in least
+            squares, the dampings it is tried at at a run's first state besides its own,
+            kept where the worst base axis's late energy against the stack without VS
+            gains more than the share ``vs_damping_choice_gain`` (0.1; an empty sequence
+            for none; :mod:`~flexctrl.controllers.vs_damping_choice`).
         beta_max: deprecated: the old spelling of :meth:`paper`.
     """
 
@@ -315,6 +331,8 @@ class PIVS(_PrioritizedVS):
     label = "PIVS"
     #: the posture damping factors by default (``posture_damping_factors=None``)
     posture_damping_default: tuple[float, ...] = DEFAULT_POSTURE_DAMPING_FACTORS
+    #: the least-squares VS dampings tried by default (``vs_damping_choices=None``)
+    vs_damping_choices_default: tuple[float, ...] = DEFAULT_VS_DAMPING_CHOICES
 
 
 class RLVS(_PrioritizedVS):
@@ -339,3 +357,4 @@ class RLVS(_PrioritizedVS):
     end_tip_first = False
     label = "RLVS"
     posture_damping_default: tuple[float, ...] = ()
+    vs_damping_choices_default: tuple[float, ...] = ()

@@ -61,6 +61,7 @@ from .first_step import RaisedDamping, VSDampingWarning, VSReachWarning, decide 
 from .fused import CompiledStep, compile_step
 from .level import Level
 from .posture_damping import PostureDamping
+from .vs_damping_choice import VSDampingChoice
 
 #: a level given as bare tasks, for a solver of the paper's laws
 Tasks = Task | Sequence[Task]
@@ -77,8 +78,9 @@ def _increasing(values: Sequence[float], name: str, check) -> tuple[float, ...]:
     return out
 
 
-def _dampings(values: Sequence[float]) -> tuple[float, ...]:
-    return _increasing(values, "stabilizing_dampings", _checks.nonnegative)
+def _dampings(values: Sequence[float], name: str = "stabilizing_dampings"
+              ) -> tuple[float, ...]:
+    return _increasing(values, name, _checks.nonnegative)
 
 
 def _factors(values: Sequence[float]) -> tuple[float, ...]:
@@ -144,6 +146,15 @@ class VSController(Controller):
         posture_damping_gain: a larger factor is kept only where its settling modes
             decay faster by more than this share (default 0.1, dimensionless; PIVS and
             PFVS pass :data:`~flexctrl.controllers.DEFAULT_POSTURE_DAMPING_GAIN`).
+        vs_damping_choices: where the VS level is a least-squares DampedLevel, the
+            dampings (dimensionless, > 0, increasing) tried besides its own at a run's
+            first state, keeping the one whose linearized loop leaves the least late
+            base energy against the stack without VS on its worst base axis
+            (:func:`~flexctrl.controllers.first_step.choose_least_squares_damping`;
+            :attr:`vs_damping_choice` keeps it); empty (default) for none. PIVS passes
+            :data:`~flexctrl.controllers.DEFAULT_VS_DAMPING_CHOICES`.
+        vs_damping_choice_gain: another damping than the level's own is kept only where
+            that ratio gains more than this share (default 0.1, dimensionless).
     """
 
     def __init__(self, robot: FlexibleBaseRobot, levels: Sequence[Level] | Sequence[Tasks],
@@ -153,7 +164,9 @@ class VSController(Controller):
                  stabilizing_dampings: Sequence[float] = (),
                  stabilizing_share: float = 0.5,
                  posture_damping_factors: Sequence[float] = (),
-                 posture_damping_gain: float = 0.1) -> None:
+                 posture_damping_gain: float = 0.1,
+                 vs_damping_choices: Sequence[float] = (),
+                 vs_damping_choice_gain: float = 0.1) -> None:
         super().__init__(robot, base_acceleration=base_acceleration)
         explicit = [isinstance(level, Level) for level in levels]
         if any(explicit):
@@ -175,6 +188,13 @@ class VSController(Controller):
         self.posture_damping_factors = _factors(posture_damping_factors)
         self.posture_damping_gain = _checks.nonnegative(posture_damping_gain,
                                                         "posture_damping_gain")
+        self.vs_damping_choices = _increasing(vs_damping_choices, "vs_damping_choices",
+                                              _checks.positive)
+        self.vs_damping_choice_gain = _checks.nonnegative(vs_damping_choice_gain,
+                                                          "vs_damping_choice_gain")
+        #: what the run's first state tried for the least-squares VS level's damping and
+        #: kept, or None where it tried nothing
+        self.vs_damping_choice: VSDampingChoice | None = None
         #: the VS level's damping as the run's first state raised it, or None
         self.raised_damping: RaisedDamping | None = None
         #: what the run's first state tried for the posture's damping and kept (factor 1:
@@ -300,6 +320,7 @@ class VSController(Controller):
         self.vs_reach = ()
         self.solver = self._solver
         self.raised_damping = None
+        self.vs_damping_choice = None
         if self.posture_damping is not None:  # a chosen posture damping lasts one run
             assert self._damped_posture is not None, "a choice names its task"
             self._damped_posture.K_v = self.posture_damping.K_v_before.copy()
@@ -328,6 +349,9 @@ class VSController(Controller):
                              f" at the first step: the loop decayed at "
                              f"{raised.decay_before:.3g} 1/s, {raised.decay_without_vs:.3g}"
                              f" without VS; {raised.decay:.3g} now")
+            choice = self.vs_damping_choice
+            if choice is not None and method is not None and self.imposed_force in level:
+                lines.append(f"     {choice.message()}")
             if self.posture_damping is not None and any(isinstance(t, PostureTask)
                                                         for t in level):
                 lines.append(f"     {self.posture_damping.message()}")
@@ -335,8 +359,8 @@ class VSController(Controller):
 
     def _check_reach(self, state: RobotState, t: float) -> None:
         """The first step's decisions (:func:`~flexctrl.controllers.first_step.decide`):
-        the VS reach and its warning, a raised damping, the end-tip's yield, the
-        posture's damping."""
+        the VS reach and its warning, the least-squares VS damping chosen or raised, the
+        end-tip's yield, the posture's damping."""
         self._reach_pending = False
         decide(self, state, t)
 

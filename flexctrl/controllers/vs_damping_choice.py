@@ -1,0 +1,118 @@
+"""The least-squares VS level's damping, chosen at a run's first state from the late base
+energy the controller's own linearized loop leaves after an impulse along each base axis
+(:func:`choose_vs_damping`).
+
+**Why.** Where the VS rows outnumber the joints the levels above leave (PIVS on a 6-DOF
+mount: 6 rows for the 3-4 joints the held hand leaves), the damped VS level
+(:class:`~flexctrl.solvers.DampedLevel`, damping :math:`\\lambda`) realizes each base
+direction in proportion to :math:`\\sigma^2/(\\sigma^2 + \\lambda^2)`, and the directions
+it cannot reach are moved by what it does to the others. Which of the coupled base modes
+is left ringing late then depends on :math:`\\lambda` non-monotonically: on the xArm7
+(arms spec, posture 1, a torque about z) the late base energy is 12x below the no-VS
+stack's at 0.5, 1.6x at the default 0.7 and 0.96x at 1.0, and on the UR10 (posture 0,
+pushed along x) 8.3x at 0.3 and 2.3x at 0.7. The linear loop sees this: the same
+ratios from :func:`late_impulse_energy` are 7.7, 1.2, 0.68 and 4.0, 1.7, in the same
+order. So the controller tries the ``dampings`` on its own loop, each with the hand's
+yield decided as it would be, and keeps the one whose worst base axis - the smallest
+ratio, over impulses along each base axis, of the no-VS stack's late energy to its own -
+is largest; a damping other than the level's own only where that ratio gains
+``min_gain``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from ..model.state import RobotState
+
+
+@dataclass(frozen=True)
+class VSDampingChoice:
+    """What :func:`choose_vs_damping` chose for a run.
+
+    Attributes:
+        dampings: the VS level's dampings tried (dimensionless).
+        worst_ratios: per damping, the smallest over the base axes of the no-VS stack's
+            late base energy after an impulse along the axis over this loop's
+            (:func:`late_impulse_energy`; dimensionless, above 1: VS ends below doing
+            nothing on every axis; 0 for a loop that grows).
+        damping: the damping kept.
+        before: the level's own damping, which the next run's reset restores.
+    """
+
+    dampings: tuple[float, ...]
+    worst_ratios: tuple[float, ...]
+    damping: float
+    before: float
+
+    def message(self) -> str:
+        """The choice in words (for ``print(controller)``)."""
+        ratios = ", ".join(f"{d:g}: {r:.3g}" for d, r in zip(self.dampings, self.worst_ratios,
+                                                             strict=True))
+        kept = " (its own kept)" if self.damping == self.before else ""
+        return (f"VS damping {self.damping:g}{kept} at the first step (the worst base "
+                f"axis's late energy, no VS over VS, per damping: {ratios})")
+
+
+def late_impulse_energy(A: np.ndarray, state: RobotState, after: float = 1.5,
+                        until: float = 3.0) -> np.ndarray:
+    r"""The base's mean spring energy over [after, until] s after a unit impulse along each
+    base axis, in the linear loop ``A`` (continuous time, over (tangent of q, v), as
+    :func:`~flexctrl.controllers.first_step.model_loop` gives it): per axis i,
+    :math:`\frac{1}{T}\int_{t_1}^{t_2} \tfrac12 \Delta X_b^T K_b \Delta X_b\, dt` from
+    :math:`x_0 = (0, H^{-1} S_b^T e_i)`, J per (N s)^2 (per (N m s)^2 about a rotation
+    axis), shape (k,). The window's integral is exact, :math:`x_1^T P x_1 - x_2^T P x_2`
+    with P of the Lyapunov equation :math:`A^T P + P A = -Q` and :math:`x_1, x_2` the
+    state at the window's ends, so fast modes are not aliased. Infinite for a loop that
+    does not decay."""
+    if not 0.0 <= after < until:
+        raise ValueError(f"the window needs 0 <= after < until, got [{after}, {until}]")
+    robot = state.robot
+    nv, k = robot.nv, robot.k
+    if np.linalg.eigvals(A).real.max() >= 0.0:
+        return np.full(k, np.inf)
+    Q = np.zeros((2 * nv, 2 * nv))
+    Q[:k, :k] = 0.5 * robot.K_b
+    P = scipy.linalg.solve_continuous_lyapunov(A.T, -Q)  # int_0^inf e^{A^T s} Q e^{A s} ds
+    z0 = np.vstack((np.zeros((nv, k)), np.linalg.inv(state.H)[:, :k]))
+    x1 = scipy.linalg.expm(A * after) @ z0
+    x2 = scipy.linalg.expm(A * (until - after)) @ x1
+    energy = (np.einsum("ik,ij,jk->k", x1, P, x1)
+              - np.einsum("ik,ij,jk->k", x2, P, x2)) / (until - after)
+    return np.where(np.isfinite(energy), energy, np.inf)
+
+
+def worst_ratio(energy: np.ndarray, reference: np.ndarray) -> float:
+    """The smallest over the base axes of ``reference / energy`` (late energies, per
+    axis), 0 where an energy is infinite."""
+    if not np.all(np.isfinite(energy)):
+        return 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratios = np.where(energy > 0.0, reference / energy, np.inf)
+    return float(np.min(ratios))
+
+
+def choose_vs_damping(dampings: Sequence[float], before: float, min_gain: float,
+                      state: RobotState, loop_at: Callable[[float], np.ndarray | None],
+                      reference: np.ndarray, after: float = 1.5, until: float = 3.0
+                      ) -> VSDampingChoice:
+    """Of the VS level's ``dampings`` (and its own, ``before``), the one whose loop
+    ``loop_at(damping)`` leaves the largest worst-axis ratio of the no-VS stack's late
+    energy (``reference``, :func:`late_impulse_energy` of its loop) to its own; another
+    than ``before`` only where that ratio exceeds ``before``'s by the share
+    ``min_gain``. ``loop_at`` gives the loop's state matrix with the hand's yield
+    decided at that damping, or None for a damping the caller rules out (ratio 0). The
+    caller sets the damping kept."""
+    tried = tuple(sorted({*map(float, dampings), float(before)}))
+    loops = [loop_at(d) for d in tried]
+    ratios = tuple(0.0 if A is None else
+                   worst_ratio(late_impulse_energy(A, state, after, until), reference)
+                   for A in loops)
+    own = ratios[tried.index(float(before))]
+    best = int(np.argmax(ratios))
+    kept = tried[best] if ratios[best] > (1.0 + min_gain) * own else float(before)
+    return VSDampingChoice(tried, ratios, kept, float(before))

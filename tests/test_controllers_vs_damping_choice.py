@@ -1,0 +1,183 @@
+"""The least-squares VS level's damping chosen at a run's first state
+(flexctrl.controllers.vs_damping_choice): the late-energy arithmetic against an
+independent integration, the choice against simulated runs beside the no-VS stack, the
+rule that keeps a damping whose loop grows once the stroke is spent out, and where no
+choice is made."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+import flexctrl as fc
+from flexctrl.analysis import compare_runs
+from flexctrl.controllers import DEFAULT_VS_DAMPING_CHOICES, reference_for
+from flexctrl.controllers.first_step import model_loop
+from flexctrl.controllers.vs_damping_choice import (
+    choose_vs_damping,
+    late_impulse_energy,
+    worst_ratio,
+)
+from flexctrl.errors import InputError
+from flexctrl.sim.profiles import Impulse
+
+from .conftest import arms_start
+
+pytestmark = pytest.mark.filterwarnings("ignore::flexctrl.controllers.VSReachWarning")
+
+
+def _first_step(controller, robot, q0):
+    controller.reset()
+    controller(0.0, q0, np.zeros(robot.nv), None)
+    return controller
+
+
+@pytest.fixture(scope="module")
+def xarm7_start():
+    """The xArm7 on the heavy 6-DOF mount, the arms spec's posture 1: at the old fixed
+    damping 0.7 a torque about z left y and rx ringing above the no-VS stack's."""
+    return arms_start("xarm7", "6dof-heavy", 1)
+
+
+def test_late_impulse_energy_is_the_sampled_integral(xarm7_start):
+    """The window's mean spring energy from the Lyapunov equation against the same mean
+    by the trapezoid rule over 15000 steps of expm(A dt) of PIVS's own loop (an
+    independent route: no Lyapunov solve). The trapezoid's error at 1e-4 s steps on
+    modes up to about 200 rad/s is below 1e-6 relative; 1e-5 leaves room."""
+    robot, q0 = xarm7_start
+    pivs = _first_step(fc.PIVS(robot, directions="xyz"), robot, q0)
+    state = robot.state(q0, None, "predicted")
+    A = model_loop(pivs, state, 0.0)
+    energy = late_impulse_energy(A, state, 1.5, 3.0)
+    t = np.linspace(1.5, 3.0, 15001)
+    step = scipy.linalg.expm(A * (t[1] - t[0]))
+    nv, k = robot.nv, robot.k
+    inverse = np.linalg.inv(state.H)
+    K = np.diag(robot.K_b)
+    for i in range(k):
+        x = scipy.linalg.expm(A * t[0]) @ np.concatenate((np.zeros(nv), inverse[:, i]))
+        samples = np.empty(t.size)
+        for j in range(t.size):
+            samples[j] = 0.5 * np.sum(K * x[:k] ** 2)
+            x = step @ x
+        mean = np.sum(samples[1:] + samples[:-1]) * 0.5 * (t[1] - t[0]) / 1.5
+        assert energy[i] == pytest.approx(mean, rel=1e-5), i
+
+
+def test_a_growing_loop_has_infinite_late_energy_and_ratio_zero(xarm7_start):
+    """A loop with an eigenvalue in the right half-plane: infinite energy on every axis,
+    and a worst ratio of 0 (it can never be chosen over one that decays)."""
+    robot, q0 = xarm7_start
+    state = robot.state(q0, None, "predicted")
+    n = 2 * robot.nv
+    A = -np.eye(n)
+    A[0, 0] = 0.1
+    energy = late_impulse_energy(A, state)
+    assert np.all(np.isinf(energy))
+    assert worst_ratio(energy, np.ones(robot.k)) == 0.0
+    with pytest.raises(ValueError, match="after < until"):
+        late_impulse_energy(-np.eye(n), state, 2.0, 1.0)
+
+
+def test_the_choice_keeps_the_own_damping_unless_another_gains(xarm7_start):
+    """choose_vs_damping's bookkeeping, on stand-in loops whose late energies are set by
+    the damping: the best worst-axis ratio wins only where it beats the own damping's by
+    min_gain; a damping ruled out (None) scores 0."""
+    robot, q0 = xarm7_start
+    state = robot.state(q0, None, "predicted")
+    nv = robot.nv
+    rates = {0.3: 2.0, 0.5: 1.01, 0.7: 1.0}  # faster decay, less late energy
+
+    def decaying(rate):  # q(t) = t exp(-rate t) v0: a critically damped stand-in
+        A = -rate * np.eye(2 * nv)
+        A[:nv, nv:] = np.eye(nv)
+        return A
+
+    reference = late_impulse_energy(decaying(0.5), state)
+
+    def loop_at(d):
+        return decaying(rates[d])
+
+    chosen = choose_vs_damping((0.3, 0.5), 0.7, 0.1, state, loop_at, reference)
+    assert chosen.damping == 0.3 and chosen.before == 0.7
+    assert chosen.dampings == (0.3, 0.5, 0.7)
+    assert chosen.worst_ratios[0] > chosen.worst_ratios[1] > chosen.worst_ratios[2] > 1.0
+    kept = choose_vs_damping((0.5,), 0.7, 0.1, state, loop_at, reference)
+    assert kept.damping == 0.7  # 1.01 1/s against 1.0: about 4 % less late energy
+    assert "its own kept" in kept.message()
+    ruled_out = choose_vs_damping((0.3,), 0.7, 0.1, state,
+                                  lambda d: None if d == 0.3 else loop_at(d), reference)
+    assert ruled_out.worst_ratios[0] == 0.0 and ruled_out.damping == 0.7
+
+
+def test_pivs_chooses_a_damping_that_leaves_no_axis_worse_than_doing_nothing(xarm7_start):
+    """The start the fixed damping failed: the xArm7 under PIVS, a 5 N m torque about z
+    for 50 ms. With the damping fixed at 0.7 (vs_damping_choices=()) y and rx end with
+    more late vibration than the no-VS stack (ratios about 0.7 and 0.5) and the late base
+    energy is only 1.6x below it; the default tries 0.3 and 0.5 on its own loop and
+    keeps another damping, and the run ends below the no-VS stack on every axis and at
+    least 3x below it in late base energy (measured 12x on every axis, 2400x in energy).
+    Both runs beside the same reference, the same push, per axis."""
+    robot, q0 = xarm7_start
+    push = Impulse(5.0, 0.5, 0.05, direction=[0, 0, 0, 0, 0, 1.0])
+    K = np.diag(robot.K_b).copy()
+    runs = {}
+    for name, choices in (("fixed", ()), ("default", None)):
+        pivs = fc.PIVS(robot, directions="xyz", vs_damping_choices=choices)
+        traj = fc.simulate(robot, pivs, duration=4.0, q0=q0, external_force=push)
+        runs[name] = (pivs, traj)
+    reference = fc.simulate(robot, reference_for(runs["default"][0]), duration=4.0, q0=q0,
+                            external_force=push)
+    window = (2.5, 4.0)
+    fixed = compare_runs(runs["fixed"][1], reference, window=window, stiffness=K)
+    default = compare_runs(runs["default"][1], reference, window=window, stiffness=K)
+    assert runs["fixed"][0].vs_damping_choice is None
+    choice = runs["default"][0].vs_damping_choice
+    assert choice is not None and choice.damping != choice.before == 0.7
+    assert choice.dampings == tuple(sorted({*DEFAULT_VS_DAMPING_CHOICES, 0.7}))
+    assert min(a.late_rms_reference / a.late_rms for a in fixed.axes) < 0.8
+    assert fixed.late_energy_reference / fixed.late_energy < 3.0
+    assert min(a.late_rms_reference / a.late_rms for a in default.axes) > 1.0
+    assert default.late_energy_reference / default.late_energy > 3.0
+
+
+def test_a_damping_whose_held_loop_grows_is_ruled_out():
+    """The UR10 on the heavy 6-DOF mount, the arms spec's posture 2: at 0.3 the loop with
+    the hand held exactly grows (what the loop meets once the yield's stroke is spent), so
+    0.3 scores 0 though its loop with the yield decays; the damping kept passes
+    raise_vs_damping's test, which then raises nothing."""
+    robot, q0 = arms_start("ur10", "6dof-heavy", 2)
+    pivs = _first_step(fc.PIVS(robot, directions="xyz"), robot, q0)
+    choice = pivs.vs_damping_choice
+    assert choice is not None
+    assert choice.worst_ratios[choice.dampings.index(0.3)] == 0.0
+    assert choice.damping != 0.3
+    assert pivs.raised_damping is None
+    assert pivs.solver.methods[1].damping == choice.damping
+
+
+def test_reset_restores_the_level_and_no_choice_where_it_does_not_apply(xarm7_start):
+    """The choice lasts one run (reset restores the constructed solver); it is made only
+    for a least-squares DampedLevel: not where the VS rows fit (the x-y-z mount), not by
+    PFVS or RLVS by default (their linear loops were not measured against runs), not with
+    an explicit empty sequence."""
+    robot, q0 = xarm7_start
+    pivs = _first_step(fc.PIVS(robot, directions="xyz"), robot, q0)
+    assert pivs.vs_damping_choice is not None
+    chosen = pivs.solver.methods[1].damping
+    assert chosen != 0.7
+    pivs.reset()
+    assert pivs.vs_damping_choice is None and pivs.solver.methods[1].damping == 0.7
+    for controller in (fc.PFVS(robot), fc.RLVS(robot),
+                       fc.PIVS(robot, directions="xyz", vs_damping_choices=())):
+        assert _first_step(controller, robot, q0).vs_damping_choice is None
+    xyz, q_xyz = arms_start("xarm7", "xyz-heavy", 1)
+    assert _first_step(fc.PIVS(xyz, directions="xyz"), xyz, q_xyz).vs_damping_choice is None
+
+
+@pytest.mark.parametrize("bad", ["0.3", 0.3, (0.5, 0.3), (0.0, 0.5), (-0.3,)])
+def test_vs_damping_choices_are_checked_at_the_door(xarm7_start, bad):
+    robot, _ = xarm7_start
+    with pytest.raises(InputError, match="vs_damping_choices"):
+        fc.PIVS(robot, directions="xyz", vs_damping_choices=bad)
