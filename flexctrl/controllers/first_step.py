@@ -171,7 +171,8 @@ def slowest_allowed(without: float, share: float) -> float:
 
 
 def raise_vs_damping(controller: VSController, state: RobotState, t: float, level: int,
-                     dampings: tuple[float, ...], share: float = 0.5
+                     dampings: tuple[float, ...], share: float = 0.5,
+                     known: tuple[np.ndarray, float] | None = None
                      ) -> tuple[np.ndarray | None, RaisedDamping | None]:
     """Where the least-squares VS level (level ``level``, a
     :class:`~flexctrl.solvers.DampedLevel`) makes the loop decay slower than ``share`` of
@@ -186,16 +187,18 @@ def raise_vs_damping(controller: VSController, state: RobotState, t: float, leve
     Returns the loop's state matrix with the end-tip held exactly at the damping kept
     (:func:`model_loop`; None, and no linearization, where ``dampings`` is empty), and
     what was raised (None where nothing was). ``controller.solver`` is set to the solver
-    of the damping kept."""
+    of the damping kept. ``known``: the held loop at the level's damping and the rate
+    without VS, where the caller has them (:func:`choose_least_squares_damping`)."""
     solver = controller.solver
     assert isinstance(solver, HierarchicalSolver), "a least-squares VS level is hierarchical"
     method = solver.methods[level]
     assert isinstance(method, DampedLevel), "a least-squares VS level is damped"
     if not dampings:
         return None, None
-    held_loop = model_loop(controller, state, t)
+    held_loop, without = known if known is not None else (
+        model_loop(controller, state, t),
+        model_decay_rate(controller, state, t, without_level=level))
     held = slowest_rate(held_loop)
-    without = model_decay_rate(controller, state, t, without_level=level)
     floor = slowest_allowed(without, share)
     if held >= floor:
         return held_loop, None
@@ -219,10 +222,11 @@ def raise_vs_damping(controller: VSController, state: RobotState, t: float, leve
 
 def decide_end_tip_yield(controller: VSController, state: RobotState, t: float,
                          hand: YieldingEndTipTask, force: TaskRows, damping: float,
-                         held_loop: np.ndarray | None) -> list[ReachDirection]:
+                         held_loop: np.ndarray | None
+                         ) -> tuple[list[ReachDirection], np.ndarray | None]:
     """Decide the yield of the end-tip task ``hand`` (the level above VS) at the first
     state; returns the weak reach directions (of ``controller.vs_reach``) it yields
-    toward.
+    toward, and the loop's state matrix with the yield kept (None where it holds).
 
     * Where the VS rows fit in the joints the end-tip leaves: toward the directions
       below ``reach_threshold`` or that the damped level (``damping``) realizes too
@@ -247,14 +251,14 @@ def decide_end_tip_yield(controller: VSController, state: RobotState, t: float,
         chosen = hand.yield_toward(state, [r.functional for r in blocked],
                                    [r.index for r in blocked]) if blocked else None
         if chosen is not None and held_loop is not None:
-            if _no_worse(model_loop(controller, state, t), held_loop, state, hand.min_gain):
-                return [blocked[i] for i in chosen.taken]
+            loop = model_loop(controller, state, t)
+            if _no_worse(loop, held_loop, state, hand.min_gain):
+                return [blocked[i] for i in chosen.taken], loop
             hand.stop_yielding()
         if excess <= 0:
-            return []
+            return [], None
     held = None if held_loop is None else slowest_rate(held_loop)
-    yield_to_mode(controller, state, t, hand, force, damping, held)
-    return []
+    return [], yield_to_mode(controller, state, t, hand, force, damping, held)
 
 
 def _no_worse(loop: np.ndarray, held: np.ndarray, state: RobotState, gain: float) -> bool:
@@ -271,7 +275,7 @@ def _no_worse(loop: np.ndarray, held: np.ndarray, state: RobotState, gain: float
 
 def yield_to_mode(controller: VSController, state: RobotState, t: float,
                   hand: YieldingEndTipTask, force: TaskRows, damping: float,
-                  held: float | None = None) -> None:
+                  held: float | None = None) -> np.ndarray | None:
     """The end-tip yields for a base mode that the damped VS level realizes less than
     ``hand.realized_share`` of (:mod:`~flexctrl.controllers.blocked_modes`), the slowest
     predicted first, along the end-tip motion that pushes the other modes least; it
@@ -279,19 +283,20 @@ def yield_to_mode(controller: VSController, state: RobotState, t: float,
     rate ``held``, 1/s, computed where None) by ``hand.min_gain``, trying at most
     ``hand.candidates`` modes; none if no mode passes. The linearization is of the
     predicted-acceleration loop, also for a controller that reads the measured base
-    acceleration (with an exact model the two agree in continuous time)."""
+    acceleration (with an exact model the two agree in continuous time). Returns the
+    loop's state matrix with the yield kept, or None."""
     vs = controller.imposed_force
     assert vs is not None
     metric = force.metric
     if metric is None or not hand.may_yield(state):
-        return
+        return None
     k = np.arange(controller.robot.k)
     axes = k if vs.axes is None else k[vs.axes]
     modes = base_mode_reach(state, axes, vs.G_b, metric, controller.vs_reach, damping)
     J = controller._done[controller._slot[hand]].rows
     weak = [i for i, mode in enumerate(modes) if mode.realized_share < hand.realized_share]
     if not weak:
-        return
+        return None
     held = model_decay_rate(controller, state, t) if held is None else held
     for i in weak[:hand.candidates]:
         mode = modes[i]
@@ -299,14 +304,17 @@ def yield_to_mode(controller: VSController, state: RobotState, t: float,
         if not np.all(np.isfinite(a)):  # the hand cannot push this mode at all
             continue
         hand.yield_to_mode(state, mode.shape, mode.frequency, a, mode.realized_share)
-        if model_decay_rate(controller, state, t) > held + hand.min_gain * abs(held):
-            return
+        loop = model_loop(controller, state, t)
+        if slowest_rate(loop) > held + hand.min_gain * abs(held):
+            return loop
         hand.stop_yielding()
+    return None
 
 
 def choose_least_squares_damping(controller: VSController, state: RobotState, t: float,
                                  level: int, force: TaskRows,
-                                 hand: YieldingEndTipTask | None) -> VSDampingChoice:
+                                 hand: YieldingEndTipTask | None
+                                 ) -> tuple[VSDampingChoice, tuple[np.ndarray, float]]:
     """The least-squares VS level's damping (level ``level``) chosen of
     ``controller.vs_damping_choices`` by the late base energy its loop leaves against the
     same stack without VS, each with the end-tip's yield decided at it
@@ -315,7 +323,8 @@ def choose_least_squares_damping(controller: VSController, state: RobotState, t:
     decays at least ``stabilizing_share`` of the rate without VS: what the loop meets
     once the yield's stroke is spent);
     ``controller.solver`` is set to the solver of the damping kept, and the end-tip left
-    held exactly (its yield is decided after)."""
+    held exactly (its yield is decided after). Returns the choice, and the held loop at
+    the damping kept with the rate without VS (for :func:`raise_vs_damping`)."""
     solver = controller.solver
     assert isinstance(solver, HierarchicalSolver), "a least-squares VS level is hierarchical"
     before = solver.methods[level]
@@ -327,18 +336,20 @@ def choose_least_squares_damping(controller: VSController, state: RobotState, t:
         return HierarchicalSolver(tuple(methods), solver.rcond)
 
     without = model_loop(controller, state, t, without_level=level)
-    floor = slowest_allowed(slowest_rate(without), controller.stabilizing_share)
+    without_rate = slowest_rate(without)
+    floor = slowest_allowed(without_rate, controller.stabilizing_share)
+    held_loops: dict[float, np.ndarray] = {}
 
     def loop_at(damping: float) -> np.ndarray | None:
         controller.solver = with_damping(damping)
         try:
-            held = model_loop(controller, state, t)
+            held = held_loops[damping] = model_loop(controller, state, t)
             if slowest_rate(held) < floor:  # raise_vs_damping's test: what a spent stroke meets
                 return None
             if hand is None:
                 return held
-            decide_end_tip_yield(controller, state, t, hand, force, damping, held)
-            return held if hand.hand_yield is None else model_loop(controller, state, t)
+            loop = decide_end_tip_yield(controller, state, t, hand, force, damping, held)[1]
+            return held if loop is None else loop
         finally:
             if hand is not None:
                 hand.stop_yielding()
@@ -349,7 +360,7 @@ def choose_least_squares_damping(controller: VSController, state: RobotState, t:
                                controller.vs_damping_choice_gain, state, loop_at, reference)
     if choice.damping != before.damping:
         controller.solver = with_damping(choice.damping)
-    return choice
+    return choice, (held_loops[choice.damping], without_rate)
 
 
 def decide(controller: VSController, state: RobotState, t: float) -> None:
@@ -378,23 +389,24 @@ def decide(controller: VSController, state: RobotState, t: float) -> None:
     least_squares = force.rows.shape[0] > controller.robot.n - rows_above
     hand = (above_tasks[0] if len(above_tasks) == 1
             and isinstance(above_tasks[0], YieldingEndTipTask) else None)
+    known = None
     if isinstance(method, DampedLevel) and least_squares and controller.vs_damping_choices:
         # least squares: which base mode is left ringing late depends on lambda
-        controller.vs_damping_choice = choose_least_squares_damping(controller, state, t,
-                                                                    level, force, hand)
+        controller.vs_damping_choice, known = choose_least_squares_damping(
+            controller, state, t, level, force, hand)
         method = controller.solver.methods[level]
     if isinstance(method, DampedLevel) and least_squares:
         # least squares: the loop may decay slower than without VS; raise lambda
         held_loop, controller.raised_damping = raise_vs_damping(
             controller, state, t, level, controller.stabilizing_dampings,
-            controller.stabilizing_share)
+            controller.stabilizing_share, known)
         method = controller.solver.methods[level]
     modal = ""
     if hand is not None:
         # the end-tip task above VS yields toward what VS reaches too little
         hand.decided = True
         damping = method.damping if isinstance(method, DampedLevel) else 0.0
-        taken = decide_end_tip_yield(controller, state, t, hand, force, damping, held_loop)
+        taken = decide_end_tip_yield(controller, state, t, hand, force, damping, held_loop)[0]
         weak = [r for r in weak if not any(r is x for x in taken)]
         y = hand.hand_yield
         if y is not None and y.modal:
