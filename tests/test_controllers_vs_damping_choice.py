@@ -21,8 +21,9 @@ from flexctrl.controllers.vs_damping_choice import (
 )
 from flexctrl.errors import InputError
 from flexctrl.sim.profiles import Impulse
+from flexctrl.solvers import DampedLevel
 
-from .conftest import arms_start
+from .conftest import arms_start, require_native_core
 
 pytestmark = pytest.mark.filterwarnings("ignore::flexctrl.controllers.VSReachWarning")
 
@@ -78,6 +79,19 @@ def test_a_growing_loop_has_infinite_late_energy_and_ratio_zero(xarm7_start):
     assert worst_ratio(energy, np.ones(robot.k)) == 0.0
     with pytest.raises(ValueError, match="after < until"):
         late_impulse_energy(-np.eye(n), state, 2.0, 1.0)
+    # a mode decaying slower than min_rate (its Lyapunov solution is ill-conditioned)
+    slow = -np.eye(n)
+    slow[0, 0] = -1e-9
+    assert np.all(np.isinf(late_impulse_energy(slow, state)))
+
+
+def test_worst_ratio_reads_zero_energies_as_physics_says():
+    """An axis that ends at rest in both loops says nothing (left out); one at rest
+    under VS only is infinitely better; an infinite energy (a loop that grows) is 0."""
+    assert worst_ratio(np.array([1.0, 0.0]), np.array([4.0, 0.0])) == 4.0
+    assert worst_ratio(np.array([0.0, 2.0]), np.array([3.0, 4.0])) == 2.0
+    assert worst_ratio(np.array([0.0, 0.0]), np.array([0.0, 0.0])) == float("inf")
+    assert worst_ratio(np.array([np.inf, 1.0]), np.array([1.0, 1.0])) == 0.0
 
 
 def test_the_choice_keeps_the_own_damping_unless_another_gains(xarm7_start):
@@ -100,7 +114,7 @@ def test_the_choice_keeps_the_own_damping_unless_another_gains(xarm7_start):
         return decaying(rates[d])
 
     chosen = choose_vs_damping((0.3, 0.5), 0.7, 0.1, state, loop_at, reference)
-    assert chosen.damping == 0.3 and chosen.before == 0.7
+    assert chosen.damping == 0.3 and chosen.damping_before == 0.7
     assert chosen.dampings == (0.3, 0.5, 0.7)
     assert chosen.worst_ratios[0] > chosen.worst_ratios[1] > chosen.worst_ratios[2] > 1.0
     kept = choose_vs_damping((0.5,), 0.7, 0.1, state, loop_at, reference)
@@ -115,10 +129,11 @@ def test_pivs_chooses_a_damping_that_leaves_no_axis_worse_than_doing_nothing(xar
     """The start the fixed damping failed: the xArm7 under PIVS, a 5 N m torque about z
     for 50 ms. With the damping fixed at 0.7 (vs_damping_choices=()) y and rx end with
     more late vibration than the no-VS stack (ratios about 0.7 and 0.5) and the late base
-    energy is only 1.6x below it; the default tries 0.3 and 0.5 on its own loop and
-    keeps another damping, and the run ends below the no-VS stack on every axis and at
-    least 3x below it in late base energy (measured 12x on every axis, 2400x in energy).
-    Both runs beside the same reference, the same push, per axis."""
+    energy is only 1.6x below it; the default tries 0.3 and 0.5 on its own loop, keeps
+    0.3 (worst-axis scores 78, 2.6 and 0.84 for 0.3, 0.5, 0.7), and the run ends below
+    the no-VS stack on every axis by 12x or more and 2400x in late base energy (asserted
+    at half and at 1000x: the bar is 1x and 3x). Both runs beside the same reference, the
+    same push, per axis."""
     robot, q0 = xarm7_start
     push = Impulse(5.0, 0.5, 0.05, direction=[0, 0, 0, 0, 0, 1.0])
     K = np.diag(robot.K_b).copy()
@@ -134,19 +149,21 @@ def test_pivs_chooses_a_damping_that_leaves_no_axis_worse_than_doing_nothing(xar
     default = compare_runs(runs["default"][1], reference, window=window, stiffness=K)
     assert runs["fixed"][0].vs_damping_choice is None
     choice = runs["default"][0].vs_damping_choice
-    assert choice is not None and choice.damping != choice.before == 0.7
+    assert choice is not None and choice.damping == 0.3 and choice.damping_before == 0.7
     assert choice.dampings == tuple(sorted({*DEFAULT_VS_DAMPING_CHOICES, 0.7}))
     assert min(a.late_rms_reference / a.late_rms for a in fixed.axes) < 0.8
     assert fixed.late_energy_reference / fixed.late_energy < 3.0
-    assert min(a.late_rms_reference / a.late_rms for a in default.axes) > 1.0
-    assert default.late_energy_reference / default.late_energy > 3.0
+    assert min(a.late_rms_reference / a.late_rms for a in default.axes) > 6.0
+    assert default.late_energy_reference / default.late_energy > 1000.0
+    assert choice.worst_ratios[0] > 10.0 * max(choice.worst_ratios[1:])
 
 
 def test_a_damping_whose_held_loop_grows_is_ruled_out():
     """The UR10 on the heavy 6-DOF mount, the arms spec's posture 2: at 0.3 the loop with
-    the hand held exactly grows (what the loop meets once the yield's stroke is spent), so
-    0.3 scores 0 though its loop with the yield decays; the damping kept passes
-    raise_vs_damping's test, which then raises nothing."""
+    the hand held exactly grows (at 0.30 1/s: what the loop meets once the yield's stroke
+    is spent), so 0.3 scores 0 (with the yield it scored 24 and was chosen, then raised
+    to 1.0, before this rule); the damping kept passes raise_vs_damping's test, which
+    then raises nothing."""
     robot, q0 = arms_start("ur10", "6dof-heavy", 2)
     pivs = _first_step(fc.PIVS(robot, directions="xyz"), robot, q0)
     choice = pivs.vs_damping_choice
@@ -158,22 +175,45 @@ def test_a_damping_whose_held_loop_grows_is_ruled_out():
 
 
 def test_reset_restores_the_level_and_no_choice_where_it_does_not_apply(xarm7_start):
-    """The choice lasts one run (reset restores the constructed solver); it is made only
-    for a least-squares DampedLevel: not where the VS rows fit (the x-y-z mount), not by
-    PFVS or RLVS by default (their linear loops were not measured against runs), not with
-    an explicit empty sequence."""
+    """The choice lasts one run (reset restores the constructed solver), and print() and
+    describe() record it; it is made only for a least-squares DampedLevel: not where the
+    VS rows fit (the x-y-z mount), not with an explicit empty sequence, not where the
+    user gives vs_method (run as given), and PFVS and RLVS have none (their linear loops
+    were not measured against runs)."""
     robot, q0 = xarm7_start
     pivs = _first_step(fc.PIVS(robot, directions="xyz"), robot, q0)
-    assert pivs.vs_damping_choice is not None
-    chosen = pivs.solver.methods[1].damping
-    assert chosen != 0.7
+    choice = pivs.vs_damping_choice
+    assert choice is not None and pivs.solver.methods[1].damping == choice.damping != 0.7
+    assert choice.message() in repr(pivs)
+    assert pivs.describe()["solver"]["vs_damping_choice"]["damping"] == choice.damping
     pivs.reset()
     assert pivs.vs_damping_choice is None and pivs.solver.methods[1].damping == 0.7
-    for controller in (fc.PFVS(robot), fc.RLVS(robot),
-                       fc.PIVS(robot, directions="xyz", vs_damping_choices=())):
-        assert _first_step(controller, robot, q0).vs_damping_choice is None
+    assert "vs_damping_choice" not in pivs.describe()["solver"]
+    given = _first_step(fc.PIVS(robot, directions="xyz", vs_method=DampedLevel(0.5)), robot, q0)
+    assert given.vs_damping_choice is None and given.solver.methods[1] == DampedLevel(0.5)
+    off = _first_step(fc.PIVS(robot, directions="xyz", vs_damping_choices=()), robot, q0)
+    assert off.vs_damping_choice is None and off.solver.methods[1] == DampedLevel(0.7)
+    assert fc.PFVS(robot).vs_damping_choices == () and fc.RLVS(robot).vs_damping_choices == ()
+    assert fc.PIVS(robot, directions="xyz").vs_damping_choices == DEFAULT_VS_DAMPING_CHOICES
     xyz, q_xyz = arms_start("xarm7", "xyz-heavy", 1)
     assert _first_step(fc.PIVS(xyz, directions="xyz"), xyz, q_xyz).vs_damping_choice is None
+
+
+def test_the_compiled_step_runs_the_chosen_damping(xarm7_start):
+    """The compiled step is built after the first step, so it holds the chosen damping:
+    the same run on the Python path agrees to round-off (1e-9 m), and differs from the
+    fixed 0.7 by far more (the damping matters to the torques)."""
+    require_native_core()
+    robot, q0 = xarm7_start
+    push = Impulse(5.0, 0.5, 0.05, direction=[0, 0, 0, 0, 0, 1.0])
+    runs = []
+    for compiled, choices in ((True, None), (False, None), (True, ())):
+        c = fc.PIVS(robot, directions="xyz", vs_damping_choices=choices)
+        c.compiled_step = compiled
+        runs.append(fc.simulate(robot, c, duration=1.0, q0=q0, external_force=push))
+        assert (c._compiled is not None) == compiled  # the C++ step ran, or the Python one
+    np.testing.assert_allclose(runs[0].base_deflection, runs[1].base_deflection, atol=1e-9)
+    assert np.abs(runs[0].base_deflection - runs[2].base_deflection).max() > 1e-7
 
 
 @pytest.mark.parametrize("bad", ["0.3", 0.3, (0.5, 0.3), (0.0, 0.5), (-0.3,)])
@@ -181,3 +221,10 @@ def test_vs_damping_choices_are_checked_at_the_door(xarm7_start, bad):
     robot, _ = xarm7_start
     with pytest.raises(InputError, match="vs_damping_choices"):
         fc.PIVS(robot, directions="xyz", vs_damping_choices=bad)
+
+
+@pytest.mark.parametrize("bad", [-0.1, float("nan"), float("inf"), "x"])
+def test_vs_damping_choice_gain_is_checked_at_the_door(xarm7_start, bad):
+    robot, _ = xarm7_start
+    with pytest.raises(InputError, match="vs_damping_choice_gain"):
+        fc.PIVS(robot, directions="xyz", vs_damping_choice_gain=bad)

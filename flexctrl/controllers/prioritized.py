@@ -136,9 +136,9 @@ class _PrioritizedVS(VSController):
                                                   if posture_damping_factors is None
                                                   else posture_damping_factors),
                          posture_damping_gain=posture_damping_gain,
-                         vs_damping_choices=(self.vs_damping_choices_default
-                                             if vs_damping_choices is None
-                                             else vs_damping_choices),
+                         vs_damping_choices=(vs_damping_choices if vs_damping_choices
+                                             is not None else () if vs_method is not None
+                                             else self.vs_damping_choices_default),
                          vs_damping_choice_gain=vs_damping_choice_gain)
 
     def _yield_tolerance(self, robot: FlexibleBaseRobot, end_tip: EndTipTask,
@@ -317,9 +317,10 @@ class PIVS(_PrioritizedVS):
             more than the gain (defaults
             :data:`~flexctrl.controllers.DEFAULT_POSTURE_DAMPING_FACTORS`, 0.1; an empty
             sequence for none; :mod:`~flexctrl.controllers.posture_damping`).
-        vs_damping_choices, vs_damping_choice_gain: (None: the class's; PIVS
+        vs_damping_choices, vs_damping_choice_gain: (None: the class's, PIVS
             :data:`~flexctrl.controllers.DEFAULT_VS_DAMPING_CHOICES`, RLVS none, its
-            loop not measured against runs) where the VS level is solved in least
+            loop not measured against runs; none where ``vs_method`` is given, which is
+            then run as given) where the VS level is solved in least
             squares, the dampings it is tried at at a run's first state besides its own,
             kept where the worst base axis's late energy against the stack without VS
             gains more than the share ``vs_damping_choice_gain`` (0.1; an empty sequence

@@ -78,9 +78,8 @@ def _increasing(values: Sequence[float], name: str, check) -> tuple[float, ...]:
     return out
 
 
-def _dampings(values: Sequence[float], name: str = "stabilizing_dampings"
-              ) -> tuple[float, ...]:
-    return _increasing(values, name, _checks.nonnegative)
+def _dampings(values: Sequence[float]) -> tuple[float, ...]:
+    return _increasing(values, "stabilizing_dampings", _checks.nonnegative)
 
 
 def _factors(values: Sequence[float]) -> tuple[float, ...]:
@@ -149,7 +148,9 @@ class VSController(Controller):
         vs_damping_choices: where the VS level is a least-squares DampedLevel, the
             dampings (dimensionless, > 0, increasing) tried besides its own at a run's
             first state, keeping the one whose linearized loop leaves the least late
-            base energy against the stack without VS on its worst base axis
+            base energy against the stack without VS on its worst base axis, of those
+            whose loop with the end-tip held decays at least ``stabilizing_share`` of
+            the rate without VS (also with no ``stabilizing_dampings``)
             (:func:`~flexctrl.controllers.first_step.choose_least_squares_damping`;
             :attr:`vs_damping_choice` keeps it); empty (default) for none. PIVS passes
             :data:`~flexctrl.controllers.DEFAULT_VS_DAMPING_CHOICES`.
@@ -343,15 +344,15 @@ class VSController(Controller):
             lines.append(f"  {i}. {tasks} ({rows} rows)" + (f": {method!r}" if method else ""))
             lines += [f"     {t.name}: {t.yield_summary()}" for t in level
                       if isinstance(t, YieldingEndTipTask)]
+            choice = self.vs_damping_choice
+            if choice is not None and method is not None and self.imposed_force in level:
+                lines.append(f"     {choice.message()}")
             raised = self.raised_damping
             if raised is not None and method is not None and self.imposed_force in level:
                 lines.append(f"     raised from DampedLevel(damping={raised.damping_before:g})"
                              f" at the first step: the loop decayed at "
                              f"{raised.decay_before:.3g} 1/s, {raised.decay_without_vs:.3g}"
                              f" without VS; {raised.decay:.3g} now")
-            choice = self.vs_damping_choice
-            if choice is not None and method is not None and self.imposed_force in level:
-                lines.append(f"     {choice.message()}")
             if self.posture_damping is not None and any(isinstance(t, PostureTask)
                                                         for t in level):
                 lines.append(f"     {self.posture_damping.message()}")
@@ -421,6 +422,8 @@ class VSController(Controller):
                                 for m in self.solver.methods]
         else:
             solver.update({k: v for k, v in vars(self.solver).items() if isinstance(v, float)})
+        if self.vs_damping_choice is not None:
+            solver["vs_damping_choice"] = vars(self.vs_damping_choice).copy()
         raised = self.raised_damping
         if raised is not None:
             solver["raised_damping"] = vars(raised).copy()

@@ -41,25 +41,25 @@ class VSDampingChoice:
             (:func:`late_impulse_energy`; dimensionless, above 1: VS ends below doing
             nothing on every axis; 0 for a loop that grows).
         damping: the damping kept.
-        before: the level's own damping, which the next run's reset restores.
+        damping_before: the level's own damping, which the next run's reset restores.
     """
 
     dampings: tuple[float, ...]
     worst_ratios: tuple[float, ...]
     damping: float
-    before: float
+    damping_before: float
 
     def message(self) -> str:
         """The choice in words (for ``print(controller)``)."""
         ratios = ", ".join(f"{d:g}: {r:.3g}" for d, r in zip(self.dampings, self.worst_ratios,
                                                              strict=True))
-        kept = " (its own kept)" if self.damping == self.before else ""
+        kept = " (its own kept)" if self.damping == self.damping_before else ""
         return (f"VS damping {self.damping:g}{kept} at the first step (the worst base "
                 f"axis's late energy, no VS over VS, per damping: {ratios})")
 
 
 def late_impulse_energy(A: np.ndarray, state: RobotState, after: float = 1.5,
-                        until: float = 3.0) -> np.ndarray:
+                        until: float = 3.0, min_rate: float = 1e-6) -> np.ndarray:
     r"""The base's mean spring energy over [after, until] s after a unit impulse along each
     base axis, in the linear loop ``A`` (continuous time, over (tangent of q, v), as
     :func:`~flexctrl.controllers.first_step.model_loop` gives it): per axis i,
@@ -67,13 +67,14 @@ def late_impulse_energy(A: np.ndarray, state: RobotState, after: float = 1.5,
     :math:`x_0 = (0, H^{-1} S_b^T e_i)`, J per (N s)^2 (per (N m s)^2 about a rotation
     axis), shape (k,). The window's integral is exact, :math:`x_1^T P x_1 - x_2^T P x_2`
     with P of the Lyapunov equation :math:`A^T P + P A = -Q` and :math:`x_1, x_2` the
-    state at the window's ends, so fast modes are not aliased. Infinite for a loop that
-    does not decay."""
+    state at the window's ends, so fast modes are not aliased. Infinite for a loop whose
+    slowest mode decays slower than ``min_rate`` (1/s; the Lyapunov solution's error
+    grows as 1/rate: about 1e-6 relative at 1e-7 1/s), and at least 0 (round-off)."""
     if not 0.0 <= after < until:
         raise ValueError(f"the window needs 0 <= after < until, got [{after}, {until}]")
     robot = state.robot
     nv, k = robot.nv, robot.k
-    if np.linalg.eigvals(A).real.max() >= 0.0:
+    if np.linalg.eigvals(A).real.max() > -min_rate:
         return np.full(k, np.inf)
     Q = np.zeros((2 * nv, 2 * nv))
     Q[:k, :k] = 0.5 * robot.K_b
@@ -83,17 +84,21 @@ def late_impulse_energy(A: np.ndarray, state: RobotState, after: float = 1.5,
     x2 = scipy.linalg.expm(A * (until - after)) @ x1
     energy = (np.einsum("ik,ij,jk->k", x1, P, x1)
               - np.einsum("ik,ij,jk->k", x2, P, x2)) / (until - after)
-    return np.where(np.isfinite(energy), energy, np.inf)
+    return np.where(np.isfinite(energy), np.maximum(energy, 0.0), np.inf)
 
 
 def worst_ratio(energy: np.ndarray, reference: np.ndarray) -> float:
-    """The smallest over the base axes of ``reference / energy`` (late energies, per
-    axis), 0 where an energy is infinite."""
+    """The smallest over the base axes of ``reference / energy`` (late energies >= 0, per
+    axis): 0 where an energy is infinite; an axis where both are 0 is left out, one where
+    only the energy is 0 counts as infinite."""
     if not np.all(np.isfinite(energy)):
         return 0.0
+    kept = (energy > 0.0) | (reference > 0.0)
+    if not np.any(kept):
+        return float("inf")
     with np.errstate(divide="ignore", invalid="ignore"):
         ratios = np.where(energy > 0.0, reference / energy, np.inf)
-    return float(np.min(ratios))
+    return float(np.min(ratios[kept]))
 
 
 def choose_vs_damping(dampings: Sequence[float], before: float, min_gain: float,
