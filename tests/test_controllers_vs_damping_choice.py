@@ -123,6 +123,37 @@ def test_the_choice_keeps_the_own_damping_unless_another_gains(xarm7_start):
     ruled_out = choose_vs_damping((0.3,), 0.7, 0.1, state,
                                   lambda d: None if d == 0.3 else loop_at(d), reference)
     assert ruled_out.worst_ratios[0] == 0.0 and ruled_out.damping == 0.7
+    # the own damping's score above the threshold: nothing else is tried
+    tried = []
+    good = choose_vs_damping((0.3, 0.5), 0.7, 0.1, state,
+                             lambda d: tried.append(d) or loop_at(d), reference,
+                             threshold=0.5 * chosen.worst_ratios[2])
+    assert good.dampings == (0.7,) and good.damping == 0.7 and tried == [0.7]
+
+
+def test_where_the_own_damping_scores_well_it_stands():
+    """The Panda's documented 6-DOF start: the level's own 0.7 scores above the threshold
+    (10: every base axis at least 10x below the no-VS stack in the linear loop), so
+    nothing else is tried. Why: there the 50 N push saturates the hand's stroke, which
+    the linear loop does not see; the choice made without the threshold (0.3, scored
+    166 against 61.5) leaves more late base energy in the run than 0.7 does (in the
+    6 s run of docs/your_robot.md 3000x below the rigid arm's against 4900x), so the
+    threshold keeps the better of the two; here over [2.5, 4] s of a 4 s run."""
+    from .test_your_robot import ARM, panda, push
+
+    robot = panda(("x", "y", "z", "rx", "ry", "rz"))
+    q0 = robot.equilibrium(ARM)
+    K = np.diag(robot.K_b).copy()
+    default = fc.PIVS(robot, directions="xyz")
+    always = fc.PIVS(robot, directions="xyz", vs_damping_choice_threshold=1e12)
+    runs = {name: fc.simulate(robot, c, duration=4.0, q0=q0, external_force=push(robot))
+            for name, c in (("default", default), ("always", always))}
+    assert default.vs_damping_choice.dampings == (0.7,)
+    assert default.vs_damping_choice.worst_ratios[0] > 10.0
+    assert always.vs_damping_choice.damping == 0.3
+    late = {name: compare_runs(t, t, window=(2.5, 4.0), stiffness=K).late_energy
+            for name, t in runs.items()}
+    assert late["default"] < late["always"]
 
 
 def test_pivs_chooses_a_damping_that_leaves_no_axis_worse_than_doing_nothing(xarm7_start):

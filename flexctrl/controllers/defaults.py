@@ -4,12 +4,14 @@ posture level, the base axes by name)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import itertools
+from collections.abc import Callable, Sequence
 from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import _checks
 from ..errors import InputError
 from ..model.robot import FlexibleBaseRobot
 from ..solvers import DampedLevel
@@ -88,9 +90,10 @@ DEFAULT_REACH_THRESHOLD = 0.05
 #: rest of the push's energy to the mount's own damping: on the shipped ``arms`` spec's
 #: 72 x-y-z cases (docs/studies.md) 0.9 mm meets the 0.04 % energy bar in 72, 0.7 mm in
 #: 70 (the Kinova Jaco2 pushed along x and the UR10 along z, each at one posture), the
-#: hand held exactly in 27; on arms-more and arms-far 63 of 72 and 92 of 96 (57 and 85
-#: at 0.7 mm). The largest hand error over those runs is 0.909 mm,
-#: inside the 1 mm that "holding the hand" is measured by. The stroke itself cannot
+#: hand held exactly in 27; on arms-more and arms-far 63 of 72 and 90 of 96 (57 and 85
+#: at 0.7 mm). The largest hand error over those runs is 0.909 mm (0.998 mm with PIVS's
+#: least-squares damping chosen per start, on the five-joint SO-ARM100), inside the 1 mm
+#: that "holding the hand" is measured by. The stroke itself cannot
 #: be used more fully: the damping's share of it (``margin``, 0.7) at 1 rings against
 #: the bound (at 0.7 mm: the energy bar in 27 of the 72 x-y-z cases; at 0.85, 21 of
 #: the first 54 of them).
@@ -134,6 +137,34 @@ DEFAULT_VS_DAMPING_CHOICES = (0.3, 0.5)
 #: Another damping than the level's own is kept only where the worst axis's ratio gains
 #: more than this share (dimensionless): 0.1.
 DEFAULT_VS_DAMPING_CHOICE_GAIN = 0.1
+#: The others are tried only where the level's own damping leaves a base axis less than
+#: this many times below the no-VS stack's late energy in the linear loop (dimensionless):
+#: 10. Above it, the 50 N pushes of the arms spec saturate the yield's stroke and the
+#: linear ranking is not the runs': on the Panda's documented 6-DOF start 0.3 scored 166
+#: against 61.5 for 0.7, and its runs left 1.6x more late base energy (3000x below the
+#: rigid arm's against 4900x; about z 4.6x against 68x).
+DEFAULT_VS_DAMPING_CHOICE_THRESHOLD = 10.0
+
+
+def increasing_values(values: Sequence[float], name: str,
+                      check: Callable[[float, str], float]) -> tuple[float, ...]:
+    """A sequence of numbers (not a string, not one number) named ``name``, each passing
+    ``check``, strictly increasing; else an InputError naming it."""
+    if isinstance(values, str | bytes) or not hasattr(values, "__iter__"):
+        raise InputError(f"{name} must be a sequence of numbers, got {values!r}")
+    out = tuple(check(v, name) for v in values)
+    if any(b <= a for a, b in itertools.pairwise(out)):
+        raise InputError(f"{name} must increase, got {out}")
+    return out
+
+
+def posture_damping_factors_value(values: Sequence[float]) -> tuple[float, ...]:
+    """``posture_damping_factors`` checked at the door: increasing, > 0, the first 1."""
+    out = increasing_values(values, "posture_damping_factors", _checks.positive)
+    if out and out[0] != 1.0:
+        raise InputError(f"posture_damping_factors must start at 1 (the posture's own "
+                         f"damping), got {out}")
+    return out
 
 
 def hand_tolerance_value(value: float | None) -> float | None:

@@ -357,7 +357,8 @@ def choose_least_squares_damping(controller: VSController, state: RobotState, t:
 
     reference = late_impulse_energy(without, state)
     choice = choose_vs_damping(controller.vs_damping_choices, before.damping,
-                               controller.vs_damping_choice_gain, state, loop_at, reference)
+                               controller.vs_damping_choice_gain, state, loop_at, reference,
+                               controller.vs_damping_choice_threshold)
     if choice.damping != before.damping:
         controller.solver = with_damping(choice.damping)
     return choice, (held_loops[choice.damping], without_rate)

@@ -35,6 +35,7 @@ from .defaults import (
     DEFAULT_STABILIZING_DAMPINGS,
     DEFAULT_STABILIZING_SHARE,
     DEFAULT_VS_DAMPING_CHOICE_GAIN,
+    DEFAULT_VS_DAMPING_CHOICE_THRESHOLD,
     DEFAULT_VS_DAMPING_CHOICES,
     DEFAULT_VS_DAMPING_RATIO,
     BaseAcceleration,
@@ -104,6 +105,7 @@ class _PrioritizedVS(VSController):
                  posture_damping_gain: float = DEFAULT_POSTURE_DAMPING_GAIN,
                  vs_damping_choices: Sequence[float] | None = None,
                  vs_damping_choice_gain: float = DEFAULT_VS_DAMPING_CHOICE_GAIN,
+                 vs_damping_choice_threshold: float = DEFAULT_VS_DAMPING_CHOICE_THRESHOLD,
                  beta_max: float | None = None) -> None:
         require_robot(robot, self.label)
         if beta_max is not None:  # the old spelling of the paper's law (one release)
@@ -139,7 +141,8 @@ class _PrioritizedVS(VSController):
                          vs_damping_choices=(vs_damping_choices if vs_damping_choices
                                              is not None else () if vs_method is not None
                                              else self.vs_damping_choices_default),
-                         vs_damping_choice_gain=vs_damping_choice_gain)
+                         vs_damping_choice_gain=vs_damping_choice_gain,
+                         vs_damping_choice_threshold=vs_damping_choice_threshold)
 
     def _yield_tolerance(self, robot: FlexibleBaseRobot, end_tip: EndTipTask,
                          force: ImposedForceTask, target: Target, orientation,
@@ -324,7 +327,8 @@ class PIVS(_PrioritizedVS):
             squares, the dampings it is tried at at a run's first state besides its own,
             kept where the worst base axis's late energy against the stack without VS
             gains more than the share ``vs_damping_choice_gain`` (0.1; an empty sequence
-            for none; :mod:`~flexctrl.controllers.vs_damping_choice`).
+            for none; :mod:`~flexctrl.controllers.vs_damping_choice`), tried only where
+            the level's own damping scores below ``vs_damping_choice_threshold`` (10).
         beta_max: deprecated: the old spelling of :meth:`paper`.
     """
 

@@ -16,7 +16,6 @@ orientation task ``orientation_error`` (rad).
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Sequence
 
 import numpy as np
@@ -56,7 +55,12 @@ from ..tasks import (
 )
 from .base import Controller, ControlOutput
 from .computed_torque import computed_torque
-from .defaults import DEFAULT_REACH_THRESHOLD, BaseAcceleration
+from .defaults import (
+    DEFAULT_REACH_THRESHOLD,
+    BaseAcceleration,
+    increasing_values,
+    posture_damping_factors_value,
+)
 from .first_step import RaisedDamping, VSDampingWarning, VSReachWarning, decide  # noqa: F401 - the warnings lived here
 from .fused import CompiledStep, compile_step
 from .level import Level
@@ -65,29 +69,6 @@ from .vs_damping_choice import VSDampingChoice
 
 #: a level given as bare tasks, for a solver of the paper's laws
 Tasks = Task | Sequence[Task]
-
-
-def _increasing(values: Sequence[float], name: str, check) -> tuple[float, ...]:
-    """A sequence of numbers (not a string, not one number), each passing ``check``,
-    strictly increasing."""
-    if isinstance(values, str | bytes) or not hasattr(values, "__iter__"):
-        raise InputError(f"{name} must be a sequence of numbers, got {values!r}")
-    out = tuple(check(v, name) for v in values)
-    if any(b <= a for a, b in itertools.pairwise(out)):
-        raise InputError(f"{name} must increase, got {out}")
-    return out
-
-
-def _dampings(values: Sequence[float]) -> tuple[float, ...]:
-    return _increasing(values, "stabilizing_dampings", _checks.nonnegative)
-
-
-def _factors(values: Sequence[float]) -> tuple[float, ...]:
-    out = _increasing(values, "posture_damping_factors", _checks.positive)
-    if out and out[0] != 1.0:
-        raise InputError(f"posture_damping_factors must start at 1 (the posture's own "
-                         f"damping), got {out}")
-    return out
 
 
 def _level_tasks(level: Level | Tasks) -> tuple[Task, ...]:
@@ -156,6 +137,9 @@ class VSController(Controller):
             :data:`~flexctrl.controllers.DEFAULT_VS_DAMPING_CHOICES`.
         vs_damping_choice_gain: another damping than the level's own is kept only where
             that ratio gains more than this share (default 0.1, dimensionless).
+        vs_damping_choice_threshold: the others are tried only where the own damping's
+            ratio is below this (default 10, dimensionless;
+            :data:`~flexctrl.controllers.DEFAULT_VS_DAMPING_CHOICE_THRESHOLD`).
     """
 
     def __init__(self, robot: FlexibleBaseRobot, levels: Sequence[Level] | Sequence[Tasks],
@@ -167,7 +151,8 @@ class VSController(Controller):
                  posture_damping_factors: Sequence[float] = (),
                  posture_damping_gain: float = 0.1,
                  vs_damping_choices: Sequence[float] = (),
-                 vs_damping_choice_gain: float = 0.1) -> None:
+                 vs_damping_choice_gain: float = 0.1,
+                 vs_damping_choice_threshold: float = 10.0) -> None:
         super().__init__(robot, base_acceleration=base_acceleration)
         explicit = [isinstance(level, Level) for level in levels]
         if any(explicit):
@@ -182,15 +167,18 @@ class VSController(Controller):
         elif solver is None:
             raise InputError("bare tasks need a solver; or give Level(tasks, method) objects")
         self.reach_threshold = _checks.nonnegative(reach_threshold, "reach_threshold")
-        self.stabilizing_dampings = _dampings(stabilizing_dampings)
+        self.stabilizing_dampings = increasing_values(stabilizing_dampings,
+                                                      "stabilizing_dampings", _checks.nonnegative)
         self.stabilizing_share = _checks.positive(stabilizing_share, "stabilizing_share")
         if self.stabilizing_share > 1.0:
             raise InputError(f"stabilizing_share must be in (0, 1], got {stabilizing_share!r}")
-        self.posture_damping_factors = _factors(posture_damping_factors)
+        self.posture_damping_factors = posture_damping_factors_value(posture_damping_factors)
         self.posture_damping_gain = _checks.nonnegative(posture_damping_gain,
                                                         "posture_damping_gain")
-        self.vs_damping_choices = _increasing(vs_damping_choices, "vs_damping_choices",
-                                              _checks.positive)
+        self.vs_damping_choices = increasing_values(vs_damping_choices, "vs_damping_choices",
+                                                    _checks.positive)
+        self.vs_damping_choice_threshold = _checks.positive(vs_damping_choice_threshold,
+                                                            "vs_damping_choice_threshold")
         self.vs_damping_choice_gain = _checks.nonnegative(vs_damping_choice_gain,
                                                           "vs_damping_choice_gain")
         #: what the run's first state tried for the least-squares VS level's damping and

@@ -7,16 +7,20 @@ mount: 6 rows for the 3-4 joints the held hand leaves), the damped VS level
 (:class:`~flexctrl.solvers.DampedLevel`, damping :math:`\\lambda`) realizes each base
 direction in proportion to :math:`\\sigma^2/(\\sigma^2 + \\lambda^2)`, and the directions
 it cannot reach are moved by what it does to the others. Which of the coupled base modes
-is left ringing late then depends on :math:`\\lambda` non-monotonically: on the xArm7
-(arms spec, posture 1, a torque about z) the late base energy is 12x below the no-VS
-stack's at 0.5, 1.6x at the default 0.7 and 0.96x at 1.0, and on the UR10 (posture 0,
-pushed along x) 8.3x at 0.3 and 2.3x at 0.7. The linear loop sees this: the same
-ratios from :func:`late_impulse_energy` are 7.7, 1.2, 0.68 and 4.0, 1.7, in the same
-order. So the controller tries the ``dampings`` on its own loop, each with the hand's
-yield decided as it would be, and keeps the one whose worst base axis - the smallest
+is left ringing late then depends on :math:`\\lambda`: on the xArm7 (arms spec, posture 1,
+a torque about z) the late base energy ends 1.6x below the no-VS stack's at the fixed 0.7,
+with y and rx ringing above it (the VS level damps the rz mode and spills into the y-rx
+rocking mode), and 2400x below at 0.3; on the UR10 (posture 0, pushed along x) 2.5x at 0.7
+and 9.0x at 0.3. The linear loop orders them the same way (the worst-axis scores below: 78,
+2.6, 0.84 for the xArm7 at 0.3, 0.5, 0.7; 3.2, 2.6, 2.1 for the UR10). So the controller
+tries the ``dampings`` on its own loop, each with the hand's yield decided as it would be,
+and keeps the one whose worst base axis - the smallest
 ratio, over impulses along each base axis, of the no-VS stack's late energy to its own -
 is largest; a damping other than the level's own only where that ratio gains
-``min_gain``.
+``min_gain``, and only where the level's own leaves some axis less than ``threshold``
+times below the no-VS stack (where it does not, the push's saturated stroke, which the
+linear loop does not see, ranks the dampings:
+:data:`~flexctrl.controllers.DEFAULT_VS_DAMPING_CHOICE_THRESHOLD`).
 """
 
 from __future__ import annotations
@@ -103,21 +107,27 @@ def worst_ratio(energy: np.ndarray, reference: np.ndarray) -> float:
 
 def choose_vs_damping(dampings: Sequence[float], before: float, min_gain: float,
                       state: RobotState, loop_at: Callable[[float], np.ndarray | None],
-                      reference: np.ndarray, after: float = 1.5, until: float = 3.0
-                      ) -> VSDampingChoice:
+                      reference: np.ndarray, threshold: float = 10.0, after: float = 1.5,
+                      until: float = 3.0) -> VSDampingChoice:
     """Of the VS level's ``dampings`` (and its own, ``before``), the one whose loop
     ``loop_at(damping)`` leaves the largest worst-axis ratio of the no-VS stack's late
     energy (``reference``, :func:`late_impulse_energy` of its loop) to its own; another
     than ``before`` only where that ratio exceeds ``before``'s by the share
-    ``min_gain``. ``loop_at`` gives the loop's state matrix with the hand's yield
+    ``min_gain``; the others are not tried where ``before``'s ratio is at least
+    ``threshold``. ``loop_at`` gives the loop's state matrix with the hand's yield
     decided at that damping, or None for a damping the caller rules out (ratio 0). The
     caller sets the damping kept."""
-    tried = tuple(sorted({*map(float, dampings), float(before)}))
-    loops = [loop_at(d) for d in tried]
-    ratios = tuple(0.0 if A is None else
-                   worst_ratio(late_impulse_energy(A, state, after, until), reference)
-                   for A in loops)
-    own = ratios[tried.index(float(before))]
+    def score(damping: float) -> float:
+        A = loop_at(damping)
+        return 0.0 if A is None else worst_ratio(late_impulse_energy(A, state, after, until),
+                                                  reference)
+
+    before = float(before)
+    own = score(before)
+    if own >= threshold:
+        return VSDampingChoice((before,), (own,), before, before)
+    tried = tuple(sorted({*map(float, dampings), before}))
+    ratios = tuple(own if d == before else score(d) for d in tried)
     best = int(np.argmax(ratios))
-    kept = tried[best] if ratios[best] > (1.0 + min_gain) * own else float(before)
-    return VSDampingChoice(tried, ratios, kept, float(before))
+    kept = tried[best] if ratios[best] > (1.0 + min_gain) * own else before
+    return VSDampingChoice(tried, ratios, kept, before)
