@@ -91,7 +91,7 @@ DEFAULT_REACH_THRESHOLD = 0.05
 #: 72 x-y-z cases (docs/studies.md) 0.9 mm meets the 0.04 % energy bar in 72, 0.7 mm in
 #: 70 (the Kinova Jaco2 pushed along x and the UR10 along z, each at one posture), the
 #: hand held exactly in 27; on arms-more and arms-far 63 of 72 and 90 of 96 (57 and 85
-#: at 0.7 mm). The largest hand error over those runs is 0.909 mm (0.998 mm with PIVS's
+#: at 0.7 mm). The largest hand error over those runs is 0.909 mm (0.959 mm with PIVS's
 #: least-squares damping chosen per start, on the five-joint SO-ARM100), inside the 1 mm
 #: that "holding the hand" is measured by. The stroke itself cannot
 #: be used more fully: the damping's share of it (``margin``, 0.7) at 1 rings against
