@@ -62,7 +62,7 @@ def test_modes_predict_the_simulated_decay_of_the_slowest_base_mode(panda_xyz, w
     # The bar: the slowest base mode's damping ratio and frequency within 20 %
     # of the decay fitted to a simulated run (the same loop, linearized: measured
     # within 1 %, the fit reads the run's late base motion, where that mode dominates).
-    # PIVS's and PFVS's default end-tip yield saturates its 0.7 mm stroke under the 50 N
+    # PIVS's and PFVS's default end-tip yield saturates its 0.9 mm stroke under the 50 N
     # push, and the linearized loop then describes the motion only once it fits in the
     # stroke: they are checked under a 1 N push (held exactly, under the 50 N one).
     # PIVS's base modes are then so damped (zeta 0.87) that the fit starts at the

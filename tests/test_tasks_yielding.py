@@ -274,7 +274,7 @@ def test_two_blocked_directions_share_the_hand(panda_xyz):
     np.testing.assert_allclose(y.hand_directions.T @ y.hand_directions, np.eye(2), atol=1e-12)
     assert np.linalg.cond(y.coupling_mass) < 20.0
     assert traj.completed
-    # within the tolerance (0.7 mm by default): each direction by 0.7 / sqrt(2) mm
+    # within the tolerance (0.9 mm by default): each direction by 0.9 / sqrt(2) mm
     hand = np.linalg.norm(traj.signals["end_tip_error"], axis=1).max()
     assert hand <= 1.01 * fc.controllers.DEFAULT_HAND_TOLERANCE
     assert arms_run.energy_fraction(traj, K, 0.5, 2.05) < \

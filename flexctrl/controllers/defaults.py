@@ -62,7 +62,8 @@ DEFAULT_VS_DAMPING = 0.3
 #: motion's own dynamics take the damping back. On the 96 6-DOF cases of the ``arms``
 #: sweep 0.7 leaves fewer axes worse than the rigid arm (8 cases against 15 with 1.0)
 #: and meets the 3x late-energy bar more often (83 / 76 of 96 against no VS / the rigid
-#: arm, against 76 / 66 with 1.0).
+#: arm, against 76 / 66 with 1.0). PIVS may choose another at a run's first state
+#: (:data:`DEFAULT_VS_DAMPING_CHOICES`).
 DEFAULT_VS_DAMPING_LEAST_SQUARES = 0.7
 
 
@@ -130,9 +131,13 @@ DEFAULT_POSTURE_DAMPING_GAIN = 0.1
 
 
 #: PIVS's default ``vs_damping_choices``: where its VS level is solved in least squares
-#: (a 6-DOF mount), the dampings it is tried at at a run's first state, keeping the one
-#: whose linearized loop leaves the least late base energy against the stack without VS
-#: on its worst base axis (:func:`~flexctrl.controllers.vs_damping_choice.choose_vs_damping`).
+#: (a 6-DOF mount; a five-joint arm on an x-y-z mount) and the level's own damping leaves
+#: some base axis less than ``DEFAULT_VS_DAMPING_CHOICE_THRESHOLD`` times below the no-VS
+#: stack's late energy in its linearized loop, the dampings tried besides it at a run's
+#: first state, keeping the one whose loop leaves the least late base energy against the
+#: no-VS stack on its worst base axis, of those whose loop with the end-tip held exactly
+#: passes :func:`~flexctrl.controllers.first_step.raise_vs_damping`'s test
+#: (:func:`~flexctrl.controllers.vs_damping_choice.choose_vs_damping`).
 DEFAULT_VS_DAMPING_CHOICES = (0.3, 0.5)
 #: Another damping than the level's own is kept only where the worst axis's ratio gains
 #: more than this share (dimensionless): 0.1.

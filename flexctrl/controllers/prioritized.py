@@ -321,10 +321,11 @@ class PIVS(_PrioritizedVS):
             :data:`~flexctrl.controllers.DEFAULT_POSTURE_DAMPING_FACTORS`, 0.1; an empty
             sequence for none; :mod:`~flexctrl.controllers.posture_damping`).
         vs_damping_choices, vs_damping_choice_gain: (None: the class's, PIVS
-            :data:`~flexctrl.controllers.DEFAULT_VS_DAMPING_CHOICES`, RLVS none, its
-            loop not measured against runs; none where ``vs_method`` is given, which is
-            then run as given) where the VS level is solved in least
-            squares, the dampings it is tried at at a run's first state besides its own,
+            :data:`~flexctrl.controllers.DEFAULT_VS_DAMPING_CHOICES`, RLVS none: its VS
+            level comes first, and its rows fit the arm's joints; none where
+            ``vs_method`` is given, which is then run as given) where the VS level is
+            solved in least squares, the dampings it is tried at, at a run's first state
+            besides its own,
             kept where the worst base axis's late energy against the stack without VS
             gains more than the share ``vs_damping_choice_gain`` (0.1; an empty sequence
             for none; :mod:`~flexctrl.controllers.vs_damping_choice`), tried only where
