@@ -129,6 +129,7 @@ def test_the_choice_keeps_the_own_damping_unless_another_gains(xarm7_start):
                              lambda d: tried.append(d) or loop_at(d), reference,
                              threshold=0.5 * chosen.worst_ratios[2])
     assert good.dampings == (0.7,) and good.damping == 0.7 and tried == [0.7]
+    assert good.threshold == 0.5 * chosen.worst_ratios[2] and "not tried" in good.message()
 
 
 def test_where_the_own_damping_scores_well_it_stands():
@@ -247,7 +248,7 @@ def test_the_compiled_step_runs_the_chosen_damping(xarm7_start):
     assert np.abs(runs[0].base_deflection - runs[2].base_deflection).max() > 1e-7
 
 
-@pytest.mark.parametrize("bad", ["0.3", 0.3, (0.5, 0.3), (0.0, 0.5), (-0.3,)])
+@pytest.mark.parametrize("bad", ["0.3", 0.3, (0.5, 0.3), (0.0, 0.5), (-0.3,), {0.3, 0.5}])
 def test_vs_damping_choices_are_checked_at_the_door(xarm7_start, bad):
     robot, _ = xarm7_start
     with pytest.raises(InputError, match="vs_damping_choices"):

@@ -155,7 +155,7 @@ def increasing_values(values: Sequence[float], name: str,
                       check: Callable[[float, str], float]) -> tuple[float, ...]:
     """A sequence of numbers (not a string, not one number) named ``name``, each passing
     ``check``, strictly increasing; else an InputError naming it."""
-    if isinstance(values, str | bytes) or not hasattr(values, "__iter__"):
+    if isinstance(values, str | bytes | set | frozenset) or not hasattr(values, "__iter__"):
         raise InputError(f"{name} must be a sequence of numbers, got {values!r}")
     out = tuple(check(v, name) for v in values)
     if any(b <= a for a, b in itertools.pairwise(out)):

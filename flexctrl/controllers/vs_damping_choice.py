@@ -9,7 +9,7 @@ direction in proportion to :math:`\\sigma^2/(\\sigma^2 + \\lambda^2)`, and the d
 it cannot reach are moved by what it does to the others. Which of the coupled base modes
 is left ringing late then depends on :math:`\\lambda`: on the xArm7 (arms spec, posture 1,
 a torque about z) the late base energy ends 1.6x below the no-VS stack's at the fixed 0.7,
-with y and rx ringing above it (the VS level damps the rz mode and spills into the y-rx
+with y, rx and rz ringing above it (the VS level damps the rz mode and spills into the y-rx
 rocking mode), and 2400x below at 0.3; on the UR10 (posture 0, pushed along x) 2.5x at 0.7
 and 9.0x at 0.3. The linear loop orders them the same way (the worst-axis scores below: 78,
 2.6, 0.84 for the xArm7 at 0.3, 0.5, 0.7; 3.2, 2.6, 2.1 for the UR10). So the controller
@@ -46,18 +46,23 @@ class VSDampingChoice:
             nothing on every axis; 0 for a loop that grows).
         damping: the damping kept.
         damping_before: the level's own damping, which the next run's reset restores.
+        threshold: the own damping's ratio at or above which the others were not tried
+            (dimensionless).
     """
 
     dampings: tuple[float, ...]
     worst_ratios: tuple[float, ...]
     damping: float
     damping_before: float
+    threshold: float = float("inf")
 
     def message(self) -> str:
         """The choice in words (for ``print(controller)``)."""
         ratios = ", ".join(f"{d:g}: {r:.3g}" for d, r in zip(self.dampings, self.worst_ratios,
                                                              strict=True))
         kept = " (its own kept)" if self.damping == self.damping_before else ""
+        if len(self.dampings) == 1:
+            kept += f"; the others not tried, its score being at least {self.threshold:g}"
         return (f"VS damping {self.damping:g}{kept} at the first step (the worst base "
                 f"axis's late energy, no VS over VS, per damping: {ratios})")
 
@@ -125,9 +130,9 @@ def choose_vs_damping(dampings: Sequence[float], before: float, min_gain: float,
     before = float(before)
     own = score(before)
     if own >= threshold:
-        return VSDampingChoice((before,), (own,), before, before)
+        return VSDampingChoice((before,), (own,), before, before, threshold)
     tried = tuple(sorted({*map(float, dampings), before}))
     ratios = tuple(own if d == before else score(d) for d in tried)
     best = int(np.argmax(ratios))
     kept = tried[best] if ratios[best] > (1.0 + min_gain) * own else before
-    return VSDampingChoice(tried, ratios, kept, before)
+    return VSDampingChoice(tried, ratios, kept, before, threshold)
