@@ -210,8 +210,7 @@ def test_reset_restores_the_level_and_no_choice_where_it_does_not_apply(xarm7_st
     """The choice lasts one run (reset restores the constructed solver), and print() and
     describe() record it; it is made only for a least-squares DampedLevel: not where the
     VS rows fit (the x-y-z mount), not with an explicit empty sequence, not where the
-    user gives vs_method (run as given), and PFVS and RLVS have none (their linear loops
-    were not measured against runs)."""
+    user gives vs_method (run as given), and RLVS has none (its VS level comes first)."""
     robot, q0 = xarm7_start
     pivs = _first_step(fc.PIVS(robot, directions="xyz"), robot, q0)
     choice = pivs.vs_damping_choice
@@ -225,7 +224,8 @@ def test_reset_restores_the_level_and_no_choice_where_it_does_not_apply(xarm7_st
     assert given.vs_damping_choice is None and given.solver.methods[1] == DampedLevel(0.5)
     off = _first_step(fc.PIVS(robot, directions="xyz", vs_damping_choices=()), robot, q0)
     assert off.vs_damping_choice is None and off.solver.methods[1] == DampedLevel(0.7)
-    assert fc.PFVS(robot).vs_damping_choices == () and fc.RLVS(robot).vs_damping_choices == ()
+    assert fc.RLVS(robot).vs_damping_choices == ()
+    assert fc.PFVS(robot).vs_damping_choices == DEFAULT_VS_DAMPING_CHOICES
     assert fc.PIVS(robot, directions="xyz").vs_damping_choices == DEFAULT_VS_DAMPING_CHOICES
     xyz, q_xyz = arms_start("xarm7", "xyz-heavy", 1)
     assert _first_step(fc.PIVS(xyz, directions="xyz"), xyz, q_xyz).vs_damping_choice is None
@@ -260,3 +260,47 @@ def test_vs_damping_choice_gain_is_checked_at_the_door(xarm7_start, bad):
     robot, _ = xarm7_start
     with pytest.raises(InputError, match="vs_damping_choice_gain"):
         fc.PIVS(robot, directions="xyz", vs_damping_choice_gain=bad)
+
+
+def test_the_rigid_loop_is_the_arm_held_rigid(xarm7_start):
+    """rigid_loop (the base with the arm's links locked to it, on the mount) against the
+    simulator's own sampled loop of the RigidArm controller (fc.analysis.closed_loop_modes:
+    the plant, the arm held by a stiff PD, sampled at 1 ms): the same base modes, the
+    frequencies within 1 % (measured 0.3 %) and the damping ratios within 6 % (measured
+    4 %: the PD's joints are stiff, not locked, and the joints' own damping acts)."""
+    from flexctrl.analysis import closed_loop_modes
+    from flexctrl.controllers import RigidArm
+    from flexctrl.controllers.vs_damping_choice import rigid_loop
+
+    robot, q0 = xarm7_start
+    state = robot.state(q0, None, "predicted")
+    s = np.linalg.eigvals(rigid_loop(state))
+    s = s[s.imag > 0]
+    predicted = sorted(zip(np.abs(s), -s.real / np.abs(s), strict=True))
+    modes = closed_loop_modes(robot, RigidArm(robot), q0)
+    base = sorted((m.frequency, m.damping_ratio) for m in modes.modes
+                  if m.base_share > 0.5 and m.frequency > 0)[:len(predicted)]
+    assert len(base) == len(predicted) == robot.k
+    for (w, z), (w_m, z_m) in zip(predicted, base, strict=True):
+        assert w == pytest.approx(w_m, rel=0.01) and z == pytest.approx(z_m, rel=0.06)
+
+
+def test_pfvs_chooses_against_the_arm_held_rigid(xarm7_start):
+    """PFVS scores against the arm held rigid (its no-VS loop, linearized at this start,
+    grows at 0.77 1/s while its run does not): on the xArm7 start it keeps 0.5 (scores
+    13.5, 53.2 and 9.53 at 0.3, 0.5, 0.7), and under the 5 N m torque about z its late base
+    energy ends below the no-VS stack's by more than 2x (measured 3.25x), where the fixed
+    0.7 ends above it (0.815x)."""
+    robot, q0 = xarm7_start
+    push = Impulse(5.0, 0.5, 0.05, direction=[0, 0, 0, 0, 0, 1.0])
+    K = np.diag(robot.K_b).copy()
+    default, fixed = fc.PFVS(robot), fc.PFVS(robot, vs_damping_choices=())
+    assert default.vs_damping_reference == "rigid"
+    runs = [fc.simulate(robot, c, duration=4.0, q0=q0, external_force=push)
+            for c in (default, fixed)]
+    reference = fc.simulate(robot, reference_for(fixed), duration=4.0, q0=q0,
+                            external_force=push)
+    assert default.vs_damping_choice.damping == 0.5
+    ratio = [compare_runs(t, reference, window=(2.5, 4.0), stiffness=K) for t in runs]
+    ratio = [c.late_energy_reference / c.late_energy for c in ratio]
+    assert ratio[0] > 2.0 and ratio[1] < 1.0

@@ -25,6 +25,7 @@ from .._warn import warn_outside
 from ..model.state import RobotState
 from ..solvers import DampedLevel, HierarchicalSolver, ReachDirection, level_reach
 from ..tasks import PostureTask, TaskRows, YieldingEndTipTask
+from . import vs_damping_choice as choice_of
 from .blocked_modes import (
     base_impulse_energy,
     base_mode_reach,
@@ -314,7 +315,7 @@ def yield_to_mode(controller: VSController, state: RobotState, t: float,
 def choose_least_squares_damping(controller: VSController, state: RobotState, t: float,
                                  level: int, force: TaskRows,
                                  hand: YieldingEndTipTask | None
-                                 ) -> tuple[VSDampingChoice, tuple[np.ndarray, float]]:
+                                 ) -> tuple[VSDampingChoice, tuple[np.ndarray, float] | None]:
     """The least-squares VS level's damping (level ``level``) chosen of
     ``controller.vs_damping_choices`` by the late base energy its loop leaves against the
     same stack without VS, each with the end-tip's yield decided at it
@@ -323,8 +324,11 @@ def choose_least_squares_damping(controller: VSController, state: RobotState, t:
     decays at least ``stabilizing_share`` of the rate without VS: what the loop meets
     once the yield's stroke is spent);
     ``controller.solver`` is set to the solver of the damping kept, and the end-tip left
-    held exactly (its yield is decided after). Returns the choice, and the held loop at
-    the damping kept with the rate without VS (for :func:`raise_vs_damping`)."""
+    held exactly (its yield is decided after). The scores are against the stack without
+    VS, or, with ``controller.vs_damping_reference == "rigid"``, against the arm held
+    rigid (:func:`~flexctrl.controllers.vs_damping_choice.rigid_loop`; the test's rate
+    too). Returns the choice, and the held loop at the damping kept with the rate without
+    VS (for :func:`raise_vs_damping`; None against the rigid arm)."""
     solver = controller.solver
     assert isinstance(solver, HierarchicalSolver), "a least-squares VS level is hierarchical"
     before = solver.methods[level]
@@ -335,9 +339,13 @@ def choose_least_squares_damping(controller: VSController, state: RobotState, t:
         methods[level] = DampedLevel(damping)
         return HierarchicalSolver(tuple(methods), solver.rcond)
 
-    without = model_loop(controller, state, t, without_level=level)
-    without_rate = slowest_rate(without)
-    floor = slowest_allowed(without_rate, controller.stabilizing_share)
+    if controller.vs_damping_reference == "rigid":
+        reference = choice_of.rigid_late_energy(state)
+        reference_rate = slowest_rate(choice_of.rigid_loop(state))
+    else:
+        without = model_loop(controller, state, t, without_level=level)
+        reference, reference_rate = late_impulse_energy(without, state), slowest_rate(without)
+    floor = slowest_allowed(reference_rate, controller.stabilizing_share)
     held_loops: dict[float, np.ndarray] = {}
 
     def loop_at(damping: float) -> np.ndarray | None:
@@ -355,13 +363,13 @@ def choose_least_squares_damping(controller: VSController, state: RobotState, t:
                 hand.stop_yielding()
             controller.solver = solver
 
-    reference = late_impulse_energy(without, state)
     choice = choose_vs_damping(controller.vs_damping_choices, before.damping,
                                controller.vs_damping_choice_gain, state, loop_at, reference,
                                controller.vs_damping_choice_threshold)
     if choice.damping != before.damping:
         controller.solver = with_damping(choice.damping)
-    return choice, (held_loops[choice.damping], without_rate)
+    rigid = controller.vs_damping_reference == "rigid"
+    return choice, None if rigid else (held_loops[choice.damping], reference_rate)
 
 
 def decide(controller: VSController, state: RobotState, t: float) -> None:

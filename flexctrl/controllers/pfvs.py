@@ -28,6 +28,9 @@ from .defaults import (
     DEFAULT_REACH_THRESHOLD,
     DEFAULT_STABILIZING_DAMPINGS,
     DEFAULT_STABILIZING_SHARE,
+    DEFAULT_VS_DAMPING_CHOICE_GAIN,
+    DEFAULT_VS_DAMPING_CHOICE_THRESHOLD,
+    DEFAULT_VS_DAMPING_CHOICES,
     DEFAULT_VS_DAMPING_RATIO,
     BaseAcceleration,
     default_vs_method,
@@ -97,6 +100,11 @@ class PFVS(VSController):
         stabilizing_dampings, stabilizing_share: as for :class:`~flexctrl.controllers.PIVS`.
         posture_damping_factors, posture_damping_gain: as for
             :class:`~flexctrl.controllers.PIVS`.
+        vs_damping_choices, vs_damping_choice_gain, vs_damping_choice_threshold: as for
+            :class:`~flexctrl.controllers.PIVS`, but the scores compare with the arm held
+            rigid (``vs_damping_reference="rigid"``): PFVS's stack without VS, linearized
+            at the first state, can grow where its run does not (the xArm7 of the arms
+            spec, posture 1: at 0.77 1/s).
         plane: deprecated: the old name of ``directions``.
     """
 
@@ -119,6 +127,9 @@ class PFVS(VSController):
                  stabilizing_share: float = DEFAULT_STABILIZING_SHARE,
                  posture_damping_factors: Sequence[float] = DEFAULT_POSTURE_DAMPING_FACTORS,
                  posture_damping_gain: float = DEFAULT_POSTURE_DAMPING_GAIN,
+                 vs_damping_choices: Sequence[float] | None = None,
+                 vs_damping_choice_gain: float = DEFAULT_VS_DAMPING_CHOICE_GAIN,
+                 vs_damping_choice_threshold: float = DEFAULT_VS_DAMPING_CHOICE_THRESHOLD,
                  damping: float | None = None, rank_threshold: float | None = None,
                  plane: str | ArrayLike | None = None) -> None:
         require_robot(robot, "PFVS")
@@ -160,7 +171,13 @@ class PFVS(VSController):
                          stabilizing_dampings=stabilizing_dampings,
                          stabilizing_share=stabilizing_share,
                          posture_damping_factors=posture_damping_factors,
-                         posture_damping_gain=posture_damping_gain)
+                         posture_damping_gain=posture_damping_gain,
+                         vs_damping_choices=(vs_damping_choices if vs_damping_choices
+                                             is not None else () if vs_method is not None
+                                             else DEFAULT_VS_DAMPING_CHOICES),
+                         vs_damping_choice_gain=vs_damping_choice_gain,
+                         vs_damping_choice_threshold=vs_damping_choice_threshold,
+                         vs_damping_reference="rigid")
         self._path, self._force = path, force
 
     def _paper_law(self, robot, path, path_point, plane, *, g_b, f_m_des, v_b_des, vs_axes,

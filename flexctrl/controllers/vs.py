@@ -17,6 +17,7 @@ orientation task ``orientation_error`` (rad).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Literal
 
 import numpy as np
 
@@ -140,6 +141,9 @@ class VSController(Controller):
         vs_damping_choice_threshold: the others are tried only where the own damping's
             ratio is below this (default 10, dimensionless;
             :data:`~flexctrl.controllers.DEFAULT_VS_DAMPING_CHOICE_THRESHOLD`).
+        vs_damping_reference: what the scores compare with: ``"no_vs"`` (the stack
+            without VS, linearized) or ``"rigid"`` (the arm held rigid; PFVS, whose
+            no-VS loop linearized at the first state may grow while its run does not).
     """
 
     def __init__(self, robot: FlexibleBaseRobot, levels: Sequence[Level] | Sequence[Tasks],
@@ -152,7 +156,8 @@ class VSController(Controller):
                  posture_damping_gain: float = 0.1,
                  vs_damping_choices: Sequence[float] = (),
                  vs_damping_choice_gain: float = 0.1,
-                 vs_damping_choice_threshold: float = 10.0) -> None:
+                 vs_damping_choice_threshold: float = 10.0,
+                 vs_damping_reference: Literal["no_vs", "rigid"] = "no_vs") -> None:
         super().__init__(robot, base_acceleration=base_acceleration)
         explicit = [isinstance(level, Level) for level in levels]
         if any(explicit):
@@ -179,6 +184,10 @@ class VSController(Controller):
                                                     _checks.positive)
         self.vs_damping_choice_threshold = _checks.positive(vs_damping_choice_threshold,
                                                             "vs_damping_choice_threshold")
+        if vs_damping_reference not in ("no_vs", "rigid"):
+            raise InputError(f"vs_damping_reference must be 'no_vs' or 'rigid', got "
+                             f"{vs_damping_reference!r}")
+        self.vs_damping_reference = vs_damping_reference
         self.vs_damping_choice_gain = _checks.nonnegative(vs_damping_choice_gain,
                                                           "vs_damping_choice_gain")
         #: what the run's first state tried for the least-squares VS level's damping and

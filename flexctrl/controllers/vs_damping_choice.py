@@ -79,16 +79,48 @@ def late_impulse_energy(A: np.ndarray, state: RobotState, after: float = 1.5,
     state at the window's ends, so fast modes are not aliased. Infinite for a loop whose
     slowest mode decays slower than ``min_rate`` (1/s; the Lyapunov solution's error
     grows as 1/rate: about 1e-6 relative at 1e-7 1/s), and at least 0 (round-off)."""
-    if not 0.0 <= after < until:
-        raise ValueError(f"the window needs 0 <= after < until, got [{after}, {until}]")
     robot = state.robot
     nv, k = robot.nv, robot.k
+    z0 = np.vstack((np.zeros((nv, k)), np.linalg.inv(state.H)[:, :k]))
+    return _window_energy(A, z0, robot.K_b, after, until, min_rate)
+
+
+def rigid_loop(state: RobotState) -> np.ndarray:
+    r"""The state matrix (2k x 2k, over the base's (X, V)) of the arm held rigid at
+    ``state``: the base alone, the arm's links locked to it (inertia :math:`H_b`, the
+    upper-left k x k block of H), on the mount's springs and dampers,
+    :math:`H_b \ddot X + D_b \dot X + K_b X = 0` (the model's
+    :class:`~flexctrl.controllers.RigidArm`, linearized)."""
+    robot = state.robot
+    k = robot.k
+    inverse = np.linalg.inv(state.H[:k, :k])
+    A = np.zeros((2 * k, 2 * k))
+    A[:k, k:] = np.eye(k)
+    A[k:, :k] = -inverse @ robot.K_b
+    A[k:, k:] = -inverse @ robot.D_b
+    return A
+
+
+def rigid_late_energy(state: RobotState, after: float = 1.5, until: float = 3.0
+                      ) -> np.ndarray:
+    """:func:`late_impulse_energy` of :func:`rigid_loop`, shape (k,)."""
+    k = state.robot.k
+    z0 = np.vstack((np.zeros((k, k)), np.linalg.inv(state.H[:k, :k])))
+    return _window_energy(rigid_loop(state), z0, state.robot.K_b, after, until, 1e-6)
+
+
+def _window_energy(A: np.ndarray, z0: np.ndarray, K_b: np.ndarray, after: float,
+                   until: float, min_rate: float) -> np.ndarray:
+    """The mean of 1/2 x_b^T K_b x_b over [after, until] from each column of ``z0``
+    (x_b: the state's first k entries), by the Lyapunov equation."""
+    if not 0.0 <= after < until:
+        raise ValueError(f"the window needs 0 <= after < until, got [{after}, {until}]")
+    n, k = A.shape[0], z0.shape[1]
     if np.linalg.eigvals(A).real.max() > -min_rate:
         return np.full(k, np.inf)
-    Q = np.zeros((2 * nv, 2 * nv))
-    Q[:k, :k] = 0.5 * robot.K_b
+    Q = np.zeros((n, n))
+    Q[:k, :k] = 0.5 * K_b
     P = scipy.linalg.solve_continuous_lyapunov(A.T, -Q)  # int_0^inf e^{A^T s} Q e^{A s} ds
-    z0 = np.vstack((np.zeros((nv, k)), np.linalg.inv(state.H)[:, :k]))
     x1 = scipy.linalg.expm(A * after) @ z0
     x2 = scipy.linalg.expm(A * (until - after)) @ x1
     energy = (np.einsum("ik,ij,jk->k", x1, P, x1)
