@@ -301,6 +301,8 @@ def test_pfvs_chooses_against_the_arm_held_rigid(xarm7_start):
     reference = fc.simulate(robot, reference_for(fixed), duration=4.0, q0=q0,
                             external_force=push)
     assert default.vs_damping_choice.damping == 0.5
+    assert default.vs_damping_choice.reference == "rigid"
+    assert "the rigid arm over VS" in default.vs_damping_choice.message()
     ratio = [compare_runs(t, reference, window=(2.5, 4.0), stiffness=K) for t in runs]
     ratio = [c.late_energy_reference / c.late_energy for c in ratio]
     assert ratio[0] > 2.0 and ratio[1] < 1.0

@@ -130,13 +130,14 @@ DEFAULT_POSTURE_DAMPING_FACTORS = (1.0, 2.0, 3.0)
 DEFAULT_POSTURE_DAMPING_GAIN = 0.1
 
 
-#: PIVS's default ``vs_damping_choices``: where its VS level is solved in least squares
-#: (a 6-DOF mount; a five-joint arm on an x-y-z mount) and the level's own damping leaves
-#: some base axis less than ``DEFAULT_VS_DAMPING_CHOICE_THRESHOLD`` times below the no-VS
-#: stack's late energy in its linearized loop, the dampings tried besides it at a run's
-#: first state, keeping the one whose loop leaves the least late base energy against the
-#: no-VS stack on its worst base axis, of those whose loop with the end-tip held exactly
-#: passes :func:`~flexctrl.controllers.first_step.raise_vs_damping`'s test
+#: PIVS's and PFVS's default ``vs_damping_choices``: where the VS level is solved in
+#: least squares (a 6-DOF mount; a five-joint arm on an x-y-z mount) and the level's own
+#: damping leaves some base axis less than ``DEFAULT_VS_DAMPING_CHOICE_THRESHOLD`` times
+#: below doing nothing (PIVS: the no-VS stack; PFVS: the arm held rigid) in its
+#: linearized loop, the dampings tried besides it at a run's first state, keeping the
+#: one whose loop leaves the least late base energy against that on its worst base
+#: axis, of those whose loop with the end-tip held exactly decays at least
+#: ``stabilizing_share`` of that reference's rate
 #: (:func:`~flexctrl.controllers.vs_damping_choice.choose_vs_damping`).
 DEFAULT_VS_DAMPING_CHOICES = (0.3, 0.5)
 #: Another damping than the level's own is kept only where the worst axis's ratio gains

@@ -33,7 +33,6 @@ from .blocked_modes import (
     linearized_loop,
 )
 from .posture_damping import choose_posture_damping
-from .vs_damping_choice import VSDampingChoice, choose_vs_damping, late_impulse_energy
 
 if TYPE_CHECKING:
     from .vs import VSController
@@ -315,7 +314,8 @@ def yield_to_mode(controller: VSController, state: RobotState, t: float,
 def choose_least_squares_damping(controller: VSController, state: RobotState, t: float,
                                  level: int, force: TaskRows,
                                  hand: YieldingEndTipTask | None
-                                 ) -> tuple[VSDampingChoice, tuple[np.ndarray, float] | None]:
+                                 ) -> tuple[choice_of.VSDampingChoice,
+                                            tuple[np.ndarray, float] | None]:
     """The least-squares VS level's damping (level ``level``) chosen of
     ``controller.vs_damping_choices`` by the late base energy its loop leaves against the
     same stack without VS, each with the end-tip's yield decided at it
@@ -339,12 +339,11 @@ def choose_least_squares_damping(controller: VSController, state: RobotState, t:
         methods[level] = DampedLevel(damping)
         return HierarchicalSolver(tuple(methods), solver.rcond)
 
-    if controller.vs_damping_reference == "rigid":
-        reference = choice_of.rigid_late_energy(state)
-        reference_rate = slowest_rate(choice_of.rigid_loop(state))
-    else:
-        without = model_loop(controller, state, t, without_level=level)
-        reference, reference_rate = late_impulse_energy(without, state), slowest_rate(without)
+    rigid = controller.vs_damping_reference == "rigid"
+    without = None if rigid else model_loop(controller, state, t, without_level=level)
+    reference = (choice_of.rigid_late_energy(state) if without is None
+                 else choice_of.late_impulse_energy(without, state))
+    reference_rate = slowest_rate(choice_of.rigid_loop(state) if without is None else without)
     floor = slowest_allowed(reference_rate, controller.stabilizing_share)
     held_loops: dict[float, np.ndarray] = {}
 
@@ -363,12 +362,12 @@ def choose_least_squares_damping(controller: VSController, state: RobotState, t:
                 hand.stop_yielding()
             controller.solver = solver
 
-    choice = choose_vs_damping(controller.vs_damping_choices, before.damping,
+    choice = choice_of.choose_vs_damping(controller.vs_damping_choices, before.damping,
                                controller.vs_damping_choice_gain, state, loop_at, reference,
-                               controller.vs_damping_choice_threshold)
+                               controller.vs_damping_choice_threshold,
+                               reference_name=controller.vs_damping_reference)
     if choice.damping != before.damping:
         controller.solver = with_damping(choice.damping)
-    rigid = controller.vs_damping_reference == "rigid"
     return choice, None if rigid else (held_loops[choice.damping], reference_rate)
 
 

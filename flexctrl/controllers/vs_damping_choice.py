@@ -48,6 +48,8 @@ class VSDampingChoice:
         damping_before: the level's own damping, which the next run's reset restores.
         threshold: the own damping's ratio at or above which the others were not tried
             (dimensionless).
+        reference: what the ratios compare with: ``"no_vs"`` (the stack without VS) or
+            ``"rigid"`` (the arm held rigid).
     """
 
     dampings: tuple[float, ...]
@@ -55,6 +57,7 @@ class VSDampingChoice:
     damping: float
     damping_before: float
     threshold: float = float("inf")
+    reference: str = "no_vs"
 
     def message(self) -> str:
         """The choice in words (for ``print(controller)``)."""
@@ -63,8 +66,9 @@ class VSDampingChoice:
         kept = " (its own kept)" if self.damping == self.damping_before else ""
         if len(self.dampings) == 1:
             kept += f"; the others not tried, its score being at least {self.threshold:g}"
+        over = "the rigid arm" if self.reference == "rigid" else "no VS"
         return (f"VS damping {self.damping:g}{kept} at the first step (the worst base "
-                f"axis's late energy, no VS over VS, per damping: {ratios})")
+                f"axis's late energy, {over} over VS, per damping: {ratios})")
 
 
 def late_impulse_energy(A: np.ndarray, state: RobotState, after: float = 1.5,
@@ -145,7 +149,7 @@ def worst_ratio(energy: np.ndarray, reference: np.ndarray) -> float:
 def choose_vs_damping(dampings: Sequence[float], before: float, min_gain: float,
                       state: RobotState, loop_at: Callable[[float], np.ndarray | None],
                       reference: np.ndarray, threshold: float = 10.0, after: float = 1.5,
-                      until: float = 3.0) -> VSDampingChoice:
+                      until: float = 3.0, reference_name: str = "no_vs") -> VSDampingChoice:
     """Of the VS level's ``dampings`` (and its own, ``before``), the one whose loop
     ``loop_at(damping)`` leaves the largest worst-axis ratio of the no-VS stack's late
     energy (``reference``, :func:`late_impulse_energy` of its loop) to its own; another
@@ -162,9 +166,9 @@ def choose_vs_damping(dampings: Sequence[float], before: float, min_gain: float,
     before = float(before)
     own = score(before)
     if own >= threshold:
-        return VSDampingChoice((before,), (own,), before, before, threshold)
+        return VSDampingChoice((before,), (own,), before, before, threshold, reference_name)
     tried = tuple(sorted({*map(float, dampings), before}))
     ratios = tuple(own if d == before else score(d) for d in tried)
     best = int(np.argmax(ratios))
     kept = tried[best] if ratios[best] > (1.0 + min_gain) * own else before
-    return VSDampingChoice(tried, ratios, kept, before, threshold)
+    return VSDampingChoice(tried, ratios, kept, before, threshold, reference_name)
