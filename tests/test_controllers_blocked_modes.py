@@ -272,13 +272,15 @@ def test_the_modal_yield_meets_its_stroke_softly():
     [3, 4] s, no decay from 2 s on); with the default fade over the last 10 % of the
     stroke it decays (below 1e-5 of the peak). A sustained cycle is what this checks:
     the two differ by three orders of magnitude. The stroke is pinned at 0.7 mm, where
-    this cycle was found (at the default 0.9 mm the faded run keeps 2.4e-5)."""
+    this cycle was found (at the default 0.9 mm the faded run keeps 2.4e-5), and the VS
+    damping at its own 0.7 (PFVS's first step chooses 0.5 on this start, where neither
+    rings: 2.8e-8 of the peak without the fade)."""
     robot, q0 = arms_start("ur10", "6dof-heavy", 1)
     push = Impulse(5.0, 0.5, 0.05, direction=[0, 0, 0, 0, 0, 1.0])
     K = np.diag(robot.K_b)
 
     def energies(fade):
-        pfvs = fc.PFVS(robot, hand_tolerance=7e-4)
+        pfvs = fc.PFVS(robot, hand_tolerance=7e-4, vs_damping_choices=())
         pfvs.levels[0][0].modal_fade = fade
         traj = fc.simulate(robot, pfvs, duration=4.0, q0=q0, external_force=push)
         energy = 0.5 * ((traj.q[:, :robot.k] - q0[:robot.k]) ** 2) @ K

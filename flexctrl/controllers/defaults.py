@@ -62,7 +62,7 @@ DEFAULT_VS_DAMPING = 0.3
 #: motion's own dynamics take the damping back. On the 96 6-DOF cases of the ``arms``
 #: sweep 0.7 leaves fewer axes worse than the rigid arm (8 cases against 15 with 1.0)
 #: and meets the 3x late-energy bar more often (83 / 76 of 96 against no VS / the rigid
-#: arm, against 76 / 66 with 1.0). PIVS may choose another at a run's first state
+#: arm, against 76 / 66 with 1.0). PIVS and PFVS may choose another at a run's first state
 #: (:data:`DEFAULT_VS_DAMPING_CHOICES`).
 DEFAULT_VS_DAMPING_LEAST_SQUARES = 0.7
 
