@@ -130,6 +130,8 @@ def test_the_choice_keeps_the_own_damping_unless_another_gains(xarm7_start):
                              threshold=0.5 * chosen.worst_ratios[2])
     assert good.dampings == (0.7,) and good.damping == 0.7 and tried == [0.7]
     assert good.threshold == 0.5 * chosen.worst_ratios[2] and "not tried" in good.message()
+    only_own = choose_vs_damping((0.7,), 0.7, 0.1, state, loop_at, reference, threshold=1e9)
+    assert only_own.dampings == (0.7,) and "not tried" not in only_own.message()
 
 
 def test_where_the_own_damping_scores_well_it_stands():

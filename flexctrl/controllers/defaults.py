@@ -173,6 +173,16 @@ def posture_damping_factors_value(values: Sequence[float]) -> tuple[float, ...]:
     return out
 
 
+def vs_damping_choices_value(choices: Sequence[float] | None, vs_method: object,
+                             default: Sequence[float] = DEFAULT_VS_DAMPING_CHOICES
+                             ) -> Sequence[float]:
+    """A controller's ``vs_damping_choices``: as given; for None, ``default``, or none
+    where a ``vs_method`` is given (it is then run as given)."""
+    if choices is not None:
+        return choices
+    return () if vs_method is not None else default
+
+
 def hand_tolerance_value(value: float | None) -> float | None:
     """A ``hand_tolerance`` checked at the door: a finite length > 0 in m, or None."""
     if value is None:

@@ -30,13 +30,13 @@ from .defaults import (
     DEFAULT_STABILIZING_SHARE,
     DEFAULT_VS_DAMPING_CHOICE_GAIN,
     DEFAULT_VS_DAMPING_CHOICE_THRESHOLD,
-    DEFAULT_VS_DAMPING_CHOICES,
     DEFAULT_VS_DAMPING_RATIO,
     BaseAcceleration,
     default_vs_method,
     hand_tolerance_value,
     is_planar,
     posture_level,
+    vs_damping_choices_value,
 )
 from .level import Level
 from .prioritized import Force, end_tip_task, imposed_force_task
@@ -172,9 +172,8 @@ class PFVS(VSController):
                          stabilizing_share=stabilizing_share,
                          posture_damping_factors=posture_damping_factors,
                          posture_damping_gain=posture_damping_gain,
-                         vs_damping_choices=(vs_damping_choices if vs_damping_choices
-                                             is not None else () if vs_method is not None
-                                             else DEFAULT_VS_DAMPING_CHOICES),
+                         vs_damping_choices=vs_damping_choices_value(vs_damping_choices,
+                                                                     vs_method),
                          vs_damping_choice_gain=vs_damping_choice_gain,
                          vs_damping_choice_threshold=vs_damping_choice_threshold,
                          vs_damping_reference="rigid")

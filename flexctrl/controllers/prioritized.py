@@ -44,6 +44,7 @@ from .defaults import (
     hand_tolerance_value,
     is_planar,
     posture_level,
+    vs_damping_choices_value,
 )
 from .level import Level
 from .vs import VSController
@@ -138,9 +139,8 @@ class _PrioritizedVS(VSController):
                                                   if posture_damping_factors is None
                                                   else posture_damping_factors),
                          posture_damping_gain=posture_damping_gain,
-                         vs_damping_choices=(vs_damping_choices if vs_damping_choices
-                                             is not None else () if vs_method is not None
-                                             else self.vs_damping_choices_default),
+                         vs_damping_choices=vs_damping_choices_value(
+                             vs_damping_choices, vs_method, self.vs_damping_choices_default),
                          vs_damping_choice_gain=vs_damping_choice_gain,
                          vs_damping_choice_threshold=vs_damping_choice_threshold)
 

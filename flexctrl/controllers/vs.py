@@ -134,8 +134,9 @@ class VSController(Controller):
             whose loop with the end-tip held decays at least ``stabilizing_share`` of
             the rate without VS (also with no ``stabilizing_dampings``)
             (:func:`~flexctrl.controllers.first_step.choose_least_squares_damping`;
-            :attr:`vs_damping_choice` keeps it); empty (default) for none. PIVS passes
-            :data:`~flexctrl.controllers.DEFAULT_VS_DAMPING_CHOICES`.
+            :attr:`vs_damping_choice` keeps it); empty (default) for none. PIVS and PFVS
+            pass :data:`~flexctrl.controllers.DEFAULT_VS_DAMPING_CHOICES`
+            (:func:`~flexctrl.controllers.defaults.vs_damping_choices_value`).
         vs_damping_choice_gain: another damping than the level's own is kept only where
             that ratio gains more than this share (default 0.1, dimensionless).
         vs_damping_choice_threshold: the others are tried only where the own damping's

@@ -40,8 +40,8 @@ class VSDampingChoice:
 
     Attributes:
         dampings: the VS level's dampings tried (dimensionless).
-        worst_ratios: per damping, the smallest over the base axes of the no-VS stack's
-            late base energy after an impulse along the axis over this loop's
+        worst_ratios: per damping, the smallest over the base axes of the reference's
+            (``reference``) late base energy after an impulse along the axis over this loop's
             (:func:`late_impulse_energy`; dimensionless, above 1: VS ends below doing
             nothing on every axis; 0 for a loop that grows).
         damping: the damping kept.
@@ -64,7 +64,7 @@ class VSDampingChoice:
         ratios = ", ".join(f"{d:g}: {r:.3g}" for d, r in zip(self.dampings, self.worst_ratios,
                                                              strict=True))
         kept = " (its own kept)" if self.damping == self.damping_before else ""
-        if len(self.dampings) == 1:
+        if len(self.dampings) == 1 and self.worst_ratios[0] >= self.threshold:
             kept += f"; the others not tried, its score being at least {self.threshold:g}"
         over = "the rigid arm" if self.reference == "rigid" else "no VS"
         return (f"VS damping {self.damping:g}{kept} at the first step (the worst base "
