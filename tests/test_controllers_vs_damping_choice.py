@@ -163,8 +163,9 @@ def test_pivs_chooses_a_damping_that_leaves_no_axis_worse_than_doing_nothing(xar
     """The start the fixed damping failed: the xArm7 under PIVS, a 5 N m torque about z
     for 50 ms. With the damping fixed at 0.7 (vs_damping_choices=()) y and rx end with
     more late vibration than the no-VS stack (ratios about 0.7 and 0.5) and the late base
-    energy is only 1.6x below it; the default tries 0.3 and 0.5 on its own loop, keeps
-    0.3 (worst-axis scores 78, 2.6 and 0.84 for 0.3, 0.5, 0.7), and the run ends below
+    energy is only 1.6x below it; the default tries 0.3, 0.4 and 0.5 on its own loop, keeps
+    0.3 (worst-axis scores 78, 9.0, 2.6 and 0.84 for 0.3, 0.4, 0.5, 0.7: asserted at 5x
+    the next), and the run ends below
     the no-VS stack on every axis by 12x or more and 2400x in late base energy (asserted
     at half and at 1000x: the bar is 1x and 3x). Both runs beside the same reference, the
     same push, per axis."""
@@ -189,7 +190,7 @@ def test_pivs_chooses_a_damping_that_leaves_no_axis_worse_than_doing_nothing(xar
     assert fixed.late_energy_reference / fixed.late_energy < 3.0
     assert min(a.late_rms_reference / a.late_rms for a in default.axes) > 6.0
     assert default.late_energy_reference / default.late_energy > 1000.0
-    assert choice.worst_ratios[0] > 10.0 * max(choice.worst_ratios[1:])
+    assert choice.worst_ratios[0] > 5.0 * max(choice.worst_ratios[1:])
 
 
 def test_a_damping_whose_held_loop_grows_is_ruled_out():
@@ -289,22 +290,31 @@ def test_the_rigid_loop_is_the_arm_held_rigid(xarm7_start):
 
 def test_pfvs_chooses_against_the_arm_held_rigid(xarm7_start):
     """PFVS scores against the arm held rigid (its no-VS loop, linearized at this start,
-    grows at 0.77 1/s while its run does not): on the xArm7 start it keeps 0.5 (scores
-    13.5, 53.2 and 9.53 at 0.3, 0.5, 0.7), and under the 5 N m torque about z its late base
-    energy ends below the no-VS stack's by more than 2x (measured 3.25x), where the fixed
-    0.7 ends above it (0.815x)."""
+    grows at 0.77 1/s while its run does not): on the xArm7 start it keeps 0.4 (scores
+    13.5, 336, 53.2 and 9.53 at 0.3, 0.4, 0.5, 0.7), and under the 5 N m torque about z
+    every base axis ends below the no-VS stack's late RMS (measured: the worst, rz, 1.62x;
+    asserted above 1.2, the bar being 1) and the late base energy 18.9x below it
+    (asserted above 6; the 6-DOF bar is 3), where the fixed 0.7 ends above it in energy
+    (0.815x) and on three axes (y, rx, rz about 0.4-0.5), and 0.5, the previous grid's
+    choice, left rz at 0.73. All beside the same no-VS run, the same push, per axis."""
     robot, q0 = xarm7_start
     push = Impulse(5.0, 0.5, 0.05, direction=[0, 0, 0, 0, 0, 1.0])
     K = np.diag(robot.K_b).copy()
-    default, fixed = fc.PFVS(robot), fc.PFVS(robot, vs_damping_choices=())
+    default = fc.PFVS(robot)
+    fixed = fc.PFVS(robot, vs_damping_choices=())
+    coarse = fc.PFVS(robot, vs_damping_choices=(0.3, 0.5))
     assert default.vs_damping_reference == "rigid"
     runs = [fc.simulate(robot, c, duration=4.0, q0=q0, external_force=push)
-            for c in (default, fixed)]
+            for c in (default, fixed, coarse)]
     reference = fc.simulate(robot, reference_for(fixed), duration=4.0, q0=q0,
                             external_force=push)
-    assert default.vs_damping_choice.damping == 0.5
+    assert default.vs_damping_choice.damping == 0.4
+    assert coarse.vs_damping_choice.damping == 0.5
     assert default.vs_damping_choice.reference == "rigid"
     assert "the rigid arm over VS" in default.vs_damping_choice.message()
-    ratio = [compare_runs(t, reference, window=(2.5, 4.0), stiffness=K) for t in runs]
-    ratio = [c.late_energy_reference / c.late_energy for c in ratio]
-    assert ratio[0] > 2.0 and ratio[1] < 1.0
+    chosen, held, before = (compare_runs(t, reference, window=(2.5, 4.0), stiffness=K)
+                            for t in runs)
+    assert min(a.late_rms_reference / a.late_rms for a in chosen.axes) > 1.2
+    assert chosen.late_energy_reference / chosen.late_energy > 6.0
+    assert held.late_energy_reference / held.late_energy < 1.0
+    assert min(a.late_rms_reference / a.late_rms for a in before.axes) < 0.8

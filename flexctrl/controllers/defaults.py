@@ -138,8 +138,12 @@ DEFAULT_POSTURE_DAMPING_GAIN = 0.1
 #: one whose loop leaves the least late base energy against that on its worst base
 #: axis, of those whose loop with the end-tip held exactly decays at least
 #: ``stabilizing_share`` of that reference's rate
-#: (:func:`~flexctrl.controllers.vs_damping_choice.choose_vs_damping`).
-DEFAULT_VS_DAMPING_CHOICES = (0.3, 0.5)
+#: (:func:`~flexctrl.controllers.vs_damping_choice.choose_vs_damping`). Steps of 0.1: the
+#: score is sharp in lambda, because which coupled base mode rings late switches over a
+#: narrow band; on the xArm7 under PFVS (the arms spec's 6-DOF posture 1) it reads 13.5,
+#: 155, 336, 116 and 53.2 at 0.3, 0.35, 0.4, 0.45 and 0.5, and a torque about z leaves
+#: its rz axis at 0.73 of the no-VS stack's late RMS at 0.5, at 1.62x below it at 0.4.
+DEFAULT_VS_DAMPING_CHOICES = (0.3, 0.4, 0.5)
 #: Another damping than the level's own is kept only where the worst axis's ratio gains
 #: more than this share (dimensionless): 0.1.
 DEFAULT_VS_DAMPING_CHOICE_GAIN = 0.1
