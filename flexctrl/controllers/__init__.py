@@ -20,12 +20,13 @@ from .defaults import (
     DEFAULT_VS_DAMPING_RATIO,
     default_vs_method,
 )
-from .first_step import VSDampingWarning, VSReachWarning
+from .first_step import VSDampingWarning
 from .level import Level
 from .pd import JointPD
 from .pfvs import PFVS
 from .phases import Phase, PhaseSequence
 from .prioritized import PIVS, RLVS
+from .reach_warnings import EndTipReachWarning, VSReachWarning
 from .reference import HandPosture, RigidArm, reference_for
 from .vs import VSController
 
@@ -50,6 +51,7 @@ __all__ = [
     "RLVS",
     "ControlOutput",
     "Controller",
+    "EndTipReachWarning",
     "FeedthroughWarning",
     "HandPosture",
     "JointPD",

@@ -33,13 +33,15 @@ from .blocked_modes import (
     linearized_loop,
 )
 from .posture_damping import choose_posture_damping
+from .reach_warnings import (
+    EndTipReachWarning,
+    VSReachWarning,
+    end_tip_reach_message,
+    vs_reach_message,
+)
 
 if TYPE_CHECKING:
     from .vs import VSController
-
-
-class VSReachWarning(RuntimeWarning):
-    """Vibration suppression can hardly act on a base direction at this state."""
 
 
 class VSDampingWarning(RuntimeWarning):
@@ -132,23 +134,6 @@ class RaisedDamping:
                 "least-squares VS level pumps a mode it cannot reach. Its damping is raised "
                 f"to {self.damping:g} for this run ({outcome}; stabilizing_dampings). "
                 "Choose another posture or fewer vs_axes.")
-
-
-def reach_warning(weak: list[ReachDirection], axes: list[str], held: str, threshold: float,
-                  modal: str) -> str:
-    """The :class:`VSReachWarning`'s text for the ``weak`` VS directions (over the base
-    ``axes``), with the tasks ``held`` above VS (names joined by +; empty: none) and what
-    the end-tip's ``modal`` yield does (a sentence, or empty)."""
-    text = "; ".join(
-        " ".join(f"{c:+.2f} {a}" for c, a in zip(r.direction, axes, strict=True)
-                 if abs(c) >= 0.05) + f" (mostly {axes[r.dominant]}): reach index "
-        f"{r.index:.3g}" for r in weak)
-    why = (f"with {held} held, the arm cannot push the base along it without moving what "
-           "is held" if held else "the arm's own inertia coupling hardly reaches it")
-    return (f"vibration suppression can hardly act on base direction(s) {text}, below "
-            f"reach_threshold = {threshold:g}: {why}, so that base mode keeps about the "
-            f"mount's own damping.{modal} Choose another posture, fewer held directions, "
-            "or vs_axes without it.")
 
 
 def growing_loop_message(rate: float, raised: RaisedDamping | None) -> str:
@@ -378,7 +363,10 @@ def decide(controller: VSController, state: RobotState, t: float) -> None:
     is least squares, its damping raised if the loop needs it (:func:`raise_vs_damping`);
     where the level above is a :class:`~flexctrl.tasks.YieldingEndTipTask`, its yield
     (:func:`decide_end_tip_yield`); where the VS rows fit and a posture task is below,
-    its damping (:func:`~flexctrl.controllers.posture_damping.choose_posture_damping`)."""
+    its damping (:func:`~flexctrl.controllers.posture_damping.choose_posture_damping`);
+    where the end-tip is held exactly below the VS level (RLVS), an
+    :class:`~flexctrl.controllers.reach_warnings.EndTipReachWarning` for its directions
+    below ``reach_threshold``."""
     done, slot, vs = controller._done, controller._slot, controller.imposed_force
     assert vs is not None and controller._force_slot is not None, "a VS stack checks its reach"
     level = next(i for i, lv in enumerate(controller.levels) if vs in lv)
@@ -444,6 +432,10 @@ def decide(controller: VSController, state: RobotState, t: float) -> None:
     if weak:
         held = "+".join(t.name for lv in controller.levels[:level] for t in lv)
         warn_outside(f"{controller.name} on {controller.robot.name!r}: "
-                     f"{reach_warning(weak, axes, held, controller.reach_threshold, modal)}",
+                     f"{vs_reach_message(weak, axes, held, controller.reach_threshold, modal)}",
                      VSReachWarning)
 
+    hand_reach = end_tip_reach_message(controller)
+    if hand_reach is not None:
+        warn_outside(f"{controller.name} on {controller.robot.name!r}: {hand_reach}",
+                     EndTipReachWarning)
