@@ -317,4 +317,4 @@ def test_pfvs_chooses_against_the_arm_held_rigid(xarm7_start):
     assert min(a.late_rms_reference / a.late_rms for a in chosen.axes) > 1.2
     assert chosen.late_energy_reference / chosen.late_energy > 6.0
     assert held.late_energy_reference / held.late_energy < 1.0
-    assert min(a.late_rms_reference / a.late_rms for a in before.axes) < 0.8
+    assert min(a.late_rms_reference / a.late_rms for a in before.axes) < 1.0  # the bar

@@ -76,7 +76,9 @@ def default_vs_method(robot: FlexibleBaseRobot, rows_above: int, vs_rows: int) -
 #: Below this reach index (:mod:`flexctrl.solvers.reach`) of a base direction, the
 #: controller warns that VS can hardly act on it with the tasks above held
 #: (:class:`VSReachWarning`): along it, at most 5 % of the base force per unit joint
-#: acceleration that the arm could exert with those tasks free.
+#: acceleration that the arm could exert with those tasks free; and, where the end-tip is
+#: held exactly below the VS level (RLVS), that an end-tip direction is out of reach
+#: (:class:`EndTipReachWarning`).
 DEFAULT_REACH_THRESHOLD = 0.05
 #: PIVS's and PFVS's default ``hand_tolerance``, m: where the held end-tip directions
 #: block VS from a base direction (reach index below ``DEFAULT_REACH_THRESHOLD``, or a
@@ -138,7 +140,8 @@ DEFAULT_POSTURE_DAMPING_GAIN = 0.1
 #: one whose loop leaves the least late base energy against that on its worst base
 #: axis, of those whose loop with the end-tip held exactly decays at least
 #: ``stabilizing_share`` of that reference's rate
-#: (:func:`~flexctrl.controllers.vs_damping_choice.choose_vs_damping`). Steps of 0.1: the
+#: (:func:`~flexctrl.controllers.vs_damping_choice.choose_vs_damping`). Below the level's
+#: own 0.7, steps of 0.1: the
 #: score is sharp in lambda, because which coupled base mode rings late switches over a
 #: narrow band; on the xArm7 under PFVS (the arms spec's 6-DOF posture 1) it reads 13.5,
 #: 155, 336, 116 and 53.2 at 0.3, 0.35, 0.4, 0.45 and 0.5, and a torque about z leaves

@@ -136,6 +136,10 @@ class RaisedDamping:
                 "Choose another posture or fewer vs_axes.")
 
 
+#: the old name of :func:`~flexctrl.controllers.reach_warnings.vs_reach_message` (one release)
+reach_warning = vs_reach_message
+
+
 def growing_loop_message(rate: float, raised: RaisedDamping | None) -> str:
     """Why a loop that grows at the first state (its slowest decay ``rate`` < 0, 1/s,
     with the end-tip held exactly, after any raise) is a warning, in words."""

@@ -287,8 +287,10 @@ class PIVS(_PrioritizedVS):
             with an exact model) or ``"measured"`` (the paper's; see
             :class:`~flexctrl.controllers.Controller`).
         reach_threshold: warn (:class:`~flexctrl.controllers.VSReachWarning`) at the
-            first state for base directions whose reach index is below this
-            (dimensionless, default 0.05; see :class:`~flexctrl.controllers.VSController`).
+            first state for base directions whose reach index is below this, and, under
+            RLVS, for end-tip directions below it with VS above
+            (:class:`~flexctrl.controllers.EndTipReachWarning`) (dimensionless, default
+            0.05; see :class:`~flexctrl.controllers.VSController`).
         hand_tolerance: m, or None to hold the end-tip exactly. Where the held end-tip
             blocks VS from base directions at the first state (reach index below
             ``reach_threshold``, or realized by the damped VS level by less than half,

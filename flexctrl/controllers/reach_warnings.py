@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..solvers import ExactLevel, HierarchicalSolver, ReachDirection, level_reach
+from ..tasks import EndTipOrientationTask, EndTipTask
 
 if TYPE_CHECKING:
     from .vs import VSController
@@ -22,8 +23,13 @@ class VSReachWarning(RuntimeWarning):
 
 
 class EndTipReachWarning(RuntimeWarning):
-    """Below a VS level that comes first (RLVS), the end-tip task held exactly can hardly
-    be reached along a direction at this state."""
+    """Below the VS level (RLVS), a level that holds the end-tip exactly can hardly be
+    reached along a direction at this state."""
+
+
+#: a direction's components below this share are left out of a warning's text
+#: (dimensionless; the direction has unit length)
+PRINTED_SHARE = 0.05
 
 
 def vs_reach_message(weak: list[ReachDirection], axes: list[str], held: str, threshold: float,
@@ -33,7 +39,7 @@ def vs_reach_message(weak: list[ReachDirection], axes: list[str], held: str, thr
     the end-tip's ``modal`` yield does (a sentence, or empty)."""
     text = "; ".join(
         " ".join(f"{c:+.2f} {a}" for c, a in zip(r.direction, axes, strict=True)
-                 if abs(c) >= 0.05) + f" (mostly {axes[r.dominant]}): reach index "
+                 if abs(c) >= PRINTED_SHARE) + f" (mostly {axes[r.dominant]}): reach index "
         f"{r.index:.3g}" for r in weak)
     why = (f"with {held} held, the arm cannot push the base along it without moving what "
            "is held" if held else "the arm's own inertia coupling hardly reaches it")
@@ -43,42 +49,84 @@ def vs_reach_message(weak: list[ReachDirection], axes: list[str], held: str, thr
             "or vs_axes without it.")
 
 
-def end_tip_reach(controller: VSController) -> tuple[ReachDirection, ...]:
-    """The reach of ``controller``'s end-tip task (its rows of the step just evaluated)
-    below every level above its own, where that level is below the VS level and solved
-    exactly (:class:`~flexctrl.solvers.ExactLevel` of a
-    :class:`~flexctrl.solvers.HierarchicalSolver`: the generic RLVS); empty elsewhere."""
-    hand, vs, solver = controller.end_tip, controller.imposed_force, controller.solver
+def end_tip_level(controller: VSController) -> int | None:
+    """The index of the highest level below the VS level that holds an end-tip task
+    (:class:`~flexctrl.tasks.EndTipTask`, a path's included) exactly
+    (:class:`~flexctrl.solvers.ExactLevel` of a :class:`~flexctrl.solvers.HierarchicalSolver`:
+    the generic RLVS's hand level), or None."""
+    vs, solver = controller.imposed_force, controller.solver
     if vs is None or not isinstance(solver, HierarchicalSolver):
-        return ()
+        return None
     levels = controller.levels
-    at = next((i for i, lv in enumerate(levels) if hand in lv), None)
     vs_at = next(i for i, lv in enumerate(levels) if vs in lv)
-    if at is None or at <= vs_at or not isinstance(solver.methods[at], ExactLevel):
+    return next((i for i in range(vs_at + 1, len(levels))
+                 if isinstance(solver.methods[i], ExactLevel)
+                 and any(isinstance(t, EndTipTask) for t in levels[i])), None)
+
+
+def end_tip_reach(controller: VSController) -> tuple[ReachDirection, ...]:
+    """The reach (weakest first) of the level of :func:`end_tip_level` - all its rows
+    stacked, an orientation task's with the end-tip's - below every level above it, from
+    the rows of the step just evaluated; empty where there is no such level or before a
+    run's first step."""
+    at = end_tip_level(controller)
+    done, slot, levels = controller._done, controller._slot, controller.levels
+    if at is None or not done:
         return ()
-    done, slot = controller._done, controller._slot
     above = np.concatenate([done[slot[t]].rows for lv in levels[:at] for t in lv])
-    return level_reach(done[slot[hand]].rows, above)
+    return level_reach(np.concatenate([done[slot[t]].rows for t in levels[at]]), above)
+
+
+def _row_names(controller: VSController, at: int) -> list[str]:
+    """Names of level ``at``'s stacked rows, for the warning: an end-tip task's as world
+    x, y, z (through its ``selection``, m x 3), an orientation task's as rx, ry, rz
+    (world), any other's as ``name[i]``."""
+    names: list[str] = []
+    for task in controller.levels[at]:
+        if isinstance(task, EndTipTask):
+            names += [f"world {v}" for v in "xyz"]
+        elif isinstance(task, EndTipOrientationTask):
+            names += ["world rx", "world ry", "world rz"]
+        else:
+            names += [f"{task.name}[{i}]" for i in range(task.dimension)]
+    return names
+
+
+def _world(controller: VSController, at: int, direction: np.ndarray) -> np.ndarray:
+    """``direction`` over level ``at``'s rows, an end-tip task's part mapped to world
+    x, y, z (:math:`S^T d`), the rest as it is (the order of :func:`_row_names`)."""
+    parts, start = [], 0
+    for task in controller.levels[at]:
+        part = direction[start:start + task.dimension]
+        start += task.dimension
+        parts.append(task.selection.T @ part if isinstance(task, EndTipTask) else part)
+    return np.concatenate(parts)
 
 
 def end_tip_reach_message(controller: VSController) -> str | None:
-    """The :class:`EndTipReachWarning`'s text where an end-tip direction of
-    :func:`end_tip_reach` is below ``controller.reach_threshold``; else None. Why it
-    matters: the exact level's correction grows as 1/index there, so holding the end-tip
-    asks ever larger joint accelerations of the motion VS leaves, and after a push on the
-    base that motion grows (the arms spec's 50 N push diverges RLVS's runs on the Panda,
-    the UR10, the xArm7 and the Kinova Jaco2, reach indices 0-0.006 on the x-y-z mounts;
-    the paper robot's generic RLVS starts at index 2e-16)."""
+    """The :class:`EndTipReachWarning`'s text where a direction of :func:`end_tip_reach`
+    is below ``controller.reach_threshold``; else None. Why it matters: the exact level's
+    correction grows as 1/index there (at 0 its rows outnumber what the levels above
+    leave), so holding the end-tip asks ever larger joint accelerations of the motion the
+    levels above leave, and after a push on the base that motion grows: at the arms
+    spec's documented postures the generic RLVS warns on the Panda, the UR10, the xArm7
+    and the Kinova Jaco2 on both mounts (indices 0-0.006 on x-y-z), and each of those
+    runs pushed along x diverges; the paper robot's generic RLVS starts at index 0 (2e-16
+    of round-off, printed as 0)."""
     weak = [r for r in end_tip_reach(controller) if r.index < controller.reach_threshold]
     if not weak:
         return None
-    S = controller.end_tip.selection  # rows x 3: the end-tip's world directions
+    at = end_tip_level(controller)
+    assert at is not None
+    names = _row_names(controller, at)
     text = "; ".join(
-        " ".join(f"{c:+.2f} {a}" for c, a in zip(S.T @ r.direction, "xyz", strict=True)
-                 if abs(c) >= 0.05) + f": reach index {r.index:.3g}" for r in weak)
-    return (f"below the VS level, the end-tip held exactly can hardly be moved along "
-            f"(world) {text}, below reach_threshold = {controller.reach_threshold:g}: in "
-            "what the VS level leaves, the arm's motion hardly reaches it, so holding the "
-            "end-tip there asks accelerations that grow as 1/index, and after a push on "
-            "the base the arm's motion can grow until the run diverges. The end-tip first "
-            "(PIVS, PFVS) avoids it; or choose another posture.")
+        " ".join(f"{c:+.2f} {a}" for c, a in zip(_world(controller, at, r.direction), names,
+                                                 strict=True) if abs(c) >= PRINTED_SHARE)
+        + f": reach index {r.index if r.index > 1e-12 else 0.0:.3g}" for r in weak)
+    held = "+".join(t.name for t in controller.levels[at])
+    return (f"below the VS level, {held} held exactly can hardly be moved along {text}, "
+            f"below reach_threshold = {controller.reach_threshold:g}: in what the levels "
+            "above leave, the arm's motion hardly reaches it, so holding it there asks "
+            "accelerations that grow as 1/index, and after a push on the base the arm's "
+            "motion can grow until the run diverges. The end-tip first (PIVS, PFVS) "
+            "avoids it; or choose another posture, or fewer vs_axes.")

@@ -62,10 +62,11 @@ from .defaults import (
     increasing_values,
     posture_damping_factors_value,
 )
-from .first_step import RaisedDamping, VSDampingWarning, VSReachWarning, decide  # noqa: F401 - the warnings lived here
+from .first_step import RaisedDamping, VSDampingWarning, decide  # noqa: F401 - the warnings lived here
 from .fused import CompiledStep, compile_step
 from .level import Level
 from .posture_damping import PostureDamping
+from .reach_warnings import VSReachWarning  # noqa: F401 - it lived here
 from .vs_damping_choice import VSDampingChoice
 
 #: a level given as bare tasks, for a solver of the paper's laws
@@ -103,7 +104,11 @@ class VSController(Controller):
             index (:func:`~flexctrl.solvers.level_reach`, with the levels above held) is
             below this (dimensionless, in [0, 1]) raises a :class:`VSReachWarning` naming
             the base axes and the index; the directions are kept in :attr:`vs_reach`.
-            0 turns the check off. Only for a :class:`HierarchicalSolver` stack: the
+            The same cut-off applies to a level below VS that holds the end-tip exactly
+            (RLVS): its directions below it raise an
+            :class:`~flexctrl.controllers.EndTipReachWarning`
+            (:func:`~flexctrl.controllers.reach_warnings.end_tip_reach`). 0 turns both
+            checks off. Only for a :class:`HierarchicalSolver` stack: the
             paper's laws meet dynamic singularities by design and log det A.
         stabilizing_dampings: where the VS level is a
             :class:`~flexctrl.solvers.DampedLevel` with more rows than the joints the
