@@ -12,16 +12,14 @@ a torque about z) the late base energy ends 1.6x below the no-VS stack's at the 
 with y, rx and rz ringing above it (the VS level damps the rz mode and spills into the y-rx
 rocking mode), and 2400x below at 0.3; on the UR10 (posture 0, pushed along x) 2.5x at 0.7
 and 9.0x at 0.3. The linear loop orders them the same way (the worst-axis scores below: 78,
-9.0, 2.6, 0.84 for the xArm7 at 0.3, 0.4, 0.5, 0.7; 3.2, 3.0, 2.6, 2.1 for the UR10). So the controller
-tries the ``dampings`` on its own loop, each with the hand's yield decided as it would be,
-and keeps the one whose worst base axis - the smallest
-ratio, over impulses along each base axis, of the no-VS stack's late energy to its own -
-is largest; a damping other than the level's own only where that ratio gains
-``min_gain``, and only where the level's own leaves some axis less than ``threshold``
-times below the no-VS stack (where it does not, the push's saturated stroke, which the
-linear loop does not see, ranks the dampings:
-:data:`~flexctrl.controllers.DEFAULT_VS_DAMPING_CHOICE_THRESHOLD`).
-"""
+9.0, 2.6, 0.84 for the xArm7 at 0.3, 0.4, 0.5, 0.7; 3.2, 3.0, 2.6, 2.1 for the UR10). So the
+controller tries the ``dampings`` on its own loop, each with the hand's yield decided as it
+would be, and keeps the one whose worst base axis - the smallest ratio, over impulses along
+each base axis, of the no-VS stack's late energy to its own - is largest; a damping other
+than the level's own only where that ratio gains ``min_gain``, and only where the level's
+own leaves some axis less than ``threshold`` times below the no-VS stack (where it does not,
+the push's saturated stroke, which the linear loop does not see, ranks the dampings:
+:data:`~flexctrl.controllers.DEFAULT_VS_DAMPING_CHOICE_THRESHOLD`)."""
 
 from __future__ import annotations
 
