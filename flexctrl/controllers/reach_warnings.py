@@ -77,30 +77,24 @@ def end_tip_reach(controller: VSController) -> tuple[ReachDirection, ...]:
     return level_reach(np.concatenate([done[slot[t]].rows for t in levels[at]]), above)
 
 
-def _row_names(controller: VSController, at: int) -> list[str]:
-    """Names of level ``at``'s stacked rows, for the warning: an end-tip task's as world
-    x, y, z (through its ``selection``, m x 3), an orientation task's as rx, ry, rz
-    (world), any other's as ``name[i]``."""
-    names: list[str] = []
-    for task in controller.levels[at]:
-        if isinstance(task, EndTipTask):
-            names += [f"world {v}" for v in "xyz"]
-        elif isinstance(task, EndTipOrientationTask):
-            names += ["world rx", "world ry", "world rz"]
-        else:
-            names += [f"{task.name}[{i}]" for i in range(task.dimension)]
-    return names
-
-
-def _world(controller: VSController, at: int, direction: np.ndarray) -> np.ndarray:
-    """``direction`` over level ``at``'s rows, an end-tip task's part mapped to world
-    x, y, z (:math:`S^T d`), the rest as it is (the order of :func:`_row_names`)."""
-    parts, start = [], 0
+def _world_components(controller: VSController, at: int,
+                      direction: np.ndarray) -> list[tuple[str, float]]:
+    """``direction`` over level ``at``'s stacked rows, named for the warning: an end-tip
+    task's part as world x, y, z (:math:`S^T d`, through its ``selection``, m x 3), an
+    orientation task's as world rx, ry, rz, any other's as ``name[i]``."""
+    out: list[tuple[str, float]] = []
+    start = 0
     for task in controller.levels[at]:
         part = direction[start:start + task.dimension]
         start += task.dimension
-        parts.append(task.selection.T @ part if isinstance(task, EndTipTask) else part)
-    return np.concatenate(parts)
+        if isinstance(task, EndTipTask):
+            out += zip((f"world {v}" for v in "xyz"), task.selection.T @ part, strict=True)
+        elif isinstance(task, EndTipOrientationTask):
+            out += zip(("world rx", "world ry", "world rz"), part, strict=True)
+        else:
+            out += zip((f"{task.name}[{k}]" for k in range(task.dimension)), part,
+                       strict=True)
+    return out
 
 
 def end_tip_reach_message(controller: VSController) -> str | None:
@@ -118,10 +112,9 @@ def end_tip_reach_message(controller: VSController) -> str | None:
         return None
     at = end_tip_level(controller)
     assert at is not None
-    names = _row_names(controller, at)
     text = "; ".join(
-        " ".join(f"{c:+.2f} {a}" for c, a in zip(_world(controller, at, r.direction), names,
-                                                 strict=True) if abs(c) >= PRINTED_SHARE)
+        " ".join(f"{c:+.2f} {a}" for a, c in _world_components(controller, at, r.direction)
+                 if abs(c) >= PRINTED_SHARE)
         + f": reach index {r.index if r.index > 1e-12 else 0.0:.3g}" for r in weak)
     held = "+".join(t.name for t in controller.levels[at])
     return (f"below the VS level, {held} held exactly can hardly be moved along {text}, "
